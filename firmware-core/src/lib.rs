@@ -1,0 +1,31 @@
+//! Autopilot of the hybrid aerial-underwater quadrotor of Chen et al. (2019).
+//!
+//! `#![no_std]`, no heap, no I/O, no clock: every entry point takes the time.
+//! Layers, bottom up:
+//!
+//! - [`feedback`]: the true state the host hands in (estimator-free) and the actuator commands out.
+//! - [`geometry`]: the rotor geometry matrix K of eq. (4), shared with the plant.
+//! - [`control`]: sliding-mode altitude, position and attitude laws (eqs. 23-28).
+//! - [`mixer`]: inverse of K with saturation priority and the arm-flip sign.
+//! - [`modes`]: the Figure 5 medium state machine (air, critical adjustment, water).
+//! - [`flight`]: one control step: setpoint + feedback -> modes -> SMC -> mixer -> actuators.
+//! - [`params`]: the one parameter table (name, type, default, range, unit, doc).
+//! - [`mission`]: fixed-capacity mission storage, whole-mission validation, the sequencer.
+//! - [`link`]: the MAVLink microservices (commands, missions, parameters, streams).
+//! - [`autopilot`]: the aggregate the host drives: `step`, `handle_datagram`, `poll_transmit`.
+#![no_std]
+#![deny(unsafe_code)]
+
+#[cfg(test)]
+extern crate std;
+
+pub mod autopilot;
+pub mod control;
+pub mod feedback;
+pub mod flight;
+pub mod geometry;
+pub mod link;
+pub mod mission;
+pub mod mixer;
+pub mod modes;
+pub mod params;

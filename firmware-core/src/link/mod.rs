@@ -1,0 +1,1 @@
+//! MAVLink microservices, onboard side.

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Runs every test of the project on a fresh machine, installing what it needs first:
+# the Cortex-M target (rustup), the pinned Python packages (a local .venv), then
+#   fmt, clippy, the Rust tests, the no_std firmware build, and the flight tests over real UDP.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "toolchain: thumbv7em-none-eabihf target, rustfmt, clippy"
+rustup target add thumbv7em-none-eabihf >/dev/null
+rustup component add rustfmt clippy >/dev/null 2>&1 || true
+
+step "python: .venv with gcs-scripts/requirements.txt"
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -r gcs-scripts/requirements.txt
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy -D warnings"
+cargo clippy --workspace --all-targets -- -D warnings
+
+step "firmware-core: no_std build and link check for thumbv7em-none-eabihf"
+cargo build -p firmware-core --target thumbv7em-none-eabihf --no-default-features --features embedded
+(cd firmware-check && cargo build --release --target thumbv7em-none-eabihf)
+
+step "cargo test (release: the physics and closed-loop tests fly many simulated seconds)"
+cargo test --workspace --release
+
+step "benchmarks compile (run them with: cargo bench)"
+cargo bench --workspace --no-run
+
+step "flight tests over real UDP (pytest, pymavlink, MAVSDK)"
+cargo build --release -p sitl
+if compgen -G "tests/test_*.py" >/dev/null; then
+  .venv/bin/python -m pytest tests -q -p no:cacheprovider "$@"
+else
+  echo "no flight tests yet"
+fi

@@ -1,0 +1,21 @@
+//! Software-in-the-loop host of the hybrid aerial-underwater quadrotor.
+//!
+//! Data flow, one way: [`plant`] state -> [`bridge`] (f64 ENU -> firmware `Feedback`) ->
+//! `firmware_core::autopilot` -> actuator commands -> [`plant`].
+//!
+//! - [`plant`]: the vehicle's physics (`../shared/spec/model.md`), parameters from TOML, RK4.
+//! - [`cli`]: the parameter flags every subcommand shares (`--params`, `--overlay`, `--set`).
+//! - [`replay`]: open-loop replay of logged rotor/arm commands (`sitl replay`).
+//! - [`bridge`]: plant state -> firmware feedback, firmware actuators -> plant input.
+//! - [`scenario`] and [`plot`]: the headless closed-loop runner of the paper's Section 5 cases.
+//! - [`sim`]: the lock-step loop and clock of the MAVLink vehicle (`sitl run`).
+//! - [`net`]: UDP endpoints with a peer table; [`tlog`]: the MAVLink telemetry log.
+pub mod bridge;
+pub mod cli;
+pub mod net;
+pub mod plant;
+pub mod plot;
+pub mod replay;
+pub mod scenario;
+pub mod sim;
+pub mod tlog;
