@@ -1,1 +1,2 @@
 //! MAVLink microservices, onboard side.
+pub mod frames;
