@@ -1,1 +1,289 @@
-//! Placeholder: bridge.
+//! The one crossing between the plant (f64, nalgebra) and the firmware (f32 arrays):
+//! plant state -> firmware [`Feedback`], firmware [`Actuators`] -> plant input, and the firmware's
+//! vehicle-model parameters (`VEH_*`, `MOT_OMEGA_MAX`, `MED_EPS`) set from the plant's
+//! [`VehicleParams`] so the controller's model and the plant agree.
+//!
+//! Frames do not change here: both sides use the paper's ENU / body FLU.
+//!
+//! Also the loader of `params/controller.toml` (the firmware's control defaults keyed by parameter
+//! name, a mirror of `firmware_core::params::control::DEFS` that a test keeps equal).
+
+use std::path::Path;
+
+use firmware_core::feedback::{Actuators, Feedback};
+use firmware_core::params::{ParamError, ParamStore, TABLE};
+
+use crate::plant::{PlantInput, PlantState, VehicleParams};
+
+/// The true plant state as the firmware sees it (estimator-free), f64 -> f32.
+pub fn feedback(state: &PlantState) -> Feedback {
+    let q = state.attitude.quaternion();
+    let v = state.velocity_enu_m_s();
+    let e = state.euler_rad();
+    let p = &state.position_enu_m;
+    let w = &state.rates_body_rad_s;
+    Feedback {
+        position_enu_m: [p.x as f32, p.y as f32, p.z as f32],
+        velocity_enu_m_s: [v.x as f32, v.y as f32, v.z as f32],
+        attitude_q: [q.w as f32, q.i as f32, q.j as f32, q.k as f32],
+        euler_rad: [e[0] as f32, e[1] as f32, e[2] as f32],
+        rates_body_rad_s: [w.x as f32, w.y as f32, w.z as f32],
+        rotor_omega_rad_s: state.rotor_omega_rad_s.map(|o| o as f32),
+        arm_angle_rad: state.arm_angle_rad as f32,
+    }
+}
+
+/// Firmware actuator commands as plant input, f32 -> f64.
+pub fn plant_input(act: &Actuators) -> PlantInput {
+    PlantInput {
+        rotor_omega_cmd_rad_s: act.rotor_omega_cmd_rad_s.map(f64::from),
+        arm_angle_cmd_rad: f64::from(act.arm_angle_cmd_rad),
+    }
+}
+
+/// The firmware's vehicle-model parameters derived from the plant's, as (name, value) pairs.
+pub fn vehicle_model_values(p: &VehicleParams) -> [(&'static str, f32); 28] {
+    let b = &p.vehicle;
+    let m = &p.medium;
+    let a = &p.added_mass;
+    [
+        ("VEH_MASS", b.mass_kg as f32),
+        ("VEH_VOLUME", b.volume_m3 as f32),
+        ("VEH_G", m.gravity_m_s2 as f32),
+        ("VEH_RHO_W", m.rho_water_kg_m3 as f32),
+        ("VEH_KT_AIR", p.kt_air() as f32),
+        ("VEH_KQ_AIR", p.kq_air() as f32),
+        ("VEH_KT_WAT", p.kt_water() as f32),
+        ("VEH_KQ_WAT", p.kq_water() as f32),
+        ("VEH_ARM_L", b.arm_length_m as f32),
+        ("VEH_JX", b.jx_kg_m2 as f32),
+        ("VEH_JY", b.jy_kg_m2 as f32),
+        ("VEH_JZ", b.jz_kg_m2 as f32),
+        ("VEH_JR", p.rotor.jr_kg_m2 as f32),
+        ("VEH_CB_X", b.buoyancy_x_m as f32),
+        ("VEH_CB_Y", b.buoyancy_y_m as f32),
+        ("VEH_CB_Z", b.buoyancy_z_m as f32),
+        ("VEH_ADDM_X", a.m_u_kg as f32),
+        ("VEH_ADDM_Y", a.m_v_kg as f32),
+        ("VEH_ADDM_Z", a.m_w_kg as f32),
+        ("VEH_ADDJ_X", a.m_p_kg_m2 as f32),
+        ("VEH_ADDJ_Y", a.m_q_kg_m2 as f32),
+        ("VEH_ADDJ_Z", a.m_r_kg_m2 as f32),
+        ("VEH_CD_W", m.cd_water as f32),
+        ("VEH_AREA_X", b.area_x_m2 as f32),
+        ("VEH_AREA_Y", b.area_y_m2 as f32),
+        ("VEH_AREA_Z", b.area_z_m2 as f32),
+        ("MOT_OMEGA_MAX", p.omega_max_rad_s() as f32),
+        ("MED_EPS", m.eps_m as f32),
+    ]
+}
+
+/// A vehicle value the firmware's parameter table refuses (outside its range).
+#[derive(Debug, thiserror::Error)]
+#[error("vehicle parameter {name} = {value} does not fit the firmware's table: {error:?}")]
+pub struct ModelParamError {
+    /// Firmware parameter name.
+    pub name: &'static str,
+    /// The value derived from the plant's parameters.
+    pub value: f32,
+    /// Why the table refused it.
+    pub error: ParamError,
+}
+
+/// Set the firmware's vehicle-model parameters from the plant's. All-or-nothing: on error the
+/// store is unchanged.
+pub fn apply_vehicle_params(
+    store: &mut ParamStore,
+    p: &VehicleParams,
+) -> Result<(), ModelParamError> {
+    let mut next = store.clone();
+    for (name, value) in vehicle_model_values(p) {
+        next.set(name, value)
+            .map_err(|error| ModelParamError { name, value, error })?;
+    }
+    *store = next;
+    Ok(())
+}
+
+/// Why `params/controller.toml` (or another controller defaults file) cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerFileError {
+    /// Unreadable file.
+    #[error("{origin}: cannot read: {source}")]
+    Io {
+        /// File.
+        origin: String,
+        /// Cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Not TOML.
+    #[error("{origin}: not valid TOML: {message}")]
+    Syntax {
+        /// File.
+        origin: String,
+        /// Parser message.
+        message: String,
+    },
+    /// A key that is not a firmware parameter, or a value that is not a number.
+    #[error("{origin}: `{key}`: {reason}")]
+    Key {
+        /// File.
+        origin: String,
+        /// Key.
+        key: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Parse a controller defaults file: a flat TOML table `PARAM_NAME = number`. Every key must be a
+/// firmware parameter and every value inside its range; all-or-nothing.
+pub fn parse_controller_toml(
+    text: &str,
+    origin: &str,
+) -> Result<Vec<(&'static str, f32)>, ControllerFileError> {
+    let table: toml::Table =
+        text.parse()
+            .map_err(|e: toml::de::Error| ControllerFileError::Syntax {
+                origin: origin.to_string(),
+                message: e.message().to_string(),
+            })?;
+    let mut out = Vec::with_capacity(table.len());
+    for (key, value) in &table {
+        let bad = |reason: &str| ControllerFileError::Key {
+            origin: origin.to_string(),
+            key: key.clone(),
+            reason: reason.to_string(),
+        };
+        let v = match value {
+            toml::Value::Float(f) => *f as f32,
+            toml::Value::Integer(i) => *i as f32,
+            _ => return Err(bad("expected a number")),
+        };
+        let Some(i) = ParamStore::index_of(key) else {
+            return Err(bad("no such firmware parameter"));
+        };
+        let def = &TABLE[i];
+        if !def.accepts(v) {
+            return Err(bad(&format!("{v} outside [{}, {}]", def.min, def.max)));
+        }
+        out.push((def.name, v));
+    }
+    Ok(out)
+}
+
+/// Read and parse a controller defaults file (see [`parse_controller_toml`]).
+pub fn load_controller_toml(path: &Path) -> Result<Vec<(&'static str, f32)>, ControllerFileError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ControllerFileError::Io {
+        origin: origin.clone(),
+        source,
+    })?;
+    parse_controller_toml(&text, &origin)
+}
+
+/// `params/controller.toml` as it must read: every control row with its default, unit and doc.
+pub fn controller_toml_from_table() -> String {
+    let mut out = String::from(
+        "# Firmware control defaults (CONTROL helper), keyed by parameter name. This file mirrors\n\
+         # firmware-core/src/params/control.rs, the one table; a test keeps the two equal. VEH_*,\n\
+         # MOT_OMEGA_MAX and MED_EPS are overwritten at boot from the plant's parameters\n\
+         # (params/chen2019.toml) by sitl::bridge::apply_vehicle_params.\n",
+    );
+    for d in firmware_core::params::control::DEFS.iter() {
+        let unit = if d.unit.is_empty() { "-" } else { d.unit };
+        out.push_str(&format!(
+            "{} = {:?} # [{unit}] {}\n",
+            d.name, d.default, d.doc
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn feedback_converts_every_field() {
+        let mut s = PlantState::at_rest(Vector3::new(1.0, -2.0, 3.0), [0.1, -0.2, 0.3]);
+        s.rotor_omega_rad_s = [1.0, 2.0, 3.0, 4.0];
+        s.arm_angle_rad = 0.5;
+        s.rates_body_rad_s = Vector3::new(0.01, 0.02, 0.03);
+        let fb = feedback(&s);
+        assert_eq!(fb.position_enu_m, [1.0, -2.0, 3.0]);
+        assert!((fb.euler_rad[0] - 0.1).abs() < 1e-6 && (fb.euler_rad[2] - 0.3).abs() < 1e-6);
+        assert_eq!(fb.rotor_omega_rad_s, [1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(fb.arm_angle_rad, 0.5);
+        let n: f32 = fb.attitude_q.iter().map(|c| c * c).sum();
+        assert!((n - 1.0).abs() < 1e-6);
+        // the firmware's quaternion agrees with its Euler angles
+        let q = firmware_core::link::frames::quaternion_from_euler(fb.euler_rad);
+        for i in 0..4 {
+            assert!(
+                (q[i] - fb.attitude_q[i]).abs() < 1e-5,
+                "{q:?} {:?}",
+                fb.attitude_q
+            );
+        }
+    }
+
+    #[test]
+    fn plant_input_converts() {
+        let a = Actuators {
+            rotor_omega_cmd_rad_s: [100.0, 200.0, 300.0, 400.0],
+            arm_angle_cmd_rad: 3.0,
+        };
+        let i = plant_input(&a);
+        assert_eq!(i.rotor_omega_cmd_rad_s, [100.0, 200.0, 300.0, 400.0]);
+        assert_eq!(i.arm_angle_cmd_rad, 3.0);
+    }
+
+    #[test]
+    fn vehicle_params_agree_with_the_firmware_defaults() {
+        // The firmware's defaults are Table A1, as is params/chen2019.toml: applying changes ~nothing.
+        let p = VehicleParams::chen2019();
+        let defaults = ParamStore::new();
+        for (name, value) in vehicle_model_values(&p) {
+            let d = defaults.value(name);
+            assert!(
+                (d - value).abs() <= 1e-5 * d.abs().max(1e-9),
+                "{name}: default {d}, plant {value}"
+            );
+        }
+        let mut store = ParamStore::new();
+        apply_vehicle_params(&mut store, &p).unwrap();
+        assert_eq!(store.value("VEH_KT_AIR"), p.kt_air() as f32);
+    }
+
+    #[test]
+    fn controller_file_refuses_unknown_and_out_of_range() {
+        assert!(parse_controller_toml("SMC_AZ_K1 = 2.0\nMED_EPS = 1", "t").is_ok());
+        let e = parse_controller_toml("NOPE = 1.0", "t")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("NOPE") && e.contains("no such"), "{e}");
+        let e = parse_controller_toml("SMC_AZ_K1 = -5.0", "t")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("outside"), "{e}");
+        let e = parse_controller_toml("SMC_AZ_K1 = \"x\"", "t")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("number"), "{e}");
+        assert!(parse_controller_toml("SMC_AZ_K1 = = 1", "t").is_err());
+    }
+
+    #[test]
+    fn out_of_range_vehicle_leaves_the_store_unchanged() {
+        let mut p = VehicleParams::chen2019();
+        p.vehicle.mass_kg = 1.0e6;
+        let mut store = ParamStore::new();
+        let before = store.clone();
+        let err = apply_vehicle_params(&mut store, &p).unwrap_err();
+        assert_eq!(err.name, "VEH_MASS");
+        assert_eq!(store, before);
+    }
+}

@@ -1,1 +1,507 @@
-//! Placeholder: net.
+//! UDP endpoints of the MAVLink vehicle, PX4 SITL's convention: each endpoint is a socket bound to
+//! the vehicle's own port that sends to a default remote (a ground station on 14550, an SDK on
+//! 14540) and answers every peer that sends to it.
+//!
+//! Two layers, so the simulation loop is testable without sockets:
+//! - [`PeerTable`]: pure data, owned by the loop: which (endpoint, address) pairs hear the vehicle,
+//!   and the small index each has for the firmware's per-peer link-loss detection.
+//! - [`UdpLink`]: the sockets, on tokio tasks, exchanging datagrams with the loop through bounded
+//!   channels. It only moves bytes; it never parses them. Full channels drop and count.
+
+use std::io;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use tokio::sync::mpsc;
+
+/// Largest datagram accepted [bytes]. A MAVLink 2 frame is at most 280 bytes; several may share a
+/// datagram. Larger datagrams are dropped and counted, never truncated and passed on.
+pub const MAX_DATAGRAM_BYTES: usize = 2048;
+/// Peers remembered per endpoint, the default remote included.
+pub const MAX_PEERS_PER_ENDPOINT: usize = 16;
+/// Capacity of each channel between the sockets and the loop [datagrams].
+pub const CHANNEL_CAPACITY: usize = 4096;
+/// A peer silent this long (simulated) may give its slot to a new one when the table is full [us].
+pub const PEER_STALE_US: u64 = 30_000_000;
+
+/// One UDP endpoint: where it binds and whom it talks to before anyone has spoken.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EndpointConfig {
+    /// Short name for logs ("gcs", "sdk").
+    pub name: String,
+    /// Local address the socket binds.
+    pub bind: SocketAddr,
+    /// Remote that always receives the vehicle's frames (PX4: 127.0.0.1:14550 / :14540).
+    pub default_remote: SocketAddr,
+}
+
+/// A datagram, in either direction.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Datagram {
+    /// Index of the endpoint (socket) it came in on / goes out of.
+    pub endpoint: usize,
+    /// Remote address (source when received, destination when sent).
+    pub addr: SocketAddr,
+    /// The bytes, unparsed.
+    pub bytes: Vec<u8>,
+}
+
+/// What the simulation loop needs from a transport: non-blocking receive and fire-and-forget send.
+pub trait Link {
+    /// The next received datagram, if any; `now_us` is the simulated time of the step boundary
+    /// (a scripted test link uses it; sockets ignore it).
+    fn recv(&mut self, now_us: u64) -> Option<Datagram>;
+    /// Queue `bytes` for sending to `addr` from endpoint `endpoint`; never blocks.
+    fn send(&mut self, endpoint: usize, addr: SocketAddr, bytes: &[u8]);
+}
+
+/// One known peer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Peer {
+    /// Endpoint it talks to.
+    pub endpoint: usize,
+    /// Its address.
+    pub addr: SocketAddr,
+    /// The endpoint's default remote: never evicted.
+    pub is_default: bool,
+    /// Simulated time it last sent something [us] (0 if never).
+    pub last_heard_us: u64,
+}
+
+/// The peers that hear the vehicle: each endpoint's default remote plus everyone who sent to it,
+/// bounded per endpoint. A peer's index (its slot) is stable while it is in the table; it is the
+/// `peer` argument of `Autopilot::handle_datagram`.
+#[derive(Clone, Debug)]
+pub struct PeerTable {
+    slots: Vec<Option<Peer>>,
+    per_endpoint: usize,
+    refused: u64,
+}
+
+impl PeerTable {
+    /// A table with the default remote of every endpoint, at most `per_endpoint` peers each.
+    pub fn new(endpoints: &[EndpointConfig], per_endpoint: usize) -> Self {
+        let per_endpoint = per_endpoint.max(1);
+        let mut slots = vec![None; endpoints.len() * per_endpoint];
+        for (e, cfg) in endpoints.iter().enumerate() {
+            slots[e * per_endpoint] = Some(Peer {
+                endpoint: e,
+                addr: cfg.default_remote,
+                is_default: true,
+                last_heard_us: 0,
+            });
+        }
+        Self {
+            slots,
+            per_endpoint,
+            refused: 0,
+        }
+    }
+
+    /// Index of the peer `(endpoint, addr)`, adding it if new; `None` (counted) if its endpoint's
+    /// share is full of peers heard within [`PEER_STALE_US`].
+    pub fn note_sender(&mut self, endpoint: usize, addr: SocketAddr, now_us: u64) -> Option<u8> {
+        let range = self.range(endpoint)?;
+        if let Some(i) = range
+            .clone()
+            .find(|&i| matches!(self.slots[i], Some(p) if p.addr == addr))
+        {
+            if let Some(p) = self.slots[i].as_mut() {
+                p.last_heard_us = now_us;
+            }
+            return Self::index(i);
+        }
+        let free = range.clone().find(|&i| self.slots[i].is_none());
+        // Full: the stalest non-default peer gives way if it has been silent long enough.
+        let slot = free.or_else(|| {
+            range
+                .clone()
+                .filter_map(|i| self.slots[i].map(|p| (i, p)))
+                .filter(|(_, p)| !p.is_default)
+                .filter(|(_, p)| now_us.saturating_sub(p.last_heard_us) >= PEER_STALE_US)
+                .min_by_key(|(_, p)| p.last_heard_us)
+                .map(|(i, _)| i)
+        });
+        match slot {
+            Some(i) => {
+                self.slots[i] = Some(Peer {
+                    endpoint,
+                    addr,
+                    is_default: false,
+                    last_heard_us: now_us,
+                });
+                Self::index(i)
+            }
+            None => {
+                self.refused += 1;
+                None
+            }
+        }
+    }
+
+    /// Every peer with its index, in index order.
+    pub fn peers(&self) -> impl Iterator<Item = (u8, &Peer)> + '_ {
+        self.slots
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| Some((Self::index(i)?, p.as_ref()?)))
+    }
+
+    /// Number of peers.
+    pub fn len(&self) -> usize {
+        self.slots.iter().flatten().count()
+    }
+
+    /// Whether the table is empty (only with no endpoints).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Datagrams refused because an endpoint's share of the table was full.
+    pub fn refused(&self) -> u64 {
+        self.refused
+    }
+
+    fn range(&self, endpoint: usize) -> Option<std::ops::Range<usize>> {
+        let start = endpoint.checked_mul(self.per_endpoint)?;
+        (start < self.slots.len()).then(|| start..start + self.per_endpoint)
+    }
+
+    fn index(slot: usize) -> Option<u8> {
+        u8::try_from(slot).ok()
+    }
+}
+
+/// Counters of the socket side, shared between the tasks and the loop.
+#[derive(Debug, Default)]
+pub struct NetCounters {
+    /// Datagrams received and queued for the loop.
+    pub rx_datagrams: AtomicU64,
+    /// Datagrams dropped for exceeding [`MAX_DATAGRAM_BYTES`].
+    pub rx_oversize: AtomicU64,
+    /// Datagrams dropped because the loop's inbound channel was full.
+    pub rx_queue_full: AtomicU64,
+    /// Datagrams sent.
+    pub tx_datagrams: AtomicU64,
+    /// Datagrams dropped because an outbound channel was full.
+    pub tx_queue_full: AtomicU64,
+    /// Datagrams the OS refused to send (no route, buffer full...).
+    pub tx_errors: AtomicU64,
+}
+
+/// A snapshot of [`NetCounters`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NetStats {
+    /// See [`NetCounters::rx_datagrams`].
+    pub rx_datagrams: u64,
+    /// See [`NetCounters::rx_oversize`].
+    pub rx_oversize: u64,
+    /// See [`NetCounters::rx_queue_full`].
+    pub rx_queue_full: u64,
+    /// See [`NetCounters::tx_datagrams`].
+    pub tx_datagrams: u64,
+    /// See [`NetCounters::tx_queue_full`].
+    pub tx_queue_full: u64,
+    /// See [`NetCounters::tx_errors`].
+    pub tx_errors: u64,
+}
+
+impl NetCounters {
+    /// Current values.
+    pub fn snapshot(&self) -> NetStats {
+        let get = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        NetStats {
+            rx_datagrams: get(&self.rx_datagrams),
+            rx_oversize: get(&self.rx_oversize),
+            rx_queue_full: get(&self.rx_queue_full),
+            tx_datagrams: get(&self.tx_datagrams),
+            tx_queue_full: get(&self.tx_queue_full),
+            tx_errors: get(&self.tx_errors),
+        }
+    }
+}
+
+fn bump(c: &AtomicU64) {
+    c.fetch_add(1, Ordering::Relaxed);
+}
+
+/// A tokio runtime on its own thread ("sitl-net") for the socket tasks, so the simulation loop
+/// keeps the main thread to itself. Dropping it stops the tasks.
+pub struct NetThread {
+    handle: tokio::runtime::Handle,
+    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl NetThread {
+    /// Start the runtime thread.
+    pub fn start() -> io::Result<Self> {
+        let runtime = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()?;
+        let handle = runtime.handle().clone();
+        let (shutdown, stop) = tokio::sync::oneshot::channel::<()>();
+        let thread = std::thread::Builder::new()
+            .name("sitl-net".into())
+            .spawn(move || {
+                runtime.block_on(async {
+                    let _ = stop.await;
+                });
+            })?;
+        Ok(Self {
+            handle,
+            shutdown: Some(shutdown),
+            thread: Some(thread),
+        })
+    }
+
+    /// Handle to spawn tasks on.
+    pub fn handle(&self) -> &tokio::runtime::Handle {
+        &self.handle
+    }
+}
+
+impl Drop for NetThread {
+    fn drop(&mut self) {
+        if let Some(tx) = self.shutdown.take() {
+            let _ = tx.send(());
+        }
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The real transport: one UDP socket per endpoint, each served by a receive task and a send task
+/// on a tokio runtime the caller provides.
+pub struct UdpLink {
+    local: Vec<SocketAddr>,
+    inbound: mpsc::Receiver<Datagram>,
+    outbound: Vec<mpsc::Sender<(SocketAddr, Vec<u8>)>>,
+    counters: Arc<NetCounters>,
+}
+
+impl UdpLink {
+    /// Bind every endpoint now (so a port in use is an error at start, with its address) and start
+    /// its tasks on `runtime`.
+    pub fn bind(
+        runtime: &tokio::runtime::Handle,
+        endpoints: &[EndpointConfig],
+    ) -> io::Result<Self> {
+        let counters = Arc::new(NetCounters::default());
+        let (in_tx, inbound) = mpsc::channel(CHANNEL_CAPACITY);
+        let mut local = Vec::new();
+        let mut outbound = Vec::new();
+        let _entered = runtime.enter();
+        for (e, cfg) in endpoints.iter().enumerate() {
+            let std_socket = std::net::UdpSocket::bind(cfg.bind).map_err(|err| {
+                io::Error::new(
+                    err.kind(),
+                    format!("{} endpoint: cannot bind {}: {err}", cfg.name, cfg.bind),
+                )
+            })?;
+            std_socket.set_nonblocking(true)?;
+            local.push(std_socket.local_addr()?);
+            let socket = Arc::new(tokio::net::UdpSocket::from_std(std_socket)?);
+            let (out_tx, out_rx) = mpsc::channel(CHANNEL_CAPACITY);
+            outbound.push(out_tx);
+            runtime.spawn(receive_task(
+                e,
+                socket.clone(),
+                in_tx.clone(),
+                counters.clone(),
+            ));
+            runtime.spawn(send_task(socket, out_rx, counters.clone()));
+        }
+        Ok(Self {
+            local,
+            inbound,
+            outbound,
+            counters,
+        })
+    }
+
+    /// The address each endpoint actually bound (port 0 resolved), in endpoint order.
+    pub fn local_addrs(&self) -> &[SocketAddr] {
+        &self.local
+    }
+
+    /// The socket side's counters.
+    pub fn stats(&self) -> NetStats {
+        self.counters.snapshot()
+    }
+}
+
+impl Link for UdpLink {
+    fn recv(&mut self, _now_us: u64) -> Option<Datagram> {
+        self.inbound.try_recv().ok()
+    }
+
+    fn send(&mut self, endpoint: usize, addr: SocketAddr, bytes: &[u8]) {
+        let Some(tx) = self.outbound.get(endpoint) else {
+            return;
+        };
+        if tx.try_send((addr, bytes.to_vec())).is_err() {
+            bump(&self.counters.tx_queue_full);
+        }
+    }
+}
+
+async fn receive_task(
+    endpoint: usize,
+    socket: Arc<tokio::net::UdpSocket>,
+    to_loop: mpsc::Sender<Datagram>,
+    counters: Arc<NetCounters>,
+) {
+    // One byte more than the cap tells an oversize datagram from one exactly at the cap.
+    let mut buf = vec![0u8; MAX_DATAGRAM_BYTES + 1];
+    loop {
+        let (n, addr) = match socket.recv_from(&mut buf).await {
+            Ok(r) => r,
+            // ICMP "port unreachable" from a remote nobody listens on surfaces here on some
+            // systems; it says nothing about the next datagram.
+            Err(_) => continue,
+        };
+        if n > MAX_DATAGRAM_BYTES {
+            bump(&counters.rx_oversize);
+            continue;
+        }
+        let datagram = Datagram {
+            endpoint,
+            addr,
+            bytes: buf[..n].to_vec(),
+        };
+        match to_loop.try_send(datagram) {
+            Ok(()) => bump(&counters.rx_datagrams),
+            Err(mpsc::error::TrySendError::Full(_)) => bump(&counters.rx_queue_full),
+            Err(mpsc::error::TrySendError::Closed(_)) => return,
+        }
+    }
+}
+
+async fn send_task(
+    socket: Arc<tokio::net::UdpSocket>,
+    mut from_loop: mpsc::Receiver<(SocketAddr, Vec<u8>)>,
+    counters: Arc<NetCounters>,
+) {
+    while let Some((addr, bytes)) = from_loop.recv().await {
+        match socket.send_to(&bytes, addr).await {
+            Ok(_) => bump(&counters.tx_datagrams),
+            Err(_) => bump(&counters.tx_errors),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn addr(s: &str) -> SocketAddr {
+        s.parse().unwrap()
+    }
+
+    fn endpoints() -> Vec<EndpointConfig> {
+        vec![
+            EndpointConfig {
+                name: "gcs".into(),
+                bind: addr("127.0.0.1:0"),
+                default_remote: addr("127.0.0.1:14550"),
+            },
+            EndpointConfig {
+                name: "sdk".into(),
+                bind: addr("127.0.0.1:0"),
+                default_remote: addr("127.0.0.1:14540"),
+            },
+        ]
+    }
+
+    #[test]
+    fn test_new_table_has_default_remotes() {
+        let t = PeerTable::new(&endpoints(), 4);
+        let peers: Vec<_> = t.peers().map(|(i, p)| (i, p.endpoint, p.addr)).collect();
+        assert_eq!(
+            peers,
+            vec![
+                (0, 0, addr("127.0.0.1:14550")),
+                (4, 1, addr("127.0.0.1:14540"))
+            ]
+        );
+    }
+
+    #[test]
+    fn test_default_remote_sending_keeps_its_index() {
+        let mut t = PeerTable::new(&endpoints(), 4);
+        assert_eq!(t.note_sender(0, addr("127.0.0.1:14550"), 10), Some(0));
+        assert_eq!(t.note_sender(1, addr("127.0.0.1:14540"), 10), Some(4));
+        assert_eq!(t.len(), 2);
+    }
+
+    #[test]
+    fn test_new_senders_get_stable_indices_per_endpoint() {
+        let mut t = PeerTable::new(&endpoints(), 4);
+        let a = t.note_sender(0, addr("127.0.0.1:40001"), 1);
+        let b = t.note_sender(0, addr("127.0.0.1:40002"), 2);
+        // The same address on the other endpoint is a different peer.
+        let c = t.note_sender(1, addr("127.0.0.1:40001"), 3);
+        assert_eq!((a, b, c), (Some(1), Some(2), Some(5)));
+        assert_eq!(t.note_sender(0, addr("127.0.0.1:40001"), 4), Some(1));
+        assert_eq!(t.len(), 5);
+    }
+
+    #[test]
+    fn test_full_table_refuses_fresh_peers_and_recycles_stale_ones() {
+        let mut t = PeerTable::new(&endpoints(), 3);
+        assert_eq!(t.note_sender(0, addr("10.0.0.1:1"), 100), Some(1));
+        assert_eq!(t.note_sender(0, addr("10.0.0.2:1"), 200), Some(2));
+        // Full, everyone heard recently: refused and counted.
+        assert_eq!(t.note_sender(0, addr("10.0.0.3:1"), 300), None);
+        assert_eq!(t.refused(), 1);
+        // Later the first one has gone quiet: the newcomer takes its slot, never the default's.
+        let later = 100 + PEER_STALE_US;
+        assert_eq!(t.note_sender(0, addr("10.0.0.3:1"), later), Some(1));
+        assert!(t.peers().any(|(i, p)| i == 0 && p.is_default));
+        assert!(!t.peers().any(|(_, p)| p.addr == addr("10.0.0.1:1")));
+    }
+
+    #[test]
+    fn test_unknown_endpoint_is_refused() {
+        let mut t = PeerTable::new(&endpoints(), 2);
+        assert_eq!(t.note_sender(7, addr("10.0.0.1:1"), 0), None);
+    }
+
+    #[test]
+    fn test_udp_link_moves_datagrams_both_ways() {
+        let net = NetThread::start().unwrap();
+        let mut link = UdpLink::bind(net.handle(), &endpoints()).unwrap();
+        let vehicle = link.local_addrs()[1];
+        let client = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        client
+            .set_read_timeout(Some(std::time::Duration::from_secs(5)))
+            .unwrap();
+        client.send_to(b"hello", vehicle).unwrap();
+        // Oversize: dropped and counted, not delivered.
+        client
+            .send_to(&vec![0u8; MAX_DATAGRAM_BYTES + 1], vehicle)
+            .unwrap();
+        client.send_to(b"again", vehicle).unwrap();
+        let mut got = Vec::new();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(5);
+        while got.len() < 2 && std::time::Instant::now() < deadline {
+            match link.recv(0) {
+                Some(d) => got.push(d),
+                None => std::thread::sleep(std::time::Duration::from_millis(1)),
+            }
+        }
+        assert_eq!(got.len(), 2);
+        assert_eq!(got[0].endpoint, 1);
+        assert_eq!(got[0].addr, client.local_addr().unwrap());
+        assert_eq!(got[0].bytes, b"hello");
+        assert_eq!(got[1].bytes, b"again");
+        assert_eq!(link.stats().rx_oversize, 1);
+        link.send(1, client.local_addr().unwrap(), b"reply");
+        let mut buf = [0u8; 64];
+        let (n, from) = client.recv_from(&mut buf).unwrap();
+        assert_eq!(&buf[..n], b"reply");
+        assert_eq!(from, vehicle);
+    }
+}

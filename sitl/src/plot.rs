@@ -1,1 +1,465 @@
-//! Placeholder: plot.
+//! PNG plots of a scenario run, the equivalents of the paper's Figs. 6-17: 3D path against the
+//! ideal path (Figs. 6, 10, 14), 2D projections and positions, attitude (Figs. 7, 11, 15),
+//! U1-U4 (Figs. 8, 12, 16) and rotor speeds (Figs. 9, 13, 17), drawn with plotters' bitmap
+//! backend. Text uses the DejaVu Sans font bundled in `sitl/assets/` (registered with plotters'
+//! `ab_glyph` feature), so the plots render on a machine without system fonts.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use anyhow::anyhow;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle, RGBColor};
+
+use crate::scenario::{rpm, Run, Trajectory};
+
+/// DejaVu Sans (Bitstream Vera license, `sitl/assets/DejaVuSans-LICENSE.txt`).
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+const FAMILY: &str = "sans-serif";
+
+const C: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+const GREY: RGBColor = RGBColor(120, 120, 120);
+
+fn ensure_font() -> anyhow::Result<()> {
+    static ONCE: Once = Once::new();
+    let mut ok = true;
+    ONCE.call_once(|| {
+        ok = register_font(FAMILY, FontStyle::Normal, FONT).is_ok();
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(anyhow!("bundled font could not be registered"))
+    }
+}
+
+fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow!("plot: {e}")
+}
+
+/// One line of a time plot.
+struct Line<'a> {
+    name: &'a str,
+    values: Vec<f64>,
+    color: RGBColor,
+    thin: bool,
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-3);
+    (lo - pad, hi + pad)
+}
+
+fn time_panel(
+    area: &DrawingArea<BitMapBackend, Shift>,
+    title: &str,
+    y_desc: &str,
+    t: &[f64],
+    lines: &[Line],
+) -> anyhow::Result<()> {
+    let (t0, t1) = (
+        t.first().copied().unwrap_or(0.0),
+        t.last().copied().unwrap_or(1.0).max(1e-3),
+    );
+    let (y0, y1) = range(lines.iter().flat_map(|l| l.values.iter().copied()));
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FAMILY, 18))
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(64)
+        .build_cartesian_2d(t0..t1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc(y_desc)
+        .max_light_lines(1)
+        .label_style((FAMILY, 13))
+        .draw()
+        .map_err(err)?;
+    for l in lines {
+        let style = if l.thin {
+            ShapeStyle::from(&l.color).stroke_width(1)
+        } else {
+            ShapeStyle::from(&l.color).stroke_width(2)
+        };
+        let color = l.color;
+        chart
+            .draw_series(LineSeries::new(
+                t.iter().copied().zip(l.values.iter().copied()),
+                style,
+            ))
+            .map_err(err)?
+            .label(l.name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FAMILY, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+fn xy_panel(
+    area: &DrawingArea<BitMapBackend, Shift>,
+    title: &str,
+    (xd, yd): (&str, &str),
+    actual: &[(f64, f64)],
+    ideal: &[(f64, f64)],
+) -> anyhow::Result<()> {
+    let (x0, x1) = range(actual.iter().chain(ideal).map(|p| p.0));
+    let (y0, y1) = range(actual.iter().chain(ideal).map(|p| p.1));
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FAMILY, 18))
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(xd)
+        .y_desc(yd)
+        .max_light_lines(1)
+        .label_style((FAMILY, 13))
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(ideal.iter().copied(), GREY.stroke_width(1)))
+        .map_err(err)?
+        .label("ideal path")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], GREY.stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(
+            actual.iter().copied(),
+            C[0].stroke_width(2),
+        ))
+        .map_err(err)?
+        .label("practical path")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], C[0].stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .label_font((FAMILY, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+/// The ideal path: the straight line for a step, the base trajectory for a sine.
+fn ideal_path(run: &Run) -> Vec<[f64; 3]> {
+    match run.scenario.trajectory {
+        Trajectory::Step { target_enu_m, .. } => {
+            let o = run.start_enu_m;
+            (0..=50)
+                .map(|i| {
+                    let k = i as f64 / 50.0;
+                    [0, 1, 2].map(|j| o[j] + k * (target_enu_m[j] - o[j]))
+                })
+                .collect()
+        }
+        Trajectory::Sine { .. } => run.samples.iter().map(|s| s.ideal_enu_m).collect(),
+    }
+}
+
+fn path3d(run: &Run, file: &Path) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(file, (900, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let actual: Vec<[f64; 3]> = run.samples.iter().map(|s| s.position_enu_m).collect();
+    let ideal = ideal_path(run);
+    let r = |i: usize| range(actual.iter().chain(ideal.iter()).map(|p| p[i]));
+    let (x, y, z) = (r(0), r(1), r(2));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("{}: 3D path (x east, y north, z up) [m]", run.scenario.name),
+            (FAMILY, 20),
+        )
+        .margin(20)
+        .build_cartesian_3d(x.0..x.1, z.0..z.1, y.0..y.1)
+        .map_err(err)?;
+    chart.with_projection(|mut p| {
+        p.pitch = 0.45;
+        p.yaw = 0.7;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart
+        .configure_axes()
+        .label_style((FAMILY, 13))
+        .max_light_lines(3)
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            ideal.iter().map(|p| (p[0], p[2], p[1])),
+            GREY.stroke_width(1),
+        ))
+        .map_err(err)?
+        .label("ideal path")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], GREY.stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(
+            actual.iter().map(|p| (p[0], p[2], p[1])),
+            C[0].stroke_width(2),
+        ))
+        .map_err(err)?
+        .label("practical path")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], C[0].stroke_width(2)));
+    // The water surface z = 0 as a square outline.
+    let surface = vec![
+        (x.0, 0.0, y.0),
+        (x.1, 0.0, y.0),
+        (x.1, 0.0, y.1),
+        (x.0, 0.0, y.1),
+        (x.0, 0.0, y.0),
+    ];
+    if z.0 < 0.0 && z.1 > 0.0 {
+        chart
+            .draw_series(LineSeries::new(surface, C[2].stroke_width(1)))
+            .map_err(err)?
+            .label("water surface")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], C[2].stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FAMILY, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+fn path2d(run: &Run, file: &Path) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(file, (1000, 1000)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let panels = root.split_evenly((2, 2));
+    let a: Vec<[f64; 3]> = run.samples.iter().map(|s| s.position_enu_m).collect();
+    let i = ideal_path(run);
+    let proj =
+        |v: &[[f64; 3]], j: usize, k: usize| v.iter().map(|p| (p[j], p[k])).collect::<Vec<_>>();
+    xy_panel(
+        &panels[0],
+        "top view",
+        ("x [m]", "y [m]"),
+        &proj(&a, 0, 1),
+        &proj(&i, 0, 1),
+    )?;
+    xy_panel(
+        &panels[1],
+        "side view x-z",
+        ("x [m]", "z [m]"),
+        &proj(&a, 0, 2),
+        &proj(&i, 0, 2),
+    )?;
+    xy_panel(
+        &panels[2],
+        "side view y-z",
+        ("y [m]", "z [m]"),
+        &proj(&a, 1, 2),
+        &proj(&i, 1, 2),
+    )?;
+    let t: Vec<f64> = run.samples.iter().map(|s| s.t_s).collect();
+    let lines: Vec<Line> = (0..3)
+        .flat_map(|j| {
+            let n = ["x", "y", "z"][j];
+            [
+                Line {
+                    name: n,
+                    values: run.samples.iter().map(|s| s.position_enu_m[j]).collect(),
+                    color: C[j],
+                    thin: false,
+                },
+                Line {
+                    name: ["x target", "y target", "z target"][j],
+                    values: run.samples.iter().map(|s| s.target_enu_m[j]).collect(),
+                    color: lighter(C[j]),
+                    thin: true,
+                },
+            ]
+        })
+        .collect();
+    time_panel(
+        &panels[3],
+        "position and firmware target",
+        "[m]",
+        &t,
+        &lines,
+    )?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A lighter shade (halfway to white) for the setpoint lines.
+fn lighter(c: RGBColor) -> RGBColor {
+    let f = |v: u8| ((v as u16 + 255) / 2) as u8;
+    RGBColor(f(c.0), f(c.1), f(c.2))
+}
+
+fn attitude(run: &Run, file: &Path) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(file, (1000, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let panels = root.split_evenly((3, 1));
+    let t: Vec<f64> = run.samples.iter().map(|s| s.t_s).collect();
+    for (j, name) in ["roll", "pitch", "yaw"].iter().enumerate() {
+        let lines = [
+            Line {
+                name,
+                values: run.samples.iter().map(|s| s.euler_rad[j]).collect(),
+                color: C[j],
+                thin: false,
+            },
+            Line {
+                name: "desired",
+                values: run.samples.iter().map(|s| s.attitude_sp_rad[j]).collect(),
+                color: GREY,
+                thin: true,
+            },
+        ];
+        time_panel(
+            &panels[j],
+            &format!("{}: {name}", run.scenario.name),
+            "[rad]",
+            &t,
+            &lines,
+        )?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+fn effort(run: &Run, file: &Path) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(file, (1000, 1000)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let panels = root.split_evenly((4, 1));
+    let t: Vec<f64> = run.samples.iter().map(|s| s.t_s).collect();
+    let names = [
+        "U1 thrust",
+        "U2 roll moment",
+        "U3 pitch moment",
+        "U4 yaw moment",
+    ];
+    let units = ["[N]", "[N m]", "[N m]", "[N m]"];
+    for j in 0..4 {
+        let mut lines = vec![Line {
+            name: names[j],
+            values: run.samples.iter().map(|s| s.effort[j]).collect(),
+            color: C[j],
+            thin: false,
+        }];
+        if j == 0 {
+            lines.push(Line {
+                name: "m g",
+                values: vec![run.weight_n; t.len()],
+                color: GREY,
+                thin: true,
+            });
+        }
+        time_panel(
+            &panels[j],
+            &format!("{}: {}", run.scenario.name, names[j]),
+            units[j],
+            &t,
+            &lines,
+        )?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+fn rotors(run: &Run, file: &Path) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(file, (1000, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (top, bottom) = root.split_vertically(600);
+    let t: Vec<f64> = run.samples.iter().map(|s| s.t_s).collect();
+    let lines: Vec<Line> = (0..4)
+        .map(|j| Line {
+            name: ["rotor 1", "rotor 2", "rotor 3", "rotor 4"][j],
+            values: run
+                .samples
+                .iter()
+                .map(|s| rpm(s.rotor_omega_rad_s[j]))
+                .collect(),
+            color: C[j],
+            thin: j > 0,
+        })
+        .collect();
+    time_panel(
+        &top,
+        &format!(
+            "{}: rotor speeds, rpm = Omega 60 / (2 pi)",
+            run.scenario.name
+        ),
+        "[rpm]",
+        &t,
+        &lines,
+    )?;
+    let arm = [
+        Line {
+            name: "arm angle [rad]",
+            values: run.samples.iter().map(|s| s.arm_angle_rad).collect(),
+            color: C[0],
+            thin: false,
+        },
+        Line {
+            name: "mode number",
+            values: run.samples.iter().map(|s| s.mode.number() as f64).collect(),
+            color: C[1],
+            thin: true,
+        },
+    ];
+    time_panel(
+        &bottom,
+        "arm angle and mode (0 AIR, 1-3 entry, 4 WATER, 5-6 exit, 7 SURFACE)",
+        "",
+        &t,
+        &arm,
+    )?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Draw every plot of `run` into `dir`; returns the files written.
+pub fn plot_run(run: &Run, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    ensure_font()?;
+    if run.samples.is_empty() {
+        return Err(anyhow!("plot: the run recorded no samples"));
+    }
+    type Plot = fn(&Run, &Path) -> anyhow::Result<()>;
+    let plots: [(&str, Plot); 5] = [
+        ("path3d", path3d),
+        ("path2d", path2d),
+        ("attitude", attitude),
+        ("effort", effort),
+        ("rotors", rotors),
+    ];
+    let mut files = Vec::new();
+    for (name, f) in plots {
+        let file = dir.join(format!("{}-{name}.png", run.scenario.name));
+        f(run, &file)?;
+        files.push(file);
+    }
+    Ok(files)
+}

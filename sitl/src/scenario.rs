@@ -1,13 +1,884 @@
-//! Headless closed-loop scenarios (`sitl scenario NAME`).
+//! Headless closed-loop scenarios (`sitl scenario NAME|FILE [--out DIR] [--no-plots]`).
+//!
+//! A scenario is data (`params/scenarios/NAME.toml`): start state, a setpoint trajectory, optional
+//! firmware parameter overrides (`[params]`) and plant overlays (`[plant]`, same sections as
+//! `params/chen2019.toml`). The runner flies `firmware_core::flight::FlightController` against
+//! the plant in lock-step, in simulated time, as fast as the CPU goes; it writes a CSV of the full
+//! state, setpoints, U1-U4, rotor speeds (rad/s and rpm = Omega 60 / (2 pi)), arm angle and mode,
+//! a summary, and the PNG plots of [`crate::plot`].
+
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use firmware_core::flight::{FlightController, MediumMode, Setpoint};
+use firmware_core::params::ParamStore;
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+use crate::bridge;
+use crate::plant::{Plant, PlantState, VehicleParams};
 
 /// Arguments of `sitl scenario`.
 #[derive(clap::Args, Debug)]
 pub struct ScenarioArgs {
+    /// Scenario name (params/scenarios/NAME.toml, or a bundled one) or a path to a TOML file.
+    pub scenario: String,
+    /// Output directory (default: out/scenarios/NAME).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    pub no_plots: bool,
     #[command(flatten)]
     pub params: crate::cli::ParamArgs,
 }
 
+/// The scenarios shipped in `params/scenarios/`, compiled in so tests and benches need no files.
+pub const BUNDLED: [(&str, &str); 3] = [
+    (
+        "air-step",
+        include_str!("../../params/scenarios/air-step.toml"),
+    ),
+    (
+        "water-step",
+        include_str!("../../params/scenarios/water-step.toml"),
+    ),
+    (
+        "cross-medium",
+        include_str!("../../params/scenarios/cross-medium.toml"),
+    ),
+];
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    duration_s: f64,
+    #[serde(default)]
+    control_rate_hz: Option<f64>,
+    #[serde(default)]
+    log_rate_hz: Option<f64>,
+    start: StartFile,
+    trajectory: Trajectory,
+    #[serde(default)]
+    params: BTreeMap<String, f64>,
+    #[serde(default)]
+    plant: Option<toml::Table>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StartFile {
+    position_enu_m: [f64; 3],
+    #[serde(default)]
+    floating: bool,
+    #[serde(default)]
+    euler_rad: [f64; 3],
+    #[serde(default)]
+    arm_angle_rad: f64,
+    #[serde(default = "yes")]
+    armed: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// The setpoint the mission layer would send, as a function of time.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Trajectory {
+    /// A fixed position target; the ideal path is the straight line from the start to it.
+    Step {
+        /// Target [m], ENU.
+        target_enu_m: [f64; 3],
+        /// Target yaw [rad].
+        #[serde(default)]
+        yaw_rad: f64,
+        /// Where "at the target" starts, for the summary [m].
+        #[serde(default = "default_tolerance")]
+        tolerance_m: f64,
+    },
+    /// Per axis a sin(w t + phase) + offset; z adds `surface_offset_m` sign(z) (Section 5.3):
+    /// sign of the vehicle's altitude outside the layer, of the base trajectory inside it.
+    Sine {
+        /// a [m].
+        amplitude_m: [f64; 3],
+        /// w [rad/s].
+        omega_rad_s: [f64; 3],
+        /// phase [rad].
+        #[serde(default)]
+        phase_rad: [f64; 3],
+        /// offset [m].
+        #[serde(default)]
+        offset_m: [f64; 3],
+        /// The paper's 0.25 sign(z) term [m].
+        #[serde(default)]
+        surface_offset_m: f64,
+        /// Target yaw [rad].
+        #[serde(default)]
+        yaw_rad: f64,
+    },
+}
+
+fn default_tolerance() -> f64 {
+    0.25
+}
+
+impl Trajectory {
+    /// Setpoint at `t_s` for a vehicle at altitude `z_m`, with layer half-thickness `eps_m`; also
+    /// the ideal position (the base trajectory, for plots).
+    pub fn setpoint(&self, t_s: f64, z_m: f64, eps_m: f64) -> (Setpoint, [f64; 3]) {
+        match self {
+            Trajectory::Step {
+                target_enu_m,
+                yaw_rad,
+                ..
+            } => {
+                let p = target_enu_m.map(|v| v as f32);
+                (
+                    Setpoint {
+                        position_enu_m: p,
+                        velocity_enu_m_s: [0.0; 3],
+                        yaw_rad: *yaw_rad as f32,
+                    },
+                    *target_enu_m,
+                )
+            }
+            Trajectory::Sine {
+                amplitude_m: a,
+                omega_rad_s: w,
+                phase_rad: ph,
+                offset_m: o,
+                surface_offset_m,
+                yaw_rad,
+            } => {
+                let base: [f64; 3] =
+                    std::array::from_fn(|i| a[i] * (w[i] * t_s + ph[i]).sin() + o[i]);
+                let vel: [f64; 3] =
+                    std::array::from_fn(|i| a[i] * w[i] * (w[i] * t_s + ph[i]).cos());
+                let side = if z_m.abs() >= eps_m {
+                    z_m
+                } else {
+                    // Inside the layer: the side the base trajectory is heading to.
+                    if base[2] != 0.0 {
+                        base[2]
+                    } else {
+                        vel[2]
+                    }
+                };
+                let mut p = base;
+                p[2] += surface_offset_m * if side < 0.0 { -1.0 } else { 1.0 };
+                (
+                    Setpoint {
+                        position_enu_m: p.map(|v| v as f32),
+                        velocity_enu_m_s: vel.map(|v| v as f32),
+                        yaw_rad: *yaw_rad as f32,
+                    },
+                    base,
+                )
+            }
+        }
+    }
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// One line.
+    pub description: String,
+    /// Simulated duration [s].
+    pub duration_s: f64,
+    /// Controller rate [Hz] (default: every plant step).
+    pub control_rate_hz: Option<f64>,
+    /// CSV rows per second.
+    pub log_rate_hz: f64,
+    /// Start position [m]; z replaced by the floating altitude if `floating`.
+    pub start_position_enu_m: [f64; 3],
+    /// Start floating at rest on the surface.
+    pub floating: bool,
+    /// Start attitude [rad].
+    pub start_euler_rad: [f64; 3],
+    /// Start arm angle [rad].
+    pub start_arm_angle_rad: f64,
+    /// Armed for the whole run.
+    pub armed: bool,
+    /// Setpoints.
+    pub trajectory: Trajectory,
+    /// Firmware parameter overrides (name -> value).
+    pub params: BTreeMap<String, f64>,
+    /// Plant overlay as TOML text (sections of params/chen2019.toml).
+    pub plant_overlay: Option<String>,
+    /// Where it came from.
+    pub origin: String,
+}
+
+impl Scenario {
+    /// Parse and validate a scenario file's text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> anyhow::Result<Scenario> {
+        let f: ScenarioFile =
+            toml::from_str(text).with_context(|| format!("{origin}: invalid scenario"))?;
+        if !(f.duration_s.is_finite() && f.duration_s > 0.0 && f.duration_s <= 3600.0) {
+            bail!("{origin}: duration_s must be in (0, 3600]");
+        }
+        for r in [f.control_rate_hz, f.log_rate_hz].into_iter().flatten() {
+            if !(r.is_finite() && r > 0.0 && r <= 100_000.0) {
+                bail!("{origin}: rates must be in (0, 100000] Hz");
+            }
+        }
+        let finite = f
+            .start
+            .position_enu_m
+            .iter()
+            .chain(f.start.euler_rad.iter())
+            .all(|v| v.is_finite())
+            && f.start.arm_angle_rad.is_finite();
+        if !finite {
+            bail!("{origin}: start values must be finite");
+        }
+        for (k, v) in &f.params {
+            let Some(i) = ParamStore::index_of(k) else {
+                bail!("{origin}: [params] {k}: no such firmware parameter");
+            };
+            if !firmware_core::params::TABLE[i].accepts(*v as f32) {
+                bail!("{origin}: [params] {k} = {v}: out of range");
+            }
+        }
+        Ok(Scenario {
+            name: f.name,
+            description: f.description,
+            duration_s: f.duration_s,
+            control_rate_hz: f.control_rate_hz,
+            log_rate_hz: f.log_rate_hz.unwrap_or(100.0),
+            start_position_enu_m: f.start.position_enu_m,
+            floating: f.start.floating,
+            start_euler_rad: f.start.euler_rad,
+            start_arm_angle_rad: f.start.arm_angle_rad,
+            armed: f.start.armed,
+            trajectory: f.trajectory,
+            params: f.params,
+            plant_overlay: f.plant.map(|t| toml::to_string(&t).unwrap_or_default()),
+            origin: origin.to_string(),
+        })
+    }
+
+    /// A bundled scenario by name.
+    pub fn bundled(name: &str) -> Option<Scenario> {
+        BUNDLED.iter().find(|(n, _)| *n == name).map(|(n, text)| {
+            Scenario::from_toml_str(text, &format!("bundled {n}"))
+                .expect("bundled scenarios are valid (tested)")
+        })
+    }
+
+    /// `NAME` or `FILE`: an existing file path, else params/scenarios/NAME.toml, else a bundled one.
+    pub fn load(name_or_path: &str) -> anyhow::Result<Scenario> {
+        let as_path = Path::new(name_or_path);
+        let candidates = [
+            as_path.to_path_buf(),
+            Path::new("params/scenarios").join(format!("{name_or_path}.toml")),
+        ];
+        for p in candidates {
+            if p.is_file() {
+                let text = std::fs::read_to_string(&p)
+                    .with_context(|| format!("{}: cannot read", p.display()))?;
+                return Scenario::from_toml_str(&text, &p.display().to_string());
+            }
+        }
+        Scenario::bundled(name_or_path).with_context(|| {
+            let names: Vec<&str> = BUNDLED.iter().map(|(n, _)| *n).collect();
+            format!(
+                "no scenario `{name_or_path}` (file, params/scenarios/, bundled: {})",
+                names.join(", ")
+            )
+        })
+    }
+
+    /// The plant parameters for this scenario: `base` with the scenario's `[plant]` overlay.
+    pub fn vehicle(&self, base: &VehicleParams) -> anyhow::Result<VehicleParams> {
+        match &self.plant_overlay {
+            None => Ok(base.clone()),
+            Some(text) => Ok(VehicleParams::with_layers(
+                &base.to_toml_string(),
+                "effective vehicle parameters",
+                &[(text.clone(), format!("{} [plant]", self.origin))],
+                &[],
+            )?),
+        }
+    }
+
+    /// The firmware parameters: defaults, the vehicle model from the plant, the scenario's [params].
+    pub fn firmware_params(&self, vehicle: &VehicleParams) -> anyhow::Result<ParamStore> {
+        let mut store = ParamStore::new();
+        bridge::apply_vehicle_params(&mut store, vehicle)?;
+        for (k, v) in &self.params {
+            store
+                .set(k, *v as f32)
+                .map_err(|e| anyhow::anyhow!("{}: [params] {k} = {v}: {e:?}", self.origin))?;
+        }
+        Ok(store)
+    }
+
+    /// The plant's start state.
+    pub fn start_state(&self, vehicle: &VehicleParams) -> PlantState {
+        let mut p = self.start_position_enu_m;
+        if self.floating {
+            p[2] = floating_altitude_m(vehicle);
+        }
+        let mut s = PlantState::at_rest(Vector3::from(p), self.start_euler_rad);
+        s.arm_angle_rad = self.start_arm_angle_rad;
+        s
+    }
+}
+
+/// Where the vehicle floats at rest: buoyancy ks rho_w g V = m g with ks of eq. (20), so
+/// ks = m / (rho_w V) and h = eps (1 - 2 ks), clamped to the layer.
+pub fn floating_altitude_m(p: &VehicleParams) -> f64 {
+    let ks = (p.vehicle.mass_kg / (p.medium.rho_water_kg_m3 * p.vehicle.volume_m3)).clamp(0.0, 1.0);
+    p.medium.eps_m * (1.0 - 2.0 * ks)
+}
+
+/// One logged instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Simulated time [s].
+    pub t_s: f64,
+    /// Medium mode after this step's controller update.
+    pub mode: MediumMode,
+    /// Position [m], ENU.
+    pub position_enu_m: [f64; 3],
+    /// Velocity [m/s], ENU.
+    pub velocity_enu_m_s: [f64; 3],
+    /// Roll, pitch, yaw [rad].
+    pub euler_rad: [f64; 3],
+    /// Body rates [rad/s].
+    pub rates_body_rad_s: [f64; 3],
+    /// Scenario setpoint [m].
+    pub setpoint_enu_m: [f64; 3],
+    /// Ideal (base) trajectory point [m].
+    pub ideal_enu_m: [f64; 3],
+    /// Target after the firmware's shaping for the mode [m].
+    pub target_enu_m: [f64; 3],
+    /// Desired roll, pitch, yaw [rad].
+    pub attitude_sp_rad: [f64; 3],
+    /// U1..U4 of the rotor commands [N, N m].
+    pub effort: [f64; 4],
+    /// Rotor speeds [rad/s] (plant state).
+    pub rotor_omega_rad_s: [f64; 4],
+    /// Arm angle [rad] (plant state).
+    pub arm_angle_rad: f64,
+    /// Arm angle command [rad].
+    pub arm_cmd_rad: f64,
+    /// ks of eq. (20).
+    pub ks: f64,
+}
+
+/// Rotor speed in rpm: Omega 60 / (2 pi).
+pub fn rpm(omega_rad_s: f64) -> f64 {
+    omega_rad_s * 60.0 / (2.0 * PI)
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Logged samples at `log_rate_hz` (and at every mode change).
+    pub samples: Vec<Sample>,
+    /// Mode events as (t [s], text).
+    pub events: Vec<(f64, String)>,
+    /// Metrics.
+    pub summary: Summary,
+    /// m g of the vehicle [N].
+    pub weight_n: f64,
+    /// Start position [m].
+    pub start_enu_m: [f64; 3],
+}
+
+/// Options of [`run`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunOptions {
+    /// Keep samples (CSV, plots, metrics); off for the speed benchmark.
+    pub record: bool,
+    /// Show an indicatif progress bar (hidden when stderr is not a terminal).
+    pub progress: bool,
+}
+
+/// Fly the scenario against the plant with parameters `base` (plus the scenario's overlay).
+pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyhow::Result<Run> {
+    let vehicle = scenario.vehicle(base)?;
+    let store = scenario.firmware_params(&vehicle)?;
+    let mut fc = FlightController::new(&store);
+    let init = scenario.start_state(&vehicle);
+    let start = [
+        init.position_enu_m.x,
+        init.position_enu_m.y,
+        init.position_enu_m.z,
+    ];
+    let mut plant = Plant::new(vehicle.clone(), init);
+    let dt = vehicle.dt_s();
+    let eps = vehicle.medium.eps_m;
+    let steps = (scenario.duration_s / dt).round() as u64;
+    let ctrl_every = scenario
+        .control_rate_hz
+        .map(|hz| ((1.0 / hz) / dt).round().max(1.0) as u64)
+        .unwrap_or(1);
+    let log_every = ((1.0 / scenario.log_rate_hz) / dt).round().max(1.0) as u64;
+    let bar = progress_bar(opts.progress && steps > 20_000, steps);
+    let mut samples = Vec::with_capacity(if opts.record {
+        (steps / log_every + 64) as usize
+    } else {
+        0
+    });
+    let mut events = Vec::new();
+    let mut input = bridge::plant_input(&firmware_core::feedback::Actuators::idle(
+        scenario.start_arm_angle_rad as f32,
+    ));
+    let mut last_mode = fc.medium();
+    let mut sp_ideal = ([0.0f64; 3], [0.0f64; 3]);
+    for n in 0..steps {
+        let s = *plant.state();
+        if n % ctrl_every == 0 {
+            let fb = bridge::feedback(&s);
+            let (sp, ideal) = scenario.trajectory.setpoint(s.t_s, s.position_enu_m.z, eps);
+            sp_ideal = (sp.position_enu_m.map(f64::from), ideal);
+            let now_us = (s.t_s * 1e6).round() as u64;
+            let act = fc.step(now_us, &fb, &sp, scenario.armed);
+            input = bridge::plant_input(&act);
+            while let Some(e) = fc.take_event() {
+                events.push((s.t_s, e.to_string()));
+            }
+        }
+        let mode = fc.medium();
+        if opts.record && (n % log_every == 0 || mode != last_mode) {
+            samples.push(sample(&s, &fc, &input, sp_ideal));
+        }
+        last_mode = mode;
+        plant.step(&input);
+        if n % 10_000 == 0 {
+            bar.set_position(n);
+        }
+    }
+    bar.finish_and_clear();
+    let weight_n = vehicle.vehicle.mass_kg * vehicle.medium.gravity_m_s2;
+    let summary = Summary::compute(scenario, &samples, start, weight_n, eps);
+    Ok(Run {
+        scenario: scenario.clone(),
+        samples,
+        events,
+        summary,
+        weight_n,
+        start_enu_m: start,
+    })
+}
+
+fn progress_bar(show: bool, steps: u64) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(steps);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:40} {percent:>3}% simulated, {elapsed} elapsed",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+fn sample(
+    s: &PlantState,
+    fc: &FlightController,
+    input: &crate::plant::PlantInput,
+    sp: ([f64; 3], [f64; 3]),
+) -> Sample {
+    let st = fc.status();
+    let v = s.velocity_enu_m_s();
+    let e = fc.last_effort();
+    Sample {
+        t_s: s.t_s,
+        mode: fc.medium(),
+        position_enu_m: [s.position_enu_m.x, s.position_enu_m.y, s.position_enu_m.z],
+        velocity_enu_m_s: [v.x, v.y, v.z],
+        euler_rad: s.euler_rad(),
+        rates_body_rad_s: [
+            s.rates_body_rad_s.x,
+            s.rates_body_rad_s.y,
+            s.rates_body_rad_s.z,
+        ],
+        setpoint_enu_m: sp.0,
+        ideal_enu_m: sp.1,
+        target_enu_m: st.target_enu_m.map(f64::from),
+        attitude_sp_rad: st.attitude_sp_rad.map(f64::from),
+        effort: e.map(f64::from),
+        rotor_omega_rad_s: s.rotor_omega_rad_s,
+        arm_angle_rad: s.arm_angle_rad,
+        arm_cmd_rad: input.arm_angle_cmd_rad,
+        ks: f64::from(st.ks),
+    }
+}
+
+/// The numbers `docs/reproduction.md` compares with the paper.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Summary {
+    /// Step scenarios: first time within the tolerance of the target [s].
+    pub time_to_target_s: Option<f64>,
+    /// Step scenarios: time after which it stays within the tolerance [s].
+    pub settled_s: Option<f64>,
+    /// Step scenarios: distance to the target at the end [m].
+    pub final_error_m: Option<f64>,
+    /// Step scenarios: largest travel past the target along the start->target line, % of its length.
+    pub overshoot_pct: Option<f64>,
+    /// Step scenarios: largest per-axis overshoot, % of that axis' step.
+    pub axis_overshoot_pct: Option<f64>,
+    /// Largest |roll| [rad].
+    pub peak_roll_rad: f64,
+    /// Largest |pitch| [rad].
+    pub peak_pitch_rad: f64,
+    /// Largest |yaw| [rad].
+    pub peak_yaw_rad: f64,
+    /// Largest U1 [N].
+    pub u1_peak_n: f64,
+    /// Mean U1 over the last second [N].
+    pub u1_steady_n: f64,
+    /// Largest rotor speed [rad/s].
+    pub omega_peak_rad_s: f64,
+    /// Mean rotor speed over the last second [rad/s].
+    pub omega_steady_rad_s: f64,
+    /// First time fully in the water (h < -eps) [s].
+    pub water_entry_s: Option<f64>,
+    /// First time fully out of the water (h > eps) after having been in it [s].
+    pub water_exit_s: Option<f64>,
+    /// Largest arm angle reached [rad].
+    pub arm_max_rad: f64,
+    /// Largest horizontal distance from the point where the vehicle entered the layer, over all
+    /// stays inside the layer after the first exit from it [m].
+    pub layer_drift_m: f64,
+    /// Mode changes as (t [s], mode).
+    pub modes: Vec<(f64, MediumMode)>,
+}
+
+impl Summary {
+    /// Compute from the samples.
+    pub fn compute(
+        sc: &Scenario,
+        samples: &[Sample],
+        start: [f64; 3],
+        _weight_n: f64,
+        eps: f64,
+    ) -> Summary {
+        let mut s = Summary::default();
+        let Some(last) = samples.last() else {
+            return s;
+        };
+        for x in samples {
+            s.peak_roll_rad = s.peak_roll_rad.max(x.euler_rad[0].abs());
+            s.peak_pitch_rad = s.peak_pitch_rad.max(x.euler_rad[1].abs());
+            s.peak_yaw_rad = s.peak_yaw_rad.max(x.euler_rad[2].abs());
+            s.u1_peak_n = s.u1_peak_n.max(x.effort[0]);
+            s.omega_peak_rad_s = x
+                .rotor_omega_rad_s
+                .iter()
+                .fold(s.omega_peak_rad_s, |a, w| a.max(*w));
+            s.arm_max_rad = s.arm_max_rad.max(x.arm_angle_rad);
+        }
+        let tail: Vec<&Sample> = samples.iter().filter(|x| x.t_s >= last.t_s - 1.0).collect();
+        let n = tail.len().max(1) as f64;
+        s.u1_steady_n = tail.iter().map(|x| x.effort[0]).sum::<f64>() / n;
+        s.omega_steady_rad_s = tail
+            .iter()
+            .map(|x| x.rotor_omega_rad_s.iter().sum::<f64>() / 4.0)
+            .sum::<f64>()
+            / n;
+
+        let mut been_in_water = false;
+        let mut left_layer = false;
+        let mut layer_entry: Option<[f64; 2]> = None;
+        let mut prev_mode = None;
+        for x in samples {
+            let h = x.position_enu_m[2];
+            if h < -eps && s.water_entry_s.is_none() {
+                s.water_entry_s = Some(x.t_s);
+            }
+            been_in_water |= h < -eps;
+            if been_in_water && h > eps && s.water_exit_s.is_none() {
+                s.water_exit_s = Some(x.t_s);
+            }
+            if h.abs() > eps {
+                left_layer = true;
+                layer_entry = None;
+            } else if left_layer {
+                let p = [x.position_enu_m[0], x.position_enu_m[1]];
+                let e = *layer_entry.get_or_insert(p);
+                s.layer_drift_m = s
+                    .layer_drift_m
+                    .max(((p[0] - e[0]).powi(2) + (p[1] - e[1]).powi(2)).sqrt());
+            }
+            if prev_mode != Some(x.mode) {
+                s.modes.push((x.t_s, x.mode));
+                prev_mode = Some(x.mode);
+            }
+        }
+
+        if let Trajectory::Step {
+            target_enu_m: t,
+            tolerance_m,
+            ..
+        } = sc.trajectory
+        {
+            let dist = |p: &[f64; 3]| {
+                ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt()
+            };
+            s.time_to_target_s = samples
+                .iter()
+                .find(|x| dist(&x.position_enu_m) <= tolerance_m)
+                .map(|x| x.t_s);
+            let last_out = samples
+                .iter()
+                .rposition(|x| dist(&x.position_enu_m) > tolerance_m);
+            s.settled_s = match last_out {
+                None => Some(samples[0].t_s),
+                Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t_s),
+                Some(_) => None,
+            };
+            s.final_error_m = Some(dist(&last.position_enu_m));
+            let d = [t[0] - start[0], t[1] - start[1], t[2] - start[2]];
+            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            if len > 1e-9 {
+                let along = samples
+                    .iter()
+                    .map(|x| {
+                        let p = x.position_enu_m;
+                        ((p[0] - start[0]) * d[0]
+                            + (p[1] - start[1]) * d[1]
+                            + (p[2] - start[2]) * d[2])
+                            / len
+                    })
+                    .fold(f64::MIN, f64::max);
+                s.overshoot_pct = Some(((along - len) / len * 100.0).max(0.0));
+                let mut axis = 0.0f64;
+                for i in 0..3 {
+                    if d[i].abs() > 1e-9 {
+                        let m = samples
+                            .iter()
+                            .map(|x| (x.position_enu_m[i] - t[i]) * d[i].signum())
+                            .fold(f64::MIN, f64::max);
+                        axis = axis.max(m / d[i].abs() * 100.0);
+                    }
+                }
+                s.axis_overshoot_pct = Some(axis.max(0.0));
+            }
+        }
+        s
+    }
+
+    /// Human-readable summary (also written to summary.txt).
+    pub fn text(&self, weight_n: f64) -> String {
+        let mut o = String::new();
+        let opt =
+            |v: Option<f64>, unit: &str| v.map_or("-".to_string(), |v| format!("{v:.3} {unit}"));
+        let _ = writeln!(o, "time_to_target      {}", opt(self.time_to_target_s, "s"));
+        let _ = writeln!(o, "settled             {}", opt(self.settled_s, "s"));
+        let _ = writeln!(o, "final_error         {}", opt(self.final_error_m, "m"));
+        let _ = writeln!(o, "overshoot_line      {}", opt(self.overshoot_pct, "%"));
+        let _ = writeln!(
+            o,
+            "overshoot_axis      {}",
+            opt(self.axis_overshoot_pct, "%")
+        );
+        let _ = writeln!(
+            o,
+            "peak_roll           {:.4} rad ({:.2} deg)",
+            self.peak_roll_rad,
+            self.peak_roll_rad.to_degrees()
+        );
+        let _ = writeln!(
+            o,
+            "peak_pitch          {:.4} rad ({:.2} deg)",
+            self.peak_pitch_rad,
+            self.peak_pitch_rad.to_degrees()
+        );
+        let _ = writeln!(o, "peak_yaw            {:.4} rad", self.peak_yaw_rad);
+        let _ = writeln!(o, "u1_peak             {:.3} N", self.u1_peak_n);
+        let _ = writeln!(
+            o,
+            "u1_steady           {:.4} N (m g = {:.4} N, {:+.3} %)",
+            self.u1_steady_n,
+            weight_n,
+            (self.u1_steady_n / weight_n - 1.0) * 100.0
+        );
+        let _ = writeln!(
+            o,
+            "omega_peak          {:.1} rad/s ({:.0} rpm)",
+            self.omega_peak_rad_s,
+            rpm(self.omega_peak_rad_s)
+        );
+        let _ = writeln!(
+            o,
+            "omega_steady        {:.1} rad/s ({:.0} rpm)",
+            self.omega_steady_rad_s,
+            rpm(self.omega_steady_rad_s)
+        );
+        let _ = writeln!(o, "water_entry         {}", opt(self.water_entry_s, "s"));
+        let _ = writeln!(o, "water_exit          {}", opt(self.water_exit_s, "s"));
+        let _ = writeln!(o, "arm_max             {:.4} rad", self.arm_max_rad);
+        let _ = writeln!(o, "layer_drift         {:.4} m", self.layer_drift_m);
+        let modes: Vec<String> = self
+            .modes
+            .iter()
+            .map(|(t, m)| format!("{t:.3} {m}"))
+            .collect();
+        let _ = writeln!(o, "modes               {}", modes.join(", "));
+        o
+    }
+}
+
+/// CSV header of [`write_csv`].
+pub const CSV_HEADER: &str =
+    "t_s,mode,mode_num,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,roll_rad,pitch_rad,yaw_rad,\
+p_rad_s,q_rad_s,r_rad_s,sp_x_m,sp_y_m,sp_z_m,ideal_x_m,ideal_y_m,ideal_z_m,tgt_x_m,tgt_y_m,tgt_z_m,\
+roll_sp_rad,pitch_sp_rad,yaw_sp_rad,u1_n,u2_n_m,u3_n_m,u4_n_m,w1_rad_s,w2_rad_s,w3_rad_s,w4_rad_s,\
+w1_rpm,w2_rpm,w3_rpm,w4_rpm,arm_rad,arm_cmd_rad,ks";
+
+/// Write the samples as CSV.
+pub fn write_csv(run: &Run, path: &Path) -> anyhow::Result<()> {
+    let mut out = String::with_capacity(run.samples.len() * 400);
+    out.push_str(CSV_HEADER);
+    out.push('\n');
+    for x in &run.samples {
+        let _ = write!(out, "{:.4},{},{}", x.t_s, x.mode, x.mode.number());
+        let groups: [&[f64]; 11] = [
+            &x.position_enu_m,
+            &x.velocity_enu_m_s,
+            &x.euler_rad,
+            &x.rates_body_rad_s,
+            &x.setpoint_enu_m,
+            &x.ideal_enu_m,
+            &x.target_enu_m,
+            &x.attitude_sp_rad,
+            &x.effort,
+            &x.rotor_omega_rad_s,
+            &x.rotor_omega_rad_s.map(rpm),
+        ];
+        for g in groups {
+            for v in g {
+                let _ = write!(out, ",{v:.6}");
+            }
+        }
+        let _ = writeln!(
+            out,
+            ",{:.6},{:.6},{:.6}",
+            x.arm_angle_rad, x.arm_cmd_rad, x.ks
+        );
+    }
+    std::fs::write(path, out).with_context(|| format!("{}: cannot write", path.display()))
+}
+
 /// Run `sitl scenario`.
-pub fn main(_args: ScenarioArgs) -> anyhow::Result<()> {
-    anyhow::bail!("scenario: not implemented yet")
+pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let base = VehicleParams::load(&args.params)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out/scenarios").join(&scenario.name));
+    std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let wall = std::time::Instant::now();
+    let run = run(
+        &scenario,
+        &base,
+        RunOptions {
+            record: true,
+            progress: true,
+        },
+    )?;
+    let elapsed = wall.elapsed().as_secs_f64();
+    let csv = out.join(format!("{}.csv", scenario.name));
+    write_csv(&run, &csv)?;
+    let mut text = format!(
+        "scenario            {} ({})\nsimulated           {:.1} s in {:.3} s wall ({:.0}x real time, with logging)\n",
+        scenario.name,
+        scenario.description,
+        scenario.duration_s,
+        elapsed,
+        scenario.duration_s / elapsed.max(1e-9)
+    );
+    text.push_str(&run.summary.text(run.weight_n));
+    text.push_str("events:\n");
+    for (t, e) in &run.events {
+        let _ = writeln!(text, "  {t:8.3} s  {e}");
+    }
+    std::fs::write(out.join("summary.txt"), &text)?;
+    print!("{text}");
+    println!("csv                 {}", csv.display());
+    if !args.no_plots {
+        for p in crate::plot::plot_run(&run, &out)? {
+            println!("plot                {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bundled_scenarios_parse() {
+        for (name, _) in BUNDLED {
+            let s = Scenario::bundled(name).unwrap();
+            assert_eq!(s.name, name);
+        }
+    }
+
+    #[test]
+    fn bad_scenarios_are_refused_with_the_reason() {
+        let base = BUNDLED[0].1;
+        let e = Scenario::from_toml_str(&base.replace("duration_s = ", "duration_s = -"), "t")
+            .unwrap_err();
+        assert!(format!("{e:#}").contains("duration_s"), "{e:#}");
+        let e = Scenario::from_toml_str(&format!("{base}\n[params]\nNOPE_PARAM = 1.0\n"), "t")
+            .unwrap_err();
+        assert!(format!("{e:#}").contains("NOPE_PARAM"), "{e:#}");
+        let e = Scenario::from_toml_str("name = 1", "t").unwrap_err();
+        assert!(format!("{e:#}").contains("invalid scenario"));
+    }
+
+    #[test]
+    fn floating_altitude_matches_the_spec() {
+        // ks = 1.2 / (1000 * 2e-3) = 0.6 -> h = 0.25 (1 - 1.2) = -0.05 m
+        let h = floating_altitude_m(&VehicleParams::chen2019());
+        assert!((h + 0.05).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sine_trajectory_takes_the_side_of_z() {
+        let t = Trajectory::Sine {
+            amplitude_m: [1.0; 3],
+            omega_rad_s: [0.5, 0.25, 0.25],
+            phase_rad: [0.0; 3],
+            offset_m: [0.0; 3],
+            surface_offset_m: 0.25,
+            yaw_rad: 0.0,
+        };
+        // above the layer: + 0.25
+        let (sp, ideal) = t.setpoint(1.0, 1.0, 0.25);
+        assert!((sp.position_enu_m[2] as f64 - (0.25f64.sin() + 0.25)).abs() < 1e-6);
+        assert!((ideal[2] - 0.25f64.sin()).abs() < 1e-12);
+        // inside the layer after t = 4 pi the base is negative: - 0.25
+        let (sp, _) = t.setpoint(13.0, 0.1, 0.25);
+        assert!((sp.position_enu_m[2] as f64 - ((0.25f64 * 13.0).sin() - 0.25)).abs() < 1e-6);
+        assert!((sp.velocity_enu_m_s[0] as f64 - 0.5 * (6.5f64).cos()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn rpm_conversion() {
+        assert!((rpm(2.0 * PI) - 60.0).abs() < 1e-12);
+        assert!((rpm(890.117_918_517_108) - 8500.0).abs() < 1e-6);
+    }
 }

@@ -1,1 +1,320 @@
-//! The plant.
+//! The plant: the hybrid aerial-underwater quadrotor's physics (`shared/spec/model.md`), f64.
+//!
+//! One step reads as a recipe: limit the commands, advance the turbulence (the only random part,
+//! drawn once per step), solve the motor lag and arm servo over the step, RK4 the rigid body,
+//! normalise, advance the clock.
+//!
+//! - [`params`]: `VehicleParams` from TOML, overlays, `--set`, validation.
+//! - [`coefficients`]: the derived constants of one parameter set.
+//! - [`medium`]: ks of eq. (20) and the air/water blend.
+//! - [`rotors`]: eqs. (2)-(4), thrust/torque reversal, gyroscopic moment, motor lag, arm servo.
+//! - [`forces`], [`moments`]: the body-frame loads.
+//! - [`dynamics`]: the derivative; [`rk4`]: the integrator.
+//! - [`environment`]: wind, current, turbulence, d_F / d_M, faults (issue 5).
+
+pub mod coefficients;
+pub mod dynamics;
+pub mod environment;
+pub mod forces;
+pub mod medium;
+pub mod moments;
+pub mod params;
+pub mod rk4;
+pub mod rotors;
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+pub use coefficients::Coefficients;
+pub use dynamics::Loads;
+pub use environment::Environment;
+pub use params::{ParamsError, VehicleParams};
+
+use dynamics::{Actuation, RigidBody, Surroundings};
+use environment::Turbulence;
+
+/// The plant's state. ENU position, body (FLU) velocities and rates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantState {
+    /// Simulated time [s].
+    pub t_s: f64,
+    /// xi [m], ENU; z is the altitude h of the CG above the water surface.
+    pub position_enu_m: Vector3<f64>,
+    /// Attitude, body -> ENU.
+    pub attitude: UnitQuaternion<f64>,
+    /// v_b = (u, v, w) [m/s], body frame.
+    pub velocity_body_m_s: Vector3<f64>,
+    /// w_b = (p, q, r) [rad/s], body frame.
+    pub rates_body_rad_s: Vector3<f64>,
+    /// Omega_1..4 [rad/s], >= 0.
+    pub rotor_omega_rad_s: [f64; 4],
+    /// alpha [rad] in [0, pi]; 0 air configuration, pi water configuration.
+    pub arm_angle_rad: f64,
+}
+
+impl PlantState {
+    /// At rest at `position_enu_m` with attitude (roll, pitch, yaw) [rad] (ZYX, paper eq. 1),
+    /// rotors stopped, arms in the air configuration, t = 0.
+    pub fn at_rest(position_enu_m: Vector3<f64>, euler_rad: [f64; 3]) -> Self {
+        PlantState {
+            t_s: 0.0,
+            position_enu_m,
+            attitude: euler_to_quaternion(euler_rad),
+            velocity_body_m_s: Vector3::zeros(),
+            rates_body_rad_s: Vector3::zeros(),
+            rotor_omega_rad_s: [0.0; 4],
+            arm_angle_rad: 0.0,
+        }
+    }
+
+    /// (roll, pitch, yaw) [rad], ZYX as the paper's eq. (1): R_eb = C_phi C_theta C_psi.
+    pub fn euler_rad(&self) -> [f64; 3] {
+        quaternion_to_euler(&self.attitude)
+    }
+
+    /// Velocity in ENU [m/s], R_be v_b (eq. 6).
+    pub fn velocity_enu_m_s(&self) -> Vector3<f64> {
+        self.attitude * self.velocity_body_m_s
+    }
+}
+
+/// (roll, pitch, yaw) -> body->ENU quaternion: R_be = Rz(yaw) Ry(pitch) Rx(roll) = R_eb^T (eq. 1).
+pub fn euler_to_quaternion(euler_rad: [f64; 3]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_euler_angles(euler_rad[0], euler_rad[1], euler_rad[2])
+}
+
+/// Body->ENU quaternion -> (roll, pitch, yaw) with pitch in [-pi/2, pi/2] (eq. 1).
+pub fn quaternion_to_euler(q: &UnitQuaternion<f64>) -> [f64; 3] {
+    let (r, p, y) = q.euler_angles();
+    // + 0.0 turns -0.0 into 0.0 so a level vehicle prints as 0 (no other value changes).
+    [r + 0.0, p + 0.0, y + 0.0]
+}
+
+/// n h, computed as n / rate when the rate 1/h is a whole number of hertz (1 kHz: 16141 steps
+/// give 16.141 s, not 16.141000000000002): the correctly rounded time for the usual steps.
+fn step_time_s(n: u64, h: f64) -> f64 {
+    let rate_hz = (1.0 / h).round();
+    if (rate_hz * h - 1.0).abs() < 1e-12 {
+        n as f64 / rate_hz
+    } else {
+        n as f64 * h
+    }
+}
+
+/// What the firmware commands: rotor speeds and the arm angle.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantInput {
+    /// Commanded rotor speeds [rad/s]; limited to [0, Omega_max] by the plant.
+    pub rotor_omega_cmd_rad_s: [f64; 4],
+    /// Commanded arm angle [rad]; limited to [0, pi] by the plant.
+    pub arm_angle_cmd_rad: f64,
+}
+
+/// The vehicle's physics, stepped with fixed-step RK4.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    params: VehicleParams,
+    coeffs: Coefficients,
+    env: Environment,
+    turbulence: Turbulence,
+    state: PlantState,
+    steps: u64,
+    t0_s: f64,
+    /// (alpha, cos alpha) of the last step: the arms rest most of the time.
+    cos_arm_cache: (f64, f64),
+}
+
+impl Plant {
+    /// A plant with these parameters in state `init`. Rotor speeds are limited to [0, Omega_max],
+    /// the arm angle to [0, pi]; the environment starts as `params.environment`.
+    pub fn new(params: VehicleParams, init: PlantState) -> Plant {
+        let coeffs = Coefficients::new(&params);
+        let env = params.environment.sanitized();
+        let mut state = init;
+        state.attitude = UnitQuaternion::new_normalize(init.attitude.into_inner());
+        for o in state.rotor_omega_rad_s.iter_mut() {
+            *o = rotors::clamp_omega(*o, coeffs.omega_max_rad_s);
+        }
+        state.arm_angle_rad = rotors::clamp_arm(init.arm_angle_rad, 0.0);
+        Plant {
+            turbulence: Turbulence::new(env.seed),
+            params,
+            coeffs,
+            env,
+            state,
+            steps: 0,
+            t0_s: init.t_s,
+            cos_arm_cache: (state.arm_angle_rad, state.arm_angle_rad.cos()),
+        }
+    }
+
+    /// Advance one fixed RK4 step of `params.integration.dt_s`.
+    pub fn step(&mut self, input: &PlantInput) {
+        let c = &self.coeffs;
+        let h = c.dt_s;
+        let s0 = self.state;
+
+        // 1. Commands, limited (eqs. 2-4 assume 0 <= Omega <= Omega_max).
+        let cmd = input
+            .rotor_omega_cmd_rad_s
+            .map(|o| rotors::clamp_omega(o, c.omega_max_rad_s));
+        let arm_cmd = rotors::clamp_arm(input.arm_angle_cmd_rad, s0.arm_angle_rad);
+
+        // 2. Turbulence: drawn once per step, outside the force computation.
+        self.turbulence.advance(&self.env, h);
+        let sur = Surroundings {
+            air_enu_m_s: self.turbulence.air_velocity_enu_m_s(&self.env),
+            water_enu_m_s: self.turbulence.water_velocity_enu_m_s(&self.env),
+            force_body_n: Vector3::from(self.env.force_body_n),
+            moment_body_n_m: Vector3::from(self.env.moment_body_n_m),
+            motor_thrust_factor: self.env.motor_thrust_factor,
+        };
+
+        // 3. Motor lag and arm servo, solved exactly over the step at the RK4 stage times
+        //    (tau_m = 0: the speed is the command from the start of the step).
+        let arm_rate = if self.env.arm_stuck {
+            0.0
+        } else {
+            c.arm_rate_rad_s * self.env.arm_rate_factor
+        };
+        let omega_at = |t: f64| {
+            let d = rotors::lag_decay(t, c.motor_lag_s);
+            [0, 1, 2, 3].map(|i| {
+                rotors::clamp_omega(
+                    rotors::lagged_omega(s0.rotor_omega_rad_s[i], cmd[i], d),
+                    c.omega_max_rad_s,
+                )
+            })
+        };
+        let arm_at = |t: f64| rotors::arm_toward(s0.arm_angle_rad, arm_cmd, arm_rate * t);
+        let (arm_mid, arm_end) = (arm_at(0.5 * h), arm_at(h));
+        let act = if arm_end == s0.arm_angle_rad {
+            // Arms at rest (the usual case): cos(alpha) is the one of the last step.
+            if self.cos_arm_cache.0 != s0.arm_angle_rad {
+                self.cos_arm_cache = (s0.arm_angle_rad, s0.arm_angle_rad.cos());
+            }
+            let a = Actuation {
+                omega_rad_s: omega_at(0.0),
+                arm_angle_rad: s0.arm_angle_rad,
+                cos_arm: self.cos_arm_cache.1,
+            };
+            [
+                a,
+                Actuation {
+                    omega_rad_s: omega_at(0.5 * h),
+                    ..a
+                },
+                Actuation {
+                    omega_rad_s: omega_at(h),
+                    ..a
+                },
+            ]
+        } else {
+            [
+                Actuation::new(omega_at(0.0), s0.arm_angle_rad),
+                Actuation::new(omega_at(0.5 * h), arm_mid),
+                Actuation::new(omega_at(h), arm_end),
+            ]
+        };
+
+        // 4. RK4 of the rigid body.
+        let y0 = RigidBody {
+            position_enu_m: s0.position_enu_m,
+            attitude: s0.attitude.into_inner(),
+            velocity_body_m_s: s0.velocity_body_m_s,
+            rates_body_rad_s: s0.rates_body_rad_s,
+        };
+        let y1 = rk4::rk4_step(c, &y0, &act, &sur, h);
+
+        // 5. Normalise, store, advance the clock (t = t0 + n h, no accumulated rounding).
+        self.steps += 1;
+        self.state = PlantState {
+            t_s: self.t0_s + step_time_s(self.steps, h),
+            position_enu_m: y1.position_enu_m,
+            attitude: UnitQuaternion::new_normalize(y1.attitude),
+            velocity_body_m_s: y1.velocity_body_m_s,
+            rates_body_rad_s: y1.rates_body_rad_s,
+            rotor_omega_rad_s: act[2].omega_rad_s,
+            arm_angle_rad: act[2].arm_angle_rad,
+        };
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// The parameters this plant runs with.
+    pub fn params(&self) -> &VehicleParams {
+        &self.params
+    }
+
+    /// The derived constants this plant runs with.
+    pub fn coefficients(&self) -> &Coefficients {
+        &self.coeffs
+    }
+
+    /// The environment in effect.
+    pub fn environment(&self) -> &Environment {
+        &self.env
+    }
+
+    /// Change disturbances and faults from the next step on. Invalid values are replaced by their
+    /// healthy defaults (see `Environment::sanitized`); check with `Environment::check` first to
+    /// report them. A changed seed restarts the random source; the same seed continues it.
+    pub fn set_environment(&mut self, env: Environment) {
+        self.env = env.sanitized();
+        self.turbulence.reseed_if_changed(self.env.seed);
+    }
+
+    /// ks of eq. (20) at the current altitude.
+    pub fn medium_ks(&self) -> f64 {
+        medium::ks(self.state.position_enu_m.z, self.coeffs.eps_m)
+    }
+
+    /// Forces and moments now, with the rotor speeds and arm angle of the state and the current
+    /// mean wind/current (without the gust of the last step): for logs and tests.
+    pub fn loads(&self) -> Loads {
+        let (body, act, sur) = self.instant();
+        dynamics::loads(&self.coeffs, &body, &act, &sur)
+    }
+
+    /// (dv_b/dt, dw_b/dt) now, under the same conditions as [`Plant::loads`].
+    pub fn accelerations(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let (body, act, sur) = self.instant();
+        let d = dynamics::derivative(&self.coeffs, &body, &act, &sur);
+        (d.velocity_body_m_s, d.rates_body_rad_s)
+    }
+
+    fn instant(&self) -> (RigidBody, Actuation, Surroundings) {
+        let s = &self.state;
+        let body = RigidBody {
+            position_enu_m: s.position_enu_m,
+            attitude: s.attitude.into_inner(),
+            velocity_body_m_s: s.velocity_body_m_s,
+            rates_body_rad_s: s.rates_body_rad_s,
+        };
+        let act = Actuation::new(s.rotor_omega_rad_s, s.arm_angle_rad);
+        let sur = Surroundings {
+            air_enu_m_s: Vector3::from(self.env.wind_enu_m_s),
+            water_enu_m_s: Vector3::from(self.env.current_enu_m_s),
+            force_body_n: Vector3::from(self.env.force_body_n),
+            moment_body_n_m: Vector3::from(self.env.moment_body_n_m),
+            motor_thrust_factor: self.env.motor_thrust_factor,
+        };
+        (body, act, sur)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn step_time_is_correctly_rounded_on_whole_rates() {
+        assert_eq!(step_time_s(16141, 0.001), 16.141);
+        assert_eq!(step_time_s(3, 0.002), 0.006);
+        assert_eq!(step_time_s(60_000, 0.001), 60.0);
+        // Not a whole rate: plain n h.
+        assert_eq!(step_time_s(3, 0.0015), 3.0 * 0.0015);
+    }
+}

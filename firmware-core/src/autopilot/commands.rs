@@ -1,0 +1,487 @@
+//! The command microservice: every COMMAND_LONG / COMMAND_INT (and the legacy SET_MODE) gets
+//! one COMMAND_ACK. Unknown commands: MAV_RESULT_UNSUPPORTED. Arguments out of range:
+//! MAV_RESULT_DENIED plus a STATUSTEXT saying why. NaN parameters mean "not set".
+
+// Ground stations still send the legacy commands, frames and messages (SET_MODE, PING,
+// GET_HOME_POSITION, *_INT frames); they must be understood.
+#![allow(deprecated)]
+
+use super::faults::Injected;
+use super::flight_mode::FlightMode;
+use super::navigator::Task;
+use super::{Autopilot, ARM_FORCE_MAGIC};
+use crate::link::command::CommandRequest;
+use crate::link::streams::{self, IntervalError, StreamScheduler};
+use crate::link::text::Text;
+use crate::mission::ExecState;
+use crate::text;
+use mavlink::dialects::common::*;
+
+/// Fastest horizontal speed DO_CHANGE_SPEED accepts [m/s].
+const MAX_SPEED_M_S: f32 = 10.0;
+
+/// What a command did.
+pub(super) struct Outcome {
+    result: MavResult,
+    why: Option<Text>,
+    follow_up: Option<MavMessage>,
+}
+
+impl Outcome {
+    fn accepted() -> Self {
+        Self {
+            result: MavResult::MAV_RESULT_ACCEPTED,
+            why: None,
+            follow_up: None,
+        }
+    }
+
+    fn with(msg: Option<MavMessage>) -> Self {
+        Self {
+            follow_up: msg,
+            ..Self::accepted()
+        }
+    }
+
+    fn denied(why: Text) -> Self {
+        Self {
+            result: MavResult::MAV_RESULT_DENIED,
+            why: Some(why),
+            follow_up: None,
+        }
+    }
+
+    fn unsupported() -> Self {
+        Self {
+            result: MavResult::MAV_RESULT_UNSUPPORTED,
+            why: None,
+            follow_up: None,
+        }
+    }
+}
+
+/// A whole number in [lo, hi] of a parameter, or None.
+fn whole(v: Option<f32>, lo: f32, hi: f32) -> Option<u32> {
+    let v = v?;
+    (libm::truncf(v) == v && v >= lo && v <= hi).then_some(v as u32)
+}
+
+/// True for frames whose altitude is above mean sea level.
+fn is_amsl(frame: Option<MavFrame>) -> bool {
+    matches!(
+        frame,
+        Some(MavFrame::MAV_FRAME_GLOBAL) | Some(MavFrame::MAV_FRAME_GLOBAL_INT)
+    )
+}
+
+impl Autopilot {
+    /// Run a command and answer it.
+    pub(super) fn handle_command(&mut self, req: &CommandRequest) {
+        let out = self.run_command(req);
+        self.tx.send(&req.ack(out.result));
+        if let Some(why) = out.why {
+            self.tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+        }
+        if let Some(m) = out.follow_up {
+            self.tx.send(&m);
+        }
+    }
+
+    fn run_command(&mut self, req: &CommandRequest) -> Outcome {
+        use MavCmd as C;
+        match req.command {
+            C::MAV_CMD_COMPONENT_ARM_DISARM => self.cmd_arm_disarm(req),
+            C::MAV_CMD_DO_SET_MODE => self.cmd_set_mode(req),
+            C::MAV_CMD_NAV_TAKEOFF => self.cmd_takeoff(req),
+            C::MAV_CMD_NAV_LAND => self.cmd_land(req),
+            C::MAV_CMD_NAV_RETURN_TO_LAUNCH => {
+                self.set_mode(FlightMode::Rtl, "commanded");
+                Outcome::accepted()
+            }
+            C::MAV_CMD_MISSION_START => self.cmd_mission_start(req),
+            C::MAV_CMD_DO_SET_MISSION_CURRENT => self.cmd_set_mission_current(req),
+            C::MAV_CMD_DO_PAUSE_CONTINUE => self.cmd_pause_continue(req),
+            C::MAV_CMD_SET_MESSAGE_INTERVAL => self.cmd_set_message_interval(req),
+            C::MAV_CMD_GET_MESSAGE_INTERVAL => self.cmd_get_message_interval(req),
+            C::MAV_CMD_REQUEST_MESSAGE => self.cmd_request_message(req),
+            C::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
+                Outcome::with(self.build_message(streams::id::AUTOPILOT_VERSION))
+            }
+            C::MAV_CMD_GET_HOME_POSITION => {
+                Outcome::with(self.build_message(streams::id::HOME_POSITION))
+            }
+            C::MAV_CMD_DO_SET_HOME => self.cmd_set_home(req),
+            C::MAV_CMD_DO_REPOSITION => self.cmd_reposition(req),
+            C::MAV_CMD_DO_CHANGE_SPEED => self.cmd_change_speed(req),
+            C::MAV_CMD_INJECT_FAILURE => match self.inject_failure(req) {
+                Injected::Done => Outcome::accepted(),
+                Injected::Unsupported => Outcome::unsupported(),
+                Injected::Denied(why) => Outcome::denied(why),
+            },
+            _ => Outcome::unsupported(),
+        }
+    }
+
+    fn cmd_arm_disarm(&mut self, req: &CommandRequest) -> Outcome {
+        let force = req.param(2) == Some(ARM_FORCE_MAGIC);
+        match req.param(1) {
+            Some(1.0) => {
+                if self.armed {
+                    return Outcome::accepted();
+                }
+                if !force {
+                    if let Err(why) = self.prearm_check() {
+                        return Outcome::denied(text!("Arming denied: {}", why.as_str()));
+                    }
+                }
+                self.arm();
+                Outcome::accepted()
+            }
+            Some(0.0) => {
+                if !self.armed {
+                    return Outcome::accepted();
+                }
+                if self.motors_on && !self.at_surface() && !force {
+                    return Outcome::denied(Text::of("Disarm denied: in flight (land, or force)"));
+                }
+                self.disarm(if force { "forced" } else { "commanded" });
+                Outcome::accepted()
+            }
+            _ => Outcome::denied(Text::of("ARM_DISARM: param1 must be 0 or 1")),
+        }
+    }
+
+    fn cmd_set_mode(&mut self, req: &CommandRequest) -> Outcome {
+        let p2 = req.params[1];
+        let p3 = req.params[2];
+        let Some(mode) = FlightMode::from_command(p2, p3) else {
+            return Outcome::denied(text!("Mode {}/{} not supported", p2, p3));
+        };
+        if mode == FlightMode::Mission && self.mission.store().is_empty() {
+            return Outcome::denied(Text::of("Mission mode denied: no mission"));
+        }
+        if mode != self.mode {
+            self.set_mode(mode, "commanded");
+        }
+        Outcome::accepted()
+    }
+
+    fn cmd_takeoff(&mut self, req: &CommandRequest) -> Outcome {
+        let alt = match req.param(7) {
+            Some(z) if is_amsl(req.frame) => z - self.origin.alt_amsl_m,
+            Some(z) => z,
+            None => self.nav_cfg.takeoff_alt_m,
+        };
+        if alt <= 0.0 {
+            return Outcome::denied(text!(
+                "Takeoff denied: altitude {:.1} m not above surface",
+                alt
+            ));
+        }
+        if alt > self.nav_cfg.ceiling_m {
+            return Outcome::denied(text!(
+                "Takeoff denied: {:.1} m above MIS_CEILING {:.1}",
+                alt,
+                self.nav_cfg.ceiling_m
+            ));
+        }
+        self.pending_takeoff_alt_m = Some(alt);
+        self.set_mode(FlightMode::Takeoff, "commanded");
+        Outcome::accepted()
+    }
+
+    /// Local ENU of a command's latitude/longitude, checked against the limits.
+    fn command_location(&self, lat: f64, lon: f64, z_up_m: f32) -> Result<[f32; 3], Text> {
+        if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
+            return Err(text!("latitude/longitude {:.5}/{:.5} invalid", lat, lon));
+        }
+        let mut p = self.origin.to_local_enu(lat, lon, self.origin.alt_amsl_m);
+        p[2] = z_up_m;
+        self.check_target(p)?;
+        Ok(p)
+    }
+
+    /// Whether a target respects MIS_MAX_DEPTH, MIS_CEILING and MIS_MAX_DIST.
+    pub(super) fn check_target(&self, p: [f32; 3]) -> Result<(), Text> {
+        if !p.iter().all(|v| v.is_finite()) {
+            return Err(Text::of("target not finite"));
+        }
+        let c = &self.nav_cfg;
+        if -p[2] > c.max_depth_m {
+            return Err(text!(
+                "depth {:.1} m beyond MIS_MAX_DEPTH {:.1}",
+                -p[2],
+                c.max_depth_m
+            ));
+        }
+        if p[2] > c.ceiling_m {
+            return Err(text!(
+                "altitude {:.1} m above MIS_CEILING {:.1}",
+                p[2],
+                c.ceiling_m
+            ));
+        }
+        let d = libm::sqrtf(p[0] * p[0] + p[1] * p[1]);
+        if d > c.max_distance_m {
+            return Err(text!(
+                "{:.0} m from origin, beyond MIS_MAX_DIST {:.0}",
+                d,
+                c.max_distance_m
+            ));
+        }
+        Ok(())
+    }
+
+    fn cmd_land(&mut self, req: &CommandRequest) -> Outcome {
+        let fb = self.feedback();
+        let xy = match req.location_deg() {
+            Some((lat, lon)) => match self.command_location(lat, lon, 0.0) {
+                Ok(p) => [p[0], p[1]],
+                Err(why) => return Outcome::denied(text!("Land denied: {}", why.as_str())),
+            },
+            None => [fb.position_enu_m[0], fb.position_enu_m[1]],
+        };
+        self.set_mode(FlightMode::Land, "commanded");
+        if self.armed {
+            self.navigator.set_task(Task::Land {
+                xy,
+                yaw_rad: fb.euler_rad[2],
+            });
+        }
+        Outcome::accepted()
+    }
+
+    fn cmd_mission_start(&mut self, req: &CommandRequest) -> Outcome {
+        let len = self.mission.store().len();
+        if len == 0 {
+            return Outcome::denied(Text::of("Mission start denied: no mission"));
+        }
+        let from = match req.param(1) {
+            None => None,
+            Some(v) => match whole(Some(v), 0.0, (len - 1) as f32) {
+                Some(s) => Some(s as u16),
+                None => {
+                    return Outcome::denied(text!(
+                        "Mission start denied: item {} not in 0..{}",
+                        v,
+                        len - 1
+                    ))
+                }
+            },
+        };
+        if let Some(seq) = from {
+            let tx = &mut self.tx;
+            self.mission
+                .set_current(Some(seq), false, &mut |m| tx.send(&m));
+        }
+        if self.mode == FlightMode::Mission {
+            // Restart at the requested item.
+            let seq = from.unwrap_or(self.mission.executor().current_seq());
+            self.mission.start(self.now_us, seq);
+        } else {
+            self.set_mode(FlightMode::Mission, "mission start");
+        }
+        Outcome::accepted()
+    }
+
+    fn cmd_set_mission_current(&mut self, req: &CommandRequest) -> Outcome {
+        let len = self.mission.store().len();
+        let seq = match req.param(1) {
+            None => None,
+            Some(-1.0) => None,
+            Some(v) => match whole(Some(v), 0.0, len.saturating_sub(1) as f32) {
+                Some(s) if len > 0 => Some(s as u16),
+                _ => return Outcome::denied(text!("Set mission current denied: no item {}", v)),
+            },
+        };
+        let reset = req.param(2) == Some(1.0);
+        let tx = &mut self.tx;
+        if self.mission.set_current(seq, reset, &mut |m| tx.send(&m)) {
+            Outcome::accepted()
+        } else {
+            Outcome::denied(Text::of("Set mission current denied: no mission"))
+        }
+    }
+
+    fn cmd_pause_continue(&mut self, req: &CommandRequest) -> Outcome {
+        match req.param(1) {
+            Some(0.0) => {
+                if self.mode == FlightMode::Mission {
+                    self.set_mode(FlightMode::Hold, "mission paused");
+                }
+                Outcome::accepted()
+            }
+            Some(1.0) => {
+                let ex = self.mission.executor().state();
+                if matches!(
+                    ex,
+                    ExecState::Paused | ExecState::Active | ExecState::NotStarted
+                ) {
+                    if self.mode != FlightMode::Mission {
+                        self.set_mode(FlightMode::Mission, "mission continued");
+                    }
+                    Outcome::accepted()
+                } else {
+                    Outcome::denied(text!("Continue denied: mission {}", ex))
+                }
+            }
+            _ => Outcome::denied(Text::of("PAUSE_CONTINUE: param1 must be 0 or 1")),
+        }
+    }
+
+    fn cmd_set_message_interval(&mut self, req: &CommandRequest) -> Outcome {
+        let Some(msg_id) = whole(req.param(1), 0.0, 16_777_215.0) else {
+            return Outcome::denied(Text::of("SET_MESSAGE_INTERVAL: param1 not a message id"));
+        };
+        let interval = req.params[1];
+        match self.streams.set_interval(self.now_us, msg_id, interval) {
+            Ok(()) => Outcome::accepted(),
+            Err(IntervalError::UnknownMessage) => Outcome::unsupported(),
+            Err(IntervalError::BadInterval) => {
+                Outcome::denied(text!("SET_MESSAGE_INTERVAL: interval {} invalid", interval))
+            }
+        }
+    }
+
+    fn cmd_get_message_interval(&mut self, req: &CommandRequest) -> Outcome {
+        let Some(msg_id) = whole(req.param(1), 0.0, 65_535.0) else {
+            return Outcome::denied(Text::of("GET_MESSAGE_INTERVAL: param1 not a message id"));
+        };
+        let interval_us = if msg_id == 0 {
+            super::HEARTBEAT_INTERVAL_US as i32
+        } else {
+            match self.streams.interval_us(msg_id) {
+                Some(0) => -1,
+                Some(i) => i as i32,
+                None => 0,
+            }
+        };
+        Outcome::with(Some(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+            interval_us,
+            message_id: msg_id as u16,
+        })))
+    }
+
+    fn cmd_request_message(&mut self, req: &CommandRequest) -> Outcome {
+        let Some(msg_id) = whole(req.param(1), 0.0, 16_777_215.0) else {
+            return Outcome::denied(Text::of("REQUEST_MESSAGE: param1 not a message id"));
+        };
+        if StreamScheduler::index_of(msg_id).is_none() && msg_id != 0 {
+            return Outcome::unsupported();
+        }
+        match self.build_message(msg_id) {
+            Some(m) => Outcome::with(Some(m)),
+            None => Outcome {
+                result: MavResult::MAV_RESULT_FAILED,
+                why: Some(text!("REQUEST_MESSAGE: {} not available now", msg_id)),
+                follow_up: None,
+            },
+        }
+    }
+
+    fn cmd_set_home(&mut self, req: &CommandRequest) -> Outcome {
+        let home = if req.param(1) == Some(1.0) {
+            let Some(fb) = self.fb else {
+                return Outcome::denied(Text::of("Set home denied: no position yet"));
+            };
+            let p = fb.position_enu_m;
+            [p[0], p[1], 0.0]
+        } else {
+            let Some((lat, lon)) = req.location_deg() else {
+                return Outcome::denied(Text::of("Set home denied: no location given"));
+            };
+            match self.command_location(lat, lon, 0.0) {
+                Ok(p) => p,
+                Err(why) => return Outcome::denied(text!("Set home denied: {}", why.as_str())),
+            }
+        };
+        self.home_enu_m = home;
+        self.tx.statustext(
+            MavSeverity::MAV_SEVERITY_INFO,
+            text!("Home set at E {:.1} N {:.1} m", home[0], home[1]),
+        );
+        Outcome::with(self.build_message(streams::id::HOME_POSITION))
+    }
+
+    fn cmd_reposition(&mut self, req: &CommandRequest) -> Outcome {
+        if !self.armed {
+            return Outcome::denied(Text::of("Reposition denied: not armed"));
+        }
+        let Some((lat, lon)) = req.location_deg() else {
+            return Outcome::denied(Text::of("Reposition denied: no location"));
+        };
+        let z = match req.param(7) {
+            Some(z)
+                if matches!(
+                    req.frame,
+                    Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT)
+                        | Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+                ) =>
+            {
+                z
+            }
+            Some(z) => z - self.origin.alt_amsl_m,
+            None => self.feedback().altitude_m(),
+        };
+        let target = match self.command_location(lat, lon, z) {
+            Ok(p) => p,
+            Err(why) => return Outcome::denied(text!("Reposition denied: {}", why.as_str())),
+        };
+        let yaw = match req.param(4) {
+            Some(y) => crate::link::frames::yaw_ned_to_enu(y),
+            None => self.yaw_now(),
+        };
+        self.set_mode(FlightMode::Hold, "reposition");
+        self.navigator.set_task(Task::Goto {
+            target_enu_m: target,
+            yaw_rad: yaw,
+            speed_m_s: req
+                .param(1)
+                .filter(|s| *s > 0.0)
+                .or(self.speed_override_m_s),
+        });
+        Outcome::accepted()
+    }
+
+    fn cmd_change_speed(&mut self, req: &CommandRequest) -> Outcome {
+        let kind = req.param(1).unwrap_or(1.0);
+        if kind != 0.0 && kind != 1.0 {
+            return Outcome::denied(text!("Change speed: type {} unsupported (0 or 1)", kind));
+        }
+        match req.param(2) {
+            None => Outcome::accepted(),
+            Some(-1.0) => Outcome::accepted(),
+            Some(-2.0) => {
+                self.speed_override_m_s = None;
+                self.apply_speed_override();
+                Outcome::accepted()
+            }
+            Some(s) if s > 0.0 && s <= MAX_SPEED_M_S => {
+                self.speed_override_m_s = Some(s);
+                self.apply_speed_override();
+                Outcome::accepted()
+            }
+            Some(s) => Outcome::denied(text!(
+                "Change speed: {} m/s not in (0, {}]",
+                s,
+                MAX_SPEED_M_S
+            )),
+        }
+    }
+
+    /// A speed change applies to the leg being flown at once.
+    fn apply_speed_override(&mut self) {
+        if let Task::Goto {
+            target_enu_m,
+            yaw_rad,
+            ..
+        } = self.navigator.task()
+        {
+            self.navigator.update_task(Task::Goto {
+                target_enu_m,
+                yaw_rad,
+                speed_m_s: self.speed_override_m_s,
+            });
+        }
+    }
+}

@@ -1,0 +1,239 @@
+//! Faults (issue 5): MAV_CMD_INJECT_FAILURE and the SIM_* parameters it sets, the timing of an
+//! injected link blackout, and the firmware's answers to what it can observe itself: a surface
+//! crossing that keeps failing (flip not completing in time) and a loss of attitude control
+//! (what a failed motor looks like from inside). Link loss is answered in `check_failsafes`.
+//!
+//! The firmware never reads the SIM_* values to decide anything about its own flight; it only
+//! keeps them and hands them to the host ([`Autopilot::sim_settings`]).
+
+use super::flight_mode::FlightMode;
+use super::Autopilot;
+use crate::flight::{MediumMode, ModeEvent};
+use crate::link::command::CommandRequest;
+use crate::modes::Cause;
+use crate::params::sim::{motor_param, SimSettings};
+use crate::text;
+use mavlink::dialects::common::*;
+
+/// A blackout starts this long after it was asked for [us, link time], so the PARAM_VALUE or
+/// COMMAND_ACK that confirms it still gets out.
+const BLACKOUT_DELAY_US: u64 = 200_000;
+/// Thrust factor of FAILURE_TYPE_WRONG for a motor (a weak motor).
+const WEAK_MOTOR_FACTOR: f32 = 0.5;
+/// Servo rate factor of FAILURE_TYPE_SLOW.
+const SLOW_SERVO_FACTOR: f32 = 0.2;
+/// Datagram loss of FAILURE_TYPE_INTERMITTENT on the MAVLink signal [%].
+const INTERMITTENT_LOSS_PCT: f32 = 50.0;
+
+/// State of an injected link blackout (link time).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Blackout {
+    /// When it starts [us].
+    start_us: Option<u64>,
+    /// When it ends [us].
+    end_us: Option<u64>,
+}
+
+/// Outcome of an injection.
+pub(super) enum Injected {
+    Done,
+    Unsupported,
+    Denied(crate::link::text::Text),
+}
+
+impl Autopilot {
+    /// What the host applies to the simulated world now.
+    pub fn sim_settings(&self) -> SimSettings {
+        let now = self.link_clock_us as u64;
+        let active = matches!(
+            (self.blackout.start_us, self.blackout.end_us),
+            (Some(s), Some(e)) if now >= s && now < e
+        );
+        SimSettings::from_params(&self.params, active)
+    }
+
+    /// Keep the blackout in step with SIM_LINK_OUT (called after every parameter change).
+    pub(super) fn sync_blackout(&mut self) {
+        let wanted = self.params.get("SIM_LINK_OUT") == Some(1.0);
+        let scheduled = self.blackout.start_us.is_some();
+        if wanted && !scheduled {
+            let now = self.now_us;
+            let start = self.link_us(now) + BLACKOUT_DELAY_US;
+            let len_s = self.params.get("SIM_LINK_OUT_S").unwrap_or(30.0);
+            let end = start + (len_s as f64 * 1e6) as u64;
+            self.blackout = Blackout {
+                start_us: Some(start),
+                end_us: Some(end),
+            };
+            self.tx.statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                text!("SIM: link blackout for {:.0} s", len_s),
+            );
+        } else if !wanted && scheduled {
+            self.blackout = Blackout::default();
+        }
+    }
+
+    /// End a blackout whose time is over (called every step).
+    pub(super) fn poll_blackout(&mut self, link_now: u64) {
+        if let Some(end) = self.blackout.end_us {
+            if link_now >= end {
+                self.blackout = Blackout::default();
+                let _ = self.params.set("SIM_LINK_OUT", 0.0);
+                self.tx.statustext(
+                    MavSeverity::MAV_SEVERITY_NOTICE,
+                    text!("SIM: link blackout over"),
+                );
+            }
+        }
+    }
+
+    /// MAV_CMD_INJECT_FAILURE: param1 unit, param2 type, param3 instance (0: all).
+    pub(super) fn inject_failure(&mut self, req: &CommandRequest) -> Injected {
+        if self.params.get("SIM_FAIL_EN") != Some(1.0) {
+            return Injected::Denied(text!("Failure injection disabled (SIM_FAIL_EN)"));
+        }
+        let (Some(unit), Some(kind)) = (req.param(1), req.param(2)) else {
+            return Injected::Denied(text!("INJECT_FAILURE: unit and type required"));
+        };
+        let instance = req.param(3).unwrap_or(0.0);
+        const MOTOR: f32 = FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR as u32 as f32;
+        const SERVO: f32 = FailureUnit::FAILURE_UNIT_SYSTEM_SERVO as u32 as f32;
+        const LINK: f32 = FailureUnit::FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL as u32 as f32;
+        const OK: f32 = FailureType::FAILURE_TYPE_OK as u32 as f32;
+        const OFF: f32 = FailureType::FAILURE_TYPE_OFF as u32 as f32;
+        const STUCK: f32 = FailureType::FAILURE_TYPE_STUCK as u32 as f32;
+        const WRONG: f32 = FailureType::FAILURE_TYPE_WRONG as u32 as f32;
+        const SLOW: f32 = FailureType::FAILURE_TYPE_SLOW as u32 as f32;
+        const INTERMITTENT: f32 = FailureType::FAILURE_TYPE_INTERMITTENT as u32 as f32;
+        let set = |ap: &mut Self, name: &str, v: f32| {
+            let _ = ap.params.set(name, v);
+        };
+        match unit {
+            MOTOR => {
+                let factor = match kind {
+                    OK => 1.0,
+                    OFF => 0.0,
+                    WRONG => WEAK_MOTOR_FACTOR,
+                    _ => return Injected::Unsupported,
+                };
+                let motors: &[usize] = match instance as i32 {
+                    0 => &[0, 1, 2, 3],
+                    1 => &[0],
+                    2 => &[1],
+                    3 => &[2],
+                    4 => &[3],
+                    _ => {
+                        return Injected::Denied(text!(
+                            "INJECT_FAILURE: motor {} not in 1..4",
+                            instance
+                        ))
+                    }
+                };
+                for &m in motors {
+                    set(self, motor_param(m), factor);
+                }
+                self.tx.statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    text!("SIM: motor {} thrust factor {}", instance, factor),
+                );
+            }
+            SERVO => {
+                let (stuck, rate) = match kind {
+                    OK => (0.0, 1.0),
+                    OFF | STUCK => (1.0, 1.0),
+                    SLOW => (0.0, SLOW_SERVO_FACTOR),
+                    _ => return Injected::Unsupported,
+                };
+                set(self, "SIM_ARM_STUCK", stuck);
+                set(self, "SIM_ARM_RATE", rate);
+                self.tx.statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    text!("SIM: arm servo stuck {} rate {}", stuck, rate),
+                );
+            }
+            LINK => match kind {
+                OK => {
+                    set(self, "SIM_LINK_OUT", 0.0);
+                    set(self, "SIM_LINK_LOSS", 0.0);
+                    self.tx
+                        .statustext(MavSeverity::MAV_SEVERITY_NOTICE, text!("SIM: link healthy"));
+                }
+                OFF => set(self, "SIM_LINK_OUT", 1.0),
+                INTERMITTENT => {
+                    set(self, "SIM_LINK_LOSS", INTERMITTENT_LOSS_PCT);
+                    self.tx.statustext(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        text!("SIM: link loss {:.0}%", INTERMITTENT_LOSS_PCT),
+                    );
+                }
+                _ => return Injected::Unsupported,
+            },
+            _ => return Injected::Unsupported,
+        }
+        self.sync_blackout();
+        Injected::Done
+    }
+
+    /// The firmware's answer to a crossing that failed (a flip, deceleration, dive or climb that
+    /// did not complete in time: the flight controller fell back to SURFACE, motors idle, arms
+    /// back). The controller retries by itself after MOD_RETRY_S; after NAV_CROSS_TRIES failures
+    /// in a row the autopilot gives the crossing up and holds (floating at the surface).
+    pub(super) fn on_medium_event(&mut self, e: &ModeEvent) {
+        match *e {
+            ModeEvent::Changed {
+                to: MediumMode::Surface,
+                cause: Cause::Timeout,
+                ..
+            } => {
+                self.cross_failures = self.cross_failures.saturating_add(1);
+                if self.armed
+                    && self.cross_failures >= self.nav_cfg.cross_tries
+                    && self.mode != FlightMode::Hold
+                {
+                    self.tx.statustext(
+                        MavSeverity::MAV_SEVERITY_CRITICAL,
+                        text!("Crossing failed {} times: holding", self.cross_failures),
+                    );
+                    self.set_mode(FlightMode::Hold, "crossing abandoned");
+                }
+            }
+            ModeEvent::Changed {
+                to: MediumMode::Water,
+                from,
+                ..
+            } if from.is_critical() => self.cross_failures = 0,
+            ModeEvent::Changed {
+                from: MediumMode::ExitAccel,
+                to: MediumMode::Air,
+                ..
+            } => self.cross_failures = 0,
+            _ => {}
+        }
+    }
+
+    /// Loss of attitude control (roll or pitch beyond FS_ATT_MAX for FS_ATT_TIME with the
+    /// motors running), which is how a failed motor shows from inside: stop the motors and float
+    /// (the vehicle is buoyant; in the air it falls into the water rather than fly away).
+    pub(super) fn check_loss_of_control(&mut self) {
+        let Some(fb) = self.fb else { return };
+        let tilt = libm::fabsf(fb.euler_rad[0]).max(libm::fabsf(fb.euler_rad[1]));
+        let tilted = self.motors_on && tilt.is_finite() && tilt > self.nav_cfg.loc_tilt_rad;
+        if !tilted {
+            self.tilted_since_us = None;
+            return;
+        }
+        let since = *self.tilted_since_us.get_or_insert(self.now_us);
+        if (self.now_us - since) as f32 * 1e-6 >= self.nav_cfg.loc_time_s && self.armed {
+            self.tx.statustext(
+                MavSeverity::MAV_SEVERITY_EMERGENCY,
+                text!(
+                    "Loss of control (tilt {:.0} deg): motors stopped",
+                    tilt.to_degrees()
+                ),
+            );
+            self.disarm("loss of control");
+            self.tilted_since_us = None;
+        }
+    }
+}

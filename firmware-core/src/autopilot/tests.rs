@@ -1,0 +1,1275 @@
+//! Host tests of the aggregate: an autopilot built in a state (`disarmed_on_surface()`,
+//! `armed_hover()`, ...), datagrams from a ground station made with the mavlink crate, frames
+//! out decoded (and one golden frame). Named test_<state>_<event>.
+
+use super::*;
+use crate::link::wire;
+use std::vec::Vec;
+
+const GCS_SYS: u8 = 255;
+const GCS_COMP: u8 = 190;
+const STEP_US: u64 = 10_000;
+
+fn boot() -> BootConfig {
+    BootConfig {
+        unix_time_at_boot_us: 1_700_000_000_000_000,
+        ..BootConfig::new(1, 38.867, 121.531, 0.0)
+    }
+}
+
+fn fb_at(p: [f32; 3], arm_angle_rad: f32) -> Feedback {
+    Feedback {
+        position_enu_m: p,
+        arm_angle_rad,
+        ..Feedback::at_rest()
+    }
+}
+
+/// A ground station: encodes messages as datagrams with its own sequence numbers.
+struct Gcs {
+    seq: u8,
+}
+
+impl Gcs {
+    fn new() -> Self {
+        Self { seq: 0 }
+    }
+
+    fn datagram(&mut self, msg: &MavMessage) -> Vec<u8> {
+        let h = MavHeader {
+            system_id: GCS_SYS as u32,
+            component_id: GCS_COMP,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        Vec::from(wire::encode(h, msg).raw_bytes())
+    }
+
+    fn send(&mut self, ap: &mut Autopilot, now_us: u64, msg: &MavMessage) {
+        let d = self.datagram(msg);
+        ap.handle_datagram(now_us, 0, &d);
+    }
+
+    fn command(&mut self, ap: &mut Autopilot, cmd: MavCmd, p: [f32; 7]) -> Vec<MavMessage> {
+        let now = ap.now_us;
+        self.send(
+            ap,
+            now,
+            &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: p[0],
+                param2: p[1],
+                param3: p[2],
+                param4: p[3],
+                param5: p[4],
+                param6: p[5],
+                param7: p[6],
+                command: cmd,
+                target_system: 1,
+                target_component: 1,
+                confirmation: 0,
+            }),
+        );
+        drain(ap)
+    }
+
+    fn heartbeat(&mut self, ap: &mut Autopilot, now_us: u64) {
+        self.send(
+            ap,
+            now_us,
+            &MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                custom_mode: 0,
+                mavtype: MavType::MAV_TYPE_GCS,
+                autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+                base_mode: MavModeFlag::empty(),
+                system_status: MavState::MAV_STATE_ACTIVE,
+                mavlink_version: 3,
+            }),
+        );
+    }
+}
+
+const NAN7: [f32; 7] = [f32::NAN; 7];
+
+fn p7(first: &[f32]) -> [f32; 7] {
+    let mut p = NAN7;
+    p[..first.len()].copy_from_slice(first);
+    p
+}
+
+/// Every frame the autopilot has queued, decoded.
+fn drain(ap: &mut Autopilot) -> Vec<MavMessage> {
+    let mut out = Vec::new();
+    let mut buf = [0u8; 280];
+    while let Some(n) = ap.poll_transmit(&mut buf) {
+        for f in wire::Frames::new(&buf[..n]) {
+            let f = f.expect("autopilot frames are well formed");
+            assert_eq!((f.sysid, f.compid), (1, 1));
+            out.push(f.parse().expect("autopilot frames parse"));
+        }
+    }
+    out
+}
+
+/// Step for `seconds` with constant feedback; returns every frame sent.
+fn run(ap: &mut Autopilot, fb: &Feedback, seconds: f32) -> Vec<MavMessage> {
+    let mut out = Vec::new();
+    let n = (seconds * 1e6 / STEP_US as f32) as u64;
+    for _ in 0..n {
+        let t = ap.now_us + STEP_US;
+        ap.step(t, fb);
+        out.extend(drain(ap));
+    }
+    out
+}
+
+fn acks(msgs: &[MavMessage]) -> Vec<(MavCmd, MavResult)> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            MavMessage::COMMAND_ACK(a) => Some((a.command, a.result)),
+            _ => None,
+        })
+        .collect()
+}
+
+fn texts(msgs: &[MavMessage]) -> Vec<std::string::String> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            MavMessage::STATUSTEXT(t) => {
+                Some(std::string::String::from(t.text.to_str().unwrap_or("")))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+fn last_heartbeat(msgs: &[MavMessage]) -> HEARTBEAT_DATA {
+    msgs.iter()
+        .rev()
+        .find_map(|m| match m {
+            MavMessage::HEARTBEAT(h) => Some(h.clone()),
+            _ => None,
+        })
+        .expect("a heartbeat")
+}
+
+const FLOAT: [f32; 3] = [0.0, 0.0, -0.05];
+
+fn disarmed_on_surface() -> Autopilot {
+    let mut ap = Autopilot::new(boot());
+    run(&mut ap, &fb_at(FLOAT, 0.0), 0.5);
+    ap
+}
+
+fn armed_on_surface() -> Autopilot {
+    let mut ap = disarmed_on_surface();
+    let out = Gcs::new().command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
+    assert_eq!(
+        acks(&out),
+        [(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            MavResult::MAV_RESULT_ACCEPTED
+        )]
+    );
+    ap
+}
+
+const HOVER: [f32; 3] = [0.0, 0.0, 2.5];
+
+/// Armed, in Hold, hovering 2.5 m above the surface (the feedback says so; no plant here).
+fn armed_hover() -> Autopilot {
+    let mut ap = Autopilot::new(boot());
+    run(&mut ap, &fb_at(HOVER, 0.0), 0.2);
+    let out = Gcs::new().command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    run(&mut ap, &fb_at(HOVER, 0.0), 0.2);
+    assert!(ap.status().motors_on);
+    ap
+}
+
+const DEEP: [f32; 3] = [3.0, 4.0, -3.0];
+
+/// Armed, in Hold, 3 m under water with the arms flipped.
+fn armed_underwater() -> Autopilot {
+    let mut ap = Autopilot::new(boot());
+    let fb = fb_at(DEEP, core::f32::consts::PI);
+    run(&mut ap, &fb, 0.2);
+    let out = Gcs::new().command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    run(&mut ap, &fb, 0.2);
+    assert_eq!(ap.status().medium, MediumMode::Water);
+    ap
+}
+
+fn setpoint(ap: &Autopilot) -> Setpoint {
+    ap.status().setpoint.expect("a setpoint")
+}
+
+// ---------------------------------------------------------------- identity and streams
+
+#[test]
+fn test_boot_first_frame_is_golden_heartbeat() {
+    let mut ap = Autopilot::new(boot());
+    ap.step(0, &fb_at(FLOAT, 0.0));
+    let mut buf = [0u8; 280];
+    let n = ap.poll_transmit(&mut buf).unwrap();
+    // HEARTBEAT seq 0 from 1/1: custom_mode HOLD (4<<16 | 3<<24), QUADROTOR, GENERIC,
+    // base_mode CUSTOM|STABILIZE|GUIDED|AUTO, STANDBY, MAVLink 3; CRC computed independently.
+    let golden = [
+        0xFD, 0x09, 0x00, 0x00, 0x00, 0x01, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x04, 0x03, 0x02,
+        0x00, 0x1D, 0x03, 0x03, 0x1D, 0xB0,
+    ];
+    assert_eq!(&buf[..n], &golden);
+}
+
+#[test]
+fn test_disarmed_on_surface_heartbeat_at_1hz_and_default_streams() {
+    let mut ap = disarmed_on_surface();
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 5.0);
+    let hb: Vec<_> = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::HEARTBEAT(h) => Some(h.clone()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(hb.len(), 5);
+    let h = &hb[0];
+    assert_eq!(h.autopilot, MavAutopilot::MAV_AUTOPILOT_GENERIC);
+    assert_eq!(h.mavtype, telemetry::MAV_TYPE);
+    assert!(h
+        .base_mode
+        .contains(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED));
+    assert!(!h
+        .base_mode
+        .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
+    assert_eq!(h.custom_mode, FlightMode::Hold.custom_mode());
+    for def in STREAMS.iter().filter(|d| d.default_interval_us > 0) {
+        let n = out.iter().filter(|m| m.message_id() == def.msg_id).count() as u64;
+        let expect = 5_000_000 / def.default_interval_us as u64;
+        assert!(
+            n + 1 >= expect && n <= expect + 1,
+            "message {}: {n} of {expect}",
+            def.msg_id
+        );
+    }
+    let landed = out.iter().find_map(|m| match m {
+        MavMessage::EXTENDED_SYS_STATE(e) => Some(e.landed_state),
+        _ => None,
+    });
+    assert_eq!(landed, Some(MavLandedState::MAV_LANDED_STATE_ON_GROUND));
+}
+
+#[test]
+fn test_disarmed_on_surface_sys_status_armable_and_gps() {
+    let mut ap = disarmed_on_surface();
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 1.0);
+    let s = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::SYS_STATUS(s) => Some(s.clone()),
+            _ => None,
+        })
+        .unwrap();
+    for bit in [
+        MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS,
+        MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK,
+    ] {
+        assert!(s.onboard_control_sensors_present.contains(bit));
+        assert!(s.onboard_control_sensors_health.contains(bit));
+    }
+    // Tilted 45 degrees: not armable, PREARM_CHECK health cleared.
+    let mut tilted = fb_at(FLOAT, 0.0);
+    tilted.euler_rad = [0.8, 0.0, 0.0];
+    let out = run(&mut ap, &tilted, 1.0);
+    let s = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::SYS_STATUS(s) => Some(s.clone()),
+            _ => None,
+        })
+        .unwrap();
+    assert!(!s
+        .onboard_control_sensors_health
+        .contains(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK));
+}
+
+#[test]
+fn test_underwater_telemetry_reads_depth() {
+    let mut ap = armed_underwater();
+    let out = run(&mut ap, &fb_at(DEEP, core::f32::consts::PI), 1.0);
+    let g = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::GLOBAL_POSITION_INT(g) => Some(g.clone()),
+            _ => None,
+        })
+        .unwrap();
+    assert_eq!(g.relative_alt, -3000);
+    assert_eq!(g.alt, -3000);
+    let p = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::SCALED_PRESSURE(p) => Some(p.press_abs),
+            _ => None,
+        })
+        .unwrap();
+    assert!(
+        (p - (1013.25 + 1000.0 * 9.80665 * 3.0 / 100.0)).abs() < 0.01,
+        "{p}"
+    );
+    let esc = out.iter().any(|m| matches!(m, MavMessage::ESC_STATUS(_)));
+    let servo = out.iter().find_map(|m| match m {
+        MavMessage::SERVO_OUTPUT_RAW(s) => Some(s.servo5_raw),
+        _ => None,
+    });
+    assert!(esc);
+    assert_eq!(servo, Some(2000), "arms in the water configuration");
+}
+
+// ---------------------------------------------------------------- arming
+
+#[test]
+fn test_disarmed_on_surface_arm_accepted_motors_idle() {
+    let mut ap = armed_on_surface();
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 1.1);
+    let h = last_heartbeat(&out);
+    assert!(h
+        .base_mode
+        .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
+    assert_eq!(h.system_status, MavState::MAV_STATE_ACTIVE);
+    assert!(
+        !ap.status().motors_on,
+        "armed in Hold on the surface: waiting, motors off"
+    );
+    assert!(texts(&out).is_empty() || !texts(&out).iter().any(|t| t.contains("denied")));
+}
+
+#[test]
+fn test_disarmed_tilted_arm_denied_then_forced() {
+    let mut ap = disarmed_on_surface();
+    let mut tilted = fb_at(FLOAT, 0.0);
+    tilted.euler_rad = [0.0, 0.9, 0.0];
+    run(&mut ap, &tilted, 0.1);
+    let mut gcs = Gcs::new();
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    assert!(
+        texts(&out)
+            .iter()
+            .any(|t| t.starts_with("Arming denied: tilt")),
+        "{:?}",
+        texts(&out)
+    );
+    assert!(!ap.is_armed());
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        p7(&[1.0, 21196.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(ap.is_armed());
+}
+
+#[test]
+fn test_disarmed_arm_bad_param1_denied() {
+    let mut ap = disarmed_on_surface();
+    for p1 in [f32::NAN, 2.0, -1.0] {
+        let out = Gcs::new().command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[p1]));
+        assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED, "{p1}");
+        assert!(!texts(&out).is_empty());
+    }
+}
+
+#[test]
+fn test_armed_hover_disarm_denied_unless_forced() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[0.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    assert!(ap.is_armed());
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        p7(&[0.0, 21196.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(!ap.is_armed());
+}
+
+// ---------------------------------------------------------------- modes and commands
+
+#[test]
+fn test_disarmed_do_set_mode_px4_encoding() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    for mode in [
+        FlightMode::Rtl,
+        FlightMode::Land,
+        FlightMode::Takeoff,
+        FlightMode::Offboard,
+        FlightMode::Hold,
+    ] {
+        let (main, sub) = mode.px4_main_sub();
+        let out = gcs.command(
+            &mut ap,
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            p7(&[1.0, main as f32, sub as f32]),
+        );
+        assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED, "{mode}");
+        assert!(
+            texts(&out)
+                .iter()
+                .any(|t| t.starts_with(&std::format!("Mode {mode}"))),
+            "{:?}",
+            texts(&out)
+        );
+        let out = run(&mut ap, &fb_at(FLOAT, 0.0), 1.0);
+        assert_eq!(last_heartbeat(&out).custom_mode, mode.custom_mode());
+    }
+    // A full custom_mode in param2.
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        p7(&[1.0, FlightMode::Rtl.custom_mode() as f32]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+    // Unknown mode, and Mission without a mission: denied with a reason.
+    for (main, sub) in [(3.0, 0.0), (4.0, 4.0)] {
+        let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, main, sub]));
+        assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+        assert_eq!(texts(&out).len(), 1);
+    }
+    assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+}
+
+#[test]
+fn test_any_unknown_command_unsupported() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_SERVO, p7(&[5.0, 1500.0]));
+    assert_eq!(
+        acks(&out),
+        [(
+            MavCmd::MAV_CMD_DO_SET_SERVO,
+            MavResult::MAV_RESULT_UNSUPPORTED
+        )]
+    );
+    // A command id the dialect does not know: still answered, from the raw bytes.
+    let mut d = gcs.datagram(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_DO_SET_SERVO,
+        target_system: 1,
+        target_component: 1,
+        param1: 1.0,
+        ..Default::default()
+    }));
+    // Patch the command id (payload offset 10 + 28) and re-sign the CRC.
+    let len = d[1] as usize;
+    d[38..40].copy_from_slice(&65000u16.to_le_bytes());
+    let crc = mavlink::calculate_crc(
+        &d[1..10 + len],
+        <COMMAND_LONG_DATA as mavlink::MessageData>::EXTRA_CRC,
+    );
+    d[10 + len..12 + len].copy_from_slice(&crc.to_le_bytes());
+    let before = ap.link_stats();
+    ap.handle_datagram(ap.now_us, 0, &d);
+    let mut buf = [0u8; 280];
+    let n = ap.poll_transmit(&mut buf).unwrap();
+    let f = wire::Frames::new(&buf[..n]).next().unwrap().unwrap();
+    assert_eq!(f.msgid, 77);
+    assert_eq!(u16::from_le_bytes([f.byte(0), f.byte(1)]), 65000);
+    assert_eq!(f.byte(2), MavResult::MAV_RESULT_UNSUPPORTED as u8);
+    assert_eq!((f.byte(8), f.byte(9)), (GCS_SYS, GCS_COMP));
+    assert_eq!(ap.link_stats().frames_dropped, before.frames_dropped);
+}
+
+#[test]
+fn test_armed_on_surface_takeoff_climbs_then_holds() {
+    let mut ap = armed_on_surface();
+    let mut gcs = Gcs::new();
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_NAV_TAKEOFF,
+        p7(&[
+            f32::NAN,
+            f32::NAN,
+            f32::NAN,
+            f32::NAN,
+            f32::NAN,
+            f32::NAN,
+            4.0,
+        ]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(ap.flight_mode(), FlightMode::Takeoff);
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 1.0);
+    let sp = setpoint(&ap);
+    assert!(
+        sp.position_enu_m[2] > 0.5 && sp.position_enu_m[2] < 1.5,
+        "{sp:?}"
+    );
+    assert!(ap.status().motors_on);
+    assert!(out.iter().any(|m| matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_TAKEOFF)));
+    // The vehicle reaches 4 m: Hold there.
+    let out = run(&mut ap, &fb_at([0.0, 0.0, 4.0], 0.0), 0.5);
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    assert!(
+        texts(&out)
+            .iter()
+            .any(|t| t == "Mode HOLD: takeoff complete"),
+        "{:?}",
+        texts(&out)
+    );
+    assert_eq!(setpoint(&ap).position_enu_m, [0.0, 0.0, 4.0]);
+}
+
+#[test]
+fn test_armed_hover_takeoff_out_of_range_denied() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    for alt in [-2.0, 0.0, 1000.0] {
+        let mut p = NAN7;
+        p[6] = alt;
+        let out = gcs.command(&mut ap, MavCmd::MAV_CMD_NAV_TAKEOFF, p);
+        assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED, "{alt}");
+        assert!(
+            texts(&out)[0].starts_with("Takeoff denied"),
+            "{:?}",
+            texts(&out)
+        );
+    }
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+}
+
+#[test]
+fn test_armed_hover_land_descends_then_disarms_at_surface() {
+    let mut ap = armed_hover();
+    // pymavlink scripts send zeros for the unset location: land here.
+    let out = Gcs::new().command(&mut ap, MavCmd::MAV_CMD_NAV_LAND, [0.0; 7]);
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let out = run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
+    assert!(setpoint(&ap).position_enu_m[2] < 2.5);
+    assert!(out.iter().any(|m| matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_LANDING)));
+    // Follow the descent to the surface; still for NAV_LAND_TIME: disarmed, back to Hold.
+    let mut t_s = 0.0;
+    while ap.is_armed() && t_s < 20.0 {
+        let sp = setpoint(&ap);
+        run(&mut ap, &fb_at(sp.position_enu_m, 0.0), 0.1);
+        t_s += 0.1;
+    }
+    assert!(!ap.is_armed(), "landed and disarmed within 20 s");
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+}
+
+#[test]
+fn test_underwater_rtl_surfaces_first_then_returns() {
+    let mut ap = armed_underwater();
+    let out = Gcs::new().command(&mut ap, MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, NAN7);
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    run(&mut ap, &fb_at(DEEP, core::f32::consts::PI), 0.1);
+    // Straight up out of the water at the current point, to the RTL altitude.
+    let sp = setpoint(&ap);
+    assert_eq!(sp.position_enu_m, [3.0, 4.0, 5.0], "{sp:?}");
+    // Out in the air at 5 m: fly home at 5 m.
+    run(&mut ap, &fb_at([3.0, 4.0, 5.0], 0.0), 0.5);
+    let sp = setpoint(&ap);
+    assert!(
+        sp.position_enu_m[0] < 3.0 && sp.position_enu_m[1] < 4.0,
+        "{sp:?}"
+    );
+    assert!((sp.position_enu_m[2] - 5.0).abs() < 1e-3);
+}
+
+#[test]
+fn test_any_set_message_interval_honoured() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        p7(&[30.0, 20_000.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 2.0);
+    let n = out
+        .iter()
+        .filter(|m| matches!(m, MavMessage::ATTITUDE(_)))
+        .count();
+    assert!((99..=101).contains(&n), "{n} ATTITUDE in 2 s at 50 Hz");
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        p7(&[30.0, -1.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 2.0);
+    assert_eq!(
+        out.iter()
+            .filter(|m| matches!(m, MavMessage::ATTITUDE(_)))
+            .count(),
+        0
+    );
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        p7(&[30.0, -7.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    assert_eq!(texts(&out).len(), 1);
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        p7(&[9999.0, 1000.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_UNSUPPORTED);
+}
+
+#[test]
+fn test_any_request_message_autopilot_version_and_home() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[148.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let caps = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::AUTOPILOT_VERSION(v) => Some(v.capabilities),
+            _ => None,
+        })
+        .unwrap();
+    for c in [
+        MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT,
+        MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT,
+        MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2,
+        MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE,
+    ] {
+        assert!(caps.contains(c));
+    }
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+        p7(&[1.0]),
+    );
+    assert!(out
+        .iter()
+        .any(|m| matches!(m, MavMessage::AUTOPILOT_VERSION(_))));
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[242.0]));
+    let home = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::HOME_POSITION(h) => Some(h.clone()),
+            _ => None,
+        })
+        .unwrap();
+    assert_eq!(
+        (home.latitude, home.longitude, home.altitude),
+        (388_670_000, 1_215_310_000, 0)
+    );
+    // Any stream, on request.
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[291.0]));
+    assert!(out.iter().any(|m| matches!(m, MavMessage::ESC_STATUS(_))));
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[f32::NAN]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+}
+
+#[test]
+fn test_disarmed_set_home_out_of_range_denied() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_DO_SET_HOME,
+        p7(&[0.0, f32::NAN, f32::NAN, f32::NAN, 95.0, 121.531, 0.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_DO_SET_HOME,
+        p7(&[0.0, f32::NAN, f32::NAN, f32::NAN, 39.5, 121.531, 0.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED, "70 km away");
+    assert_eq!(ap.home_enu_m(), [0.0; 3]);
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_DO_SET_HOME,
+        p7(&[0.0, f32::NAN, f32::NAN, f32::NAN, 38.8671, 121.531, 0.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(
+        (ap.home_enu_m()[1] - 11.13).abs() < 0.1,
+        "{:?}",
+        ap.home_enu_m()
+    );
+    assert!(out
+        .iter()
+        .any(|m| matches!(m, MavMessage::HOME_POSITION(_))));
+}
+
+// ---------------------------------------------------------------- parameters
+
+#[test]
+fn test_any_param_list_count_index_and_types() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    gcs.send(
+        &mut ap,
+        0,
+        &MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+        }),
+    );
+    let out = drain(&mut ap);
+    let values: Vec<_> = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::PARAM_VALUE(p) => Some(p.clone()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(values.len(), crate::params::COUNT);
+    for (i, v) in values.iter().enumerate() {
+        assert_eq!(v.param_index as usize, i);
+        assert_eq!(v.param_count as usize, crate::params::COUNT);
+        let def = &crate::params::TABLE[i];
+        assert_eq!(v.param_id.to_str().unwrap(), def.name);
+        let decoded = param_protocol::decode_value(v.param_type, v.param_value);
+        assert_eq!(decoded, def.default, "{}", def.name);
+    }
+}
+
+#[test]
+fn test_any_param_set_and_refusal() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let set = |name: &str, value: f32, ty: MavParamType| {
+        MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: value,
+            target_system: 1,
+            target_component: 1,
+            param_id: name.into(),
+            param_type: ty,
+        })
+    };
+    gcs.send(
+        &mut ap,
+        0,
+        &set(
+            "FS_LINK_ACT",
+            f32::from_bits(1),
+            MavParamType::MAV_PARAM_TYPE_INT32,
+        ),
+    );
+    let out = drain(&mut ap);
+    let v = out.iter().find_map(|m| match m {
+        MavMessage::PARAM_VALUE(p) => Some(p.param_value.to_bits()),
+        _ => None,
+    });
+    assert_eq!(v, Some(1));
+    assert_eq!(ap.params().get("FS_LINK_ACT"), Some(1.0));
+    assert!(ap.take_params_dirty());
+    assert!(!ap.take_params_dirty());
+    // Out of range: the old value echoed, a STATUSTEXT, nothing persisted.
+    gcs.send(
+        &mut ap,
+        0,
+        &set("MIS_MAX_DEPTH", 5000.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+    );
+    let out = drain(&mut ap);
+    let v = out.iter().find_map(|m| match m {
+        MavMessage::PARAM_VALUE(p) => Some(p.param_value),
+        _ => None,
+    });
+    assert_eq!(v, Some(10.0));
+    assert_eq!(texts(&out).len(), 1);
+    assert!(!ap.take_params_dirty());
+    // Read back by name.
+    gcs.send(
+        &mut ap,
+        0,
+        &MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+            param_index: -1,
+            target_system: 1,
+            target_component: 1,
+            param_id: "NAV_RTL_ALT".into(),
+        }),
+    );
+    let out = drain(&mut ap);
+    assert!(out
+        .iter()
+        .any(|m| matches!(m, MavMessage::PARAM_VALUE(p) if p.param_value == 5.0)));
+}
+
+// ---------------------------------------------------------------- malformed input
+
+#[test]
+fn test_any_malformed_datagrams_dropped_counted_and_harmless() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let arm = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: 1.0,
+        command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    });
+    let good = gcs.datagram(&arm);
+    let before = ap.link_stats();
+    // Garbage, truncated, bad CRC, wrong target system, wrong target component.
+    ap.handle_datagram(0, 0, b"hello, vehicle");
+    ap.handle_datagram(0, 0, &good[..good.len() - 3]);
+    let mut bad = good.clone();
+    let n = bad.len();
+    bad[n - 1] ^= 0x5A;
+    ap.handle_datagram(0, 0, &bad);
+    let mut other = arm.clone();
+    if let MavMessage::COMMAND_LONG(c) = &mut other {
+        c.target_system = 42;
+    }
+    let d = gcs.datagram(&other);
+    ap.handle_datagram(0, 0, &d);
+    if let MavMessage::COMMAND_LONG(c) = &mut other {
+        c.target_system = 1;
+        c.target_component = 154;
+    }
+    let d = gcs.datagram(&other);
+    ap.handle_datagram(0, 0, &d);
+    ap.handle_datagram(0, 0, &[]);
+    let stats = ap.link_stats();
+    assert_eq!(stats.frames_dropped - before.frames_dropped, 5);
+    assert_eq!(stats.frames_received, before.frames_received);
+    assert!(drain(&mut ap).is_empty(), "nothing answered");
+    assert!(!ap.is_armed());
+    // The good frame still works afterwards.
+    ap.handle_datagram(0, 0, &good);
+    assert!(ap.is_armed());
+}
+
+#[test]
+fn test_any_timesync_and_ping_answered() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    gcs.send(
+        &mut ap,
+        0,
+        &MavMessage::TIMESYNC(TIMESYNC_DATA {
+            tc1: 0,
+            ts1: 123_456,
+            target_system: 0,
+            target_component: 0,
+        }),
+    );
+    gcs.send(
+        &mut ap,
+        0,
+        &MavMessage::PING(PING_DATA {
+            time_usec: 42,
+            seq: 7,
+            target_system: 0,
+            target_component: 0,
+        }),
+    );
+    let out = drain(&mut ap);
+    assert!(out.iter().any(|m| matches!(m, MavMessage::TIMESYNC(t) if t.ts1 == 123_456 && t.tc1 == ap.now_us as i64 * 1000 && t.target_system == GCS_SYS)));
+    assert!(out.iter().any(|m| matches!(m, MavMessage::PING(p) if p.seq == 7 && p.time_usec == 42 && p.target_system == GCS_SYS && p.target_component == GCS_COMP)));
+}
+
+// ---------------------------------------------------------------- failsafes and offboard
+
+#[test]
+fn test_armed_hover_link_loss_triggers_rtl() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    let t = ap.now_us;
+    gcs.heartbeat(&mut ap, t);
+    // FS_LINK_TIMEOUT is 10 s; heartbeats every second keep the link.
+    for _ in 0..12 {
+        run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
+        let t = ap.now_us;
+        gcs.heartbeat(&mut ap, t);
+    }
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    let out = run(&mut ap, &fb_at(HOVER, 0.0), 11.0);
+    assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+    assert!(
+        texts(&out).iter().any(|t| t == "Link lost: failsafe RTL"),
+        "{:?}",
+        texts(&out)
+    );
+    assert_eq!(
+        last_heartbeat(&out).system_status,
+        MavState::MAV_STATE_CRITICAL
+    );
+    let t = ap.now_us;
+    gcs.heartbeat(&mut ap, t);
+    assert!(texts(&drain(&mut ap)).iter().any(|t| t == "Link regained"));
+}
+
+#[test]
+fn test_armed_hover_link_loss_timeout_scales_with_speedup() {
+    let mut ap = Autopilot::new(BootConfig {
+        speedup: 20.0,
+        ..boot()
+    });
+    run(&mut ap, &fb_at(HOVER, 0.0), 0.2);
+    let mut gcs = Gcs::new();
+    gcs.command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
+    let t = ap.now_us;
+    gcs.heartbeat(&mut ap, t);
+    // 20 s of simulated time is 1 s of wall-clock time for the ground station: link kept.
+    run(&mut ap, &fb_at(HOVER, 0.0), 20.0);
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    run(&mut ap, &fb_at(HOVER, 0.0), 190.0);
+    assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+}
+
+#[test]
+fn test_armed_hover_no_gcs_heartbeat_never_link_loss() {
+    let mut ap = armed_hover();
+    run(&mut ap, &fb_at(HOVER, 0.0), 30.0);
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+}
+
+fn local_setpoint(ned: [f32; 3]) -> MavMessage {
+    MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+        x: ned[0],
+        y: ned[1],
+        z: ned[2],
+        type_mask: PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+        ..Default::default()
+    })
+}
+
+#[test]
+fn test_armed_hover_offboard_follows_then_times_out_to_hold() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    let (main, sub) = FlightMode::Offboard.px4_main_sub();
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        p7(&[1.0, main as f32, sub as f32]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    // North 4 m, east 0, up 2.5 m (NED z = -2.5): ENU (0, 4, 2.5), approached at cruise speed.
+    for _ in 0..20 {
+        let t = ap.now_us;
+        gcs.send(&mut ap, t, &local_setpoint([4.0, 0.0, -2.5]));
+        run(&mut ap, &fb_at(HOVER, 0.0), 0.1);
+    }
+    assert_eq!(ap.flight_mode(), FlightMode::Offboard);
+    let sp = setpoint(&ap);
+    assert!(
+        sp.position_enu_m[1] > 1.5 && sp.position_enu_m[1] < 2.5,
+        "{sp:?}"
+    );
+    assert!(sp.position_enu_m[0].abs() < 1e-3);
+    // Setpoints stop: Hold after FS_OFFB_TIMEOUT (1 s).
+    let out = run(&mut ap, &fb_at([0.0, 2.0, 2.5], 0.0), 1.5);
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    assert!(
+        texts(&out)
+            .iter()
+            .any(|t| t.starts_with("Offboard setpoints lost")),
+        "{:?}",
+        texts(&out)
+    );
+}
+
+#[test]
+fn test_armed_hover_offboard_target_below_surface_reports_entry() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 6.0, 0.0]));
+    // 2 m under water straight below; the vehicle is already low, inside the layer.
+    let mut out = Vec::new();
+    for _ in 0..10 {
+        let t = ap.now_us;
+        gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 2.0]));
+        out.extend(run(&mut ap, &fb_at([0.0, 0.0, 0.2], 0.0), 0.1));
+    }
+    assert!(
+        texts(&out)
+            .iter()
+            .any(|t| t == "entering water: slowing rotors"),
+        "{:?}",
+        texts(&out)
+    );
+    assert_eq!(ap.status().medium, MediumMode::EntryDecel);
+}
+
+#[test]
+fn test_armed_hover_offboard_target_beyond_depth_limit_refused() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 6.0, 0.0]));
+    let t = ap.now_us;
+    gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 50.0]));
+    let out = drain(&mut ap);
+    assert!(
+        texts(&out)
+            .iter()
+            .any(|t| t.starts_with("Offboard target refused: depth 50.0 m")),
+        "{:?}",
+        texts(&out)
+    );
+}
+
+// ---------------------------------------------------------------- missions
+
+fn upload(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(f64, f64, f32)]) {
+    gcs.send(
+        ap,
+        ap.now_us,
+        &MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: items.len() as u16,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        }),
+    );
+    for (seq, &(lat, lon, alt)) in items.iter().enumerate() {
+        let out = drain(ap);
+        assert!(
+            out.iter()
+                .any(|m| matches!(m, MavMessage::MISSION_REQUEST_INT(r) if r.seq as usize == seq)),
+            "request {seq}: {out:?}"
+        );
+        gcs.send(
+            ap,
+            ap.now_us,
+            &MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                seq: seq as u16,
+                command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+                frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                x: (lat * 1e7) as i32,
+                y: (lon * 1e7) as i32,
+                z: alt,
+                target_system: 1,
+                target_component: 1,
+                autocontinue: 1,
+                current: (seq == 0) as u8,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                param2: 0.5,
+                ..Default::default()
+            }),
+        );
+    }
+    let out = drain(ap);
+    assert!(
+        out.iter().any(|m| matches!(m, MavMessage::MISSION_ACK(a) if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED)),
+        "{out:?}"
+    );
+}
+
+#[test]
+fn test_armed_hover_mission_runs_to_complete_then_holds() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    // Two waypoints ~11 m north: one in air, one 2 m under water.
+    upload(
+        &mut ap,
+        &mut gcs,
+        &[(38.8671, 121.531, 2.5), (38.8671, 121.531, -2.0)],
+    );
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 4.0, 4.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let out = run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
+    assert!(out.iter().any(|m| matches!(m, MavMessage::MISSION_CURRENT(c) if c.seq == 0 && c.mission_state == MissionState::MISSION_STATE_ACTIVE && c.mission_mode == 1)));
+    assert!(setpoint(&ap).position_enu_m[1] > 0.5, "heading north");
+    // At the first waypoint: reached, current 1.
+    let wp0 = [0.0, 11.13, 2.5];
+    let out = run(&mut ap, &fb_at(wp0, 0.0), 0.5);
+    assert!(
+        out.iter()
+            .any(|m| matches!(m, MavMessage::MISSION_ITEM_REACHED(r) if r.seq == 0)),
+        "{:?}",
+        texts(&out)
+    );
+    // The second is under water below: the controller is handed the goal.
+    let sp = setpoint(&ap);
+    assert!((sp.position_enu_m[2] - -2.0).abs() < 1e-3, "{sp:?}");
+    // Under water at it: complete, then Hold there, armed.
+    let wp1 = [0.0, 11.13, -2.0];
+    let out = run(&mut ap, &fb_at(wp1, core::f32::consts::PI), 1.0);
+    assert!(out
+        .iter()
+        .any(|m| matches!(m, MavMessage::MISSION_ITEM_REACHED(r) if r.seq == 1)));
+    assert!(out.iter().any(|m| matches!(m, MavMessage::MISSION_CURRENT(c) if c.mission_state == MissionState::MISSION_STATE_COMPLETE)));
+    assert!(texts(&out).iter().any(|t| t == "Mission complete"));
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    assert!(ap.is_armed());
+}
+
+#[test]
+fn test_disarmed_mission_start_without_mission_denied() {
+    let mut ap = disarmed_on_surface();
+    let out = Gcs::new().command(&mut ap, MavCmd::MAV_CMD_MISSION_START, p7(&[0.0, 0.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    assert_eq!(texts(&out), ["Mission start denied: no mission"]);
+}
+
+// ---------------------------------------------------------------- faults (issue 5)
+
+fn inject(
+    ap: &mut Autopilot,
+    gcs: &mut Gcs,
+    unit: FailureUnit,
+    kind: FailureType,
+    instance: f32,
+) -> Vec<MavMessage> {
+    gcs.command(
+        ap,
+        MavCmd::MAV_CMD_INJECT_FAILURE,
+        p7(&[unit as u32 as f32, kind as u32 as f32, instance]),
+    )
+}
+
+#[test]
+fn test_armed_hover_inject_motor_and_servo_failures() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    assert!(ap.sim_settings().is_nominal());
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR,
+        FailureType::FAILURE_TYPE_OFF,
+        2.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(ap.sim_settings().motor_thrust_factor, [1.0, 0.0, 1.0, 1.0]);
+    assert_eq!(ap.params().get("SIM_MOT2_FACT"), Some(0.0));
+    assert!(!ap.take_params_dirty(), "faults are not persisted");
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SYSTEM_SERVO,
+        FailureType::FAILURE_TYPE_STUCK,
+        0.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(ap.sim_settings().arm_stuck);
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR,
+        FailureType::FAILURE_TYPE_OFF,
+        7.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SENSOR_GPS,
+        FailureType::FAILURE_TYPE_OFF,
+        0.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_UNSUPPORTED);
+    // Back to healthy.
+    inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR,
+        FailureType::FAILURE_TYPE_OK,
+        0.0,
+    );
+    inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SYSTEM_SERVO,
+        FailureType::FAILURE_TYPE_OK,
+        0.0,
+    );
+    assert!(ap.sim_settings().is_nominal());
+}
+
+#[test]
+fn test_armed_hover_injected_link_blackout_starts_late_and_ends() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL,
+        FailureType::FAILURE_TYPE_OFF,
+        0.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(!ap.sim_settings().link_blackout, "the ACK gets out first");
+    run(&mut ap, &fb_at(HOVER, 0.0), 0.3);
+    assert!(ap.sim_settings().link_blackout);
+    let out = run(&mut ap, &fb_at(HOVER, 0.0), 30.0);
+    assert!(!ap.sim_settings().link_blackout);
+    assert_eq!(ap.params().get("SIM_LINK_OUT"), Some(0.0));
+    assert!(texts(&out).iter().any(|t| t == "SIM: link blackout over"));
+}
+
+#[test]
+fn test_armed_hover_loss_of_control_stops_motors() {
+    let mut ap = armed_hover();
+    let mut fb = fb_at(HOVER, 0.0);
+    fb.euler_rad = [1.4, 0.0, 0.0];
+    let out = run(&mut ap, &fb, 0.3);
+    assert!(ap.is_armed(), "brief excursions are tolerated");
+    let out2 = run(&mut ap, &fb, 0.5);
+    assert!(!ap.is_armed());
+    let all: Vec<_> = out.into_iter().chain(out2).collect();
+    assert!(
+        texts(&all)
+            .iter()
+            .any(|t| t.starts_with("Loss of control (tilt 80 deg)")),
+        "{:?}",
+        texts(&all)
+    );
+}
+
+#[test]
+fn test_armed_hover_crossing_that_keeps_failing_is_abandoned() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 6.0, 0.0]));
+    // In the layer, target 2 m below, but the rotors never slow down: ENTRY_DECEL times out.
+    let mut fb = fb_at([0.0, 0.0, 0.2], 0.0);
+    fb.rotor_omega_rad_s = [300.0; 4];
+    let mut out = Vec::new();
+    for _ in 0..80 {
+        let t = ap.now_us;
+        gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 2.0]));
+        out.extend(run(&mut ap, &fb, 0.5));
+        if ap.flight_mode() == FlightMode::Hold {
+            break;
+        }
+    }
+    let texts = texts(&out);
+    assert_eq!(
+        texts
+            .iter()
+            .filter(|t| t.starts_with("crossing failed in ENTRY_DECEL"))
+            .count(),
+        2,
+        "{texts:?}"
+    );
+    assert!(
+        texts
+            .iter()
+            .any(|t| t == "Crossing failed 2 times: holding"),
+        "{texts:?}"
+    );
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    assert!(
+        setpoint(&ap).position_enu_m[2] >= 0.0,
+        "held on the air side"
+    );
+}

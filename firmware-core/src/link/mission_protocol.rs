@@ -1,0 +1,1740 @@
+//! The MAVLink mission microservice, vehicle side, as MAVSDK and QGroundControl use it.
+//!
+//! - Upload: MISSION_COUNT -> MISSION_REQUEST_INT (each seq, re-sent on timeout) ->
+//!   MISSION_ITEM_INT (or legacy MISSION_ITEM) -> MISSION_ACK. Items are staged apart from
+//!   the active mission and the mission is validated whole before it replaces the stored one;
+//!   any error ends the transfer with the matching MAV_MISSION_RESULT and keeps the old one.
+//! - Download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT -> MISSION_ITEM_INT
+//!   (legacy MISSION_REQUEST -> MISSION_ITEM); the closing MISSION_ACK needs no answer.
+//!   Downloads are stateless, so any number of clients may download at once.
+//! - MISSION_CLEAR_ALL, MISSION_SET_CURRENT (answered by MISSION_CURRENT), and
+//!   DO_SET_MISSION_CURRENT through [`MissionService::set_current`].
+//! - Fence and rally plan types are refused with MAV_MISSION_UNSUPPORTED.
+//!
+//! [`MissionService`] bundles the store, the executor and this protocol: the link layer
+//! hands it every message and drives it each step. Time is passed in (no clock).
+
+// MISSION_ITEM / MISSION_REQUEST are deprecated in MAVLink but still sent by pymavlink users.
+#![allow(deprecated)]
+
+use crate::link::frames::GeoOrigin;
+use crate::link::text::Text;
+use crate::mission::validate::{validate_count, validate_item, validate_mission};
+use crate::mission::{
+    MissionBuffer, MissionEvent, MissionExecutor, MissionItem, MissionLimits, MissionStore,
+    NavCommand, Refusal,
+};
+use mavlink::dialects::common::{
+    MavMessage, MavMissionResult, MavMissionType, MavSeverity, MISSION_ACK_DATA,
+    MISSION_COUNT_DATA, MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA, MISSION_REQUEST_INT_DATA,
+    STATUSTEXT_DATA,
+};
+use mavlink::MavHeader;
+
+/// Retry and give-up times of an upload, in the time passed to `handle` / `poll`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProtocolTiming {
+    /// Re-send MISSION_REQUEST_INT after this long without the item [us].
+    pub retry_us: u64,
+    /// Abandon the upload (MISSION_ACK OPERATION_CANCELLED) after this long without any
+    /// message from the uploader [us].
+    pub timeout_us: u64,
+}
+
+impl ProtocolTiming {
+    /// 0.5 s retry, 5 s timeout. MAVLink recommends 250 ms for items; twice that halves the
+    /// duplicate requests MAVSDK counts against its 5 retries when the simulation runs faster
+    /// than real time. PX4's protocol timeout is 5 s.
+    pub const DEFAULT: ProtocolTiming = ProtocolTiming {
+        retry_us: 500_000,
+        timeout_us: 5_000_000,
+    };
+}
+
+impl Default for ProtocolTiming {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// What an incoming message changed, for whoever owns the executor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ProtocolEvent {
+    /// An upload was accepted: the store holds a new mission.
+    Replaced,
+    /// The mission was cleared (MISSION_CLEAR_ALL or an empty upload).
+    Cleared,
+    /// MISSION_SET_CURRENT asked for this (valid) item; answer with MISSION_CURRENT once applied.
+    SetCurrent(u16),
+}
+
+/// The other end of a transfer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Partner {
+    system_id: u8,
+    component_id: u8,
+}
+
+impl Partner {
+    fn of(header: &MavHeader) -> Partner {
+        Partner {
+            system_id: u8::try_from(header.system_id).unwrap_or(u8::MAX),
+            component_id: header.component_id,
+        }
+    }
+}
+
+/// Upload in progress.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Upload {
+    partner: Partner,
+    count: u16,
+    next: u16,
+    start_seq: Option<u16>,
+    last_sent_us: u64,
+    last_recv_us: u64,
+}
+
+/// The last accepted upload, to re-acknowledge a repeated last item (its ACK got lost).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Accepted {
+    partner: Partner,
+    count: u16,
+    opaque_id: u32,
+}
+
+const EVENT_CAPACITY: usize = 4;
+
+/// The mission protocol state machine (at most one upload at a time).
+#[derive(Clone)]
+pub struct MissionProtocol {
+    upload: Option<Upload>,
+    staging: MissionBuffer,
+    last_accepted: Option<Accepted>,
+    timing: ProtocolTiming,
+    current_hint: u16,
+    events: [Option<ProtocolEvent>; EVENT_CAPACITY],
+}
+
+impl MissionProtocol {
+    /// Idle, default timing.
+    pub const fn new() -> Self {
+        Self {
+            upload: None,
+            staging: MissionBuffer::new(),
+            last_accepted: None,
+            timing: ProtocolTiming::DEFAULT,
+            current_hint: 0,
+            events: [None; EVENT_CAPACITY],
+        }
+    }
+
+    /// Change retry / timeout times (e.g. scaled with the simulation speed-up).
+    pub fn set_timing(&mut self, timing: ProtocolTiming) {
+        self.timing = timing;
+    }
+
+    /// True while an upload is in progress.
+    pub fn upload_in_progress(&self) -> bool {
+        self.upload.is_some()
+    }
+
+    /// The executor's current item, flagged `current = 1` in downloaded items.
+    pub fn note_current(&mut self, seq: u16) {
+        self.current_hint = seq;
+    }
+
+    /// Next pending [`ProtocolEvent`], oldest first.
+    pub fn take_event(&mut self) -> Option<ProtocolEvent> {
+        let e = self.events[0].take();
+        self.events.rotate_left(1);
+        e
+    }
+
+    /// Handle one received message from `header`'s sender. Replies go to `reply`, addressed
+    /// to the sender. Returns true if it was a mission-protocol message (handled or refused),
+    /// false for anything else. Target ids are the caller's to check.
+    #[allow(clippy::too_many_arguments)] // store, limits, home stay the caller's; MissionService bundles them
+    pub fn handle(
+        &mut self,
+        now_us: u64,
+        header: &MavHeader,
+        msg: &MavMessage,
+        store: &mut MissionStore,
+        limits: &MissionLimits,
+        home: &GeoOrigin,
+        reply: &mut dyn FnMut(MavMessage),
+    ) -> bool {
+        let from = Partner::of(header);
+        match msg {
+            MavMessage::MISSION_COUNT(m) => {
+                if m.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
+                    reply(ack(
+                        from,
+                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                        m.mission_type,
+                        0,
+                    ));
+                } else {
+                    self.on_count(now_us, from, m.count, store, limits, reply);
+                }
+            }
+            MavMessage::MISSION_ITEM_INT(m) => {
+                if self.check_item_type(from, m.mission_type, reply) {
+                    self.on_item(
+                        now_us,
+                        from,
+                        m.seq,
+                        m.current,
+                        Ok(MissionItem::from_item_int(m)),
+                        store,
+                        limits,
+                        home,
+                        reply,
+                    );
+                }
+            }
+            MavMessage::MISSION_ITEM(m) => {
+                if self.check_item_type(from, m.mission_type, reply) {
+                    self.on_item(
+                        now_us,
+                        from,
+                        m.seq,
+                        m.current,
+                        MissionItem::from_item_float(m),
+                        store,
+                        limits,
+                        home,
+                        reply,
+                    );
+                }
+            }
+            MavMessage::MISSION_REQUEST_LIST(m) => {
+                if m.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
+                    reply(ack(
+                        from,
+                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                        m.mission_type,
+                        0,
+                    ));
+                } else {
+                    reply(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                        count: store.len(),
+                        target_system: from.system_id,
+                        target_component: from.component_id,
+                        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                        opaque_id: store.opaque_id(),
+                    }));
+                }
+            }
+            MavMessage::MISSION_REQUEST_INT(m) => {
+                self.on_request(from, m.seq, m.mission_type, true, store, reply);
+            }
+            MavMessage::MISSION_REQUEST(m) => {
+                self.on_request(from, m.seq, m.mission_type, false, store, reply);
+            }
+            MavMessage::MISSION_ACK(m) => {
+                // Closing ACK of a download needs nothing; a cancel from our uploader ends it.
+                if let Some(up) = self.upload {
+                    if up.partner == from
+                        && m.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED
+                    {
+                        self.upload = None;
+                    }
+                }
+            }
+            MavMessage::MISSION_CLEAR_ALL(m) => self.on_clear(from, m.mission_type, store, reply),
+            MavMessage::MISSION_SET_CURRENT(m) => {
+                if m.seq < store.len() {
+                    self.push_event(ProtocolEvent::SetCurrent(m.seq));
+                } else {
+                    // No ACK exists for SET_CURRENT: failures are reported as STATUSTEXT.
+                    reply(statustext(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        crate::text!("Mission: no item {} (have {})", m.seq, store.len()),
+                    ));
+                }
+            }
+            MavMessage::MISSION_WRITE_PARTIAL_LIST(m) => {
+                reply(ack(
+                    from,
+                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                    m.mission_type,
+                    0,
+                ));
+            }
+            MavMessage::MISSION_REQUEST_PARTIAL_LIST(m) => {
+                reply(ack(
+                    from,
+                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                    m.mission_type,
+                    0,
+                ));
+            }
+            _ => return false,
+        }
+        true
+    }
+
+    /// Retries and timeouts of an upload at time `now_us`.
+    pub fn poll(&mut self, now_us: u64, reply: &mut dyn FnMut(MavMessage)) {
+        let Some(mut up) = self.upload else { return };
+        if now_us.saturating_sub(up.last_recv_us) >= self.timing.timeout_us {
+            self.upload = None;
+            reply(ack(
+                up.partner,
+                MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                MavMissionType::MAV_MISSION_TYPE_MISSION,
+                0,
+            ));
+            reply(statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                crate::text!("Mission upload timed out at item {}", up.next),
+            ));
+        } else if now_us.saturating_sub(up.last_sent_us) >= self.timing.retry_us {
+            up.last_sent_us = now_us;
+            self.upload = Some(up);
+            reply(request_int(up.partner, up.next));
+        }
+    }
+
+    fn on_count(
+        &mut self,
+        now_us: u64,
+        from: Partner,
+        count: u16,
+        store: &mut MissionStore,
+        limits: &MissionLimits,
+        reply: &mut dyn FnMut(MavMessage),
+    ) {
+        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        if let Some(up) = self.upload {
+            if up.partner != from {
+                // One upload at a time; the other client may retry later.
+                reply(ack(from, MavMissionResult::MAV_MISSION_DENIED, mission, 0));
+                return;
+            }
+            if up.next == 0 && up.count == count {
+                // Our first request was lost and the client repeated MISSION_COUNT.
+                let up = Upload {
+                    last_sent_us: now_us,
+                    last_recv_us: now_us,
+                    ..up
+                };
+                self.upload = Some(up);
+                reply(request_int(from, 0));
+                return;
+            }
+            // Otherwise the client restarted: the new COUNT replaces the partial upload.
+        }
+        self.upload = None;
+        if let Err(result) = validate_count(count, limits) {
+            reply(ack(from, result, mission, 0));
+            return;
+        }
+        if count == 0 {
+            // An empty upload clears the mission (MAVLink mission protocol).
+            store.clear();
+            self.push_event(ProtocolEvent::Cleared);
+            self.last_accepted = None;
+            reply(ack(
+                from,
+                MavMissionResult::MAV_MISSION_ACCEPTED,
+                mission,
+                0,
+            ));
+            return;
+        }
+        self.staging.clear();
+        self.upload = Some(Upload {
+            partner: from,
+            count,
+            next: 0,
+            start_seq: None,
+            last_sent_us: now_us,
+            last_recv_us: now_us,
+        });
+        reply(request_int(from, 0));
+    }
+
+    /// True if an item of `mission_type` may go on; refuses items of other plan types.
+    fn check_item_type(
+        &mut self,
+        from: Partner,
+        mission_type: MavMissionType,
+        reply: &mut dyn FnMut(MavMessage),
+    ) -> bool {
+        if mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION {
+            return true;
+        }
+        if self.upload.map(|u| u.partner) == Some(from) {
+            self.upload = None;
+        }
+        reply(ack(
+            from,
+            MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            mission_type,
+            0,
+        ));
+        false
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn on_item(
+        &mut self,
+        now_us: u64,
+        from: Partner,
+        seq: u16,
+        current: u8,
+        item: Result<MissionItem, MavMissionResult>,
+        store: &mut MissionStore,
+        limits: &MissionLimits,
+        home: &GeoOrigin,
+        reply: &mut dyn FnMut(MavMessage),
+    ) {
+        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        let mut up = match self.upload {
+            Some(up) if up.partner == from => up,
+            Some(_) => return, // another client's stray item; the upload goes on
+            None => {
+                match self.last_accepted {
+                    // The last item again: our ACK was lost, say it again.
+                    Some(a) if a.partner == from && seq.checked_add(1) == Some(a.count) => {
+                        reply(ack(
+                            from,
+                            MavMissionResult::MAV_MISSION_ACCEPTED,
+                            mission,
+                            a.opaque_id,
+                        ));
+                    }
+                    _ => reply(ack(from, MavMissionResult::MAV_MISSION_ERROR, mission, 0)),
+                }
+                return;
+            }
+        };
+        up.last_recv_us = now_us;
+        if seq < up.next {
+            // A repeat of an item we already have (the client answered a retried request).
+            self.upload = Some(up);
+            return;
+        }
+        if seq != up.next {
+            // Beyond the announced count, or an item nobody asked for: a conforming client only
+            // sends what was requested, so this is reported rather than silently re-requested.
+            let text = crate::text!("Mission refused: got item {}, expected {}", seq, up.next);
+            self.fail(
+                from,
+                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+                text,
+                reply,
+            );
+            return;
+        }
+        let item = match item {
+            Ok(item) => item,
+            Err(result) => {
+                self.fail(
+                    from,
+                    result,
+                    refusal_text(seq, result, None, limits, home),
+                    reply,
+                );
+                return;
+            }
+        };
+        if let Err(result) = validate_item(&item, seq, up.count, limits, home) {
+            let text = refusal_text(seq, result, Some(&item), limits, home);
+            self.fail(from, result, text, reply);
+            return;
+        }
+        // validate_count kept count within capacity, so this push always fits.
+        if !self.staging.push(item) {
+            let text = refusal_text(
+                seq,
+                MavMissionResult::MAV_MISSION_NO_SPACE,
+                None,
+                limits,
+                home,
+            );
+            self.fail(from, MavMissionResult::MAV_MISSION_NO_SPACE, text, reply);
+            return;
+        }
+        if current != 0 && up.start_seq.is_none() {
+            up.start_seq = Some(seq);
+        }
+        up.next += 1;
+        if up.next < up.count {
+            up.last_sent_us = now_us;
+            self.upload = Some(up);
+            reply(request_int(from, up.next));
+            return;
+        }
+        // All items in: validate the mission whole, then swap it in.
+        self.upload = None;
+        match validate_mission(self.staging.items(), limits, home) {
+            Ok(()) => {
+                store.commit(&self.staging, up.start_seq.unwrap_or(0));
+                self.last_accepted = Some(Accepted {
+                    partner: from,
+                    count: up.count,
+                    opaque_id: store.opaque_id(),
+                });
+                self.push_event(ProtocolEvent::Replaced);
+                reply(ack(
+                    from,
+                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                    mission,
+                    store.opaque_id(),
+                ));
+            }
+            Err(Refusal { seq, result }) => {
+                let item = self.staging.get(seq).copied();
+                let text = refusal_text(seq, result, item.as_ref(), limits, home);
+                self.fail(from, result, text, reply);
+            }
+        }
+    }
+
+    /// End the upload with an error; the stored mission is untouched.
+    fn fail(
+        &mut self,
+        to: Partner,
+        result: MavMissionResult,
+        text: Text,
+        reply: &mut dyn FnMut(MavMessage),
+    ) {
+        self.upload = None;
+        self.staging.clear();
+        reply(ack(to, result, MavMissionType::MAV_MISSION_TYPE_MISSION, 0));
+        reply(statustext(MavSeverity::MAV_SEVERITY_WARNING, text));
+    }
+
+    fn on_request(
+        &mut self,
+        from: Partner,
+        seq: u16,
+        mission_type: MavMissionType,
+        int: bool,
+        store: &MissionStore,
+        reply: &mut dyn FnMut(MavMessage),
+    ) {
+        if mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
+            reply(ack(
+                from,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                mission_type,
+                0,
+            ));
+            return;
+        }
+        match store.get(seq) {
+            Some(item) => {
+                let current = seq == self.current_hint;
+                reply(if int {
+                    MavMessage::MISSION_ITEM_INT(item.to_item_int(
+                        seq,
+                        from.system_id,
+                        from.component_id,
+                        current,
+                    ))
+                } else {
+                    MavMessage::MISSION_ITEM(item.to_item_float(
+                        seq,
+                        from.system_id,
+                        from.component_id,
+                        current,
+                    ))
+                });
+            }
+            None => reply(ack(
+                from,
+                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+                mission_type,
+                0,
+            )),
+        }
+    }
+
+    fn on_clear(
+        &mut self,
+        from: Partner,
+        mission_type: MavMissionType,
+        store: &mut MissionStore,
+        reply: &mut dyn FnMut(MavMessage),
+    ) {
+        match mission_type {
+            MavMissionType::MAV_MISSION_TYPE_MISSION | MavMissionType::MAV_MISSION_TYPE_ALL => {
+                if let Some(up) = self.upload {
+                    if up.partner != from {
+                        reply(ack(
+                            from,
+                            MavMissionResult::MAV_MISSION_DENIED,
+                            mission_type,
+                            0,
+                        ));
+                        return;
+                    }
+                    self.upload = None;
+                }
+                store.clear();
+                self.last_accepted = None;
+                self.push_event(ProtocolEvent::Cleared);
+                reply(ack(
+                    from,
+                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                    mission_type,
+                    0,
+                ));
+            }
+            _ => reply(ack(
+                from,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                mission_type,
+                0,
+            )),
+        }
+    }
+
+    fn push_event(&mut self, e: ProtocolEvent) {
+        match self.events.iter_mut().find(|s| s.is_none()) {
+            Some(slot) => *slot = Some(e),
+            None => {
+                // Full (nobody drains): keep the newest.
+                self.events.rotate_left(1);
+                self.events[EVENT_CAPACITY - 1] = Some(e);
+            }
+        }
+    }
+}
+
+impl Default for MissionProtocol {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Store, executor and protocol together: what the link layer owns for missions.
+///
+/// Per received message call [`Self::handle`]; per step [`Self::poll`], and in Mission mode
+/// [`Self::update`]; drain [`Self::take_event`] and pass each event to [`Self::report`] (or
+/// build your own messages). Stream [`Self::mission_current`] (MISSION_CURRENT) at ~1 Hz.
+#[derive(Clone)]
+pub struct MissionService {
+    store: MissionStore,
+    executor: MissionExecutor,
+    protocol: MissionProtocol,
+    limits: MissionLimits,
+}
+
+impl MissionService {
+    /// No mission, default limits and timing.
+    pub const fn new() -> Self {
+        Self {
+            store: MissionStore::new(),
+            executor: MissionExecutor::new(),
+            protocol: MissionProtocol::new(),
+            limits: MissionLimits::DEFAULT,
+        }
+    }
+
+    /// Set the limits (from the parameter table); bad values fall back to defaults.
+    pub fn set_limits(&mut self, limits: MissionLimits) {
+        self.limits = limits.sanitized();
+        self.executor.apply_limits(&self.limits);
+    }
+
+    /// The limits in force.
+    pub fn limits(&self) -> &MissionLimits {
+        &self.limits
+    }
+
+    /// Change the upload retry / timeout times.
+    pub fn set_timing(&mut self, timing: ProtocolTiming) {
+        self.protocol.set_timing(timing);
+    }
+
+    /// The active mission.
+    pub fn store(&self) -> &MissionStore {
+        &self.store
+    }
+
+    /// The sequencer (read-only: state, current item, last reached).
+    pub fn executor(&self) -> &MissionExecutor {
+        &self.executor
+    }
+
+    /// The protocol (read-only: upload in progress).
+    pub fn protocol(&self) -> &MissionProtocol {
+        &self.protocol
+    }
+
+    /// Replace the mission directly (host preload, tests): validated whole, refused missions
+    /// change nothing.
+    pub fn load(
+        &mut self,
+        items: &[MissionItem],
+        start_seq: u16,
+        home: &GeoOrigin,
+    ) -> Result<(), Refusal> {
+        self.store.load(items, start_seq, &self.limits, home)?;
+        self.executor.sync(&self.store);
+        self.protocol.note_current(self.executor.current_seq());
+        Ok(())
+    }
+
+    /// Handle one received message (see [`MissionProtocol::handle`]); true if it was a mission
+    /// message. MISSION_SET_CURRENT is applied to the executor and answered with MISSION_CURRENT.
+    pub fn handle(
+        &mut self,
+        now_us: u64,
+        header: &MavHeader,
+        msg: &MavMessage,
+        home: &GeoOrigin,
+        reply: &mut dyn FnMut(MavMessage),
+    ) -> bool {
+        let handled = self.protocol.handle(
+            now_us,
+            header,
+            msg,
+            &mut self.store,
+            &self.limits,
+            home,
+            reply,
+        );
+        while let Some(e) = self.protocol.take_event() {
+            match e {
+                ProtocolEvent::Replaced | ProtocolEvent::Cleared => self.executor.sync(&self.store),
+                ProtocolEvent::SetCurrent(seq) => {
+                    if self.executor.set_current(&self.store, seq) {
+                        reply(MavMessage::MISSION_CURRENT(self.mission_current()));
+                    }
+                }
+            }
+        }
+        self.protocol.note_current(self.executor.current_seq());
+        handled
+    }
+
+    /// Upload retries and timeouts.
+    pub fn poll(&mut self, now_us: u64, reply: &mut dyn FnMut(MavMessage)) {
+        self.protocol.poll(now_us, reply);
+    }
+
+    /// MAV_CMD_DO_SET_MISSION_CURRENT: `seq` None keeps the current item; `reset` zeroes the
+    /// DO_JUMP counters and makes a complete mission startable. Broadcasts MISSION_CURRENT;
+    /// false (send MAV_RESULT_DENIED) when `seq` is out of range.
+    pub fn set_current(
+        &mut self,
+        seq: Option<u16>,
+        reset: bool,
+        reply: &mut dyn FnMut(MavMessage),
+    ) -> bool {
+        let seq = seq.unwrap_or(self.executor.current_seq());
+        if !self.executor.set_current(&self.store, seq) {
+            return false;
+        }
+        if reset {
+            self.executor.reset_jump_counters();
+        }
+        self.protocol.note_current(seq);
+        reply(MavMessage::MISSION_CURRENT(self.mission_current()));
+        true
+    }
+
+    /// Start or resume at `from_seq` (MISSION_START, mode change to Mission); false if there
+    /// is no mission or `from_seq` is out of range.
+    pub fn start(&mut self, now_us: u64, from_seq: u16) -> bool {
+        let ok = self.executor.start(now_us, &self.store, from_seq);
+        self.protocol.note_current(self.executor.current_seq());
+        ok
+    }
+
+    /// Pause (mode left Mission); [`Self::start`] with the current item resumes.
+    pub fn pause(&mut self) {
+        self.executor.pause();
+    }
+
+    /// One sequencer step (see [`MissionExecutor::update`]).
+    pub fn update(
+        &mut self,
+        now_us: u64,
+        position_enu_m: [f32; 3],
+        home: &GeoOrigin,
+    ) -> NavCommand {
+        let cmd = self
+            .executor
+            .update(now_us, position_enu_m, &self.store, home);
+        self.protocol.note_current(self.executor.current_seq());
+        cmd
+    }
+
+    /// The vehicle landed on the surface during a Land / RTL item (see
+    /// [`MissionExecutor::landed`]); call it before disarming so the item counts as reached.
+    pub fn landed(&mut self) -> bool {
+        let done = self.executor.landed(&self.store);
+        self.protocol.note_current(self.executor.current_seq());
+        done
+    }
+
+    /// Next executor event.
+    pub fn take_event(&mut self) -> Option<MissionEvent> {
+        self.executor.take_event()
+    }
+
+    /// The messages an event stands for: MISSION_ITEM_REACHED, MISSION_CURRENT, or STATUSTEXT.
+    pub fn report(&self, event: &MissionEvent, reply: &mut dyn FnMut(MavMessage)) {
+        match *event {
+            MissionEvent::ItemReached(seq) => {
+                reply(MavMessage::MISSION_ITEM_REACHED(
+                    MISSION_ITEM_REACHED_DATA { seq },
+                ));
+            }
+            MissionEvent::CurrentChanged(_) => {
+                reply(MavMessage::MISSION_CURRENT(self.mission_current()))
+            }
+            MissionEvent::Complete => {
+                reply(MavMessage::MISSION_CURRENT(self.mission_current()));
+                reply(statustext(
+                    MavSeverity::MAV_SEVERITY_INFO,
+                    crate::text!("Mission complete"),
+                ));
+            }
+            MissionEvent::Skipped { seq, command } => reply(statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                crate::text!("Mission item {} skipped: {:?}", seq, command),
+            )),
+        }
+    }
+
+    /// MISSION_CURRENT as it should be streamed now.
+    pub fn mission_current(&self) -> MISSION_CURRENT_DATA {
+        mission_current(&self.store, &self.executor)
+    }
+}
+
+impl Default for MissionService {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// MISSION_CURRENT of a store and its executor (total = UINT16_MAX without a mission, as PX4).
+pub fn mission_current(store: &MissionStore, executor: &MissionExecutor) -> MISSION_CURRENT_DATA {
+    MISSION_CURRENT_DATA {
+        seq: executor.current_seq(),
+        total: if store.is_empty() {
+            u16::MAX
+        } else {
+            store.len()
+        },
+        mission_state: executor.state().mission_state(),
+        mission_id: store.opaque_id(),
+        ..Default::default()
+    }
+}
+
+fn ack(
+    to: Partner,
+    result: MavMissionResult,
+    mission_type: MavMissionType,
+    opaque_id: u32,
+) -> MavMessage {
+    MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+        target_system: to.system_id,
+        target_component: to.component_id,
+        mavtype: result,
+        mission_type,
+        opaque_id,
+    })
+}
+
+fn request_int(to: Partner, seq: u16) -> MavMessage {
+    MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+        seq,
+        target_system: to.system_id,
+        target_component: to.component_id,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+    })
+}
+
+fn statustext(severity: MavSeverity, text: Text) -> MavMessage {
+    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+        severity,
+        text: text.to_field().into(),
+        ..Default::default()
+    })
+}
+
+/// The STATUSTEXT explaining a refusal, with the numbers when it is a depth or altitude limit
+/// (at most 50 characters).
+fn refusal_text(
+    seq: u16,
+    result: MavMissionResult,
+    item: Option<&MissionItem>,
+    limits: &MissionLimits,
+    home: &GeoOrigin,
+) -> Text {
+    if result == MavMissionResult::MAV_MISSION_INVALID_PARAM7 {
+        if let Some(up) = item.and_then(|it| it.up_m(home)) {
+            if up < -limits.max_depth_m {
+                return crate::text!(
+                    "Mission refused: item {} depth {:.1} > {:.1} m",
+                    seq,
+                    -up,
+                    limits.max_depth_m
+                );
+            }
+            if up > limits.ceiling_m {
+                return crate::text!(
+                    "Mission refused: item {} alt {:.1} > {:.1} m",
+                    seq,
+                    up,
+                    limits.ceiling_m
+                );
+            }
+        }
+    }
+    crate::text!("Mission refused: item {} {}", seq, result_name(result))
+}
+
+/// Short name of a refusal for STATUSTEXT.
+fn result_name(r: MavMissionResult) -> &'static str {
+    use MavMissionResult as R;
+    match r {
+        R::MAV_MISSION_ACCEPTED => "accepted",
+        R::MAV_MISSION_ERROR => "error",
+        R::MAV_MISSION_UNSUPPORTED_FRAME => "unsupported frame",
+        R::MAV_MISSION_UNSUPPORTED => "unsupported",
+        R::MAV_MISSION_NO_SPACE => "too many items",
+        R::MAV_MISSION_INVALID => "invalid",
+        R::MAV_MISSION_INVALID_PARAM1 => "bad param1",
+        R::MAV_MISSION_INVALID_PARAM2 => "bad param2",
+        R::MAV_MISSION_INVALID_PARAM3 => "bad param3",
+        R::MAV_MISSION_INVALID_PARAM4 => "bad param4",
+        R::MAV_MISSION_INVALID_PARAM5_X => "x/lat out of range",
+        R::MAV_MISSION_INVALID_PARAM6_Y => "y/lon out of range",
+        R::MAV_MISSION_INVALID_PARAM7 => "bad altitude",
+        R::MAV_MISSION_INVALID_SEQUENCE => "bad sequence",
+        R::MAV_MISSION_DENIED => "denied",
+        R::MAV_MISSION_OPERATION_CANCELLED => "cancelled",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::ExecState;
+    use mavlink::dialects::common::{
+        MavCmd, MavFrame, MISSION_CLEAR_ALL_DATA, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
+        MISSION_REQUEST_DATA, MISSION_REQUEST_LIST_DATA, MISSION_SET_CURRENT_DATA,
+    };
+    use mavlink::{MavlinkReader, MavlinkVersion};
+    use std::vec::Vec;
+
+    const HOME: GeoOrigin = GeoOrigin {
+        lat_deg: 38.867,
+        lon_deg: 121.531,
+        alt_amsl_m: 0.0,
+    };
+    const GCS: MavHeader = MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+    const OTHER: MavHeader = MavHeader {
+        system_id: 245,
+        component_id: 190,
+        sequence: 0,
+    };
+    const VEHICLE: MavHeader = MavHeader {
+        system_id: 1,
+        component_id: 1,
+        sequence: 0,
+    };
+
+    /// Through real MAVLink 2 bytes and back, as the link layer would see it.
+    fn over_wire(header: MavHeader, msg: &MavMessage) -> MavMessage {
+        let mut bytes = Vec::new();
+        mavlink::write_v2_msg(&mut bytes, header, msg).unwrap();
+        let (h, m) = MavlinkReader::new(&bytes[..])
+            .read_message::<MavMessage>(MavlinkVersion::V2)
+            .unwrap();
+        assert_eq!(h.system_id, header.system_id);
+        m
+    }
+
+    /// The vehicle side under test: a service with a 6 m depth limit and 30 m ceiling.
+    struct Vehicle {
+        svc: MissionService,
+        now_us: u64,
+    }
+
+    impl Vehicle {
+        fn new() -> Self {
+            let mut svc = MissionService::new();
+            svc.set_limits(MissionLimits {
+                max_depth_m: 6.0,
+                ceiling_m: 30.0,
+                ..MissionLimits::DEFAULT
+            });
+            Vehicle { svc, now_us: 0 }
+        }
+
+        /// Deliver `msg` from `from`; returns the replies as decoded from their bytes.
+        fn send(&mut self, from: MavHeader, msg: MavMessage) -> Vec<MavMessage> {
+            self.now_us += 10_000;
+            let msg = over_wire(from, &msg);
+            let mut out = Vec::new();
+            let handled = self
+                .svc
+                .handle(self.now_us, &from, &msg, &HOME, &mut |m| out.push(m));
+            assert!(handled, "{msg:?} not recognised");
+            out.iter().map(|m| over_wire(VEHICLE, m)).collect()
+        }
+
+        fn poll_at(&mut self, now_us: u64) -> Vec<MavMessage> {
+            self.now_us = now_us;
+            let mut out = Vec::new();
+            self.svc.poll(now_us, &mut |m| out.push(m));
+            out
+        }
+
+        fn items(&self) -> Vec<MissionItem> {
+            self.svc.store().items().to_vec()
+        }
+    }
+
+    fn item_msg(seq: u16, it: &MissionItem) -> MavMessage {
+        MavMessage::MISSION_ITEM_INT(it.to_item_int(seq, 1, 1, seq == 0))
+    }
+
+    fn count_msg(count: u16, mission_type: MavMissionType) -> MavMessage {
+        MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count,
+            target_system: 1,
+            target_component: 1,
+            mission_type,
+            opaque_id: 0,
+        })
+    }
+
+    fn wp(dn_m: f32, de_m: f32, up_m: f32) -> MissionItem {
+        let (lat, lon, _) = HOME.to_global([de_m, dn_m, 0.0]);
+        MissionItem {
+            param1: 0.5,
+            param2: 1.0,
+            param4: f32::NAN,
+            ..MissionItem::waypoint_relative(lat, lon, up_m)
+        }
+    }
+
+    /// A MAVSDK-shaped cross-surface mission: waypoints, a speed change (NaN z), 3-5 m deep
+    /// legs, and a final RTL (NaN params).
+    fn dive_mission() -> Vec<MissionItem> {
+        std::vec![
+            wp(0.0, 0.0, 3.0),
+            MissionItem {
+                z: f32::NAN,
+                ..MissionItem::command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, 1.0, -1.0, 0.0])
+            },
+            wp(5.0, 0.0, -3.0),
+            wp(10.0, 0.0, -5.0),
+            wp(10.0, 5.0, -4.0),
+            wp(0.0, 5.0, 2.0),
+            MissionItem::command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [f32::NAN; 4]),
+        ]
+    }
+
+    fn ack_of(replies: &[MavMessage]) -> Option<(MavMissionResult, MavMissionType, u32)> {
+        replies.iter().find_map(|m| match m {
+            MavMessage::MISSION_ACK(a) => Some((a.mavtype, a.mission_type, a.opaque_id)),
+            _ => None,
+        })
+    }
+
+    fn requested(replies: &[MavMessage]) -> Option<u16> {
+        replies.iter().find_map(|m| match m {
+            MavMessage::MISSION_REQUEST_INT(r) => Some(r.seq),
+            _ => None,
+        })
+    }
+
+    /// Upload as MAVSDK does: COUNT, then answer every request; returns the final replies.
+    fn upload(v: &mut Vehicle, from: MavHeader, items: &[MissionItem]) -> Vec<MavMessage> {
+        let mut replies = v.send(
+            from,
+            count_msg(items.len() as u16, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        );
+        while let Some(seq) = requested(&replies) {
+            replies = v.send(from, item_msg(seq, &items[seq as usize]));
+        }
+        replies
+    }
+
+    /// A vehicle already holding the dive mission.
+    fn vehicle_with_mission() -> (Vehicle, Vec<MissionItem>, u32) {
+        let mut v = Vehicle::new();
+        let items = dive_mission();
+        let r = upload(&mut v, GCS, &items);
+        let (res, _, id) = ack_of(&r).unwrap();
+        assert_eq!(res, MavMissionResult::MAV_MISSION_ACCEPTED);
+        (v, items, id)
+    }
+
+    fn assert_old_kept(v: &Vehicle, items: &[MissionItem], id: u32) {
+        assert_eq!(v.items().len(), items.len());
+        for (a, b) in v.items().iter().zip(items) {
+            assert!(same_bits(a, b), "{a:?} != {b:?}");
+        }
+        assert_eq!(v.svc.store().opaque_id(), id);
+        assert!(!v.svc.protocol().upload_in_progress());
+    }
+
+    /// Field-by-field bit equality (NaN == NaN).
+    fn same_bits(a: &MissionItem, b: &MissionItem) -> bool {
+        let f = |i: &MissionItem| [i.param1, i.param2, i.param3, i.param4, i.z].map(f32::to_bits);
+        (a.command, a.frame, a.x, a.y, a.autocontinue, f(a))
+            == (b.command, b.frame, b.x, b.y, b.autocontinue, f(b))
+    }
+
+    /// Upload `bad` over the stored dive mission; returns the refusal result and its text.
+    fn refused_with_text(bad: &[MissionItem]) -> (MavMissionResult, std::string::String) {
+        let (mut v, items, id) = vehicle_with_mission();
+        let r = upload(&mut v, GCS, bad);
+        let (res, ty, _) = ack_of(&r).expect("an ACK");
+        assert_eq!(ty, MavMissionType::MAV_MISSION_TYPE_MISSION);
+        let text = r
+            .iter()
+            .find_map(|m| match m {
+                MavMessage::STATUSTEXT(t) => {
+                    let bytes: [u8; 50] = t.text.into();
+                    let end = bytes.iter().position(|b| *b == 0).unwrap_or(50);
+                    Some(std::string::String::from_utf8_lossy(&bytes[..end]).into_owned())
+                }
+                _ => None,
+            })
+            .expect("refusal explained in a STATUSTEXT");
+        assert_old_kept(&v, &items, id);
+        (res, text)
+    }
+
+    fn refused(bad: &[MissionItem]) -> MavMissionResult {
+        refused_with_text(bad).0
+    }
+
+    #[test]
+    fn test_idle_upload_then_download_round_trip() {
+        let (mut v, items, id) = vehicle_with_mission();
+        assert_ne!(id, 0);
+        assert_eq!(v.svc.executor().state(), ExecState::NotStarted);
+        // Download as MAVSDK does: REQUEST_LIST, COUNT, REQUEST_INT each, final ACK.
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            }),
+        );
+        let MavMessage::MISSION_COUNT(c) = &r[0] else {
+            panic!("{r:?}")
+        };
+        assert_eq!(
+            (c.count, c.opaque_id, c.target_system, c.target_component),
+            (7, id, 255, 190)
+        );
+        for seq in 0..c.count {
+            let r = v.send(
+                GCS,
+                MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                    seq,
+                    target_system: 1,
+                    target_component: 1,
+                    mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                }),
+            );
+            let MavMessage::MISSION_ITEM_INT(got) = &r[0] else {
+                panic!("{r:?}")
+            };
+            let sent = items[seq as usize].to_item_int(seq, 255, 190, seq == 0);
+            // Bit-exact, NaN fields included.
+            assert_eq!(
+                (
+                    got.seq,
+                    got.command,
+                    got.frame,
+                    got.x,
+                    got.y,
+                    got.current,
+                    got.autocontinue,
+                    got.target_system
+                ),
+                (
+                    sent.seq,
+                    sent.command,
+                    sent.frame,
+                    sent.x,
+                    sent.y,
+                    sent.current,
+                    sent.autocontinue,
+                    255
+                )
+            );
+            for (a, b) in [
+                (got.param1, sent.param1),
+                (got.param2, sent.param2),
+                (got.param3, sent.param3),
+                (got.param4, sent.param4),
+                (got.z, sent.z),
+            ] {
+                assert_eq!(a.to_bits(), b.to_bits(), "seq {seq}");
+            }
+        }
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                target_system: 1,
+                target_component: 1,
+                mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
+                ..Default::default()
+            }),
+        );
+        assert!(r.is_empty());
+    }
+
+    #[test]
+    fn test_idle_legacy_request_gets_mission_item_and_legacy_upload_accepted() {
+        let (mut v, items, _) = vehicle_with_mission();
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
+                seq: 2,
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+        );
+        let MavMessage::MISSION_ITEM(f) = &r[0] else {
+            panic!("{r:?}")
+        };
+        assert!((f.x as f64 - items[2].lat_deg()).abs() < 1e-5);
+        // Upload the same mission with float MISSION_ITEMs (pymavlink's waypoint_* helpers).
+        let mut r = v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        while let Some(seq) = requested(&r) {
+            let it = items[seq as usize + 2].to_item_float(seq, 1, 1, false);
+            r = v.send(
+                GCS,
+                MavMessage::MISSION_ITEM(MISSION_ITEM_DATA {
+                    frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                    ..it
+                }),
+            );
+        }
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_ACCEPTED
+        );
+        assert_eq!(v.items().len(), 2);
+        // f32 degrees carry ~1 m at this latitude: why MISSION_ITEM is deprecated.
+        assert!((v.items()[0].lat_deg() - items[2].lat_deg()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn test_receiving_too_deep_refused_param7_old_kept() {
+        let mut bad = dive_mission();
+        bad[3] = wp(10.0, 0.0, -6.5);
+        let (res, text) = refused_with_text(&bad);
+        assert_eq!(res, MavMissionResult::MAV_MISSION_INVALID_PARAM7);
+        assert_eq!(text, "Mission refused: item 3 depth 6.5 > 6.0 m");
+    }
+
+    #[test]
+    fn test_receiving_above_ceiling_refused_param7_old_kept() {
+        let mut bad = dive_mission();
+        bad[5] = wp(0.0, 0.0, 31.0);
+        let (res, text) = refused_with_text(&bad);
+        assert_eq!(res, MavMissionResult::MAV_MISSION_INVALID_PARAM7);
+        assert_eq!(text, "Mission refused: item 5 alt 31.0 > 30.0 m");
+    }
+
+    #[test]
+    fn test_receiving_latitude_out_of_range_refused_param5_old_kept() {
+        let mut bad = dive_mission();
+        bad[2].x = 950_000_000;
+        assert_eq!(
+            refused(&bad),
+            MavMissionResult::MAV_MISSION_INVALID_PARAM5_X
+        );
+    }
+
+    #[test]
+    fn test_receiving_longitude_out_of_range_refused_param6_old_kept() {
+        let mut bad = dive_mission();
+        bad[4].y = 1_850_000_000;
+        assert_eq!(
+            refused(&bad),
+            MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y
+        );
+    }
+
+    #[test]
+    fn test_receiving_unsupported_frame_refused_old_kept() {
+        let mut bad = dive_mission();
+        bad[2].frame = MavFrame::MAV_FRAME_BODY_FRD;
+        assert_eq!(
+            refused(&bad),
+            MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME
+        );
+    }
+
+    #[test]
+    fn test_receiving_bad_jump_target_refused_param1_old_kept() {
+        let mut bad = dive_mission();
+        bad.push(MissionItem::command(
+            MavCmd::MAV_CMD_DO_JUMP,
+            [42.0, 1.0, 0.0, 0.0],
+        ));
+        assert_eq!(refused(&bad), MavMissionResult::MAV_MISSION_INVALID_PARAM1);
+    }
+
+    #[test]
+    fn test_idle_count_beyond_limit_refused_no_space_old_kept() {
+        let (mut v, items, id) = vehicle_with_mission();
+        let r = v.send(
+            GCS,
+            count_msg(257, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        );
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_NO_SPACE
+        );
+        assert_old_kept(&v, &items, id);
+        // The parameter limit lowers the capacity.
+        v.svc.set_limits(MissionLimits {
+            max_items: 5,
+            ..*v.svc.limits()
+        });
+        let r = v.send(GCS, count_msg(6, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_NO_SPACE
+        );
+        assert_old_kept(&v, &items, id);
+    }
+
+    #[test]
+    fn test_receiving_item_beyond_count_refused_invalid_sequence_old_kept() {
+        let (mut v, items, id) = vehicle_with_mission();
+        let r = v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        assert_eq!(requested(&r), Some(0));
+        v.send(GCS, item_msg(0, &items[0]));
+        let r = v.send(GCS, item_msg(5, &items[2]));
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
+        );
+        assert_old_kept(&v, &items, id);
+    }
+
+    #[test]
+    fn test_receiving_item_out_of_order_refused_invalid_sequence_old_kept() {
+        let (mut v, items, id) = vehicle_with_mission();
+        v.send(GCS, count_msg(3, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        let r = v.send(GCS, item_msg(1, &items[1]));
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
+        );
+        assert_old_kept(&v, &items, id);
+    }
+
+    #[test]
+    fn test_idle_fence_and_rally_refused_unsupported_old_kept() {
+        let (mut v, items, id) = vehicle_with_mission();
+        for ty in [
+            MavMissionType::MAV_MISSION_TYPE_FENCE,
+            MavMissionType::MAV_MISSION_TYPE_RALLY,
+        ] {
+            let r = v.send(GCS, count_msg(3, ty));
+            assert_eq!(
+                ack_of(&r).unwrap(),
+                (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
+            );
+            let r = v.send(
+                GCS,
+                MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+                    target_system: 1,
+                    target_component: 1,
+                    mission_type: ty,
+                }),
+            );
+            assert_eq!(
+                ack_of(&r).unwrap(),
+                (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
+            );
+            let r = v.send(
+                GCS,
+                MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+                    target_system: 1,
+                    target_component: 1,
+                    mission_type: ty,
+                }),
+            );
+            assert_eq!(
+                ack_of(&r).unwrap(),
+                (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
+            );
+            let fence_item = MISSION_ITEM_INT_DATA {
+                mission_type: ty,
+                ..items[0].to_item_int(0, 1, 1, false)
+            };
+            let r = v.send(GCS, MavMessage::MISSION_ITEM_INT(fence_item));
+            assert_eq!(
+                ack_of(&r).unwrap(),
+                (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
+            );
+        }
+        assert_old_kept(&v, &items, id);
+    }
+
+    #[test]
+    fn test_receiving_timeout_cancels_old_kept() {
+        let (mut v, items, id) = vehicle_with_mission();
+        let r = v.send(GCS, count_msg(3, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        assert_eq!(requested(&r), Some(0));
+        let t0 = v.now_us;
+        v.send(GCS, item_msg(0, &items[0]));
+        let t1 = v.now_us;
+        // Quiet link: request re-sent every retry period ...
+        assert!(v.poll_at(t1 + 400_000).is_empty());
+        assert_eq!(requested(&v.poll_at(t1 + 500_000)), Some(1));
+        assert!(v.poll_at(t1 + 600_000).is_empty());
+        assert_eq!(requested(&v.poll_at(t1 + 1_000_000)), Some(1));
+        // ... until the protocol timeout cancels the upload.
+        let r = v.poll_at(t1 + 5_000_000);
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_OPERATION_CANCELLED
+        );
+        assert!(t1 > t0);
+        assert_old_kept(&v, &items, id);
+        assert!(v.poll_at(t1 + 9_000_000).is_empty());
+    }
+
+    #[test]
+    fn test_receiving_gcs_cancel_old_kept() {
+        let (mut v, items, id) = vehicle_with_mission();
+        v.send(GCS, count_msg(3, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        v.send(GCS, item_msg(0, &items[0]));
+        v.send(
+            GCS,
+            MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                target_system: 1,
+                target_component: 1,
+                mavtype: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                ..Default::default()
+            }),
+        );
+        assert_old_kept(&v, &items, id);
+        // A late item after the cancel gets an error, and changes nothing.
+        let r = v.send(GCS, item_msg(1, &items[1]));
+        assert_eq!(ack_of(&r).unwrap().0, MavMissionResult::MAV_MISSION_ERROR);
+        assert_old_kept(&v, &items, id);
+    }
+
+    #[test]
+    fn test_receiving_duplicate_item_ignored_and_upload_completes() {
+        let mut v = Vehicle::new();
+        let items = dive_mission();
+        v.send(
+            GCS,
+            count_msg(items.len() as u16, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        );
+        let r = v.send(GCS, item_msg(0, &items[0]));
+        assert_eq!(requested(&r), Some(1));
+        assert!(
+            v.send(GCS, item_msg(0, &items[0])).is_empty(),
+            "a repeated item is dropped"
+        );
+        let r = upload_rest(&mut v, &items, 1);
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_ACCEPTED
+        );
+        assert_eq!(v.items().len(), items.len());
+    }
+
+    fn upload_rest(v: &mut Vehicle, items: &[MissionItem], from: u16) -> Vec<MavMessage> {
+        let mut r = v.send(GCS, item_msg(from, &items[from as usize]));
+        while let Some(seq) = requested(&r) {
+            r = v.send(GCS, item_msg(seq, &items[seq as usize]));
+        }
+        r
+    }
+
+    #[test]
+    fn test_idle_repeated_last_item_reacked() {
+        let (mut v, items, id) = vehicle_with_mission();
+        let last = items.len() as u16 - 1;
+        let r = v.send(GCS, item_msg(last, &items[last as usize]));
+        assert_eq!(
+            ack_of(&r).unwrap(),
+            (
+                MavMissionResult::MAV_MISSION_ACCEPTED,
+                MavMissionType::MAV_MISSION_TYPE_MISSION,
+                id
+            )
+        );
+        assert_old_kept(&v, &items, id);
+    }
+
+    #[test]
+    fn test_receiving_count_from_other_client_denied() {
+        let (mut v, items, _) = vehicle_with_mission();
+        v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        let r = v.send(
+            OTHER,
+            count_msg(4, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        );
+        assert_eq!(ack_of(&r).unwrap().0, MavMissionResult::MAV_MISSION_DENIED);
+        // The first client's upload is unaffected, and the other may download meanwhile.
+        let r = v.send(
+            OTHER,
+            MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+        );
+        assert!(matches!(&r[0], MavMessage::MISSION_COUNT(c) if c.count == 7));
+        let r = upload_rest(&mut v, &items[..2], 0);
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_ACCEPTED
+        );
+        assert_eq!(v.items().len(), 2);
+    }
+
+    #[test]
+    fn test_receiving_repeated_count_resends_first_request() {
+        let mut v = Vehicle::new();
+        v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        let r = v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        assert_eq!(requested(&r), Some(0));
+        let items = dive_mission();
+        let r = upload_rest(&mut v, &items[..2], 0);
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_ACCEPTED
+        );
+    }
+
+    #[test]
+    fn test_idle_clear_all_and_empty_upload_clear() {
+        let (mut v, items, _) = vehicle_with_mission();
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+        );
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_ACCEPTED
+        );
+        assert!(v.items().is_empty());
+        assert_eq!(v.svc.executor().state(), ExecState::NoMission);
+        assert_eq!(v.svc.mission_current().total, u16::MAX);
+        upload(&mut v, GCS, &items);
+        assert_eq!(v.items().len(), items.len());
+        let r = v.send(GCS, count_msg(0, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_ACCEPTED
+        );
+        assert!(v.items().is_empty());
+    }
+
+    #[test]
+    fn test_idle_request_beyond_count_invalid_sequence() {
+        let (mut v, _, _) = vehicle_with_mission();
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq: 7,
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+        );
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
+        );
+    }
+
+    #[test]
+    fn test_idle_set_current_answers_mission_current_or_statustext() {
+        let (mut v, _, id) = vehicle_with_mission();
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+                seq: 3,
+                target_system: 1,
+                target_component: 1,
+            }),
+        );
+        let MavMessage::MISSION_CURRENT(c) = &r[0] else {
+            panic!("{r:?}")
+        };
+        assert_eq!(
+            (c.seq, c.total, c.mission_id, c.mission_state),
+            (
+                3,
+                7,
+                id,
+                mavlink::dialects::common::MissionState::MISSION_STATE_NOT_STARTED
+            )
+        );
+        assert_eq!(v.svc.executor().current_seq(), 3);
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+                seq: 9,
+                target_system: 1,
+                target_component: 1,
+            }),
+        );
+        assert!(matches!(&r[0], MavMessage::STATUSTEXT(_)), "{r:?}");
+        assert_eq!(v.svc.executor().current_seq(), 3);
+        // Downloads flag the current item.
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq: 3,
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+        );
+        assert!(matches!(&r[0], MavMessage::MISSION_ITEM_INT(i) if i.current == 1));
+        // DO_SET_MISSION_CURRENT through the service.
+        let mut out = Vec::new();
+        assert!(v.svc.set_current(Some(1), true, &mut |m| out.push(m)));
+        assert!(matches!(&out[0], MavMessage::MISSION_CURRENT(c) if c.seq == 1));
+        assert!(!v.svc.set_current(Some(7), false, &mut |m| out.push(m)));
+    }
+
+    #[test]
+    fn test_idle_other_messages_not_handled() {
+        let mut v = Vehicle::new();
+        let hb = MavMessage::HEARTBEAT(Default::default());
+        assert!(!v.svc.handle(0, &GCS, &hb, &HOME, &mut |_| {}));
+    }
+
+    #[test]
+    fn test_active_events_become_reached_current_and_statustext() {
+        let mut v = Vehicle::new();
+        let items = [
+            wp(0.0, 0.0, 0.0),
+            MissionItem::command(
+                MavCmd::MAV_CMD_IMAGE_START_CAPTURE,
+                [0.0, 0.0, 1.0, f32::NAN],
+            ),
+        ];
+        assert_eq!(v.svc.load(&items, 0, &HOME), Ok(()));
+        assert!(v.svc.start(0, 0));
+        assert_eq!(
+            v.svc.update(0, [0.0; 3], &HOME),
+            NavCommand::Goto {
+                position_enu_m: [0.0, 0.0, 0.0],
+                speed_m_s: None,
+                yaw_rad: None
+            }
+        );
+        assert_eq!(v.svc.update(600_000, [0.0; 3], &HOME), NavCommand::Done);
+        let mut out = Vec::new();
+        while let Some(e) = v.svc.take_event() {
+            v.svc.report(&e, &mut |m| out.push(m));
+        }
+        let reached: Vec<u16> = out
+            .iter()
+            .filter_map(|m| match m {
+                MavMessage::MISSION_ITEM_REACHED(r) => Some(r.seq),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(reached, [0, 1]);
+        let texts = out
+            .iter()
+            .filter(|m| matches!(m, MavMessage::STATUSTEXT(_)))
+            .count();
+        assert_eq!(texts, 2, "skipped + complete");
+        let last_current = out
+            .iter()
+            .rev()
+            .find_map(|m| match m {
+                MavMessage::MISSION_CURRENT(c) => Some(c.clone()),
+                _ => None,
+            })
+            .unwrap();
+        assert_eq!(
+            (last_current.seq, last_current.mission_state),
+            (
+                1,
+                mavlink::dialects::common::MissionState::MISSION_STATE_COMPLETE
+            )
+        );
+    }
+
+    #[test]
+    fn test_idle_garbage_values_never_panic() {
+        // Extreme field values in every mission message: no panic, the old mission survives.
+        let (mut v, items, id) = vehicle_with_mission();
+        let extreme = MISSION_ITEM_INT_DATA {
+            param1: f32::INFINITY,
+            param2: f32::NAN,
+            param3: -f32::MAX,
+            param4: f32::MIN_POSITIVE,
+            x: i32::MIN,
+            y: i32::MAX,
+            z: f32::NEG_INFINITY,
+            seq: u16::MAX,
+            command: MavCmd::MAV_CMD_DO_JUMP,
+            frame: MavFrame::MAV_FRAME_LOCAL_ENU,
+            ..Default::default()
+        };
+        v.send(GCS, MavMessage::MISSION_ITEM_INT(extreme.clone()));
+        v.send(
+            GCS,
+            MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq: u16::MAX,
+                ..Default::default()
+            }),
+        );
+        v.send(
+            GCS,
+            MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+                seq: u16::MAX,
+                ..Default::default()
+            }),
+        );
+        v.send(
+            GCS,
+            count_msg(u16::MAX, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        );
+        v.send(GCS, count_msg(1, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        let r = v.send(
+            GCS,
+            MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA { seq: 0, ..extreme }),
+        );
+        assert_eq!(
+            ack_of(&r).unwrap().0,
+            MavMissionResult::MAV_MISSION_INVALID_PARAM1
+        );
+        assert_old_kept(&v, &items, id);
+        v.poll_at(u64::MAX);
+    }
+}

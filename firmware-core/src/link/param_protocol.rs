@@ -1,0 +1,237 @@
+//! The MAVLink parameter microservice over the one parameter table: PARAM_REQUEST_LIST (paced
+//! by the transmit queue, not burst), PARAM_REQUEST_READ by index or name, PARAM_SET with
+//! validation. Values use the byte-wise encoding (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE):
+//! an INT32 value travels as its four bytes in the float field.
+
+use crate::link::text::Text;
+use crate::params::{ParamError, ParamKind, ParamStore, COUNT, TABLE};
+use crate::text;
+use mavlink::dialects::common::{MavMessage, MavParamType, PARAM_VALUE_DATA};
+use mavlink::types::CharArray;
+
+/// The float field carrying `value` of a parameter of `kind` (byte-wise encoding).
+pub fn encode_value(kind: ParamKind, value: f32) -> f32 {
+    match kind {
+        ParamKind::Real32 => value,
+        ParamKind::Int32 => f32::from_bits(value as i32 as u32),
+    }
+}
+
+/// The value carried by a float field sent with `param_type` (byte-wise encoding).
+pub fn decode_value(param_type: MavParamType, field: f32) -> f32 {
+    let bits = field.to_bits();
+    match param_type {
+        MavParamType::MAV_PARAM_TYPE_UINT8 => bits as u8 as f32,
+        MavParamType::MAV_PARAM_TYPE_INT8 => bits as u8 as i8 as f32,
+        MavParamType::MAV_PARAM_TYPE_UINT16 => bits as u16 as f32,
+        MavParamType::MAV_PARAM_TYPE_INT16 => bits as u16 as i16 as f32,
+        MavParamType::MAV_PARAM_TYPE_UINT32 => bits as f32,
+        MavParamType::MAV_PARAM_TYPE_INT32 => bits as i32 as f32,
+        _ => field,
+    }
+}
+
+/// MAVLink type of a table entry.
+pub fn mav_type(kind: ParamKind) -> MavParamType {
+    match kind {
+        ParamKind::Real32 => MavParamType::MAV_PARAM_TYPE_REAL32,
+        ParamKind::Int32 => MavParamType::MAV_PARAM_TYPE_INT32,
+    }
+}
+
+/// PARAM_VALUE of the parameter at `index`.
+pub fn param_value(store: &ParamStore, index: usize) -> Option<MavMessage> {
+    let def = TABLE.get(index)?;
+    let value = store.get_index(index)?;
+    Some(MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+        param_value: encode_value(def.kind, value),
+        param_count: COUNT as u16,
+        param_index: index as u16,
+        param_id: CharArray::from(def.name),
+        param_type: mav_type(def.kind),
+    }))
+}
+
+/// What a PARAM_SET did.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SetOutcome {
+    /// Stored; the PARAM_VALUE to broadcast.
+    Changed(MavMessage),
+    /// Refused; the PARAM_VALUE echoing the unchanged value, and why.
+    Refused(MavMessage, Text),
+    /// No such parameter; why.
+    Unknown(Text),
+}
+
+/// Apply a PARAM_SET of `name` to `field` sent as `param_type`.
+///
+/// Integer types are decoded byte-wise; a client that put a plain float in the field of an
+/// integer parameter (pymavlink's `param_set_send` with an INT32 type does) is understood too:
+/// for this table's small integer ranges the two readings never both pass validation.
+pub fn handle_set(
+    store: &mut ParamStore,
+    name: &str,
+    field: f32,
+    param_type: MavParamType,
+) -> SetOutcome {
+    let Some(index) = ParamStore::index_of(name) else {
+        return SetOutcome::Unknown(text!("PARAM_SET: no parameter {}", name));
+    };
+    let def = &TABLE[index];
+    let decoded = decode_value(param_type, field);
+    let value = if param_type != MavParamType::MAV_PARAM_TYPE_REAL32
+        && !def.accepts(decoded)
+        && def.accepts(field)
+    {
+        field
+    } else {
+        decoded
+    };
+    match store.set_index(index, value) {
+        Ok(()) => match param_value(store, index) {
+            Some(m) => SetOutcome::Changed(m),
+            None => SetOutcome::Unknown(text!("PARAM_SET: no parameter {}", name)),
+        },
+        Err(e) => {
+            let why = match e {
+                ParamError::NotFinite => text!("{} refused: value not finite", def.name),
+                ParamError::UnknownName => text!("PARAM_SET: no parameter {}", name),
+                ParamError::OutOfRange if def.kind == ParamKind::Int32 => text!(
+                    "{} refused: {} not a whole number in [{}, {}]",
+                    def.name,
+                    value,
+                    def.min,
+                    def.max
+                ),
+                ParamError::OutOfRange => text!(
+                    "{} refused: {} outside [{}, {}]",
+                    def.name,
+                    value,
+                    def.min,
+                    def.max
+                ),
+            };
+            match param_value(store, index) {
+                Some(m) => SetOutcome::Refused(m, why),
+                None => SetOutcome::Unknown(why),
+            }
+        }
+    }
+}
+
+/// The PARAM_REQUEST_LIST in progress: the next index to send, if any.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ParamList {
+    next: Option<usize>,
+}
+
+impl ParamList {
+    /// Start (or restart) sending the whole table.
+    pub fn start(&mut self) {
+        self.next = Some(0);
+    }
+
+    /// True while a list is being sent.
+    pub fn active(&self) -> bool {
+        self.next.is_some()
+    }
+
+    /// Next PARAM_VALUE of the list.
+    pub fn next(&mut self, store: &ParamStore) -> Option<MavMessage> {
+        let i = self.next?;
+        self.next = if i + 1 < COUNT { Some(i + 1) } else { None };
+        param_value(store, i)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn value_of(m: &MavMessage) -> (f32, u16, u16, MavParamType) {
+        match m {
+            MavMessage::PARAM_VALUE(p) => {
+                (p.param_value, p.param_index, p.param_count, p.param_type)
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn test_int32_round_trip_bytewise() {
+        let mut store = ParamStore::new();
+        let field = f32::from_bits(3);
+        let out = handle_set(
+            &mut store,
+            "FS_LINK_ACT",
+            field,
+            MavParamType::MAV_PARAM_TYPE_INT32,
+        );
+        let SetOutcome::Changed(m) = out else {
+            panic!("{out:?}")
+        };
+        let (v, index, count, ty) = value_of(&m);
+        assert_eq!(v.to_bits(), 3);
+        assert_eq!(ty, MavParamType::MAV_PARAM_TYPE_INT32);
+        assert_eq!(count as usize, COUNT);
+        assert_eq!(TABLE[index as usize].name, "FS_LINK_ACT");
+        assert_eq!(store.get("FS_LINK_ACT"), Some(3.0));
+    }
+
+    #[test]
+    fn test_int32_sent_as_plain_float_is_understood() {
+        let mut store = ParamStore::new();
+        let out = handle_set(
+            &mut store,
+            "FS_LINK_ACT",
+            1.0,
+            MavParamType::MAV_PARAM_TYPE_INT32,
+        );
+        assert!(matches!(out, SetOutcome::Changed(_)), "{out:?}");
+        assert_eq!(store.get("FS_LINK_ACT"), Some(1.0));
+        let out = handle_set(
+            &mut store,
+            "FS_LINK_ACT",
+            0.0,
+            MavParamType::MAV_PARAM_TYPE_REAL32,
+        );
+        assert!(matches!(out, SetOutcome::Changed(_)), "{out:?}");
+        assert_eq!(store.get("FS_LINK_ACT"), Some(0.0));
+    }
+
+    #[test]
+    fn test_refused_values_echo_the_old_value() {
+        let mut store = ParamStore::new();
+        for bad in [f32::NAN, f32::INFINITY, 1.0e9, -3.0] {
+            let out = handle_set(
+                &mut store,
+                "MIS_MAX_DEPTH",
+                bad,
+                MavParamType::MAV_PARAM_TYPE_REAL32,
+            );
+            let SetOutcome::Refused(m, why) = out else {
+                panic!("{bad}: {out:?}")
+            };
+            assert_eq!(value_of(&m).0, 10.0);
+            assert!(why.as_str().starts_with("MIS_MAX_DEPTH refused"), "{why:?}");
+        }
+        assert_eq!(store.get("MIS_MAX_DEPTH"), Some(10.0));
+        let out = handle_set(&mut store, "NOPE", 1.0, MavParamType::MAV_PARAM_TYPE_REAL32);
+        assert!(matches!(out, SetOutcome::Unknown(_)));
+    }
+
+    #[test]
+    fn test_list_walks_every_index_once() {
+        let store = ParamStore::new();
+        let mut list = ParamList::default();
+        assert!(list.next(&store).is_none());
+        list.start();
+        let mut seen = 0;
+        while let Some(m) = list.next(&store) {
+            assert_eq!(value_of(&m).1 as usize, seen);
+            seen += 1;
+        }
+        assert_eq!(seen, COUNT);
+        assert!(!list.active());
+    }
+}

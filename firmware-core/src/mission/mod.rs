@@ -1,0 +1,96 @@
+//! Missions: fixed-capacity storage, whole-mission validation, and the sequencer.
+//!
+//! - [`item`]: one stored item, exactly as MISSION_ITEM_INT carried it, decoded to local ENU
+//!   on demand (through [`crate::link::frames`]).
+//! - [`store`]: the active mission and the staging buffer ([`MAX_ITEMS`] items each).
+//! - [`validate`]: the checks a mission passes before it may replace the stored one.
+//! - [`executor`]: walks the items and produces a [`NavCommand`] for the flight controller.
+//!
+//! The MAVLink mission protocol that fills the store lives in
+//! `crate::link::mission_protocol`. Item 0 is an ordinary item (PX4 semantics, which MAVSDK
+//! and QGroundControl use for a non-ArduPilot autopilot): home is not stored in the mission.
+
+pub mod executor;
+pub mod item;
+pub mod store;
+pub mod validate;
+
+pub use executor::{ExecState, MissionEvent, MissionExecutor, NavCommand};
+pub use item::{FrameKind, MissionItem};
+pub use store::{MissionBuffer, MissionStore, MAX_ITEMS};
+pub use validate::Refusal;
+
+/// Limits a mission must respect, and the executor's defaults. The link layer fills it from
+/// the parameter table (nav group) whenever parameters change; nothing here reads parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MissionLimits {
+    /// Most items accepted (MISSION_COUNT above it: MAV_MISSION_NO_SPACE); at most [`MAX_ITEMS`].
+    pub max_items: u16,
+    /// Deepest allowed point below the water surface [m, positive].
+    pub max_depth_m: f32,
+    /// Highest allowed point above the water surface [m].
+    pub ceiling_m: f32,
+    /// Farthest allowed horizontal distance from home [m] (also keeps the flat-earth map valid).
+    pub max_distance_m: f32,
+    /// Acceptance radius for items that do not set one [m].
+    pub acceptance_radius_m: f32,
+}
+
+impl MissionLimits {
+    /// Defaults (as the nav parameter rows): 256 items, 10 m depth, 50 m ceiling, 1 km from
+    /// home, 0.5 m acceptance radius.
+    pub const DEFAULT: MissionLimits = MissionLimits {
+        max_items: MAX_ITEMS as u16,
+        max_depth_m: 10.0,
+        ceiling_m: 50.0,
+        max_distance_m: 1_000.0,
+        acceptance_radius_m: executor::DEFAULT_ACCEPTANCE_RADIUS_M,
+    };
+
+    /// Item limit actually enforced: `max_items` capped by the storage capacity.
+    pub fn item_capacity(&self) -> u16 {
+        self.max_items.min(MAX_ITEMS as u16)
+    }
+
+    /// The same limits with every non-finite or negative value replaced by its default, so a
+    /// bad value can never switch a check off (NaN compares false).
+    pub fn sanitized(self) -> MissionLimits {
+        let pick = |v: f32, d: f32| if v >= 0.0 && v.is_finite() { v } else { d };
+        let d = MissionLimits::DEFAULT;
+        MissionLimits {
+            max_items: self.max_items,
+            max_depth_m: pick(self.max_depth_m, d.max_depth_m),
+            ceiling_m: pick(self.ceiling_m, d.ceiling_m),
+            max_distance_m: pick(self.max_distance_m, d.max_distance_m),
+            acceptance_radius_m: pick(self.acceptance_radius_m, d.acceptance_radius_m),
+        }
+    }
+}
+
+impl Default for MissionLimits {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn test_limits_sanitized_replaces_bad_values() {
+        let l = MissionLimits {
+            max_items: 1000,
+            max_depth_m: f32::NAN,
+            ceiling_m: -1.0,
+            max_distance_m: f32::INFINITY,
+            acceptance_radius_m: 2.0,
+        }
+        .sanitized();
+        assert_eq!(l.max_depth_m, MissionLimits::DEFAULT.max_depth_m);
+        assert_eq!(l.ceiling_m, MissionLimits::DEFAULT.ceiling_m);
+        assert_eq!(l.max_distance_m, MissionLimits::DEFAULT.max_distance_m);
+        assert_eq!(l.acceptance_radius_m, 2.0);
+        assert_eq!(l.item_capacity(), MAX_ITEMS as u16);
+    }
+}

@@ -1,0 +1,269 @@
+//! Fixed-capacity mission storage: the active mission, and the buffer an upload is staged in
+//! until it has been validated whole.
+
+use super::item::MissionItem;
+use super::validate::{validate_mission, Refusal};
+use super::MissionLimits;
+use crate::link::frames::GeoOrigin;
+
+/// Storage capacity in items (compile-time; the MissionLimits item limit may only lower it).
+pub const MAX_ITEMS: usize = 256;
+
+/// A fixed array of up to [`MAX_ITEMS`] items, used for the active mission and for staging.
+#[derive(Clone)]
+pub struct MissionBuffer {
+    items: [MissionItem; MAX_ITEMS],
+    len: u16,
+}
+
+impl MissionBuffer {
+    /// An empty buffer.
+    pub const fn new() -> Self {
+        Self {
+            items: [MissionItem::EMPTY; MAX_ITEMS],
+            len: 0,
+        }
+    }
+
+    /// Drop every item.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Append an item; false (and nothing stored) when full.
+    pub fn push(&mut self, item: MissionItem) -> bool {
+        match self.items.get_mut(self.len as usize) {
+            Some(slot) => {
+                *slot = item;
+                self.len += 1;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> u16 {
+        self.len
+    }
+
+    /// True when there are no items.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The items, in sequence order.
+    pub fn items(&self) -> &[MissionItem] {
+        &self.items[..self.len as usize]
+    }
+
+    /// Item `seq`, if present.
+    pub fn get(&self, seq: u16) -> Option<&MissionItem> {
+        self.items().get(seq as usize)
+    }
+}
+
+impl Default for MissionBuffer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The active mission. It changes only as a whole: [`MissionStore::load`] / a completed upload
+/// replace it after validation, [`MissionStore::clear`] empties it; a refused mission leaves it
+/// untouched.
+#[derive(Clone)]
+pub struct MissionStore {
+    buf: MissionBuffer,
+    start_seq: u16,
+    opaque_id: u32,
+    generation: u32,
+}
+
+impl MissionStore {
+    /// An empty store.
+    pub const fn new() -> Self {
+        Self {
+            buf: MissionBuffer::new(),
+            start_seq: 0,
+            opaque_id: 0,
+            generation: 0,
+        }
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> u16 {
+        self.buf.len()
+    }
+
+    /// True when there is no mission.
+    pub fn is_empty(&self) -> bool {
+        self.buf.is_empty()
+    }
+
+    /// The items, in sequence order.
+    pub fn items(&self) -> &[MissionItem] {
+        self.buf.items()
+    }
+
+    /// Item `seq`, if present.
+    pub fn get(&self, seq: u16) -> Option<&MissionItem> {
+        self.buf.get(seq)
+    }
+
+    /// The item flagged `current` at upload (0 if none): where a fresh start begins.
+    pub fn start_seq(&self) -> u16 {
+        self.start_seq
+    }
+
+    /// Checksum of the stored items (MISSION_ACK / MISSION_COUNT `opaque_id`, MISSION_CURRENT
+    /// `mission_id`); 0 when empty, never 0 otherwise.
+    pub fn opaque_id(&self) -> u32 {
+        self.opaque_id
+    }
+
+    /// Bumped on every replace or clear, so the executor notices a changed mission.
+    pub fn generation(&self) -> u32 {
+        self.generation
+    }
+
+    /// Validate `items` whole and, only if every check passes, make them the active mission
+    /// (`start_seq` clamped into range). On refusal the stored mission is unchanged.
+    pub fn load(
+        &mut self,
+        items: &[MissionItem],
+        start_seq: u16,
+        limits: &MissionLimits,
+        home: &GeoOrigin,
+    ) -> Result<(), Refusal> {
+        validate_mission(items, limits, home)?;
+        // validate_mission refused anything above MAX_ITEMS, so every push fits.
+        self.buf.clear();
+        for item in items {
+            self.buf.push(*item);
+        }
+        self.committed(start_seq);
+        Ok(())
+    }
+
+    /// Replace the mission with an already validated staging buffer.
+    pub(crate) fn commit(&mut self, staged: &MissionBuffer, start_seq: u16) {
+        self.buf.clear();
+        for item in staged.items() {
+            self.buf.push(*item);
+        }
+        self.committed(start_seq);
+    }
+
+    /// Remove the mission.
+    pub fn clear(&mut self) {
+        self.buf.clear();
+        self.committed(0);
+    }
+
+    fn committed(&mut self, start_seq: u16) {
+        self.start_seq = if start_seq < self.buf.len() {
+            start_seq
+        } else {
+            0
+        };
+        self.opaque_id = if self.buf.is_empty() {
+            0
+        } else {
+            checksum(self.buf.items()).max(1)
+        };
+        self.generation = self.generation.wrapping_add(1);
+    }
+}
+
+impl Default for MissionStore {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// FNV-1a (32 bit) over every stored field: cheap, and changes with any edit of the plan.
+fn checksum(items: &[MissionItem]) -> u32 {
+    let mut h: u32 = 0x811c_9dc5;
+    let mut eat = |word: u32| {
+        for b in word.to_le_bytes() {
+            h ^= b as u32;
+            h = h.wrapping_mul(0x0100_0193);
+        }
+    };
+    for it in items {
+        eat(it.command as u32);
+        eat(it.frame as u32);
+        eat(it.param1.to_bits());
+        eat(it.param2.to_bits());
+        eat(it.param3.to_bits());
+        eat(it.param4.to_bits());
+        eat(it.x as u32);
+        eat(it.y as u32);
+        eat(it.z.to_bits());
+        eat(it.autocontinue as u32);
+    }
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HOME: GeoOrigin = GeoOrigin {
+        lat_deg: 38.867,
+        lon_deg: 121.531,
+        alt_amsl_m: 0.0,
+    };
+
+    #[test]
+    fn test_empty_load_replaces_and_bumps_generation() {
+        let mut s = MissionStore::new();
+        assert!(s.is_empty());
+        assert_eq!(s.opaque_id(), 0);
+        let items = [MissionItem::waypoint_relative(HOME.lat_deg, HOME.lon_deg, -2.0); 3];
+        assert_eq!(s.load(&items, 1, &MissionLimits::default(), &HOME), Ok(()));
+        assert_eq!((s.len(), s.start_seq(), s.generation()), (3, 1, 1));
+        assert_ne!(s.opaque_id(), 0);
+        s.clear();
+        assert_eq!((s.len(), s.opaque_id(), s.generation()), (0, 0, 2));
+    }
+
+    #[test]
+    fn test_loaded_refusal_keeps_old_mission() {
+        let mut s = MissionStore::new();
+        let good = [MissionItem::waypoint_relative(HOME.lat_deg, HOME.lon_deg, -2.0); 2];
+        s.load(&good, 0, &MissionLimits::default(), &HOME).unwrap();
+        let (id, gen) = (s.opaque_id(), s.generation());
+        let deep = [MissionItem::waypoint_relative(
+            HOME.lat_deg,
+            HOME.lon_deg,
+            -500.0,
+        )];
+        assert!(s.load(&deep, 0, &MissionLimits::default(), &HOME).is_err());
+        assert_eq!((s.len(), s.opaque_id(), s.generation()), (2, id, gen));
+        assert_eq!(s.items(), &good);
+    }
+
+    #[test]
+    fn test_buffer_full_push_refused() {
+        let mut b = MissionBuffer::new();
+        for _ in 0..MAX_ITEMS {
+            assert!(b.push(MissionItem::EMPTY));
+        }
+        assert!(!b.push(MissionItem::EMPTY));
+        assert_eq!(b.len() as usize, MAX_ITEMS);
+        assert!(b.get(MAX_ITEMS as u16).is_none());
+    }
+
+    #[test]
+    fn test_checksum_changes_with_any_field() {
+        let a = [MissionItem::waypoint_relative(
+            HOME.lat_deg,
+            HOME.lon_deg,
+            -2.0,
+        )];
+        let b = [MissionItem { z: -2.5, ..a[0] }];
+        assert_ne!(checksum(&a), checksum(&b));
+    }
+}

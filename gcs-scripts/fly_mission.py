@@ -1,0 +1,152 @@
+#!/usr/bin/env python3
+"""Fly a mission with pymavlink: upload it, arm, start, report progress and depth, land.
+
+The mission comes from a QGroundControl .plan file or a simple waypoint list (negative altitude
+= depth below the water surface):
+
+    ./fly_mission.py --plan cross_surface.plan
+    ./fly_mission.py --waypoints dive.txt              # lines: north_m, east_m, alt_m[, hold_s]
+    ./fly_mission.py --wp 0,0,3 --wp 6,0,-2 --wp 12,0,3
+
+By default it listens like a ground station on udpin:0.0.0.0:14550 (the SITL sends there). When
+the first waypoint is in the air and the mission has no NAV_TAKEOFF, one is added (the vehicle
+starts floating on the water); when the mission does not end with NAV_LAND or RTL, the script
+sends NAV_LAND after the last item and waits for the vehicle to disarm on the surface.
+Exit status: 0 flown, 1 refused or failed, 2 usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from uauv import mission as ml  # noqa: E402
+from uauv.harness import HarnessError, Vehicle, mavlink, mavutil  # noqa: E402
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--plan", type=Path, help="QGroundControl .plan file")
+    src.add_argument("--waypoints", type=Path, help="waypoint list file")
+    src.add_argument("--wp", action="append", metavar="N,E,ALT[,HOLD]",
+                     help="waypoint relative to home, repeatable (metres; ALT < 0 is depth)")
+    ap.add_argument("--connect", default="udpin:0.0.0.0:14550", help="pymavlink connection string")
+    ap.add_argument("--takeoff-alt", type=float, default=None,
+                    help="altitude of the added NAV_TAKEOFF (default: first waypoint's)")
+    ap.add_argument("--no-takeoff", action="store_true", help="do not add NAV_TAKEOFF")
+    ap.add_argument("--no-land", action="store_true", help="do not land after the mission")
+    ap.add_argument("--accept-radius", type=float, default=0.0, help="waypoint acceptance radius [m]")
+    ap.add_argument("--timeout", type=float, default=900.0, help="give up after this many seconds of "
+                    "vehicle time")
+    ap.add_argument("--dry-run", action="store_true", help="print the mission, do not upload")
+    return ap.parse_args(argv)
+
+
+def build_items(args, home):
+    if args.plan:
+        items = ml.read_plan(args.plan)
+    elif args.waypoints:
+        items = ml.read_waypoint_list(args.waypoints, home)
+    else:
+        pts = []
+        for s in args.wp:
+            try:
+                pts.append([float(v) for v in s.split(",")])
+            except ValueError:
+                raise SystemExit("--wp %r: expected N,E,ALT[,HOLD]" % s)
+            if len(pts[-1]) not in (3, 4):
+                raise SystemExit("--wp %r: expected 3 or 4 numbers" % s)
+        items = ml.from_offsets(home, pts, args.accept_radius)
+    has_takeoff = any(it.command == ml.NAV_TAKEOFF for it in items)
+    first_pos = next((it for it in items if it.has_position), None)
+    if not args.no_takeoff and not has_takeoff and first_pos is not None and first_pos.z > 0:
+        alt = args.takeoff_alt if args.takeoff_alt is not None else first_pos.z
+        items.insert(0, ml.takeoff(alt, home[0], home[1]))
+    return items
+
+
+def fly(v: Vehicle, items, args, out=print) -> int:
+    home = v.home()
+    out("mission (%d items):\n%s" % (len(items), ml.describe(items, home)))
+    r = v.upload_mission(items)
+    if r != mavlink.MAV_MISSION_ACCEPTED:
+        out("vehicle refused the mission: %s" % ml.ack_name(r))
+        for t in v.statustexts()[-3:]:
+            out("  vehicle says: %s" % t)
+        return 1
+    out("uploaded; waiting for pre-arm checks")
+    v.wait_armable(60)
+    v.arm()
+    out("armed; starting mission")
+    v.mission_start()
+    ends_itself = items[-1].command in (ml.NAV_LAND, ml.NAV_RTL)
+    t0 = v.sim_time_s
+    last_report = -1.0
+    last_seq = None
+    n_reached = 0
+    n_text = len(v.state.statustexts)
+    max_depth = -math.inf
+    while True:
+        v.pump(0.1)
+        s = v.state
+        for (_ts, _sev, txt) in s.statustexts[n_text:]:
+            out("  [%7.1f s] vehicle: %s" % (v.sim_time_s, txt))
+        n_text = len(s.statustexts)
+        for seq in s.reached[n_reached:]:
+            out("  [%7.1f s] reached item %d" % (v.sim_time_s, seq))
+        n_reached = len(s.reached)
+        if s.mission_seq != last_seq:
+            last_seq = s.mission_seq
+            out("  [%7.1f s] current item %s of %s" % (v.sim_time_s, s.mission_seq, s.mission_total))
+        max_depth = max(max_depth, v.depth_m)
+        if v.sim_time_s - last_report >= 1.0:
+            last_report = v.sim_time_s
+            where = ("depth %.2f m" % v.depth_m) if v.depth_m > 0 else ("altitude %.2f m" % v.rel_alt_m)
+            out("  [%7.1f s] %-8s %-7s %s" % (v.sim_time_s, v.mode, v.medium, where))
+        if s.mission_state == mavlink.MISSION_STATE_COMPLETE:
+            out("mission complete")
+            break
+        if ends_itself and not v.armed and v.sim_time_s - t0 > 2.0:
+            out("vehicle disarmed at the end of the mission")
+            break
+        if v.sim_time_s - t0 > args.timeout:
+            out("timeout after %.0f s: %s" % (args.timeout, v.summary()))
+            return 1
+    if not args.no_land and v.armed:
+        out("landing on the surface")
+        v.land()
+        v.wait_disarmed(args.timeout)
+    out("done: deepest %.2f m, now %s, %s" % (max(max_depth, 0.0), v.medium,
+                                              "armed" if v.armed else "disarmed"))
+    return 0
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    conn = mavutil.mavlink_connection(args.connect, source_system=255,
+                                      source_component=mavlink.MAV_COMP_ID_MISSIONPLANNER)
+    v = Vehicle(conn)
+    print("waiting for the vehicle on %s" % args.connect)
+    try:
+        v.wait_connected(60)
+        items = build_items(args, v.home())
+        if args.dry_run:
+            print(ml.describe(items, v.home()))
+            return 0
+        return fly(v, items, args)
+    except (HarnessError, ml.MissionError) as e:
+        print("error: %s" % e, file=sys.stderr)
+        return 1
+    finally:
+        v.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+//! The medium blend: the critical coefficient ks of eq. (20) and the coefficients it blends.
+
+/// ks(h), eq. (20): 0 above the layer (h > eps), 1 below it (h < -eps), linear in between.
+/// Continuous in h, so every ks-scaled water term is continuous across the layer.
+#[inline]
+pub fn ks(h_m: f64, eps_m: f64) -> f64 {
+    if h_m > eps_m {
+        0.0
+    } else if h_m < -eps_m {
+        1.0
+    } else {
+        0.5 * (1.0 - h_m / eps_m)
+    }
+}
+
+/// (1 - ks) air + ks water: the blend of kT and kQ across the layer (spec, "Rotors").
+#[inline]
+pub fn blend(air: f64, water: f64, ks: f64) -> f64 {
+    (1.0 - ks) * air + ks * water
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ks_matches_eq_20_and_its_limits() {
+        let eps = 0.25;
+        assert_eq!(ks(10.0, eps), 0.0);
+        assert_eq!(ks(-10.0, eps), 1.0);
+        assert_eq!(ks(0.0, eps), 0.5);
+        assert_eq!(ks(eps, eps), 0.0);
+        assert_eq!(ks(-eps, eps), 1.0);
+        assert!((ks(-0.05, eps) - 0.6).abs() < 1e-15);
+        assert!((ks(0.125, eps) - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn ks_is_continuous_and_monotone() {
+        let eps = 0.25;
+        let d = 1e-9;
+        for h in [-eps, 0.0, eps] {
+            assert!((ks(h + d, eps) - ks(h - d, eps)).abs() <= 2.0 * d / (2.0 * eps) + 1e-15);
+        }
+        let mut last = 1.0;
+        for i in 0..=1000 {
+            let h = -1.0 + 2.0 * i as f64 / 1000.0;
+            let k = ks(h, eps);
+            assert!(k <= last);
+            last = k;
+        }
+    }
+
+    #[test]
+    fn blend_endpoints() {
+        assert_eq!(blend(3.0, 7.0, 0.0), 3.0);
+        assert_eq!(blend(3.0, 7.0, 1.0), 7.0);
+        assert_eq!(blend(3.0, 7.0, 0.5), 5.0);
+    }
+}

@@ -1,0 +1,640 @@
+//! Vehicle parameters: the TOML file (`params/chen2019.toml`), overlays, `--set`, validation.
+//!
+//! Loading is all-or-nothing: a file is read and parsed whole, each layer is checked against the
+//! schema (the bundled file's keys and value types) before it is merged, and the merged result is
+//! decoded and validated before anything is returned. Errors name the file, the key and the rule.
+
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+use std::sync::OnceLock;
+
+use serde::{Deserialize, Serialize};
+use toml::{Table, Value};
+
+use super::environment::Environment;
+
+/// The bundled parameter file, compiled in.
+pub const BUNDLED_TOML: &str = include_str!("../../../params/chen2019.toml");
+/// How the bundled file is named in errors and in `sitl params`.
+pub const BUNDLED_ORIGIN: &str = "params/chen2019.toml (bundled)";
+
+/// Rigid body: mass, volume, inertia, buoyancy centre, projected areas (Table A1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyParams {
+    /// m [kg].
+    pub mass_kg: f64,
+    /// V [m^3], displaced volume fully submerged.
+    pub volume_m3: f64,
+    /// l [m], CG to rotor axis.
+    pub arm_length_m: f64,
+    /// Jx [kg m^2].
+    pub jx_kg_m2: f64,
+    /// Jy [kg m^2].
+    pub jy_kg_m2: f64,
+    /// Jz [kg m^2].
+    pub jz_kg_m2: f64,
+    /// x_f [m], buoyancy centre, body frame.
+    pub buoyancy_x_m: f64,
+    /// y_f [m].
+    pub buoyancy_y_m: f64,
+    /// z_f [m].
+    pub buoyancy_z_m: f64,
+    /// Sx [m^2].
+    pub area_x_m2: f64,
+    /// Sy [m^2].
+    pub area_y_m2: f64,
+    /// Sz [m^2].
+    pub area_z_m2: f64,
+}
+
+/// Rotors and motors (Table A1, spec).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotorParams {
+    /// r [m], propeller radius.
+    pub radius_m: f64,
+    /// cT [-], thrust factor in air.
+    pub ct_air: f64,
+    /// cQ [-], torque factor in air.
+    pub cq_air: f64,
+    /// cTw [-], thrust factor in water.
+    pub ct_water: f64,
+    /// cQw [-], torque factor in water.
+    pub cq_water: f64,
+    /// Jr [kg m^2], motor and propeller inertia.
+    pub jr_kg_m2: f64,
+    /// Omega_max [rpm].
+    pub omega_max_rpm: f64,
+    /// tau_m [s], first-order motor lag; 0 = ideal.
+    pub motor_lag_s: f64,
+}
+
+/// Arm servo (spec).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmParams {
+    /// Time to turn the arms from 0 to pi at constant rate [s].
+    pub flip_time_s: f64,
+}
+
+/// Media and drag (Table A1, spec).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediumParams {
+    /// g [m/s^2].
+    pub gravity_m_s2: f64,
+    /// rho [kg/m^3], air.
+    pub rho_air_kg_m3: f64,
+    /// rho_w [kg/m^3], water.
+    pub rho_water_kg_m3: f64,
+    /// epsilon [m], transition layer of eq. (20).
+    pub eps_m: f64,
+    /// Cdw [-].
+    pub cd_water: f64,
+    /// Cda [-].
+    pub cd_air: f64,
+    /// kx [N m s^2].
+    pub kx_n_m_s2: f64,
+    /// ky [N m s^2].
+    pub ky_n_m_s2: f64,
+    /// kz [N m s^2].
+    pub kz_n_m_s2: f64,
+}
+
+/// Added mass and added inertia of eq. (12), full values (scaled by ks in the model).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AddedMassParams {
+    /// m_u [kg].
+    pub m_u_kg: f64,
+    /// m_v [kg].
+    pub m_v_kg: f64,
+    /// m_w [kg].
+    pub m_w_kg: f64,
+    /// m_p [kg m^2].
+    pub m_p_kg_m2: f64,
+    /// m_q [kg m^2].
+    pub m_q_kg_m2: f64,
+    /// m_r [kg m^2].
+    pub m_r_kg_m2: f64,
+}
+
+/// Integration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegrationParams {
+    /// Fixed RK4 step [s].
+    pub dt_s: f64,
+}
+
+/// Every parameter of the plant; sections as in `params/chen2019.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleParams {
+    /// `[vehicle]`.
+    pub vehicle: BodyParams,
+    /// `[rotor]`.
+    pub rotor: RotorParams,
+    /// `[arm]`.
+    pub arm: ArmParams,
+    /// `[medium]`.
+    pub medium: MediumParams,
+    /// `[added_mass]`.
+    pub added_mass: AddedMassParams,
+    /// `[environment]`: the initial disturbances and faults.
+    pub environment: Environment,
+    /// `[integration]`.
+    pub integration: IntegrationParams,
+}
+
+/// A parameter file, overlay or `--set` that cannot be used. Each names where and what.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamsError {
+    /// The file cannot be read.
+    #[error("{origin}: cannot read: {source}")]
+    Io {
+        origin: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Not valid TOML.
+    #[error("{origin}: not valid TOML: {message}")]
+    Syntax { origin: String, message: String },
+    /// A key the schema does not have.
+    #[error("{origin}: unknown key `{key}`")]
+    UnknownKey { origin: String, key: String },
+    /// A key a base file must have.
+    #[error("{origin}: missing key `{key}`")]
+    MissingKey { origin: String, key: String },
+    /// A value of the wrong TOML type.
+    #[error("{origin}: key `{key}`: expected {expected}, found {found}")]
+    WrongType {
+        origin: String,
+        key: String,
+        expected: String,
+        found: String,
+    },
+    /// A value that breaks a rule (non-finite, mass <= 0, ...).
+    #[error("{origin}: key `{key}` = {value}: {rule}")]
+    Invalid {
+        origin: String,
+        key: String,
+        value: String,
+        rule: String,
+    },
+    /// A `--set` argument that is not `section.key=value`.
+    #[error("--set `{arg}`: {reason}")]
+    BadSet { arg: String, reason: String },
+    /// Decoding failed after the schema check (should not happen; kept for safety).
+    #[error("{origin}: {message}")]
+    Decode { origin: String, message: String },
+}
+
+/// The schema: the bundled file parsed as a TOML table.
+fn schema() -> &'static Table {
+    static SCHEMA: OnceLock<Table> = OnceLock::new();
+    SCHEMA.get_or_init(|| {
+        BUNDLED_TOML
+            .parse::<Table>()
+            .expect("bundled params/chen2019.toml is valid TOML (tested)")
+    })
+}
+
+fn type_name(v: &Value) -> String {
+    match v {
+        Value::String(_) => "a string".into(),
+        Value::Integer(_) => "an integer".into(),
+        Value::Float(_) => "a float".into(),
+        Value::Boolean(_) => "a boolean".into(),
+        Value::Datetime(_) => "a datetime".into(),
+        Value::Array(a) => format!("an array of {}", a.len()),
+        Value::Table(_) => "a table".into(),
+    }
+}
+
+fn expected_name(reference: &Value) -> String {
+    match reference {
+        Value::Float(_) => "a number".into(),
+        Value::Integer(_) => "a non-negative integer".into(),
+        Value::Boolean(_) => "a boolean".into(),
+        Value::Array(a) => format!("an array of {} numbers", a.len()),
+        Value::Table(_) => "a table".into(),
+        other => type_name(other),
+    }
+}
+
+fn value_fits(reference: &Value, v: &Value) -> bool {
+    match (reference, v) {
+        (Value::Float(_), Value::Float(_) | Value::Integer(_)) => true,
+        (Value::Integer(_), Value::Integer(i)) => *i >= 0,
+        (Value::Boolean(_), Value::Boolean(_)) => true,
+        (Value::Array(r), Value::Array(a)) => {
+            r.len() == a.len() && r.iter().zip(a).all(|(re, e)| value_fits(re, e))
+        }
+        _ => false,
+    }
+}
+
+/// Check one layer against the schema: every key known, every value of the right type.
+fn check_layer(
+    layer: &Table,
+    reference: &Table,
+    origin: &str,
+    prefix: &str,
+) -> Result<(), ParamsError> {
+    for (k, v) in layer {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        let Some(r) = reference.get(k) else {
+            return Err(ParamsError::UnknownKey {
+                origin: origin.into(),
+                key,
+            });
+        };
+        match (r, v) {
+            (Value::Table(rt), Value::Table(vt)) => check_layer(vt, rt, origin, &key)?,
+            _ if value_fits(r, v) => {}
+            _ => {
+                return Err(ParamsError::WrongType {
+                    origin: origin.into(),
+                    key,
+                    expected: expected_name(r),
+                    found: type_name(v),
+                })
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A base file must have every key of the schema.
+fn check_complete(
+    layer: &Table,
+    reference: &Table,
+    origin: &str,
+    prefix: &str,
+) -> Result<(), ParamsError> {
+    for (k, r) in reference {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (r, layer.get(k)) {
+            (_, None) => {
+                return Err(ParamsError::MissingKey {
+                    origin: origin.into(),
+                    key,
+                })
+            }
+            (Value::Table(rt), Some(Value::Table(vt))) => check_complete(vt, rt, origin, &key)?,
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Merge `layer` into `base` (leaves replace), recording who wrote each leaf.
+fn merge(base: &mut Table, layer: Table, origin: &str, prefix: &str, origins: &mut Origins) {
+    for (k, v) in layer {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (base.get_mut(&k), v) {
+            (Some(Value::Table(bt)), Value::Table(vt)) => merge(bt, vt, origin, &key, origins),
+            (_, v) => {
+                origins.insert(key, origin.to_string());
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// Which layer set each key (for error messages after merging).
+type Origins = BTreeMap<String, String>;
+
+fn parse_table(text: &str, origin: &str) -> Result<Table, ParamsError> {
+    text.parse::<Table>().map_err(|e| ParamsError::Syntax {
+        origin: origin.into(),
+        message: e.to_string().trim_end().to_string(),
+    })
+}
+
+fn read_file(path: &std::path::Path) -> Result<(String, String), ParamsError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Io {
+        origin: origin.clone(),
+        source,
+    })?;
+    Ok((text, origin))
+}
+
+/// Turn `section.key=value` into a one-leaf table; the value is parsed as TOML.
+fn parse_set(arg: &str) -> Result<Table, ParamsError> {
+    let bad = |reason: &str| ParamsError::BadSet {
+        arg: arg.into(),
+        reason: reason.into(),
+    };
+    let (key, value) = arg
+        .split_once('=')
+        .ok_or_else(|| bad("expected section.key=value"))?;
+    let parts: Vec<&str> = key.trim().split('.').collect();
+    if parts.len() < 2 || parts.iter().any(|p| p.is_empty()) {
+        return Err(bad("the key must be section.key, e.g. vehicle.mass_kg"));
+    }
+    let doc = format!("v = {}", value.trim());
+    let mut t = doc
+        .parse::<Table>()
+        .map_err(|_| bad("the value is not a TOML value (numbers, true/false, [a, b, c])"))?;
+    let mut leaf = t.remove("v").ok_or_else(|| bad("empty value"))?;
+    for part in parts.iter().rev() {
+        let mut tab = Table::new();
+        tab.insert((*part).to_string(), leaf);
+        leaf = Value::Table(tab);
+    }
+    match leaf {
+        Value::Table(t) => Ok(t),
+        _ => unreachable!("wrapped in at least one table"),
+    }
+}
+
+/// Decode a checked table and validate it; errors are attributed through `origins`.
+fn finish(
+    table: Table,
+    origins: &Origins,
+    default_origin: &str,
+) -> Result<VehicleParams, ParamsError> {
+    let params: VehicleParams = Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| ParamsError::Decode {
+            origin: default_origin.into(),
+            message: e.to_string(),
+        })?;
+    if let Err((key, value, rule)) = params.check() {
+        let origin = origins
+            .get(&key)
+            .or_else(|| origins.get(key.split('[').next().unwrap_or(&key)))
+            .cloned()
+            .unwrap_or_else(|| default_origin.to_string());
+        return Err(ParamsError::Invalid {
+            origin,
+            key,
+            value: format_value(value),
+            rule: rule.into(),
+        });
+    }
+    Ok(params)
+}
+
+fn format_value(v: f64) -> String {
+    format!("{v}")
+}
+
+impl VehicleParams {
+    /// The bundled `params/chen2019.toml` (Table A1 and the spec's defaults).
+    pub fn chen2019() -> VehicleParams {
+        VehicleParams::from_toml_str(BUNDLED_TOML, BUNDLED_ORIGIN)
+            .expect("bundled params/chen2019.toml is complete and valid (tested)")
+    }
+
+    /// Parse a complete parameter file; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<VehicleParams, ParamsError> {
+        let table = parse_table(text, origin)?;
+        check_layer(&table, schema(), origin, "")?;
+        check_complete(&table, schema(), origin, "")?;
+        finish(table, &Origins::new(), origin)
+    }
+
+    /// Layer overlay files (partial, known keys only) and `section.key=value` settings on top.
+    pub fn with_layers(
+        base_text: &str,
+        base_origin: &str,
+        overlays: &[(String, String)],
+        sets: &[String],
+    ) -> Result<VehicleParams, ParamsError> {
+        let mut table = parse_table(base_text, base_origin)?;
+        check_layer(&table, schema(), base_origin, "")?;
+        check_complete(&table, schema(), base_origin, "")?;
+        let mut origins = Origins::new();
+        for (text, origin) in overlays {
+            let layer = parse_table(text, origin)?;
+            check_layer(&layer, schema(), origin, "")?;
+            merge(&mut table, layer, origin, "", &mut origins);
+        }
+        for arg in sets {
+            let layer = parse_set(arg)?;
+            let origin = format!("--set {arg}");
+            check_layer(&layer, schema(), &origin, "")?;
+            merge(&mut table, layer, &origin, "", &mut origins);
+        }
+        finish(table, &origins, base_origin)
+    }
+
+    /// Load what the command line asks for: `--params` (default: the bundled file), then each
+    /// `--overlay` in order, then each `--set`. Nothing is returned unless all of it is valid.
+    pub fn load(args: &crate::cli::ParamArgs) -> Result<VehicleParams, ParamsError> {
+        let (base, base_origin) = match &args.params {
+            Some(path) => read_file(path)?,
+            None => (BUNDLED_TOML.to_string(), BUNDLED_ORIGIN.to_string()),
+        };
+        let overlays = args
+            .overlays
+            .iter()
+            .map(|p| read_file(p))
+            .collect::<Result<Vec<_>, _>>()?;
+        VehicleParams::with_layers(&base, &base_origin, &overlays, &args.sets)
+    }
+
+    /// The parameters as a complete TOML file (loads back to the same values).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("plain numbers and tables always serialize")
+    }
+
+    /// Validate every value; the error names the key and the rule.
+    pub fn validate(&self) -> Result<(), ParamsError> {
+        self.check()
+            .map_err(|(key, value, rule)| ParamsError::Invalid {
+                origin: "parameters".into(),
+                key,
+                value: format_value(value),
+                rule: rule.into(),
+            })
+    }
+
+    /// The rules: (key, value, rule) of the first broken one.
+    fn check(&self) -> Result<(), (String, f64, &'static str)> {
+        #[derive(Clone, Copy)]
+        enum Rule {
+            Positive,
+            NonNegative,
+            Finite,
+        }
+        use Rule::*;
+        let b = &self.vehicle;
+        let r = &self.rotor;
+        let m = &self.medium;
+        let a = &self.added_mass;
+        let rules = [
+            ("vehicle.mass_kg", b.mass_kg, Positive),
+            ("vehicle.volume_m3", b.volume_m3, Positive),
+            ("vehicle.arm_length_m", b.arm_length_m, Positive),
+            ("vehicle.jx_kg_m2", b.jx_kg_m2, Positive),
+            ("vehicle.jy_kg_m2", b.jy_kg_m2, Positive),
+            ("vehicle.jz_kg_m2", b.jz_kg_m2, Positive),
+            ("vehicle.buoyancy_x_m", b.buoyancy_x_m, Finite),
+            ("vehicle.buoyancy_y_m", b.buoyancy_y_m, Finite),
+            ("vehicle.buoyancy_z_m", b.buoyancy_z_m, Finite),
+            ("vehicle.area_x_m2", b.area_x_m2, NonNegative),
+            ("vehicle.area_y_m2", b.area_y_m2, NonNegative),
+            ("vehicle.area_z_m2", b.area_z_m2, NonNegative),
+            ("rotor.radius_m", r.radius_m, Positive),
+            ("rotor.ct_air", r.ct_air, Positive),
+            ("rotor.cq_air", r.cq_air, Positive),
+            ("rotor.ct_water", r.ct_water, Positive),
+            ("rotor.cq_water", r.cq_water, Positive),
+            ("rotor.jr_kg_m2", r.jr_kg_m2, NonNegative),
+            ("rotor.omega_max_rpm", r.omega_max_rpm, Positive),
+            ("rotor.motor_lag_s", r.motor_lag_s, NonNegative),
+            ("arm.flip_time_s", self.arm.flip_time_s, Positive),
+            ("medium.gravity_m_s2", m.gravity_m_s2, NonNegative),
+            ("medium.rho_air_kg_m3", m.rho_air_kg_m3, NonNegative),
+            ("medium.rho_water_kg_m3", m.rho_water_kg_m3, Positive),
+            ("medium.eps_m", m.eps_m, Positive),
+            ("medium.cd_water", m.cd_water, NonNegative),
+            ("medium.cd_air", m.cd_air, NonNegative),
+            ("medium.kx_n_m_s2", m.kx_n_m_s2, NonNegative),
+            ("medium.ky_n_m_s2", m.ky_n_m_s2, NonNegative),
+            ("medium.kz_n_m_s2", m.kz_n_m_s2, NonNegative),
+            ("added_mass.m_u_kg", a.m_u_kg, NonNegative),
+            ("added_mass.m_v_kg", a.m_v_kg, NonNegative),
+            ("added_mass.m_w_kg", a.m_w_kg, NonNegative),
+            ("added_mass.m_p_kg_m2", a.m_p_kg_m2, NonNegative),
+            ("added_mass.m_q_kg_m2", a.m_q_kg_m2, NonNegative),
+            ("added_mass.m_r_kg_m2", a.m_r_kg_m2, NonNegative),
+            ("integration.dt_s", self.integration.dt_s, Positive),
+        ];
+        for (key, v, rule) in rules {
+            let (ok, text) = match rule {
+                Positive => (v.is_finite() && v > 0.0, "must be finite and > 0"),
+                NonNegative => (v.is_finite() && v >= 0.0, "must be finite and >= 0"),
+                Finite => (v.is_finite(), "must be finite"),
+            };
+            if !ok {
+                return Err((key.into(), v, text));
+            }
+        }
+        if self.integration.dt_s > MAX_DT_S {
+            return Err((
+                "integration.dt_s".into(),
+                self.integration.dt_s,
+                "must be <= 0.1 s (RK4 of the rotor and drag terms is not meaningful above)",
+            ));
+        }
+        self.environment
+            .check()
+            .map_err(|(k, v, rule)| (format!("environment.{k}"), v, rule))
+    }
+
+    // ---- derived coefficients (eq. 2 and the spec) ----
+
+    /// kT in air [N s^2] = cT rho_air pi r^4 (eq. 2).
+    pub fn kt_air(&self) -> f64 {
+        self.rotor.ct_air * self.medium.rho_air_kg_m3 * PI * self.rotor.radius_m.powi(4)
+    }
+
+    /// kQ in air [N m s^2] = cQ rho_air pi r^5 (eq. 2).
+    pub fn kq_air(&self) -> f64 {
+        self.rotor.cq_air * self.medium.rho_air_kg_m3 * PI * self.rotor.radius_m.powi(5)
+    }
+
+    /// kT in water [N s^2] = cTw rho_w pi r^4 (eq. 2).
+    pub fn kt_water(&self) -> f64 {
+        self.rotor.ct_water * self.medium.rho_water_kg_m3 * PI * self.rotor.radius_m.powi(4)
+    }
+
+    /// kQ in water [N m s^2] = cQw rho_w pi r^5 (eq. 2).
+    pub fn kq_water(&self) -> f64 {
+        self.rotor.cq_water * self.medium.rho_water_kg_m3 * PI * self.rotor.radius_m.powi(5)
+    }
+
+    /// Omega_max [rad/s].
+    pub fn omega_max_rad_s(&self) -> f64 {
+        self.rotor.omega_max_rpm * std::f64::consts::TAU / 60.0
+    }
+
+    /// Integration step [s].
+    pub fn dt_s(&self) -> f64 {
+        self.integration.dt_s
+    }
+
+    /// Arm servo rate [rad/s]: pi per flip time.
+    pub fn arm_rate_rad_s(&self) -> f64 {
+        PI / self.arm.flip_time_s
+    }
+
+    /// Rotor speed for hover in air, level: sqrt(m g / (4 kT_air)) [rad/s].
+    pub fn hover_omega_air_rad_s(&self) -> f64 {
+        (self.vehicle.mass_kg * self.medium.gravity_m_s2 / (4.0 * self.kt_air())).sqrt()
+    }
+
+    /// Net buoyancy fully submerged, rho_w g V - m g [N] (positive: floats).
+    pub fn net_buoyancy_n(&self) -> f64 {
+        (self.medium.rho_water_kg_m3 * self.vehicle.volume_m3 - self.vehicle.mass_kg)
+            * self.medium.gravity_m_s2
+    }
+}
+
+/// Largest accepted integration step [s].
+pub const MAX_DT_S: f64 = 0.1;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bundled_file_loads_and_matches_table_a1() {
+        let p = VehicleParams::chen2019();
+        assert_eq!(p.vehicle.mass_kg, 1.2);
+        assert_eq!(p.vehicle.volume_m3, 2.0e-3);
+        assert_eq!(p.rotor.ct_air, 3.5e-2);
+        assert_eq!(p.medium.eps_m, 0.25);
+        assert_eq!(p.added_mass.m_u_kg, 1.0);
+        assert_eq!(p.environment, Environment::default());
+    }
+
+    #[test]
+    fn derived_coefficients_match_the_spec() {
+        let p = VehicleParams::chen2019();
+        let rel = |a: f64, b: f64| ((a - b) / b).abs();
+        assert!(rel(p.kt_air(), 7.18e-5) < 2e-3, "{}", p.kt_air());
+        assert!(rel(p.kq_air(), 3.47e-8) < 2e-3, "{}", p.kq_air());
+        assert!(rel(p.kt_water(), 7.90e-6) < 2e-3, "{}", p.kt_water());
+        assert!(rel(p.kq_water(), 4.80e-6) < 2e-3, "{}", p.kq_water());
+        assert!((p.hover_omega_air_rad_s() - 202.4).abs() < 0.1);
+        assert!((p.net_buoyancy_n() - 7.848).abs() < 1e-9);
+        assert!((p.omega_max_rad_s() - 890.118).abs() < 1e-3);
+    }
+
+    #[test]
+    fn toml_round_trip_is_exact() {
+        let p = VehicleParams::chen2019();
+        let q = VehicleParams::from_toml_str(&p.to_toml_string(), "round trip").unwrap();
+        assert_eq!(p, q);
+    }
+
+    #[test]
+    fn set_parses_nested_keys_and_toml_values() {
+        let t = parse_set("environment.wind_enu_m_s=[1, 2.5, 0]").unwrap();
+        let w = &t["environment"]["wind_enu_m_s"];
+        assert_eq!(w.as_array().unwrap().len(), 3);
+        assert!(parse_set("mass_kg=1").is_err());
+        assert!(parse_set("vehicle.mass_kg").is_err());
+        assert!(parse_set("vehicle.mass_kg=heavy").is_err());
+    }
+}

@@ -1,0 +1,623 @@
+//! The lock-step loop: moves datagrams between a [`Link`] and the [`Vehicle`] at step boundaries,
+//! logs both directions to the tlog and the state to the CSV, persists parameters, and lets a
+//! [`Pacer`] decide only how long to sleep. Generic over the link and the sinks so a test can run
+//! it in-process with scripted datagrams and no wall clock.
+
+use super::clock::Pacer;
+use super::param_store::ParamFile;
+use super::state_csv::{FirmwareView, StateCsv};
+use super::vehicle::Vehicle;
+use super::world::{self, LinkFaults};
+use crate::net::{Link, PeerTable};
+use crate::tlog::{self, TlogWriter};
+use firmware_core::params::sim::SimSettings;
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Datagrams handed to the firmware per step boundary at most; the rest wait (in order) for the
+/// next boundary, so a flood cannot stall simulated time.
+pub const MAX_DATAGRAMS_PER_STEP: usize = 256;
+/// Outgoing frames taken from the firmware per step at most (a guard, not a rate).
+pub const MAX_FRAMES_PER_STEP: usize = 1024;
+/// Room for one outgoing MAVLink frame (280 bytes at most, signed MAVLink 2).
+const FRAME_BUF_BYTES: usize = 300;
+/// Logs are flushed this often (wall clock), so a killed process loses little.
+const FLUSH_EVERY: Duration = Duration::from_secs(1);
+/// The achieved speedup is measured over windows this long (wall clock).
+const SPEEDUP_WINDOW: Duration = Duration::from_millis(250);
+/// Below this fraction of the requested speedup the firmware is told the measured one.
+const BEHIND_FRACTION: f64 = 0.8;
+/// The SIM_* settings are re-read at least this often [steps] (and after every datagram), so a
+/// blackout starts and ends within 10 ms of simulated time.
+const SIM_REFRESH_STEPS: u64 = 10;
+
+/// Counters of the host loop.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LoopStats {
+    /// Datagrams handed to the firmware.
+    pub datagrams_in: u64,
+    /// Of those, datagrams with bytes outside any CRC-valid frame (garbage, truncated, bad CRC).
+    pub datagrams_malformed: u64,
+    /// CRC-valid frames received (and logged).
+    pub frames_in: u64,
+    /// Datagrams dropped because the sender's endpoint had no free peer slot.
+    pub datagrams_no_peer_slot: u64,
+    /// Inbound datagrams lost on purpose (SIM_LINK_LOSS, SIM_LINK_OUT).
+    pub sim_lost_in: u64,
+    /// Outbound datagrams lost on purpose (SIM_LINK_LOSS, SIM_LINK_OUT).
+    pub sim_lost_out: u64,
+    /// Times the SIM_* settings changed the plant's environment.
+    pub environment_changes: u64,
+    /// Frames the firmware sent (each goes to every peer).
+    pub frames_out: u64,
+    /// Datagrams queued to the link (frames x peers).
+    pub datagrams_out: u64,
+    /// Successful writes of the parameter store.
+    pub param_saves: u64,
+    /// Failed writes of the parameter store (warned; retried on the next change).
+    pub param_save_errors: u64,
+    /// Log write errors (the first one is warned).
+    pub log_errors: u64,
+}
+
+/// Why the loop stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// `--duration` reached.
+    Duration,
+    /// Ctrl-C / SIGTERM.
+    Signal,
+}
+
+/// The loop and everything it writes.
+pub struct Runner<L: Link, W: Write> {
+    vehicle: Vehicle,
+    link: L,
+    peers: PeerTable,
+    tlog: TlogWriter<W>,
+    csv: StateCsv<W>,
+    params: Option<ParamFile>,
+    unix_time_at_boot_us: u64,
+    csv_every_steps: u64,
+    last_actuators: Option<firmware_core::feedback::Actuators>,
+    stats: LoopStats,
+    frame: [u8; FRAME_BUF_BYTES],
+    speedup_feedback: Option<f64>,
+    sim: SimSettings,
+    link_faults: LinkFaults,
+}
+
+impl<L: Link, W: Write> Runner<L, W> {
+    /// A loop over `vehicle` and `link`. Frames are stamped `unix_time_at_boot_us` + simulated
+    /// time in `tlog`; a CSV row is written every `csv_every_steps` steps; `params`, if given, is
+    /// rewritten whenever the firmware reports a changed parameter.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        vehicle: Vehicle,
+        link: L,
+        peers: PeerTable,
+        tlog: TlogWriter<W>,
+        csv: StateCsv<W>,
+        params: Option<ParamFile>,
+        unix_time_at_boot_us: u64,
+        csv_every_steps: u64,
+    ) -> Self {
+        // The plant starts in the world the SIM_* parameters describe at boot (sitl run sets
+        // them from the vehicle file's [environment]); only changes are applied later.
+        let sim = vehicle.autopilot().sim_settings();
+        Self {
+            sim,
+            link_faults: LinkFaults::default(),
+            vehicle,
+            link,
+            peers,
+            tlog,
+            csv,
+            params,
+            unix_time_at_boot_us,
+            csv_every_steps: csv_every_steps.max(1),
+            last_actuators: None,
+            stats: LoopStats::default(),
+            frame: [0; FRAME_BUF_BYTES],
+            speedup_feedback: None,
+        }
+    }
+
+    /// The vehicle.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The link.
+    pub fn link(&self) -> &L {
+        &self.link
+    }
+
+    /// The peer table.
+    pub fn peers(&self) -> &PeerTable {
+        &self.peers
+    }
+
+    /// Loop counters.
+    pub fn stats(&self) -> LoopStats {
+        self.stats
+    }
+
+    /// The last commands the firmware gave.
+    pub fn last_actuators(&self) -> Option<firmware_core::feedback::Actuators> {
+        self.last_actuators
+    }
+
+    /// Tell the firmware the achieved ratio of simulated to wall time while running, given the
+    /// requested `speedup`: the firmware times ground-station links by the wall clock (see
+    /// `BootConfig::speedup`). It gets `speedup` while the loop keeps up, the measured ratio when
+    /// `speedup` is infinite or the machine falls behind it. Only those link timeouts see it.
+    pub fn report_speedup(&mut self, speedup: f64) {
+        self.speedup_feedback = Some(speedup);
+    }
+
+    /// Run until `stop` is set or simulated time reaches `until_us`, pacing with `pacer`.
+    pub fn run(
+        &mut self,
+        pacer: &mut dyn Pacer,
+        stop: &AtomicBool,
+        until_us: Option<u64>,
+    ) -> StopReason {
+        let mut last_flush = Instant::now();
+        let mut window = (Instant::now(), self.vehicle.now_us());
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                return StopReason::Signal;
+            }
+            if until_us.is_some_and(|t| self.vehicle.now_us() >= t) {
+                return StopReason::Duration;
+            }
+            pacer.wait_until(self.vehicle.now_us());
+            self.step();
+            if last_flush.elapsed() >= FLUSH_EVERY {
+                self.flush();
+                last_flush = Instant::now();
+            }
+            if let Some(requested) = self.speedup_feedback {
+                let wall = window.0.elapsed();
+                if wall >= SPEEDUP_WINDOW {
+                    let sim_s = (self.vehicle.now_us() - window.1) as f64 * 1e-6;
+                    let measured = sim_s / wall.as_secs_f64();
+                    let told = if !requested.is_finite() || measured < BEHIND_FRACTION * requested {
+                        measured
+                    } else {
+                        requested
+                    };
+                    self.vehicle.autopilot_mut().set_speedup(told as f32);
+                    window = (Instant::now(), self.vehicle.now_us());
+                }
+            }
+        }
+    }
+
+    /// One step boundary and one step: inbound datagrams, control, outbound frames, parameter
+    /// persistence, the CSV row, then the plant step that advances time.
+    pub fn step(&mut self) {
+        let now_us = self.vehicle.now_us();
+        let stamp_us = self.unix_time_at_boot_us + now_us;
+
+        let mut received = false;
+        for _ in 0..MAX_DATAGRAMS_PER_STEP {
+            let Some(d) = self.link.recv(now_us) else {
+                break;
+            };
+            if self.link_faults.drop_inbound(&self.sim) {
+                self.stats.sim_lost_in += 1;
+                continue;
+            }
+            received = true;
+            let Some(peer) = self.peers.note_sender(d.endpoint, d.addr, now_us) else {
+                self.stats.datagrams_no_peer_slot += 1;
+                continue;
+            };
+            let frames = tlog::valid_frames(&d.bytes);
+            let framed: usize = frames.iter().map(Vec::len).sum();
+            if framed != d.bytes.len() {
+                self.stats.datagrams_malformed += 1;
+            }
+            for f in &frames {
+                let r = self.tlog.write_frame(stamp_us, f);
+                self.note_log(r);
+            }
+            self.stats.frames_in += frames.len() as u64;
+            self.stats.datagrams_in += 1;
+            self.vehicle.receive(peer, &d.bytes);
+        }
+
+        let actuators = self.vehicle.control();
+        self.last_actuators = Some(actuators);
+
+        for _ in 0..MAX_FRAMES_PER_STEP {
+            let Some(n) = self.vehicle.autopilot_mut().poll_transmit(&mut self.frame) else {
+                break;
+            };
+            let frame = &self.frame[..n.min(FRAME_BUF_BYTES)];
+            let r = self.tlog.write_frame(stamp_us, frame);
+            self.stats.frames_out += 1;
+            for (_, p) in self.peers.peers() {
+                if self.link_faults.drop_outbound(&self.sim) {
+                    self.stats.sim_lost_out += 1;
+                    continue;
+                }
+                self.link.send(p.endpoint, p.addr, frame);
+                self.stats.datagrams_out += 1;
+            }
+            self.note_log(r);
+        }
+
+        if self.vehicle.autopilot_mut().take_params_dirty() {
+            self.save_params();
+        }
+
+        if received
+            || self
+                .vehicle
+                .clock()
+                .steps()
+                .is_multiple_of(SIM_REFRESH_STEPS)
+        {
+            self.refresh_world();
+        }
+
+        if self
+            .vehicle
+            .clock()
+            .steps()
+            .is_multiple_of(self.csv_every_steps)
+        {
+            let plant = self.vehicle.plant();
+            let r = self.csv.write_row(
+                plant.state(),
+                &actuators,
+                plant.medium_ks(),
+                &firmware_view(&self.vehicle),
+            );
+            self.note_log(r);
+        }
+
+        self.vehicle.advance(&actuators);
+    }
+
+    /// Flush the tlog and the CSV.
+    pub fn flush(&mut self) {
+        let r = self.tlog.flush().and_then(|()| self.csv.flush());
+        self.note_log(r);
+    }
+
+    /// Flush and hand back the sinks (tlog, csv).
+    pub fn finish(self) -> std::io::Result<(W, W)> {
+        Ok((self.tlog.into_inner()?, self.csv.into_inner()?))
+    }
+
+    /// Frames in the tlog so far.
+    pub fn tlog_frames(&self) -> u64 {
+        self.tlog.frames_written()
+    }
+
+    /// Rows in the CSV so far.
+    pub fn csv_rows(&self) -> u64 {
+        self.csv.rows()
+    }
+
+    /// Re-read the SIM_* settings; apply a changed environment to the plant before its next step.
+    fn refresh_world(&mut self) {
+        let now = self.vehicle.autopilot().sim_settings();
+        if !world::same_environment(&now, &self.sim) {
+            let env = world::environment(&now);
+            if let Err((key, value, rule)) = env.check() {
+                // The firmware's ranges should prevent this; the plant sanitizes anyway.
+                tracing::warn!("SIM_* environment {key} = {value} {rule}; using its healthy value");
+            }
+            tracing::info!(
+                "t = {:.3} s: environment changed by SIM_* parameters",
+                self.vehicle.clock().now_s()
+            );
+            self.vehicle.plant_mut().set_environment(env);
+            self.stats.environment_changes += 1;
+        }
+        self.sim = now;
+    }
+
+    fn save_params(&mut self) {
+        let Some(file) = &self.params else {
+            return;
+        };
+        match file.save(self.vehicle.autopilot().params()) {
+            Ok(()) => self.stats.param_saves += 1,
+            Err(e) => {
+                self.stats.param_save_errors += 1;
+                tracing::warn!(
+                    "cannot save parameters to {}: {e}; they stay in effect until exit",
+                    file.path().display()
+                );
+            }
+        }
+    }
+
+    fn note_log(&mut self, r: std::io::Result<()>) {
+        if let Err(e) = r {
+            if self.stats.log_errors == 0 {
+                tracing::warn!("cannot write the run's logs: {e}");
+            }
+            self.stats.log_errors += 1;
+        }
+    }
+}
+
+/// What the autopilot reports about itself, for the CSV.
+fn firmware_view(v: &Vehicle) -> FirmwareView {
+    let ap = v.autopilot();
+    let st = ap.status();
+    FirmwareView {
+        effort: Some(ap.flight_controller().last_effort()),
+        setpoint: st.setpoint.map(|sp| (sp.position_enu_m, sp.yaw_rad)),
+        medium: Some((st.medium.name(), st.medium.number())),
+        flight_mode: Some(st.mode.to_string()),
+        armed: Some(st.armed),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::net::{Datagram, EndpointConfig, MAX_PEERS_PER_ENDPOINT};
+    use crate::plant::{Plant, VehicleParams};
+    use crate::sim::clock::WallPacer;
+    use crate::sim::vehicle::floating_at_home;
+    use firmware_core::autopilot::{Autopilot, BootConfig};
+    use mavlink::dialects::common as mav;
+    use std::net::SocketAddr;
+
+    /// A link that delivers scripted datagrams at given simulated times and records what is sent.
+    struct ScriptedLink {
+        script: std::collections::VecDeque<(u64, Datagram)>,
+        sent: Vec<(u64, usize, SocketAddr, Vec<u8>)>,
+        now_us: u64,
+    }
+
+    impl Link for ScriptedLink {
+        fn recv(&mut self, now_us: u64) -> Option<Datagram> {
+            self.now_us = now_us;
+            match self.script.front() {
+                Some((at, _)) if *at <= now_us => self.script.pop_front().map(|(_, d)| d),
+                _ => None,
+            }
+        }
+        fn send(&mut self, endpoint: usize, addr: SocketAddr, bytes: &[u8]) {
+            self.sent
+                .push((self.now_us, endpoint, addr, bytes.to_vec()));
+        }
+    }
+
+    /// Never sleeps: as fast as possible.
+    struct Unpaced;
+    impl Pacer for Unpaced {
+        fn wait_until(&mut self, _sim_us: u64) {}
+    }
+
+    /// Sleeps a pseudo-random few hundred microseconds at pseudo-random steps: wall-clock jitter.
+    struct Jittery(u64);
+    impl Pacer for Jittery {
+        fn wait_until(&mut self, _sim_us: u64) {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            if (self.0 >> 60) == 0 {
+                std::thread::sleep(Duration::from_micros((self.0 >> 32) % 400));
+            }
+        }
+    }
+
+    fn endpoints() -> Vec<EndpointConfig> {
+        let a = |s: &str| s.parse::<SocketAddr>().unwrap();
+        vec![
+            EndpointConfig {
+                name: "gcs".into(),
+                bind: a("127.0.0.1:0"),
+                default_remote: a("127.0.0.1:14550"),
+            },
+            EndpointConfig {
+                name: "sdk".into(),
+                bind: a("127.0.0.1:0"),
+                default_remote: a("127.0.0.1:14540"),
+            },
+        ]
+    }
+
+    fn frame(seq: u8, msg: &mav::MavMessage) -> Vec<u8> {
+        let mut out = Vec::new();
+        let header = mavlink::MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: seq,
+        };
+        mavlink::write_v2_msg(&mut out, header, msg).unwrap();
+        out
+    }
+
+    fn command(seq: u8, command: mav::MavCmd, p: [f32; 7]) -> Vec<u8> {
+        frame(
+            seq,
+            &mav::MavMessage::COMMAND_LONG(mav::COMMAND_LONG_DATA {
+                param1: p[0],
+                param2: p[1],
+                param3: p[2],
+                param4: p[3],
+                param5: p[4],
+                param6: p[5],
+                param7: p[6],
+                command,
+                target_system: 1,
+                target_component: 1,
+                confirmation: 0,
+            }),
+        )
+    }
+
+    fn gcs_heartbeat(seq: u8) -> Vec<u8> {
+        frame(
+            seq,
+            &mav::MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
+                custom_mode: 0,
+                mavtype: mav::MavType::MAV_TYPE_GCS,
+                autopilot: mav::MavAutopilot::MAV_AUTOPILOT_INVALID,
+                base_mode: mav::MavModeFlag::empty(),
+                system_status: mav::MavState::MAV_STATE_ACTIVE,
+                mavlink_version: 3,
+            }),
+        )
+    }
+
+    /// The same inputs every time: a ground station and an SDK client that greet, arm (forced),
+    /// take off, and one datagram of garbage, each at a fixed simulated time.
+    fn script() -> std::collections::VecDeque<(u64, Datagram)> {
+        let gcs: SocketAddr = "127.0.0.1:14550".parse().unwrap();
+        let sdk: SocketAddr = "127.0.0.1:51234".parse().unwrap();
+        let d = |endpoint, addr, bytes| Datagram {
+            endpoint,
+            addr,
+            bytes,
+        };
+        let mut garbage = gcs_heartbeat(9);
+        garbage[6] ^= 0x5A; // bad CRC
+        garbage.extend_from_slice(&[0xFD, 0x09, 0x00]); // truncated
+        vec![
+            (100_000, d(0, gcs, gcs_heartbeat(0))),
+            (150_000, d(1, sdk, gcs_heartbeat(0))),
+            (
+                300_000,
+                d(
+                    0,
+                    gcs,
+                    command(
+                        1,
+                        mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                        [1.0, 21196.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    ),
+                ),
+            ),
+            (
+                350_000,
+                d(
+                    1,
+                    sdk,
+                    command(
+                        1,
+                        mav::MavCmd::MAV_CMD_NAV_TAKEOFF,
+                        [f32::NAN, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 2.0],
+                    ),
+                ),
+            ),
+            (400_000, d(0, gcs, garbage)),
+            (1_100_000, d(0, gcs, gcs_heartbeat(2))),
+        ]
+        .into()
+    }
+
+    type Outcome = (
+        Vec<u8>,
+        Vec<u8>,
+        Vec<(u64, usize, SocketAddr, Vec<u8>)>,
+        LoopStats,
+    );
+
+    fn run_with(pacer: &mut dyn Pacer, until_us: u64) -> Outcome {
+        let params = VehicleParams::chen2019();
+        let plant = Plant::new(params.clone(), floating_at_home(&params));
+        let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
+        let vehicle = Vehicle::new(plant, autopilot).unwrap();
+        let eps = endpoints();
+        let link = ScriptedLink {
+            script: script(),
+            sent: Vec::new(),
+            now_us: 0,
+        };
+        let mut runner = Runner::new(
+            vehicle,
+            link,
+            PeerTable::new(&eps, MAX_PEERS_PER_ENDPOINT),
+            TlogWriter::new(Vec::new()),
+            StateCsv::new(Vec::new()).unwrap(),
+            None,
+            1_700_000_000_000_000,
+            10,
+        );
+        let stop = AtomicBool::new(false);
+        assert_eq!(
+            runner.run(pacer, &stop, Some(until_us)),
+            StopReason::Duration
+        );
+        assert_eq!(runner.vehicle().now_us(), until_us);
+        let stats = runner.stats();
+        let sent = std::mem::take(&mut runner.link.sent);
+        let (tlog, csv) = runner.finish().unwrap();
+        (tlog, csv, sent, stats)
+    }
+
+    #[test]
+    fn test_pacing_does_not_change_what_is_computed() {
+        // GIVEN the same scripted inputs at the same simulated times
+        // WHEN the loop runs unpaced, with random wall-clock jitter, and at a real speedup
+        let until = 1_500_000;
+        let fast = run_with(&mut Unpaced, until);
+        let jitter = run_with(&mut Jittery(7), until);
+        let paced = run_with(&mut WallPacer::new(30.0), until);
+        // THEN states, logs and every datagram sent are identical, byte for byte
+        for other in [&jitter, &paced] {
+            assert!(fast.0 == other.0, "tlogs differ");
+            assert!(fast.1 == other.1, "state CSVs differ");
+            assert!(fast.2 == other.2, "sent datagrams differ");
+            assert_eq!(fast.3, other.3);
+        }
+        // 1.5 s at 1 kHz, a row every 10 steps, plus the header.
+        let csv = String::from_utf8_lossy(&fast.1);
+        assert_eq!(csv.lines().count(), 151);
+        // What was compared is a flight, not a vehicle at rest: armed, taking off.
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
+        let col = |n: &str| last[header.iter().position(|h| *h == n).unwrap()];
+        assert_eq!(col("armed"), "1");
+        assert!(
+            col("z_m").parse::<f64>().unwrap() > 0.5,
+            "z = {}",
+            col("z_m")
+        );
+    }
+
+    #[test]
+    fn test_inbound_datagrams_are_counted_logged_and_peers_learned() {
+        let (tlog_bytes, _, sent, stats) = run_with(&mut Unpaced, 1_500_000);
+        assert_eq!(stats.datagrams_in, 6);
+        // The garbage datagram holds no valid frame; the other five hold one each.
+        assert_eq!(stats.datagrams_malformed, 1);
+        assert_eq!(stats.frames_in, 5);
+        // Inbound frames are in the tlog, stamped boot time + simulated arrival step.
+        let recs: Vec<_> = tlog::records(&tlog_bytes).collect();
+        let inbound: Vec<_> = recs.iter().filter(|r| r.frame[5] == 255).collect();
+        assert_eq!(inbound.len(), 5);
+        assert_eq!(inbound[0].unix_time_us, 1_700_000_000_000_000 + 100_000);
+        assert_eq!(inbound[4].unix_time_us, 1_700_000_000_000_000 + 1_100_000);
+        // The firmware talked (heartbeats, telemetry), and every frame is in the tlog.
+        assert!(stats.frames_out > 0);
+        let outbound = recs.iter().filter(|r| r.frame[5] == 1).count() as u64;
+        assert_eq!(outbound, stats.frames_out);
+        // Every outgoing frame went to every peer: the 2 default remotes, and from its first
+        // datagram on, the SDK client too.
+        assert_eq!(sent.len() as u64, stats.datagrams_out);
+        let sdk_client: SocketAddr = "127.0.0.1:51234".parse().unwrap();
+        let to_client = sent.iter().filter(|s| s.2 == sdk_client).count() as u64;
+        assert!(to_client > 0);
+        assert!(sent.iter().all(|s| s.2 != sdk_client || s.0 >= 150_000));
+        let after_learned = sent.iter().filter(|s| s.0 >= 150_000).count() as u64;
+        let before = sent.len() as u64 - after_learned;
+        assert_eq!(before % 2, 0);
+        assert_eq!(to_client * 3, after_learned);
+    }
+}
