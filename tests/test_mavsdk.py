@@ -10,7 +10,9 @@ import pytest
 import mavsdk_mission
 
 
-@pytest.mark.sitl(speedup=10)
+# MAVSDK 4.1.0 flies this at 1x to 100x (its timeouts are wall-clock, the vehicle answers in
+# simulated time); at --speedup inf the upload times out. 20x keeps CI short with margin.
+@pytest.mark.sitl(speedup=20)
 def test_mavsdk_cross_surface_mission(mavsdk_sitl):
     v = mavsdk_sitl.vehicle  # pymavlink on the GCS port: simulated clock and an independent view
     wps = mavsdk_mission.CROSS_SURFACE

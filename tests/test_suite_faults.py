@@ -5,6 +5,7 @@ import math
 import pytest
 
 import flights as F
+from uauv import mission as ml
 from uauv.harness import interpolate, mavlink, mavutil
 
 speedup = pytest.mark.sitl(speedup=F.SUITE_SPEEDUP)
@@ -62,6 +63,24 @@ def test_wind_in_air_and_current_in_water_tracking_bounded(vehicle):
 
 # --- stuck arm servo ------------------------------------------------------------------------------
 
+def _floats_upright_until(v, pattern, timeout_s):
+    """Wait for a STATUSTEXT while the vehicle stays armed and upright (the fallback floats)."""
+    import re
+    rx = re.compile(pattern, re.I)
+    n0 = len(v.state.statustexts)
+    worst = [0.0]
+
+    def pred():
+        att = v.msg("ATTITUDE")
+        if att is not None:
+            worst[0] = max(worst[0], abs(att.roll), abs(att.pitch))
+        assert v.armed and worst[0] < 0.5, (
+            "the SURFACE fallback did not float upright: tilt reached %.0f deg, armed=%s; texts %r"
+            % (math.degrees(worst[0]), v.armed, [t for (_ts, _s, t) in v.state.statustexts[n0:]]))
+        return any(rx.search(t) for (_ts, _s, t) in v.state.statustexts[n0:])
+    v.wait_until(pred, timeout_s, "STATUSTEXT /%s/ while floating upright" % pattern)
+
+
 @speedup
 def test_stuck_arm_servo_during_water_entry_handled_by_failsafe(vehicle):
     """The arm servo sticks (MAV_CMD_INJECT_FAILURE servo/stuck) before the dive. The flip cannot
@@ -84,7 +103,8 @@ def test_stuck_arm_servo_during_water_entry_handled_by_failsafe(vehicle):
                                 since_s=v.sim_time_s - 0.5 if n else t0)
         assert "timeout" in txt.lower(), txt
         if n + 1 < tries:
-            v.wait_statustext(r"->\s*ENTRY_FLIP", retry_s + 30)
+            _floats_upright_until(v, r"->\s*ENTRY_FLIP", retry_s + 30)
+    _floats_upright_until(v, r"Crossing failed .* holding", 10)
     v.wait_mode("HOLD", 10)
     v.wait_time(3.0)
     att = v.msg("ATTITUDE")
@@ -222,3 +242,22 @@ def test_same_mission_at_two_speedups_flies_the_same_path(sitl_factory):
     assert worst <= SPEEDUP_TOLERANCE_M, "speedups %s differ by %.3f m at %.1f s after mission start" % (
         SPEEDUPS, worst, at)
     assert math.isclose(enda - t0a, endb - t0b, abs_tol=0.5), (enda - t0a, endb - t0b)
+
+
+# --- packet loss ----------------------------------------------------------------------------------
+
+@speedup
+def test_protocols_survive_packet_loss(vehicle):
+    """SIM_LINK_LOSS drops that share of datagrams each way: the mission and parameter protocols
+    recover by their retries (the vehicle re-requests items, the harness re-sends requests)."""
+    v = vehicle
+    v.set_params({"SIM_LINK_LOSS": 20.0})
+    items = F.items_from(v, F.CROSS_MEDIUM, takeoff=True, land=True)
+    assert v.upload_mission(items, retries=20, timeout_s=0.5) == mavlink.MAV_MISSION_ACCEPTED
+    down = v._locked(ml.download, retries=20, timeout_s=0.5)
+    assert len(down) == len(items) and all(a.same_as(b) for a, b in zip(items, down))
+    n0 = v.state.counts.get("ATTITUDE", 0)
+    v.wait_time(10.0)
+    got = v.state.counts["ATTITUDE"] - n0
+    assert 50 <= got <= 95, "%d of ~100 ATTITUDE in 10 s with 20 %% loss" % got
+    v.set_params({"SIM_LINK_LOSS": 0.0})

@@ -2,7 +2,6 @@
 flies over MAVLink and checks what happened. Every timeout is simulated time."""
 
 import json
-import math
 import sys
 from pathlib import Path
 

@@ -10,12 +10,7 @@ static mut AUTOPILOT: Option<Autopilot> = None;
 /// Boot the autopilot (called once by the board's reset handler).
 #[no_mangle]
 pub extern "C" fn fw_init(system_id: u8) {
-    let boot = BootConfig {
-        system_id,
-        home_lat_deg: 0.0,
-        home_lon_deg: 0.0,
-        home_alt_amsl_m: 0.0,
-    };
+    let boot = BootConfig::new(system_id, 0.0, 0.0, 0.0);
     // SAFETY: single-threaded bare-metal main loop; no interrupt touches AUTOPILOT.
     unsafe { AUTOPILOT = Some(Autopilot::new(boot)) };
 }

@@ -117,12 +117,14 @@ class Sitl:
 
     speedup: --speedup; data_dir: the parameter store (fresh temp dir by default); log_dir: where
     the .tlog/.csv and the process's stdout/stderr go; args: extra `sitl run` flags (e.g.
-    ["--home", "38.867,121.531,0"]); wipe: pass -w.
+    ["--home", "38.867,121.531,0"]); wipe: pass -w; cwd: the directory the process runs in (its
+    default --params / --controller files are relative to it; default: this repository).
     """
 
     def __init__(self, speedup: Optional[float] = None, data_dir: Optional[Path] = None,
                  log_dir: Optional[Path] = None, args: Sequence[str] = (), binary: Optional[Path] = None,
-                 wipe: bool = False, sysid: int = 1):
+                 wipe: bool = False, sysid: int = 1, cwd: Optional[Path] = None):
+        self.cwd = Path(cwd) if cwd else REPO_ROOT
         self.speedup = default_speedup() if speedup is None else speedup
         self.binary = Path(binary) if binary else sitl_binary()
         self._tmp = None
@@ -166,7 +168,7 @@ class Sitl:
         err = open(self.log_dir / ("sitl-stderr-%d.txt" % self._runs), "wb")
         self.cmd = self.command_line(self.gcs_port, self.sdk_port)
         self.proc = subprocess.Popen(self.cmd, stdout=out, stderr=err, stdin=subprocess.DEVNULL,
-                                     cwd=str(REPO_ROOT), start_new_session=True)
+                                     cwd=str(self.cwd), start_new_session=True)
         out.close()
         err.close()
         _LIVE.add(self)
@@ -223,10 +225,13 @@ class Sitl:
         return self.connect(**vehicle_kw)
 
     def close(self) -> None:
+        """Stop the process; remove the temporary directory this object made, if any (pass
+        data_dir and log_dir to keep the logs)."""
         for v in self.vehicles:
             v.close()
         self.vehicles = []
         self.stop()
+        self.cleanup_tmp()
 
     def __enter__(self):
         return self
@@ -256,6 +261,7 @@ class Sitl:
     def cleanup_tmp(self) -> None:
         if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)
+            self._tmp = None
 
 
 # -------------------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ Fixtures
                  `.vehicle` (a pymavlink Vehicle pumped in the background, for simulated time).
 
 Logs: each SITL writes its .tlog/.csv (and stdout/stderr) under $UAUV_LOG_ROOT (default
-<repo>/target/flight-tests)/<test name>/. They are deleted when the test passes and kept when it
+<repo>/target/flight-tests)/<run start time>-<pid>/<test name>/. They are deleted when the test passes and kept when it
 fails; the failure report ends with a "flight logs" section saying where. UAUV_KEEP_LOGS=1 keeps
 them always.
 """
@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import List
@@ -41,6 +42,23 @@ def pytest_configure(config):
 
 def log_root() -> Path:
     return Path(os.environ.get("UAUV_LOG_ROOT", str(REPO_ROOT / "target" / "flight-tests")))
+
+
+_SESSION_DIR: List[Path] = []
+
+
+def session_log_dir() -> Path:
+    """<log root>/<start time>-<pid>: one per pytest run, so runs at the same time (several
+    checkouts' helpers, a developer and CI) never touch each other's logs."""
+    if not _SESSION_DIR:
+        _SESSION_DIR.append(log_root() / ("%s-%d" % (time.strftime("%Y%m%d-%H%M%S"), os.getpid())))
+    return _SESSION_DIR[0]
+
+
+def pytest_unconfigure(config):
+    # Remove the run's directory if every test passed (nothing was kept in it).
+    if _SESSION_DIR and _SESSION_DIR[0].exists() and not any(_SESSION_DIR[0].iterdir()):
+        _SESSION_DIR[0].rmdir()
 
 
 def _safe(name: str) -> str:
@@ -78,7 +96,7 @@ def _failed(node) -> bool:
 
 
 def _new_log_dir(name: str) -> Path:
-    d = log_root() / _safe(name)
+    d = session_log_dir() / _safe(name)
     if d.exists():
         shutil.rmtree(d, ignore_errors=True)
     d.mkdir(parents=True, exist_ok=True)

@@ -1,9 +1,10 @@
 //! Host loop costs: one simulated second of `sitl run`'s loop (plant + autopilot + logs, no
-//! sockets), splitting a received datagram into frames for the tlog, and the peer lookup done for
+//! sockets), floating disarmed and hovering armed; splitting a received datagram into frames for the tlog, and the peer lookup done for
 //! every datagram. Run with `cargo bench -p sitl --bench host`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use firmware_core::autopilot::{Autopilot, BootConfig};
+use mavlink::dialects::common as mav;
 use sitl::net::{Datagram, EndpointConfig, Link, PeerTable, MAX_PEERS_PER_ENDPOINT};
 use sitl::plant::{Plant, VehicleParams};
 use sitl::sim::runner::Runner;
@@ -12,11 +13,13 @@ use sitl::sim::vehicle::{floating_at_home, Vehicle};
 use sitl::tlog::{self, TlogWriter};
 use std::net::SocketAddr;
 
-/// No sockets: nothing arrives, sends are dropped.
-struct NullLink;
+/// No sockets: sends are dropped; `inbox` is delivered at the first step boundaries.
+struct NullLink {
+    inbox: Vec<Datagram>,
+}
 impl Link for NullLink {
     fn recv(&mut self, _now_us: u64) -> Option<Datagram> {
-        None
+        self.inbox.pop()
     }
     fn send(&mut self, _endpoint: usize, _addr: SocketAddr, bytes: &[u8]) {
         black_box(bytes);
@@ -36,13 +39,47 @@ fn endpoints() -> Vec<EndpointConfig> {
         .collect()
 }
 
-fn runner() -> Runner<NullLink, std::io::Sink> {
+fn command(command: mav::MavCmd, p1: f32, p2: f32, p7: f32) -> Vec<u8> {
+    let mut out = Vec::new();
+    let header = mavlink::MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+    let msg = mav::MavMessage::COMMAND_LONG(mav::COMMAND_LONG_DATA {
+        param1: p1,
+        param2: p2,
+        param3: 0.0,
+        param4: f32::NAN,
+        param5: f32::NAN,
+        param6: f32::NAN,
+        param7: p7,
+        command,
+        target_system: 1,
+        target_component: 1,
+        confirmation: 0,
+    });
+    mavlink::write_v2_msg(&mut out, header, &msg).unwrap();
+    out
+}
+
+fn runner(inbox: Vec<Vec<u8>>) -> Runner<NullLink, std::io::Sink> {
     let params = VehicleParams::chen2019();
     let plant = Plant::new(params.clone(), floating_at_home(&params));
     let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
     Runner::new(
         Vehicle::new(plant, autopilot).unwrap(),
-        NullLink,
+        NullLink {
+            inbox: inbox
+                .into_iter()
+                .rev()
+                .map(|bytes| Datagram {
+                    endpoint: 0,
+                    addr: "127.0.0.1:14550".parse().unwrap(),
+                    bytes,
+                })
+                .collect(),
+        },
         PeerTable::new(&endpoints(), MAX_PEERS_PER_ENDPOINT),
         TlogWriter::new(std::io::sink()),
         StateCsv::new(std::io::sink()).unwrap(),
@@ -53,8 +90,27 @@ fn runner() -> Runner<NullLink, std::io::Sink> {
 }
 
 fn bench_loop(c: &mut Criterion) {
-    let mut r = runner();
+    let mut r = runner(Vec::new());
     c.bench_function("host_loop_1s_simulated_disarmed", |b| {
+        b.iter(|| {
+            for _ in 0..1000 {
+                r.step();
+            }
+        })
+    });
+    // Forced arm, take off to 2 m, settle 10 s: then hovering in air with telemetry streaming.
+    let mut r = runner(vec![
+        command(mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 21196.0, 0.0),
+        command(mav::MavCmd::MAV_CMD_NAV_TAKEOFF, f32::NAN, 0.0, 2.0),
+    ]);
+    for _ in 0..10_000 {
+        r.step();
+    }
+    assert!(
+        r.vehicle().autopilot().is_armed(),
+        "bench vehicle did not arm"
+    );
+    c.bench_function("host_loop_1s_simulated_hover", |b| {
         b.iter(|| {
             for _ in 0..1000 {
                 r.step();

@@ -359,8 +359,12 @@ async fn receive_task(
         let (n, addr) = match socket.recv_from(&mut buf).await {
             Ok(r) => r,
             // ICMP "port unreachable" from a remote nobody listens on surfaces here on some
-            // systems; it says nothing about the next datagram.
-            Err(_) => continue,
+            // systems; it says nothing about the next datagram. The pause keeps an error that
+            // repeats from spinning a core.
+            Err(_) => {
+                tokio::time::sleep(std::time::Duration::from_millis(1)).await;
+                continue;
+            }
         };
         if n > MAX_DATAGRAM_BYTES {
             bump(&counters.rx_oversize);

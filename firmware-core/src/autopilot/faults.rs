@@ -58,9 +58,9 @@ impl Autopilot {
         let scheduled = self.blackout.start_us.is_some();
         if wanted && !scheduled {
             let now = self.now_us;
-            let start = self.link_us(now) + BLACKOUT_DELAY_US;
+            let start = self.link_us(now).saturating_add(BLACKOUT_DELAY_US);
             let len_s = self.params.get("SIM_LINK_OUT_S").unwrap_or(30.0);
-            let end = start + (len_s as f64 * 1e6) as u64;
+            let end = start.saturating_add((len_s as f64 * 1e6) as u64);
             self.blackout = Blackout {
                 start_us: Some(start),
                 end_us: Some(end),
@@ -224,7 +224,8 @@ impl Autopilot {
             return;
         }
         let since = *self.tilted_since_us.get_or_insert(self.now_us);
-        if (self.now_us - since) as f32 * 1e-6 >= self.nav_cfg.loc_time_s && self.armed {
+        if self.now_us.saturating_sub(since) as f32 * 1e-6 >= self.nav_cfg.loc_time_s && self.armed
+        {
             self.tx.statustext(
                 MavSeverity::MAV_SEVERITY_EMERGENCY,
                 text!(

@@ -1155,7 +1155,7 @@ impl Autopilot {
         if now_us >= self.next_heartbeat_us {
             let hb = telemetry::heartbeat(&self.snapshot());
             self.tx.send(&hb);
-            self.next_heartbeat_us = now_us + HEARTBEAT_INTERVAL_US;
+            self.next_heartbeat_us = now_us.saturating_add(HEARTBEAT_INTERVAL_US);
         }
         let mut due = [0u32; STREAMS.len()];
         let n = self.streams.due(now_us, &mut due);

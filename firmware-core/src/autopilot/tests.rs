@@ -104,7 +104,12 @@ fn drain(ap: &mut Autopilot) -> Vec<MavMessage> {
         for f in wire::Frames::new(&buf[..n]) {
             let f = f.expect("autopilot frames are well formed");
             assert_eq!((f.sysid, f.compid), (1, 1));
-            out.push(f.parse().expect("autopilot frames parse"));
+            match f.parse() {
+                Ok(m) => out.push(m),
+                // The acknowledgement of a command id the dialect lacks (raw frame).
+                Err(_) if f.msgid == 77 => {}
+                Err(e) => panic!("autopilot frame {} does not parse: {e:?}", f.msgid),
+            }
         }
     }
     out
@@ -1271,5 +1276,79 @@ fn test_armed_hover_crossing_that_keeps_failing_is_abandoned() {
     assert!(
         setpoint(&ap).position_enu_m[2] >= 0.0,
         "held on the air side"
+    );
+}
+
+// ---------------------------------------------------------------- robustness
+
+#[test]
+fn test_any_time_jumps_never_panic() {
+    let mut ap = armed_hover();
+    let fb = fb_at(HOVER, 0.0);
+    for t in [u64::MAX - 5, 3, u64::MAX, 0, 1 << 40] {
+        ap.step(t, &fb);
+        ap.handle_datagram(
+            t,
+            0,
+            &Gcs::new().datagram(&MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+            })),
+        );
+        drain(&mut ap);
+    }
+}
+
+#[test]
+fn test_any_random_payloads_of_handled_messages_never_panic() {
+    // Valid frames (CRC right) of every message the autopilot handles, with random payloads:
+    // NaN/inf floats, out-of-range enums, random targets.
+    let ids: [u32; 24] = [
+        0, 4, 11, 20, 21, 22, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 84, 86, 111, 37, 38,
+        243,
+    ];
+    let mut ap = armed_hover();
+    let fb = fb_at(HOVER, 0.0);
+    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    let mut accepted = 0;
+    for i in 0..20_000u32 {
+        let id = ids[(next() % ids.len() as u64) as usize];
+        let len = (next() % 64) as usize;
+        let mut payload = [0u8; 64];
+        for b in payload.iter_mut().take(len) {
+            *b = next() as u8;
+        }
+        // Half of them addressed to us so they reach the handlers.
+        if i % 2 == 0 && len > 2 {
+            for b in payload.iter_mut().take(len) {
+                if *b == 42 {
+                    *b = 1;
+                }
+            }
+        }
+        let h = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: i as u8,
+        };
+        let frame = wire::encode_raw(h, id, &payload[..len.max(1)], MavMessage::extra_crc(id));
+        let before = ap.link_stats().frames_received;
+        ap.handle_datagram(ap.now_us, (i % 3) as u8, frame.raw_bytes());
+        accepted += (ap.link_stats().frames_received - before) as usize;
+        if i % 50 == 0 {
+            let t = ap.now_us + STEP_US;
+            ap.step(t, &fb);
+        }
+        drain(&mut ap);
+    }
+    assert!(
+        accepted > 1000,
+        "only {accepted} frames reached the handlers"
     );
 }

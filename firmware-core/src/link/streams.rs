@@ -167,7 +167,7 @@ impl StreamScheduler {
             out[n] = def.msg_id;
             n += 1;
             let behind = (now_us - *due) / interval;
-            *due += (behind + 1) * interval;
+            *due = due.saturating_add(behind.saturating_add(1).saturating_mul(interval));
         }
         n
     }

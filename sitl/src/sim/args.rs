@@ -21,8 +21,8 @@ pub struct RunArgs {
     /// Vehicle parameters (the plant's TOML, overlays, --set).
     #[command(flatten)]
     pub params: crate::cli::ParamArgs,
-    /// Simulated seconds per wall-clock second; `inf` runs as fast as the machine can. The
-    /// trajectory does not depend on it.
+    /// Simulated seconds per wall-clock second; `inf` runs as fast as the machine can. Only how
+    /// long the loop sleeps depends on it (see docs/sitl.md, "Time").
     #[arg(long, default_value_t = 1.0, value_name = "N")]
     pub speedup: f64,
     /// Vehicle instance N: bound ports +N, SDK remote port +N, system id 1+N (PX4's multi-vehicle
