@@ -88,6 +88,22 @@ def test_drops_are_counted(sitl_factory):
     assert malformed + dropped >= 11, "7 bad-CRC + 3 garbage + 1 wrong target, summary says: %s" % m.group(0)
 
 
+def test_drops_reported_in_sys_status(probe):
+    """A ground station sees what the firmware dropped: SYS_STATUS.errors_comm counts it (one per
+    unreadable datagram) and drop_rate_comm is its share of the frames received [c%]."""
+    v, p = probe
+    _still_alive(v, p)  # earlier tests' garbage has been handled
+    before = v.wait_message("SYS_STATUS", 3.0).errors_comm
+    n = 5
+    for _ in range(n):
+        v.send_raw(b"garbage, not MAVLink")
+    after = v.wait_message("SYS_STATUS", 5.0, condition=lambda m: m.errors_comm >= before + n)
+    assert after.errors_comm == before + n, "%d garbage datagrams: errors_comm %d -> %d" % (
+        n, before, after.errors_comm)
+    assert 0 < after.drop_rate_comm <= 10000, after
+    _still_alive(v, p)
+
+
 def test_payload_corruption_with_stale_crc(probe):
     v, p = probe
     f = bytearray(_frame(v, v.conn.mav.param_set_encode(v.conn.target_system, v.conn.target_component,

@@ -22,7 +22,7 @@ use libm::{cosf, sinf, sqrtf};
 
 use crate::control::altitude::{AltitudeControl, AltitudeGains, AltitudeModel};
 use crate::control::attitude::{AttitudeControl, AttitudeGains};
-use crate::control::position::{PositionControl, PositionGains, ThrustContext};
+use crate::control::position::{PositionControl, PositionGains, ThrustContext, Tracking};
 use crate::feedback::{Actuators, Feedback};
 use crate::geometry::SPIN;
 use crate::mixer::{effort_from_wrench, Mixer, RotorCoefficients};
@@ -375,6 +375,18 @@ impl FlightController {
         &self.status
     }
 
+    /// Vertical force the thrust gives in steady motion with gain set `gi` [N]: m g in air, the
+    /// net buoyancy rho_w g V - m g fully submerged (pushed down by the reversed thrust).
+    fn nominal_vertical_force_n(&self, gi: usize) -> f32 {
+        let veh = &self.cfg.vehicle;
+        let weight = veh.mass_kg * veh.gravity_m_s2;
+        if gi == WATER {
+            (veh.rho_water_kg_m3 * veh.gravity_m_s2 * veh.volume_m3 - weight).abs()
+        } else {
+            weight
+        }
+    }
+
     /// Forget the control laws' state and the layer hold (the mode is kept).
     pub fn reset(&mut self) {
         for i in 0..2 {
@@ -554,10 +566,10 @@ impl FlightController {
         ];
         let buoyancy_n = ks * veh.rho_water_kg_m3 * veh.gravity_m_s2 * veh.volume_m3;
         let v = fb.velocity_enu_m_s;
-        // Water drag on the inertial axes (small-tilt approximation of the body-frame drag).
-        let drag_n: [f32; 3] = core::array::from_fn(|i| {
-            -ks * 0.5 * veh.rho_water_kg_m3 * veh.cd_water * veh.area_m2[i] * v[i].abs() * v[i]
-        });
+        // Water drag as the plant has it (spec: body frame, per axis), turned into ENU.
+        let rot = rotation_body_to_enu(fb.attitude_q);
+        let drag_coeff = ks * 0.5 * veh.rho_water_kg_m3 * veh.cd_water;
+        let drag_n = drag_enu(&rot, v, drag_coeff, veh.area_m2);
 
         // --- errors, limited so the closed loop stays within the speed limits ---
         let critical = mode.is_critical();
@@ -567,26 +579,36 @@ impl FlightController {
             (gains.max_speed_up_m_s, gains.max_speed_down_m_s)
         };
         let az = &gains.altitude;
+        // z: on the limited error the altitude law settles at speed |e_z| / ez_reach (surface
+        // slope k1/k2 in series with the switching term's lambda k2 / (m delta)).
         let eta_z = az.lambda_n * az.k2 / (mass_k[2] * az.delta_m_s);
         let ez_reach = 1.0 / (az.k1 / az.k2) + 1.0 / eta_z;
+        // x/y: the velocity command is slope e, limited to the horizontal speed limit.
         let pxy = &gains.position;
-        let eta_xy = pxy.lambda_m_s2 * pxy.k2 / pxy.delta_m_s;
-        let exy_reach = 1.0 / (pxy.k1 / pxy.k2) + 1.0 / eta_xy;
-        let mut e = [x - target[0], y - target[1], h - target[2]];
-        let exy = sqrtf(e[0] * e[0] + e[1] * e[1]);
-        let exy_max = gains.max_speed_xy_m_s * exy_reach;
-        let ez_max = if e[2] > 0.0 { v_dn } else { v_up } * ez_reach;
-        let mut k = 1.0f32;
-        if exy > exy_max {
-            k = k.min(exy_max / exy);
-        }
-        if e[2].abs() > ez_max {
-            k = k.min(ez_max / e[2].abs());
-        }
-        // Scale the whole error vector: the commanded velocity keeps the direction to the target.
-        for c in e.iter_mut() {
-            *c *= k;
-        }
+        let slope_xy = pxy.k1 / pxy.k2;
+        let (sy, cy) = (sinf(yaw), cosf(yaw));
+        let e_full = [x - target[0], y - target[1], h - target[2]];
+        let dir = [
+            vff[0] - slope_xy * e_full[0],
+            vff[1] - slope_xy * e_full[1],
+        ];
+        let v_xy = gains.max_speed_xy_m_s.min(feasible_speed_xy_m_s(
+            dir,
+            sy,
+            cy,
+            self.position[gi].tan_max_tilt() * self.nominal_vertical_force_n(gi),
+            drag_coeff,
+            veh.area_m2,
+        ));
+        let v_z = if e_full[2] > 0.0 { v_dn } else { v_up };
+        // Time to go at the limits. z's error is scaled so that z arrives when x/y do, and the
+        // x/y law's position-error speed is limited so that x/y arrive when z does: the commanded
+        // velocity keeps pointing at the target (errors are never enlarged).
+        let exy = sqrtf(e_full[0] * e_full[0] + e_full[1] * e_full[1]);
+        let t_go = (exy / v_xy).max(e_full[2].abs() / v_z);
+        let k_z = if t_go > ez_reach { ez_reach / t_go } else { 1.0 };
+        let v_err_xy = if t_go > 0.0 { exy / t_go } else { v_xy };
+        let e = [e_full[0], e_full[1], e_full[2] * k_z];
         let e_dot = [v[0] - vff[0], v[1] - vff[1], v[2] - vff[2]];
 
         // --- altitude SMC, eqs. (23)-(26) ---
@@ -603,16 +625,28 @@ impl FlightController {
             },
         );
         // --- x/y -> desired roll/pitch ---
-        let pos = self.position[gi].update(
-            [e[0], e[1]],
-            [e_dot[0], e_dot[1]],
-            [0.0, 0.0],
+        // Drag is fed forward at the commanded horizontal velocity (see PositionControl::update_with)
+        let vz = v[2];
+        let area = veh.area_m2;
+        let pos = self.position[gi].update_with(
+            &Tracking {
+                err_m: [e[0], e[1]],
+                err_rate_m_s: [e_dot[0], e_dot[1]],
+                ff_velocity_m_s: [vff[0], vff[1]],
+                ff_accel_m_s2: [0.0, 0.0],
+                max_speed_m_s: v_xy,
+                max_err_speed_m_s: v_err_xy,
+            },
             &ThrustContext {
                 vertical_force_n: alt.vertical_force_n,
                 mass_kg: [mass_k[0], mass_k[1]],
                 known_force_n: [drag_n[0], drag_n[1]],
                 yaw_rad: yaw,
                 thrust_sign,
+            },
+            |vc| {
+                let d = drag_enu(&rot, [vc[0], vc[1], vz], drag_coeff, area);
+                [d[0], d[1]]
             },
         );
         let att_sp = [pos.roll_rad, pos.pitch_rad, yaw_sp];
@@ -650,6 +684,79 @@ impl FlightController {
             arm_angle_cmd_rad: self.modes.arm_command_rad(),
         }
     }
+}
+
+/// Share of the tilt-limited horizontal force that the drag at the horizontal speed limit may take
+/// in steady motion; the rest is kept for accelerating and braking and for the drag on the tilted
+/// body's other axes.
+pub const CRUISE_FORCE_SHARE: f32 = 0.8;
+
+/// The horizontal speed limit never goes below this [m/s], so a target is always approached.
+pub const MIN_SPEED_XY_M_S: f32 = 0.05;
+
+/// The fastest steady horizontal speed [m/s] in direction `dir` (ENU x, y; any length) that the
+/// water drag allows: quadratic drag 0.5 rho Cd S |v| v per body axis (yaw `sin_yaw`,
+/// `cos_yaw`, level) against [`CRUISE_FORCE_SHARE`] of `force_max_n`, the horizontal force the
+/// thrust gives at the tilt limit (U1 tan(tilt), U1 the vertical thrust: with reversed thrust
+/// underwater the 7.85 N of net buoyancy). `drag_coeff` = ks 0.5 rho Cd [kg/m^3]; infinite when
+/// there is no drag.
+pub fn feasible_speed_xy_m_s(
+    dir: [f32; 2],
+    sin_yaw: f32,
+    cos_yaw: f32,
+    force_max_n: f32,
+    drag_coeff: f32,
+    area_m2: [f32; 3],
+) -> f32 {
+    let n = sqrtf(dir[0] * dir[0] + dir[1] * dir[1]);
+    if !(n > 0.0 && drag_coeff > 0.0) {
+        return f32::INFINITY;
+    }
+    let d1 = (cos_yaw * dir[0] + sin_yaw * dir[1]) / n;
+    let d2 = (-sin_yaw * dir[0] + cos_yaw * dir[1]) / n;
+    // |drag| per unit v^2: body x and y parts S_i d_i^2
+    let (f1, f2) = (area_m2[0] * d1 * d1, area_m2[1] * d2 * d2);
+    let s_eff = sqrtf(f1 * f1 + f2 * f2);
+    if !(s_eff > 0.0) {
+        return f32::INFINITY;
+    }
+    sqrtf((CRUISE_FORCE_SHARE * force_max_n).max(0.0) / (drag_coeff * s_eff)).max(MIN_SPEED_XY_M_S)
+}
+
+/// Rotation matrix body -> ENU of the unit quaternion (w, x, y, z).
+pub fn rotation_body_to_enu(q: [f32; 4]) -> [[f32; 3]; 3] {
+    let [w, x, y, z] = q;
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
+/// Water drag in ENU [N] for ENU velocity `v`: the spec's body-frame drag
+/// F_d = -ks 0.5 rho Cd S |v_b| v_b per axis (v_b = R^T v), turned back with R.
+/// `drag_coeff` = ks 0.5 rho Cd.
+pub fn drag_enu(rot: &[[f32; 3]; 3], v: [f32; 3], drag_coeff: f32, area_m2: [f32; 3]) -> [f32; 3] {
+    if drag_coeff == 0.0 {
+        return [0.0; 3];
+    }
+    let f_b: [f32; 3] = core::array::from_fn(|j| {
+        let vb = rot[0][j] * v[0] + rot[1][j] * v[1] + rot[2][j] * v[2];
+        -drag_coeff * area_m2[j] * vb.abs() * vb
+    });
+    core::array::from_fn(|i| rot[i][0] * f_b[0] + rot[i][1] * f_b[1] + rot[i][2] * f_b[2])
 }
 
 fn feedback_is_finite(fb: &Feedback) -> bool {
@@ -877,6 +984,87 @@ mod tests {
         fc.apply_params(&p);
         let after = fc.step(1000, &fb, &sp, true);
         assert!(after.rotor_omega_cmd_rad_s[0] > before.rotor_omega_cmd_rad_s[0]);
+    }
+
+    #[test]
+    fn test_rotation_and_body_frame_drag() {
+        // level, yaw 90 deg (body x north): R maps body x to ENU y
+        let h = core::f32::consts::FRAC_PI_4;
+        let q = [libm::cosf(h), 0.0, 0.0, libm::sinf(h)];
+        let r = rotation_body_to_enu(q);
+        assert!((r[1][0] - 1.0).abs() < 1e-6 && (r[0][1] + 1.0).abs() < 1e-6, "{r:?}");
+        // moving north at 0.5 m/s: drag on body x (Sx), 450 * 1.05e-2 * 0.25 = 1.18125 N south
+        let d = drag_enu(&r, [0.0, 0.5, 0.0], 450.0, [1.05e-2, 1.96e-2, 4.2e-2]);
+        assert!(d[0].abs() < 1e-6 && (d[1] + 1.181_25).abs() < 1e-5 && d[2].abs() < 1e-6, "{d:?}");
+        // yaw 0: the same motion is along body y (Sy): 450 * 1.96e-2 * 0.25 = 2.205 N
+        let r0 = rotation_body_to_enu([1.0, 0.0, 0.0, 0.0]);
+        let d = drag_enu(&r0, [0.0, 0.5, 0.0], 450.0, [1.05e-2, 1.96e-2, 4.2e-2]);
+        assert!((d[1] + 2.205).abs() < 1e-5, "{d:?}");
+        // pitched 0.3 rad, moving along x: part of the speed is along body z (Sz) and the drag
+        // gets a vertical part; its x part: 450 (Sx c^2 + Sz s^2) * |..| terms, by hand
+        let (c, s) = (libm::cosf(0.15), libm::sinf(0.15));
+        let r = rotation_body_to_enu([c, 0.0, s, 0.0]);
+        let d = drag_enu(&r, [1.0, 0.0, 0.0], 450.0, [1.05e-2, 1.96e-2, 4.2e-2]);
+        let (ct, st) = (libm::cosf(0.3), libm::sinf(0.3));
+        let (vbx, vbz) = (ct, st); // v_b = R^T (1, 0, 0) = (cos, 0, sin) for pitch +0.3
+        let fbx = -450.0 * 1.05e-2 * vbx * vbx;
+        let fbz = -450.0 * 4.2e-2 * vbz * vbz;
+        assert!((d[0] - (ct * fbx + st * fbz)).abs() < 1e-4, "{d:?}");
+        assert!((d[2] - (-st * fbx + ct * fbz)).abs() < 1e-4, "{d:?}");
+        assert_eq!(drag_enu(&r, [1.0, 2.0, 3.0], 0.0, [1.0; 3]), [0.0; 3]);
+    }
+
+    #[test]
+    fn test_feasible_speed_from_drag_and_reversed_thrust() {
+        // water: 0.8 * tan(0.45) * 7.848 N = 3.0331 N against 450 * S v^2
+        let f = 0.8 * libm::tanf(0.45) * 7.848;
+        let area = [1.05e-2, 1.96e-2, 4.2e-2];
+        // along body y (yaw 0, moving north): sqrt(3.0331 / (450 * 1.96e-2)) = 0.5864 m/s
+        let v = feasible_speed_xy_m_s([0.0, 1.0], 0.0, 1.0, f / 0.8, 450.0, area);
+        assert!((v - 0.586_4).abs() < 1e-3, "{v}");
+        // along body x (yaw 90 deg, moving north): sqrt(3.0331 / (450 * 1.05e-2)) = 0.8012 m/s
+        let v = feasible_speed_xy_m_s([0.0, 1.0], 1.0, 0.0, f / 0.8, 450.0, area);
+        assert!((v - 0.801_2).abs() < 1e-3, "{v}");
+        // no drag (air) or no direction: no limit; no thrust: the floor
+        assert_eq!(
+            feasible_speed_xy_m_s([1.0, 0.0], 0.0, 1.0, 3.0, 0.0, area),
+            f32::INFINITY
+        );
+        assert_eq!(
+            feasible_speed_xy_m_s([0.0, 0.0], 0.0, 1.0, 3.0, 450.0, area),
+            f32::INFINITY
+        );
+        assert_eq!(
+            feasible_speed_xy_m_s([1.0, 0.0], 0.0, 1.0, 0.0, 450.0, area),
+            MIN_SPEED_XY_M_S
+        );
+    }
+
+    #[test]
+    fn test_far_water_target_asks_for_the_speed_limit_not_the_tilt_limit() {
+        // GIVEN deep, level, yaw 90 deg (north), moving north at LIM_VXY_W, target 20 m north
+        // THEN the controller asks for the drag at 0.6 m/s, not more: pitch ~ -atan(1.70 / 7.85)
+        // (far from LIM_TILT_W), and the velocity command is at the limit.
+        let p = params();
+        let mut fc = FlightController::new(&p);
+        let h = core::f32::consts::FRAC_PI_4;
+        let mut fb = fb_at([0.0, 0.0, -3.0], PI);
+        fb.attitude_q = [libm::cosf(h), 0.0, 0.0, libm::sinf(h)];
+        fb.euler_rad = [0.0, 0.0, 2.0 * h];
+        fb.velocity_enu_m_s = [0.0, p.value("LIM_VXY_W"), 0.0];
+        let sp = Setpoint {
+            yaw_rad: 2.0 * h,
+            ..Setpoint::hold([0.0, 20.0, -3.0])
+        };
+        fc.step(0, &fb, &sp, true);
+        let [r, pitch, _] = fc.status().attitude_sp_rad;
+        let drag = 450.0 * 1.05e-2 * 0.36;
+        let want = -libm::atanf(drag / 7.848);
+        assert!((pitch - want).abs() < 0.01 && r.abs() < 1e-3, "{pitch} vs {want}");
+        // and twice the limit (e.g. a fast moving target ran ahead): it brakes
+        fb.velocity_enu_m_s[1] = 1.2;
+        fc.step(1000, &fb, &sp, true);
+        assert!(fc.status().attitude_sp_rad[1] > 0.0, "{:?}", fc.status());
     }
 
     #[test]

@@ -167,9 +167,10 @@ fn xy_panel(
     Ok(())
 }
 
-/// The ideal path: the straight line for a step, the base trajectory for a sine.
+/// The ideal path: the straight line for a step, the base trajectory for a sine, the waypoint
+/// polyline for legs.
 fn ideal_path(run: &Run) -> Vec<[f64; 3]> {
-    match run.scenario.trajectory {
+    match &run.scenario.trajectory {
         Trajectory::Step { target_enu_m, .. } => {
             let o = run.start_enu_m;
             (0..=50)
@@ -180,6 +181,9 @@ fn ideal_path(run: &Run) -> Vec<[f64; 3]> {
                 .collect()
         }
         Trajectory::Sine { .. } => run.samples.iter().map(|s| s.ideal_enu_m).collect(),
+        Trajectory::Legs {
+            waypoints_enu_m, ..
+        } => waypoints_enu_m.clone(),
     }
 }
 

@@ -37,7 +37,7 @@ pub struct ScenarioArgs {
 }
 
 /// The scenarios shipped in `params/scenarios/`, compiled in so tests and benches need no files.
-pub const BUNDLED: [(&str, &str); 3] = [
+pub const BUNDLED: [(&str, &str); 6] = [
     (
         "air-step",
         include_str!("../../params/scenarios/air-step.toml"),
@@ -49,6 +49,18 @@ pub const BUNDLED: [(&str, &str); 3] = [
     (
         "cross-medium",
         include_str!("../../params/scenarios/cross-medium.toml"),
+    ),
+    (
+        "water-long-leg",
+        include_str!("../../params/scenarios/water-long-leg.toml"),
+    ),
+    (
+        "water-long-leg-nav",
+        include_str!("../../params/scenarios/water-long-leg-nav.toml"),
+    ),
+    (
+        "air-long-leg",
+        include_str!("../../params/scenarios/air-long-leg.toml"),
     ),
 ];
 
@@ -124,10 +136,81 @@ pub enum Trajectory {
         #[serde(default)]
         yaw_rad: f64,
     },
+    /// Waypoint legs flown the way the mission navigator (`firmware_core::autopilot::navigator`)
+    /// flies them: a target moving from each waypoint to the next at `speed_m_s` horizontally
+    /// (`vertical_speed_m_s` vertically, whichever takes longer sets the leg time) with its velocity
+    /// as feed-forward, then held at the waypoint for `dwell_s`. `moving = false` jumps the target
+    /// to the leg's end at the leg's start instead (a fixed far target). A leg across the surface
+    /// is handed to the controller as its fixed end for `cross_time_s`, as the navigator does.
+    Legs {
+        /// Waypoints [m], ENU; the path starts at the first (normally the start position).
+        waypoints_enu_m: Vec<[f64; 3]>,
+        /// Horizontal speed of the moving target [m/s] (the navigator's NAV_WATER_SPD default).
+        #[serde(default = "default_leg_speed")]
+        speed_m_s: f64,
+        /// Vertical speed of the moving target [m/s] (the navigator's NAV_CLIMB_SPD default).
+        #[serde(default = "default_leg_vertical_speed")]
+        vertical_speed_m_s: f64,
+        /// Time the target waits at each waypoint after arriving [s].
+        #[serde(default)]
+        dwell_s: f64,
+        /// Moving target with feed-forward (true) or a fixed target at the leg's end (false).
+        #[serde(default = "yes")]
+        moving: bool,
+        /// Time given to a leg that crosses the surface [s].
+        #[serde(default = "default_cross_time")]
+        cross_time_s: f64,
+        /// Target yaw [rad].
+        #[serde(default)]
+        yaw_rad: f64,
+        /// Where "at the waypoint" starts, for the summary [m].
+        #[serde(default = "default_tolerance")]
+        tolerance_m: f64,
+    },
 }
 
 fn default_tolerance() -> f64 {
     0.25
+}
+
+fn default_leg_speed() -> f64 {
+    0.5
+}
+
+fn default_leg_vertical_speed() -> f64 {
+    1.0
+}
+
+fn default_cross_time() -> f64 {
+    20.0
+}
+
+/// One leg of a [`Trajectory::Legs`] path, with its timing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg {
+    /// Start waypoint [m].
+    pub from_enu_m: [f64; 3],
+    /// End waypoint [m].
+    pub to_enu_m: [f64; 3],
+    /// When the target leaves `from` [s].
+    pub start_s: f64,
+    /// When the moving target arrives at `to` [s].
+    pub arrive_s: f64,
+    /// When the next leg starts (arrival + dwell) [s].
+    pub end_s: f64,
+    /// The leg crosses the surface (flown as a fixed target).
+    pub crossing: bool,
+}
+
+impl Leg {
+    /// Straight-line length [m].
+    pub fn length_m(&self) -> f64 {
+        dist3(self.from_enu_m, self.to_enu_m)
+    }
+}
+
+fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 impl Trajectory {
@@ -183,7 +266,117 @@ impl Trajectory {
                     base,
                 )
             }
+            Trajectory::Legs {
+                waypoints_enu_m,
+                moving,
+                yaw_rad,
+                ..
+            } => {
+                let sp = |p: [f64; 3], v: [f64; 3]| Setpoint {
+                    position_enu_m: p.map(|x| x as f32),
+                    velocity_enu_m_s: v.map(|x| x as f32),
+                    yaw_rad: *yaw_rad as f32,
+                };
+                let last = waypoints_enu_m.last().copied().unwrap_or([0.0; 3]);
+                for leg in self.legs() {
+                    if t_s >= leg.end_s {
+                        continue;
+                    }
+                    let (a, b) = (leg.from_enu_m, leg.to_enu_m);
+                    if t_s < leg.start_s {
+                        return (sp(a, [0.0; 3]), a);
+                    }
+                    if t_s >= leg.arrive_s {
+                        return (sp(b, [0.0; 3]), b);
+                    }
+                    let dur = leg.arrive_s - leg.start_s;
+                    let f = (t_s - leg.start_s) / dur;
+                    let carrot: [f64; 3] = std::array::from_fn(|i| a[i] + (b[i] - a[i]) * f);
+                    if leg.crossing || !*moving {
+                        return (sp(b, [0.0; 3]), carrot);
+                    }
+                    let vel: [f64; 3] = std::array::from_fn(|i| (b[i] - a[i]) / dur);
+                    return (sp(carrot, vel), carrot);
+                }
+                (sp(last, [0.0; 3]), last)
+            }
         }
+    }
+
+    /// The legs of a [`Trajectory::Legs`] path with their timing (empty for other kinds). Leg time
+    /// is the navigator's: max(horizontal length / speed, vertical length / vertical speed).
+    pub fn legs(&self) -> Vec<Leg> {
+        let Trajectory::Legs {
+            waypoints_enu_m: w,
+            speed_m_s,
+            vertical_speed_m_s,
+            dwell_s,
+            cross_time_s,
+            ..
+        } = self
+        else {
+            return Vec::new();
+        };
+        let mut t = 0.0;
+        w.windows(2)
+            .map(|p| {
+                let (a, b) = (p[0], p[1]);
+                let crossing = (a[2] < 0.0) != (b[2] < 0.0);
+                let dxy = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+                let dur = if crossing {
+                    *cross_time_s
+                } else {
+                    (dxy / speed_m_s).max((b[2] - a[2]).abs() / vertical_speed_m_s)
+                };
+                // a zero-length leg still takes a moment, so every leg has a start and an arrival
+                let dur = dur.max(1e-3);
+                let leg = Leg {
+                    from_enu_m: a,
+                    to_enu_m: b,
+                    start_s: t,
+                    arrive_s: t + dur,
+                    end_s: t + dur + dwell_s,
+                    crossing,
+                };
+                t = leg.end_s;
+                leg
+            })
+            .collect()
+    }
+
+    fn validate(&self, origin: &str) -> anyhow::Result<()> {
+        if let Trajectory::Legs {
+            waypoints_enu_m,
+            speed_m_s,
+            vertical_speed_m_s,
+            dwell_s,
+            cross_time_s,
+            yaw_rad,
+            tolerance_m,
+            ..
+        } = self
+        {
+            if waypoints_enu_m.len() < 2 || waypoints_enu_m.len() > 1000 {
+                bail!("{origin}: legs need 2 to 1000 waypoints");
+            }
+            if !waypoints_enu_m.iter().flatten().all(|v| v.is_finite()) {
+                bail!("{origin}: waypoints must be finite");
+            }
+            for (k, v) in [
+                ("speed_m_s", speed_m_s),
+                ("vertical_speed_m_s", vertical_speed_m_s),
+                ("cross_time_s", cross_time_s),
+                ("tolerance_m", tolerance_m),
+            ] {
+                if !(v.is_finite() && *v > 0.0) {
+                    bail!("{origin}: {k} must be finite and > 0");
+                }
+            }
+            if !(dwell_s.is_finite() && *dwell_s >= 0.0) || !yaw_rad.is_finite() {
+                bail!("{origin}: dwell_s must be finite and >= 0, yaw_rad finite");
+            }
+        }
+        Ok(())
     }
 }
 
@@ -243,6 +436,7 @@ impl Scenario {
         if !finite {
             bail!("{origin}: start values must be finite");
         }
+        f.trajectory.validate(origin)?;
         for (k, v) in &f.params {
             let Some(i) = ParamStore::index_of(k) else {
                 bail!("{origin}: [params] {k}: no such firmware parameter");
@@ -561,6 +755,94 @@ pub struct Summary {
     pub layer_drift_m: f64,
     /// Mode changes as (t [s], mode).
     pub modes: Vec<(f64, MediumMode)>,
+    /// Largest tilt of the body z axis from the vertical, acos(cos(roll) cos(pitch)) [rad].
+    pub peak_tilt_rad: f64,
+    /// Legs scenarios: one entry per leg.
+    pub legs: Vec<LegSummary>,
+}
+
+/// How one leg of a [`Trajectory::Legs`] path was flown, over its window from the leg's start to
+/// the next leg's start (the end of the run for the last one).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LegSummary {
+    /// Start waypoint [m].
+    pub from_enu_m: [f64; 3],
+    /// End waypoint [m].
+    pub to_enu_m: [f64; 3],
+    /// When the target left `from` [s].
+    pub start_s: f64,
+    /// When the moving target arrived at `to` [s].
+    pub arrive_s: f64,
+    /// Largest travel past `to` along the leg's direction [m].
+    pub overshoot_m: f64,
+    /// Largest distance from the leg's straight line (perpendicular to it) [m].
+    pub cross_track_m: f64,
+    /// Largest distance from the moving target (the ideal point; with `moving = false` the point
+    /// the moving target would be at) while it moved [m].
+    pub lag_m: f64,
+    /// Time after which the vehicle stays within the tolerance of `to` in the window [s]; None if
+    /// it is outside at the window's end.
+    pub settled_s: Option<f64>,
+    /// Distance to `to` at the window's end [m].
+    pub final_error_m: f64,
+    /// Largest tilt in the window [rad].
+    pub peak_tilt_rad: f64,
+    /// Largest horizontal speed in the window [m/s].
+    pub peak_speed_xy_m_s: f64,
+}
+
+/// Tilt of the body z axis from the vertical [rad].
+pub fn tilt_rad(euler_rad: [f64; 3]) -> f64 {
+    (euler_rad[0].cos() * euler_rad[1].cos()).clamp(-1.0, 1.0).acos()
+}
+
+impl LegSummary {
+    /// Compute for `leg` from the samples in its window [start, end) (`end` = infinity for the last).
+    pub fn compute(leg: &Leg, samples: &[Sample], end_s: f64, tolerance_m: f64) -> LegSummary {
+        let (a, b) = (leg.from_enu_m, leg.to_enu_m);
+        let len = leg.length_m();
+        let u: [f64; 3] = if len > 1e-9 {
+            std::array::from_fn(|i| (b[i] - a[i]) / len)
+        } else {
+            [0.0; 3]
+        };
+        let mut s = LegSummary {
+            from_enu_m: a,
+            to_enu_m: b,
+            start_s: leg.start_s,
+            arrive_s: leg.arrive_s,
+            ..LegSummary::default()
+        };
+        let window: Vec<&Sample> = samples
+            .iter()
+            .filter(|x| x.t_s >= leg.start_s && x.t_s < end_s)
+            .collect();
+        for x in &window {
+            let p = x.position_enu_m;
+            let r: [f64; 3] = std::array::from_fn(|i| p[i] - b[i]);
+            let along = r[0] * u[0] + r[1] * u[1] + r[2] * u[2];
+            s.overshoot_m = s.overshoot_m.max(along);
+            let perp = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - along * along)
+                .max(0.0)
+                .sqrt();
+            s.cross_track_m = s.cross_track_m.max(perp);
+            if x.t_s < leg.arrive_s && !leg.crossing {
+                s.lag_m = s.lag_m.max(dist3(p, x.ideal_enu_m));
+            }
+            s.peak_tilt_rad = s.peak_tilt_rad.max(tilt_rad(x.euler_rad));
+            let v = x.velocity_enu_m_s;
+            s.peak_speed_xy_m_s = s.peak_speed_xy_m_s.max((v[0] * v[0] + v[1] * v[1]).sqrt());
+            s.final_error_m = dist3(p, b);
+        }
+        let last_out = window
+            .iter()
+            .rposition(|x| dist3(x.position_enu_m, b) > tolerance_m);
+        s.settled_s = match last_out {
+            None => window.first().map(|x| x.t_s),
+            Some(i) => window.get(i + 1).map(|x| x.t_s),
+        };
+        s
+    }
 }
 
 impl Summary {
@@ -586,6 +868,18 @@ impl Summary {
                 .iter()
                 .fold(s.omega_peak_rad_s, |a, w| a.max(*w));
             s.arm_max_rad = s.arm_max_rad.max(x.arm_angle_rad);
+            s.peak_tilt_rad = s.peak_tilt_rad.max(tilt_rad(x.euler_rad));
+        }
+        if let Trajectory::Legs { tolerance_m, .. } = sc.trajectory {
+            let legs = sc.trajectory.legs();
+            s.legs = legs
+                .iter()
+                .enumerate()
+                .map(|(i, leg)| {
+                    let end = legs.get(i + 1).map_or(f64::INFINITY, |n| n.start_s);
+                    LegSummary::compute(leg, samples, end, tolerance_m)
+                })
+                .collect();
         }
         let tail: Vec<&Sample> = samples.iter().filter(|x| x.t_s >= last.t_s - 1.0).collect();
         let n = tail.len().max(1) as f64;
@@ -704,6 +998,12 @@ impl Summary {
             self.peak_pitch_rad.to_degrees()
         );
         let _ = writeln!(o, "peak_yaw            {:.4} rad", self.peak_yaw_rad);
+        let _ = writeln!(
+            o,
+            "peak_tilt           {:.4} rad ({:.2} deg)",
+            self.peak_tilt_rad,
+            self.peak_tilt_rad.to_degrees()
+        );
         let _ = writeln!(o, "u1_peak             {:.3} N", self.u1_peak_n);
         let _ = writeln!(
             o,
@@ -734,6 +1034,25 @@ impl Summary {
             .map(|(t, m)| format!("{t:.3} {m}"))
             .collect();
         let _ = writeln!(o, "modes               {}", modes.join(", "));
+        for (i, l) in self.legs.iter().enumerate() {
+            let f = |p: [f64; 3]| format!("({:.1}, {:.1}, {:.1})", p[0], p[1], p[2]);
+            let _ = writeln!(
+                o,
+                "leg {i}               {} -> {} t {:.1}-{:.1} s: overshoot {:.3} m, cross-track {:.3} m, \
+lag {:.3} m, settled {}, final {:.3} m, tilt {:.3} rad, vxy {:.2} m/s",
+                f(l.from_enu_m),
+                f(l.to_enu_m),
+                l.start_s,
+                l.arrive_s,
+                l.overshoot_m,
+                l.cross_track_m,
+                l.lag_m,
+                opt(l.settled_s, "s"),
+                l.final_error_m,
+                l.peak_tilt_rad,
+                l.peak_speed_xy_m_s
+            );
+        }
         o
     }
 }

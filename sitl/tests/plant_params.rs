@@ -125,6 +125,16 @@ fn test_impossible_values_are_refused_with_the_rule() {
         ("m_u_kg", "m_u_kg = -1", "my.toml: key `added_mass.m_u_kg` = -1: must be finite and >= 0"),
         ("cd_water", "cd_water = -0.9", "my.toml: key `medium.cd_water` = -0.9: must be finite and >= 0"),
         (
+            "waterplane_stiffness_n_m_rad",
+            "waterplane_stiffness_n_m_rad = -0.5",
+            "my.toml: key `medium.waterplane_stiffness_n_m_rad` = -0.5: must be finite and >= 0",
+        ),
+        (
+            "waterplane_stiffness_n_m_rad",
+            "waterplane_stiffness_n_m_rad = inf",
+            "my.toml: key `medium.waterplane_stiffness_n_m_rad` = inf: must be finite and >= 0",
+        ),
+        (
             "motor_thrust_factor",
             "motor_thrust_factor = [1.0, 1.0, 1.2, 1.0]",
             "my.toml: key `environment.motor_thrust_factor[2]` = 1.2: must be in [0, 1]",

@@ -98,6 +98,7 @@ fn components(l: &Loads) -> Vec<(String, f64)> {
         ("air_drag", f.air_drag),
         ("thrust", f.thrust),
         ("buoyancy_moment", m.buoyancy),
+        ("waterplane", m.waterplane),
         ("rot_drag", m.rot_drag),
         ("rotor_moment", m.rotor),
         ("gyro", m.gyro),
@@ -152,6 +153,8 @@ fn test_no_jump_in_any_load_across_the_layer() {
     assert_eq!((air.ks, water.ks), (0.0, 1.0));
     assert_eq!(air.forces.buoyancy, Vector3::zeros());
     assert_eq!(water.forces.air_drag, Vector3::zeros());
+    assert_eq!(air.moments.waterplane, Vector3::zeros());
+    assert_eq!(water.moments.waterplane, Vector3::zeros());
 }
 
 /// A full flip reverses thrust and yaw torque (and the roll/pitch moments) exactly.

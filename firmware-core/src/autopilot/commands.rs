@@ -395,11 +395,7 @@ impl Autopilot {
                 Err(why) => return Outcome::denied(text!("Set home denied: {}", why.as_str())),
             }
         };
-        self.home_enu_m = home;
-        self.tx.statustext(
-            MavSeverity::MAV_SEVERITY_INFO,
-            text!("Home set at E {:.1} N {:.1} m", home[0], home[1]),
-        );
+        self.set_home(home);
         Outcome::with(self.build_message(streams::id::HOME_POSITION))
     }
 

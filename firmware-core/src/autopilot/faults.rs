@@ -1,16 +1,12 @@
-//! Faults (issue 5): MAV_CMD_INJECT_FAILURE and the SIM_* parameters it sets, the timing of an
-//! injected link blackout, and the firmware's answers to what it can observe itself: a surface
-//! crossing that keeps failing (flip not completing in time) and a loss of attitude control
-//! (what a failed motor looks like from inside). Link loss is answered in `check_failsafes`.
+//! Faults (issue 5): MAV_CMD_INJECT_FAILURE and the SIM_* parameters it sets, and the timing of
+//! an injected link blackout. The firmware's answers to the faults it can observe are in
+//! `failsafe`.
 //!
 //! The firmware never reads the SIM_* values to decide anything about its own flight; it only
 //! keeps them and hands them to the host ([`Autopilot::sim_settings`]).
 
-use super::flight_mode::FlightMode;
 use super::Autopilot;
-use crate::flight::{MediumMode, ModeEvent};
 use crate::link::command::CommandRequest;
-use crate::modes::Cause;
 use crate::params::sim::{motor_param, SimSettings};
 use crate::text;
 use mavlink::dialects::common::*;
@@ -18,6 +14,10 @@ use mavlink::dialects::common::*;
 /// A blackout starts this long after it was asked for [us, link time], so the PARAM_VALUE or
 /// COMMAND_ACK that confirms it still gets out.
 const BLACKOUT_DELAY_US: u64 = 200_000;
+/// The end of a blackout is announced this long after it [us, link time]: a host re-reads
+/// [`Autopilot::sim_settings`] only every few steps and drops what it sends until it has seen
+/// the link back, which would swallow a notice sent at the end itself.
+const NOTICE_DELAY_US: u64 = 200_000;
 /// Thrust factor of FAILURE_TYPE_WRONG for a motor (a weak motor).
 const WEAK_MOTOR_FACTOR: f32 = 0.5;
 /// Servo rate factor of FAILURE_TYPE_SLOW.
@@ -32,6 +32,8 @@ pub(super) struct Blackout {
     start_us: Option<u64>,
     /// When it ends [us].
     end_us: Option<u64>,
+    /// When "blackout over" is to be sent [us] (after the end, once the link is back).
+    notice_us: Option<u64>,
 }
 
 /// Outcome of an injection.
@@ -61,9 +63,11 @@ impl Autopilot {
             let start = self.link_us(now).saturating_add(BLACKOUT_DELAY_US);
             let len_s = self.params.get("SIM_LINK_OUT_S").unwrap_or(30.0);
             let end = start.saturating_add((len_s as f64 * 1e6) as u64);
+            // A new blackout supersedes the notice of an earlier one still pending.
             self.blackout = Blackout {
                 start_us: Some(start),
                 end_us: Some(end),
+                notice_us: None,
             };
             self.tx.statustext(
                 MavSeverity::MAV_SEVERITY_WARNING,
@@ -74,12 +78,21 @@ impl Autopilot {
         }
     }
 
-    /// End a blackout whose time is over (called every step).
+    /// End a blackout whose time is over, and announce it once the link is back (called every
+    /// step).
     pub(super) fn poll_blackout(&mut self, link_now: u64) {
         if let Some(end) = self.blackout.end_us {
             if link_now >= end {
-                self.blackout = Blackout::default();
+                self.blackout = Blackout {
+                    notice_us: Some(end.saturating_add(NOTICE_DELAY_US)),
+                    ..Blackout::default()
+                };
                 let _ = self.params.set("SIM_LINK_OUT", 0.0);
+            }
+        }
+        if let Some(due) = self.blackout.notice_us {
+            if link_now >= due {
+                self.blackout.notice_us = None;
                 self.tx.statustext(
                     MavSeverity::MAV_SEVERITY_NOTICE,
                     text!("SIM: link blackout over"),
@@ -173,68 +186,5 @@ impl Autopilot {
         }
         self.sync_blackout();
         Injected::Done
-    }
-
-    /// The firmware's answer to a crossing that failed (a flip, deceleration, dive or climb that
-    /// did not complete in time: the flight controller fell back to SURFACE, motors idle, arms
-    /// back). The controller retries by itself after MOD_RETRY_S; after NAV_CROSS_TRIES failures
-    /// in a row the autopilot gives the crossing up and holds (floating at the surface).
-    pub(super) fn on_medium_event(&mut self, e: &ModeEvent) {
-        match *e {
-            ModeEvent::Changed {
-                to: MediumMode::Surface,
-                cause: Cause::Timeout,
-                ..
-            } => {
-                self.cross_failures = self.cross_failures.saturating_add(1);
-                if self.armed
-                    && self.cross_failures >= self.nav_cfg.cross_tries
-                    && self.mode != FlightMode::Hold
-                {
-                    self.tx.statustext(
-                        MavSeverity::MAV_SEVERITY_CRITICAL,
-                        text!("Crossing failed {} times: holding", self.cross_failures),
-                    );
-                    self.set_mode(FlightMode::Hold, "crossing abandoned");
-                }
-            }
-            ModeEvent::Changed {
-                to: MediumMode::Water,
-                from,
-                ..
-            } if from.is_critical() => self.cross_failures = 0,
-            ModeEvent::Changed {
-                from: MediumMode::ExitAccel,
-                to: MediumMode::Air,
-                ..
-            } => self.cross_failures = 0,
-            _ => {}
-        }
-    }
-
-    /// Loss of attitude control (roll or pitch beyond FS_ATT_MAX for FS_ATT_TIME with the
-    /// motors running), which is how a failed motor shows from inside: stop the motors and float
-    /// (the vehicle is buoyant; in the air it falls into the water rather than fly away).
-    pub(super) fn check_loss_of_control(&mut self) {
-        let Some(fb) = self.fb else { return };
-        let tilt = libm::fabsf(fb.euler_rad[0]).max(libm::fabsf(fb.euler_rad[1]));
-        let tilted = self.motors_on && tilt.is_finite() && tilt > self.nav_cfg.loc_tilt_rad;
-        if !tilted {
-            self.tilted_since_us = None;
-            return;
-        }
-        let since = *self.tilted_since_us.get_or_insert(self.now_us);
-        if self.now_us.saturating_sub(since) as f32 * 1e-6 >= self.nav_cfg.loc_time_s && self.armed
-        {
-            self.tx.statustext(
-                MavSeverity::MAV_SEVERITY_EMERGENCY,
-                text!(
-                    "Loss of control (tilt {:.0} deg): motors stopped",
-                    tilt.to_degrees()
-                ),
-            );
-            self.disarm("loss of control");
-            self.tilted_since_us = None;
-        }
     }
 }

@@ -3,7 +3,12 @@
 //! out decoded (and one golden frame). Named test_<state>_<event>.
 
 use super::*;
+use crate::link::param_protocol;
+use crate::link::streams::STREAMS;
+use crate::link::telemetry;
 use crate::link::wire;
+use mavlink::dialects::common::*;
+use mavlink::{MavHeader, Message};
 use std::vec::Vec;
 
 const GCS_SYS: u8 = 255;
@@ -845,6 +850,24 @@ fn test_any_malformed_datagrams_dropped_counted_and_harmless() {
     assert_eq!(stats.frames_received, before.frames_received);
     assert!(drain(&mut ap).is_empty(), "nothing answered");
     assert!(!ap.is_armed());
+    // A ground station sees them dropped and counted in SYS_STATUS.
+    let sys_status = |msgs: &[MavMessage]| {
+        msgs.iter()
+            .rev()
+            .find_map(|m| match m {
+                MavMessage::SYS_STATUS(d) => Some((d.errors_comm, d.drop_rate_comm)),
+                _ => None,
+            })
+            .expect("a SYS_STATUS")
+    };
+    let (errors, rate) = sys_status(&run(&mut ap, &fb_at(FLOAT, 0.0), 1.0));
+    assert_eq!(u32::from(errors), stats.frames_dropped);
+    let total = stats.frames_dropped + stats.frames_received;
+    assert_eq!(
+        u32::from(rate),
+        stats.frames_dropped * 10_000 / total,
+        "{errors} dropped of {total}"
+    );
     // The good frame still works afterwards.
     ap.handle_datagram(0, 0, &good);
     assert!(ap.is_armed());
@@ -1033,6 +1056,15 @@ fn test_armed_hover_offboard_target_beyond_depth_limit_refused() {
 // ---------------------------------------------------------------- missions
 
 fn upload(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(f64, f64, f32)]) {
+    let items: Vec<_> = items
+        .iter()
+        .map(|&(lat, lon, alt)| (MavCmd::MAV_CMD_NAV_WAYPOINT, lat, lon, alt))
+        .collect();
+    upload_items(ap, gcs, &items);
+}
+
+/// Upload (command, lat, lon, relative alt) items.
+fn upload_items(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(MavCmd, f64, f64, f32)]) {
     gcs.send(
         ap,
         ap.now_us,
@@ -1044,7 +1076,7 @@ fn upload(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(f64, f64, f32)]) {
             opaque_id: 0,
         }),
     );
-    for (seq, &(lat, lon, alt)) in items.iter().enumerate() {
+    for (seq, &(command, lat, lon, alt)) in items.iter().enumerate() {
         let out = drain(ap);
         assert!(
             out.iter()
@@ -1056,7 +1088,7 @@ fn upload(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(f64, f64, f32)]) {
             ap.now_us,
             &MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
                 seq: seq as u16,
-                command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+                command,
                 frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                 x: (lat * 1e7) as i32,
                 y: (lon * 1e7) as i32,
@@ -1115,6 +1147,45 @@ fn test_armed_hover_mission_runs_to_complete_then_holds() {
     assert!(texts(&out).iter().any(|t| t == "Mission complete"));
     assert_eq!(ap.flight_mode(), FlightMode::Hold);
     assert!(ap.is_armed());
+}
+
+#[test]
+fn test_armed_hover_mission_rtl_item_returns_to_the_home_set() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    // Home moved ~11 m north of the origin (the boot position).
+    let out = gcs.command(
+        &mut ap,
+        MavCmd::MAV_CMD_DO_SET_HOME,
+        p7(&[0.0, 0.0, 0.0, 0.0, 38.8671, 121.531, 0.0]),
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let home = ap.home_enu_m();
+    assert!((home[1] - 11.13).abs() < 0.05, "{home:?}");
+    upload_items(
+        &mut ap,
+        &mut gcs,
+        &[(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, 0.0, 0.0, 0.0)],
+    );
+    gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 4.0, 4.0]));
+    // Floating still at the origin: not home, the item goes on.
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 3.0);
+    assert!(
+        !out.iter()
+            .any(|m| matches!(m, MavMessage::MISSION_ITEM_REACHED(_))),
+        "RTL judged complete at the origin: {:?}",
+        texts(&out)
+    );
+    assert_eq!(ap.flight_mode(), FlightMode::Mission);
+    // Floating at the home set: reached, complete, disarmed.
+    let out = run(&mut ap, &fb_at([home[0], home[1], -0.05], 0.0), 3.0);
+    assert!(
+        out.iter()
+            .any(|m| matches!(m, MavMessage::MISSION_ITEM_REACHED(r) if r.seq == 0)),
+        "{:?}",
+        texts(&out)
+    );
+    assert!(!ap.is_armed(), "{:?}", texts(&out));
 }
 
 #[test]
@@ -1218,7 +1289,79 @@ fn test_armed_hover_injected_link_blackout_starts_late_and_ends() {
     let out = run(&mut ap, &fb_at(HOVER, 0.0), 30.0);
     assert!(!ap.sim_settings().link_blackout);
     assert_eq!(ap.params().get("SIM_LINK_OUT"), Some(0.0));
+    // Announced a little after the end, once the host has seen the link back.
+    assert!(!texts(&out).iter().any(|t| t.contains("blackout over")));
+    let out = run(&mut ap, &fb_at(HOVER, 0.0), 0.5);
     assert!(texts(&out).iter().any(|t| t == "SIM: link blackout over"));
+}
+
+/// Step for `seconds` behind a host that re-reads `sim_settings()` every `refresh_steps` steps
+/// and drops what it sends while its copy says the link is dark; returns what got out.
+fn run_behind_link(
+    ap: &mut Autopilot,
+    fb: &Feedback,
+    seconds: f32,
+    refresh_steps: u64,
+) -> Vec<MavMessage> {
+    let mut out = Vec::new();
+    let mut dark = ap.sim_settings().link_blackout;
+    let n = (seconds * 1e6 / STEP_US as f32) as u64;
+    for k in 0..n {
+        let t = ap.now_us + STEP_US;
+        ap.step(t, fb);
+        let sent = drain(ap);
+        if !dark {
+            out.extend(sent);
+        }
+        if k % refresh_steps == 0 {
+            dark = ap.sim_settings().link_blackout;
+        }
+    }
+    out
+}
+
+#[test]
+fn test_armed_hover_link_blackout_over_notice_gets_out_after_the_blackout() {
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    let now = ap.now_us;
+    gcs.send(
+        &mut ap,
+        now,
+        &MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: 2.0,
+            target_system: 1,
+            target_component: 1,
+            param_id: "SIM_LINK_OUT_S".into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }),
+    );
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL,
+        FailureType::FAILURE_TYPE_OFF,
+        0.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let fb = fb_at(HOVER, 0.0);
+    let during = run_behind_link(&mut ap, &fb, 2.1, 10);
+    assert!(ap.sim_settings().link_blackout, "still dark at 2.1 s");
+    let after = run_behind_link(&mut ap, &fb, 1.0, 10);
+    assert!(!ap.sim_settings().link_blackout);
+    assert!(
+        !texts(&during).iter().any(|t| t.contains("blackout over")),
+        "{:?}",
+        texts(&during)
+    );
+    let got = texts(&after);
+    assert_eq!(
+        got.iter()
+            .filter(|t| *t == "SIM: link blackout over")
+            .count(),
+        1,
+        "the notice reaches the ground station once: {got:?}"
+    );
 }
 
 #[test]
@@ -1276,6 +1419,64 @@ fn test_armed_hover_crossing_that_keeps_failing_is_abandoned() {
     assert!(
         setpoint(&ap).position_enu_m[2] >= 0.0,
         "held on the air side"
+    );
+    // Floating with the motors off from then on: past the retry delay, no new attempt.
+    let fb = fb_at(FLOAT, 0.0);
+    let out = run(&mut ap, &fb, 8.0);
+    assert!(ap.is_armed());
+    assert!(!ap.status().motors_on, "motors back on after giving up");
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    let later = self::texts(&out);
+    assert!(
+        !later.iter().any(|t| t.contains("entering water")),
+        "{later:?}"
+    );
+}
+
+#[test]
+fn test_armed_on_surface_stuck_arms_flip_abandoned_then_floats_motors_off() {
+    // The stuck arm servo of the flight suite: floating, told to dive, the arms never move.
+    let mut ap = armed_on_surface();
+    let mut gcs = Gcs::new();
+    gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 6.0, 0.0]));
+    let fb = fb_at(FLOAT, 0.0);
+    let mut out = Vec::new();
+    for _ in 0..80 {
+        let t = ap.now_us;
+        gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 2.0]));
+        out.extend(run(&mut ap, &fb, 0.5));
+        if ap.flight_mode() == FlightMode::Hold {
+            break;
+        }
+    }
+    let got = texts(&out);
+    let tries = ap.params().get("NAV_CROSS_TRIES").unwrap() as usize;
+    let flips = got
+        .iter()
+        .filter(|t| t.starts_with("Mode ENTRY_FLIP -> SURFACE: timeout"))
+        .count();
+    assert_eq!(flips, tries, "{got:?}");
+    let abandoned = got
+        .iter()
+        .position(|t| t == "Crossing failed 2 times: holding")
+        .unwrap_or_else(|| panic!("{got:?}"));
+    let last_flip = got
+        .iter()
+        .rposition(|t| t.starts_with("Mode ENTRY_FLIP -> SURFACE"))
+        .unwrap();
+    assert!(abandoned > last_flip, "{got:?}");
+    assert!(
+        !got[abandoned..].iter().any(|t| t.contains("retry")),
+        "{got:?}"
+    );
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    let out = run(&mut ap, &fb, 8.0);
+    assert!(ap.is_armed() && !ap.status().motors_on);
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
+    assert!(
+        !texts(&out).iter().any(|t| t.contains("retry")),
+        "{:?}",
+        texts(&out)
     );
 }
 

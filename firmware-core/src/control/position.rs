@@ -1,10 +1,21 @@
 //! Horizontal position control: "the desired attitude is calculated from the position errors".
 //!
-//! Each of x and y gets the sliding-mode structure of eqs. (23)-(27) at acceleration level
-//! (a_d = x_d_ddot - (k1/k2) x_e_dot - lambda sat(sigma)); the desired thrust vector
-//! (m a_x, m a_y, F_z), with F_z from the altitude law, is rotated by the yaw and turned into the
-//! roll and pitch that point the thrust axis along it (eq. 7's A_xi rows), limited to a maximum tilt.
-//! With the arms flipped the thrust acts along -z_b, so the body axis points against the force.
+//! x and y get the sliding-mode structure of eqs. (23)-(27) at acceleration level. The surface
+//! sigma = k1 e + k2 e_dot is written as a velocity error, sigma = k2 (v - v_c), with the velocity
+//! command v_c = v_ff - (k1/k2) e; v_c is limited to a maximum horizontal speed (as a vector, so it
+//! keeps its direction). Below the limit this is eq. (23) exactly; at the limit the surface asks
+//! for the limited speed, however far away the target is or however fast it moves. The equivalent
+//! control is dv_c/dt (eq. 24 form, A = 1 at acceleration level) and the switching term is
+//! -lambda sat(sigma) (eq. 26 form), per axis:
+//!
+//!   a_d = dv_c/dt - lambda sat(sigma, delta).
+//!
+//! There is no integrator, so nothing winds up while the tilt limit holds the force back: the
+//! command stays bounded by the speed limit. The desired thrust vector (m a_x - F_x, m a_y - F_y,
+//! F_z), with F the known non-thrust force (water drag) and F_z from the altitude law, is rotated
+//! by the yaw and turned into the roll and pitch that point the thrust axis along it (eq. 7's A_xi
+//! rows), limited to a maximum tilt. With the arms flipped the thrust acts along -z_b, so the body
+//! axis points against the force.
 
 use libm::{atan2f, cosf, sinf, sqrtf, tanf};
 
@@ -25,6 +36,24 @@ pub struct PositionGains {
     pub delta_m_s: f32,
 }
 
+/// What the horizontal law tracks this step, inertial x, y.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tracking {
+    /// Position error x - x_d, y - y_d [m].
+    pub err_m: [f32; 2],
+    /// Velocity error x_dot - x_d_dot, y_dot - y_d_dot [m/s] (x_d_dot the feed-forward).
+    pub err_rate_m_s: [f32; 2],
+    /// Feed-forward velocity x_d_dot, y_d_dot [m/s].
+    pub ff_velocity_m_s: [f32; 2],
+    /// Feed-forward acceleration x_d_ddot, y_d_ddot [m/s^2].
+    pub ff_accel_m_s2: [f32; 2],
+    /// Largest horizontal speed the velocity command may ask for [m/s] (> 0; infinite: no limit).
+    pub max_speed_m_s: f32,
+    /// Largest speed the position-error part of the command (-k1/k2 e) may ask for [m/s] (>= 0;
+    /// infinite: no limit); the caller slows x/y with it so that they arrive together with z.
+    pub max_err_speed_m_s: f32,
+}
+
 /// Inputs of one update beyond the errors.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ThrustContext {
@@ -43,6 +72,10 @@ pub struct ThrustContext {
 /// What one update produced.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PositionOutput {
+    /// Velocity command v_c after the speed limit, inertial x, y [m/s].
+    pub velocity_cmd_m_s: [f32; 2],
+    /// True when the speed limit cut the velocity command.
+    pub speed_limited: bool,
     /// Desired horizontal acceleration, inertial x, y [m/s^2].
     pub accel_m_s2: [f32; 2],
     /// Desired roll [rad].
@@ -55,6 +88,46 @@ pub struct PositionOutput {
     pub valid: bool,
 }
 
+/// Limit the 2-vector `v` to length `max` (keeping its direction) and carry its time derivative
+/// `dv` through: at the limit the vector is max u (u = v / |v|), whose derivative is
+/// (max / |v|) (I - u u^T) dv: only the turning of the direction is left. Returns whether it cut.
+fn limit_with_rate(v: &mut [f32; 2], dv: &mut [f32; 2], max: f32) -> bool {
+    let n = sqrtf(v[0] * v[0] + v[1] * v[1]);
+    if n <= max {
+        return false;
+    }
+    let k = max / n;
+    let u = [v[0] / n, v[1] / n];
+    let radial = dv[0] * u[0] + dv[1] * u[1];
+    for i in 0..2 {
+        dv[i] = k * (dv[i] - radial * u[i]);
+        v[i] *= k;
+    }
+    true
+}
+
+/// The velocity command of the surface and its time derivative (for the equivalent control):
+/// v_c = v_ff + lim(-slope e, `max_err_speed_m_s`), then the whole limited to `max_speed_m_s`,
+/// each limit on the vector's length. Unlimited, dv_c/dt = a_ff - slope e_dot. Returns
+/// (v_c, dv_c/dt, limited).
+pub fn velocity_command(
+    err_m: [f32; 2],
+    err_rate_m_s: [f32; 2],
+    ff_velocity_m_s: [f32; 2],
+    ff_accel_m_s2: [f32; 2],
+    slope_1_s: f32,
+    max_err_speed_m_s: f32,
+    max_speed_m_s: f32,
+) -> ([f32; 2], [f32; 2], bool) {
+    let mut w = [-slope_1_s * err_m[0], -slope_1_s * err_m[1]];
+    let mut dw = [-slope_1_s * err_rate_m_s[0], -slope_1_s * err_rate_m_s[1]];
+    let cut_err = limit_with_rate(&mut w, &mut dw, max_err_speed_m_s);
+    let mut v = [ff_velocity_m_s[0] + w[0], ff_velocity_m_s[1] + w[1]];
+    let mut dv = [ff_accel_m_s2[0] + dw[0], ff_accel_m_s2[1] + dw[1]];
+    let cut = limit_with_rate(&mut v, &mut dv, max_speed_m_s);
+    (v, dv, cut_err || cut)
+}
+
 /// The horizontal position law.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PositionControl {
@@ -62,6 +135,7 @@ pub struct PositionControl {
     lambda_m_s2: f32,
     delta_m_s: f32,
     max_tilt_rad: f32,
+    tan_max_tilt: f32,
     last: PositionOutput,
 }
 
@@ -72,6 +146,7 @@ impl Default for PositionControl {
             lambda_m_s2: 1.0,
             delta_m_s: 1.0,
             max_tilt_rad: 0.35,
+            tan_max_tilt: tanf(0.35),
             last: PositionOutput::default(),
         }
     }
@@ -91,7 +166,19 @@ impl PositionControl {
     pub fn set_max_tilt(&mut self, max_tilt_rad: f32) -> Result<(), GainError> {
         check_positive(&[max_tilt_rad])?;
         self.max_tilt_rad = max_tilt_rad.min(1.4);
+        self.tan_max_tilt = tanf(self.max_tilt_rad);
         Ok(())
+    }
+
+    /// Largest tilt [rad].
+    pub fn max_tilt_rad(&self) -> f32 {
+        self.max_tilt_rad
+    }
+
+    /// tan of the largest tilt: the horizontal force the thrust can give per newton of vertical
+    /// force [-].
+    pub fn tan_max_tilt(&self) -> f32 {
+        self.tan_max_tilt
     }
 
     /// The sliding surface in use.
@@ -99,52 +186,81 @@ impl PositionControl {
         &self.surface
     }
 
-    /// One step. `err_m` = (x - x_d, y - y_d) [m], `err_rate_m_s` = velocity error [m/s],
-    /// `ref_accel_m_s2` = (x_d_ddot, y_d_ddot) feed-forward [m/s^2].
-    pub fn update(
+    /// One step: the tracking errors and feed-forward `t`, the thrust and model context `ctx`
+    /// (its `known_force_n` is the non-thrust force to counter).
+    pub fn update(&mut self, t: &Tracking, ctx: &ThrustContext) -> PositionOutput {
+        let f = ctx.known_force_n;
+        self.update_with(t, ctx, |_| f)
+    }
+
+    /// [`Self::update`] with the known non-thrust force given as a function of the velocity
+    /// command v_c [m/s] -> force [N] (x, y), instead of `ctx.known_force_n`. Water drag is fed
+    /// forward this way at the commanded velocity: countering the drag computed from the measured
+    /// velocity is positive velocity feedback wherever the model's drag exceeds the real one (an
+    /// overestimated Cd makes the vehicle run away at the tilt limit), while drag at v_c only
+    /// shifts the steady speed a little and the surface keeps the feedback negative.
+    pub fn update_with(
         &mut self,
-        err_m: [f32; 2],
-        err_rate_m_s: [f32; 2],
-        ref_accel_m_s2: [f32; 2],
+        t: &Tracking,
         ctx: &ThrustContext,
+        known_force_at: impl FnOnce([f32; 2]) -> [f32; 2],
     ) -> PositionOutput {
         let ok = all_finite(&[
-            err_m[0],
-            err_m[1],
-            err_rate_m_s[0],
-            err_rate_m_s[1],
-            ref_accel_m_s2[0],
-            ref_accel_m_s2[1],
+            t.err_m[0],
+            t.err_m[1],
+            t.err_rate_m_s[0],
+            t.err_rate_m_s[1],
+            t.ff_velocity_m_s[0],
+            t.ff_velocity_m_s[1],
+            t.ff_accel_m_s2[0],
+            t.ff_accel_m_s2[1],
             ctx.vertical_force_n,
             ctx.mass_kg[0],
             ctx.mass_kg[1],
-            ctx.known_force_n[0],
-            ctx.known_force_n[1],
             ctx.yaw_rad,
             ctx.thrust_sign,
         ]) && ctx.mass_kg[0] > 0.0
-            && ctx.mass_kg[1] > 0.0;
+            && ctx.mass_kg[1] > 0.0
+            && t.max_speed_m_s > 0.0 // NaN fails too; +inf means no limit
+            && t.max_err_speed_m_s >= 0.0;
         if !ok {
             self.last = PositionOutput::default();
             return self.last;
         }
-        let c = self.surface.slope();
+        let (k1, k2) = (self.surface.k1(), self.surface.k2());
+        let (v_cmd, dv_cmd, speed_limited) = velocity_command(
+            t.err_m,
+            t.err_rate_m_s,
+            t.ff_velocity_m_s,
+            t.ff_accel_m_s2,
+            k1 / k2,
+            t.max_err_speed_m_s,
+            t.max_speed_m_s,
+        );
+        let known = known_force_at(v_cmd);
+        if !all_finite(&known) {
+            self.last = PositionOutput::default();
+            return self.last;
+        }
         let mut accel = [0.0f32; 2];
         for i in 0..2 {
-            let sigma = self.surface.sigma(err_m[i], err_rate_m_s[i]); // eq. (23) form
-                                                                       // equivalent control (eq. 24 form, A = 1 at acceleration level) + switching (eq. 26 form)
-            accel[i] = ref_accel_m_s2[i]
-                - c * err_rate_m_s[i]
-                - self.lambda_m_s2 * sat(sigma, self.delta_m_s);
+            // eq. (23) as a velocity error: k2 (v - v_c) = k1 e + k2 e_dot below the limit
+            let v = t.ff_velocity_m_s[i] + t.err_rate_m_s[i];
+            let sigma = k2 * (v - v_cmd[i]);
+            // equivalent control (eq. 24 form) + switching (eq. 26 form, eq. 27 sat)
+            accel[i] = dv_cmd[i] - self.lambda_m_s2 * sat(sigma, self.delta_m_s);
         }
         let force = [
-            ctx.mass_kg[0] * accel[0] - ctx.known_force_n[0],
-            ctx.mass_kg[1] * accel[1] - ctx.known_force_n[1],
+            ctx.mass_kg[0] * accel[0] - known[0],
+            ctx.mass_kg[1] * accel[1] - known[1],
             ctx.vertical_force_n,
         ];
+        let (sy, cy) = (sinf(ctx.yaw_rad), cosf(ctx.yaw_rad));
         let (roll_rad, pitch_rad, tilt_limited) =
-            attitude_from_force(force, ctx.yaw_rad, ctx.thrust_sign, self.max_tilt_rad);
+            attitude_from_force_sc(force, sy, cy, ctx.thrust_sign, self.tan_max_tilt);
         self.last = PositionOutput {
+            velocity_cmd_m_s: v_cmd,
+            speed_limited,
             accel_m_s2: accel,
             roll_rad,
             pitch_rad,
@@ -177,17 +293,34 @@ pub fn attitude_from_force(
     thrust_sign: f32,
     max_tilt_rad: f32,
 ) -> (f32, f32, bool) {
+    attitude_from_force_sc(
+        force_n,
+        sinf(yaw_rad),
+        cosf(yaw_rad),
+        thrust_sign,
+        tanf(max_tilt_rad),
+    )
+}
+
+/// [`attitude_from_force`] with sin and cos of the yaw and tan of the tilt limit given.
+pub fn attitude_from_force_sc(
+    force_n: [f32; 3],
+    sin_yaw: f32,
+    cos_yaw: f32,
+    thrust_sign: f32,
+    tan_max_tilt: f32,
+) -> (f32, f32, bool) {
     let s = if thrust_sign < 0.0 { -1.0 } else { 1.0 };
     let v = [s * force_n[0], s * force_n[1], s * force_n[2]];
     if !all_finite(&v) || v[2] <= 0.0 {
         return (0.0, 0.0, v[0] != 0.0 || v[1] != 0.0);
     }
-    let (sy, cy) = (sinf(yaw_rad), cosf(yaw_rad));
+    let (sy, cy) = (sin_yaw, cos_yaw);
     let mut v1 = cy * v[0] + sy * v[1];
     let mut v2 = -sy * v[0] + cy * v[1];
     let v3 = v[2];
     let h = sqrtf(v1 * v1 + v2 * v2);
-    let h_max = tanf(max_tilt_rad) * v3;
+    let h_max = tan_max_tilt * v3;
     let limited = h > h_max;
     if limited {
         let k = h_max / h;
@@ -268,36 +401,195 @@ mod tests {
         );
     }
 
+    fn track(e: [f32; 2], e_dot: [f32; 2]) -> Tracking {
+        Tracking {
+            err_m: e,
+            err_rate_m_s: e_dot,
+            max_speed_m_s: f32::INFINITY,
+            max_err_speed_m_s: f32::INFINITY,
+            ..Tracking::default()
+        }
+    }
+
     #[test]
     fn test_update_hand_computed() {
         // e = (-1, 0) m, e_dot = (0, 0): sigma_x = -1 -> sat = -1 -> a_x = 0 - 0 + 2 = 2 m/s^2
         // F = (2.4, 0, 11.772) -> pitch = atan(2.4 / 11.772) = 0.20107 rad
         let mut p = law();
-        let out = p.update([-1.0, 0.0], [0.0, 0.0], [0.0, 0.0], &ctx(11.772, 0.0, 1.0));
-        assert!(out.valid);
+        let out = p.update(&track([-1.0, 0.0], [0.0, 0.0]), &ctx(11.772, 0.0, 1.0));
+        assert!(out.valid && !out.speed_limited);
         assert!((out.accel_m_s2[0] - 2.0).abs() < 1e-6 && out.accel_m_s2[1] == 0.0);
         assert!((out.pitch_rad - 0.201_07).abs() < 1e-4, "{out:?}");
+        assert_eq!(out.velocity_cmd_m_s, [1.0, 0.0]);
         // inside the boundary layer: e = (0, 0.2), e_dot = (0, 0.3): sigma = 0.5, sat 0.5
         // a_y = -1 * 0.3 - 2 * 0.5 = -1.3
-        let out = p.update([0.0, 0.2], [0.0, 0.3], [0.0, 0.0], &ctx(11.772, 0.0, 1.0));
+        let out = p.update(&track([0.0, 0.2], [0.0, 0.3]), &ctx(11.772, 0.0, 1.0));
         assert!((out.accel_m_s2[1] + 1.3).abs() < 1e-6);
         assert!(out.roll_rad > 0.0);
+    }
+
+    #[test]
+    fn test_below_the_speed_limit_the_surface_is_eq_23() {
+        // GIVEN a moving target (feed-forward) and a limit that does not bite
+        // THEN sigma and a_d are those of k1 e + k2 e_dot: the limit changes nothing
+        let mut p = law();
+        let mut t = track([0.3, -0.2], [0.1, 0.05]);
+        t.ff_velocity_m_s = [0.4, 0.1];
+        t.ff_accel_m_s2 = [0.05, 0.0];
+        let free = p.update(&t, &ctx(11.772, 0.3, 1.0));
+        t.max_speed_m_s = 0.8; // |v_c| = |(0.4 - 0.3, 0.1 + 0.2)| = 0.316
+        t.max_err_speed_m_s = 0.5; // |slope e| = 0.36
+        let limited = p.update(&t, &ctx(11.772, 0.3, 1.0));
+        assert_eq!(free, limited);
+        // a_x = 0.05 - 1 * 0.1 - 2 * sat(0.3 + 0.1) = -0.05 - 0.8 = -0.85
+        assert!((free.accel_m_s2[0] + 0.85).abs() < 1e-6, "{free:?}");
+    }
+
+    const INF: f32 = f32::INFINITY;
+
+    #[test]
+    fn test_velocity_command_is_limited_as_a_vector() {
+        // GIVEN e = (-30, -40) m, slope 1, no feed-forward, limit 0.5 m/s
+        // THEN v_c = 0.5 (0.6, 0.8), pointing at the target
+        let (v, dv, lim) = velocity_command([-30.0, -40.0], [0.0; 2], [0.0; 2], [0.0; 2], 1.0, INF, 0.5);
+        assert!(lim);
+        assert!((v[0] - 0.3).abs() < 1e-6 && (v[1] - 0.4).abs() < 1e-6, "{v:?}");
+        assert_eq!(dv, [0.0, 0.0]);
+        // moving along the command direction: the radial part of dv_c/dt is removed
+        let (_, dv, _) = velocity_command([-30.0, -40.0], [0.3, 0.4], [0.0; 2], [0.0; 2], 1.0, 0.5, INF);
+        assert!(dv[0].abs() < 1e-6 && dv[1].abs() < 1e-6, "{dv:?}");
+        // moving across it: the direction turns. Unlimited dv = -(0.4, -0.3); its part across
+        // u = (0.6, 0.8) is all of it (it is perpendicular), scaled by 0.5 / 50 = 0.01
+        let (_, dv, _) = velocity_command([-30.0, -40.0], [0.4, -0.3], [0.0; 2], [0.0; 2], 1.0, 0.5, 0.5);
+        assert!((dv[0] + 0.004).abs() < 1e-6 && (dv[1] - 0.003).abs() < 1e-6, "{dv:?}");
+        // the error part's limit leaves the feed-forward alone; the total limit then cuts both
+        let (v, _, lim) = velocity_command([-3.0, 0.0], [0.0; 2], [0.0, 0.5], [0.0; 2], 1.0, 0.1, INF);
+        assert!(lim && (v[0] - 0.1).abs() < 1e-6 && (v[1] - 0.5).abs() < 1e-6, "{v:?}");
+        // a feed-forward above the limit is limited too
+        let (v, _, lim) = velocity_command([0.0; 2], [0.0; 2], [2.0, 0.0], [0.0; 2], 1.0, 0.0, 0.6);
+        assert!(lim && (v[0] - 0.6).abs() < 1e-6 && v[1] == 0.0);
+        // no limit: infinity
+        let (v, _, lim) = velocity_command([-1e6, 0.0], [0.0; 2], [0.0; 2], [0.0; 2], 1.0, INF, INF);
+        assert!(!lim && v[0] == 1e6);
+    }
+
+    #[test]
+    fn test_far_target_asks_only_for_the_limited_speed() {
+        // GIVEN a target 20 m ahead (x), limit 0.6 m/s, water (thrust along -z_b, F_z = -7.848)
+        let mut p = law();
+        let mut t = track([-20.0, 0.0], [0.0, 0.0]);
+        t.max_speed_m_s = 0.6;
+        t.max_err_speed_m_s = 0.6;
+        let c = ctx(-7.848, 0.0, -1.0);
+        // at rest: sigma = k2 (0 - 0.6) = -0.6 -> sat -1 (delta 1 -> -0.6): a = 2 * 0.6 = 1.2
+        let out = p.update(&t, &c);
+        assert!(out.speed_limited && (out.accel_m_s2[0] - 1.2).abs() < 1e-5, "{out:?}");
+        // WHEN moving at the limit THEN no more acceleration is asked: the surface is reached
+        t.err_rate_m_s = [0.6, 0.0];
+        let out = p.update(&t, &c);
+        assert!(out.accel_m_s2[0].abs() < 1e-5, "{out:?}");
+        assert!(out.pitch_rad.abs() < 1e-5);
+        // and faster than the limit (e.g. from the moving target's feed-forward) it brakes
+        t.err_rate_m_s = [0.9, 0.0];
+        let out = p.update(&t, &c);
+        assert!(out.accel_m_s2[0] < -0.5, "{out:?}");
+    }
+
+    #[test]
+    fn test_closed_loop_far_target_with_quadratic_drag_does_not_overshoot() {
+        // GIVEN a point mass under water (2.2 kg with added mass, drag 0.5 rho Cd Sy |v| v) 20 m
+        // from the target, the law knowing the drag exactly, force from a tilt-limited thrust
+        // WHEN flown 60 s THEN it never passes the target and ends within 1 cm, at <= 0.6 m/s.
+        let mut p = law();
+        p.set_gains(&PositionGains {
+            k1: 1.0,
+            k2: 1.0,
+            lambda_m_s2: 1.0,
+            delta_m_s: 0.5,
+        })
+        .unwrap();
+        p.set_max_tilt(0.45).unwrap();
+        let (m, kd, dt) = (2.2f32, 0.5 * 1000.0 * 0.9 * 1.96e-2, 1e-3f32);
+        let (mut x, mut v, mut vmax, mut xmax) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+        for _ in 0..60_000 {
+            let drag = -kd * v.abs() * v;
+            let mut t = track([x - 20.0, 0.0], [v, 0.0]);
+            t.max_speed_m_s = 0.6;
+            t.max_err_speed_m_s = 0.6;
+            let c = ThrustContext {
+                vertical_force_n: -7.848,
+                mass_kg: [m, m],
+                known_force_n: [drag, 0.0],
+                yaw_rad: 0.0,
+                thrust_sign: -1.0,
+            };
+            let out = p.update(&t, &c);
+            // thrust along -z_b: horizontal force = -F_z tan(pitch), sign: pitch < 0 pushes +x
+            let fx = 7.848 * libm::tanf(-out.pitch_rad);
+            v += (fx + drag) / m * dt;
+            x += v * dt;
+            vmax = vmax.max(v);
+            xmax = xmax.max(x);
+        }
+        assert!(xmax <= 20.0 + 1e-3, "overshoot {:.4} m", xmax - 20.0);
+        assert!((x - 20.0).abs() < 0.01 && vmax <= 0.6 + 0.01, "x {x} vmax {vmax}");
+    }
+
+    #[test]
+    fn test_drag_fed_forward_at_the_command_tolerates_a_wrong_model() {
+        // GIVEN the same point mass, the law's drag model 2x or 0x the real one, fed forward at
+        // the velocity command (update_with) WHEN flown 80 s to a target 20 m away
+        // THEN no runaway: never past the target by more than 5 cm, ends within 2 cm of it.
+        for model in [2.0f32, 0.0] {
+            let mut p = law();
+            p.set_gains(&PositionGains {
+                k1: 1.0,
+                k2: 1.0,
+                lambda_m_s2: 1.0,
+                delta_m_s: 0.5,
+            })
+            .unwrap();
+            p.set_max_tilt(0.45).unwrap();
+            let (m, kd, dt) = (2.2f32, 0.5 * 1000.0 * 0.9 * 1.96e-2, 1e-3f32);
+            let (mut x, mut v, mut xmax) = (0.0f32, 0.0f32, 0.0f32);
+            for _ in 0..80_000 {
+                let mut t = track([x - 20.0, 0.0], [v, 0.0]);
+                t.max_speed_m_s = 0.6;
+                t.max_err_speed_m_s = 0.6;
+                let c = ctx(-7.848, 0.0, -1.0);
+                let out = p.update_with(&t, &c, |vc| [-model * kd * vc[0].abs() * vc[0], 0.0]);
+                let fx = 7.848 * libm::tanf(-out.pitch_rad);
+                v += (fx - kd * v.abs() * v) / m * dt;
+                x += v * dt;
+                xmax = xmax.max(x);
+            }
+            assert!(xmax <= 20.05, "model x{model}: overshoot {:.3} m", xmax - 20.0);
+            assert!((x - 20.0).abs() < 0.02, "model x{model}: ends at {x}");
+        }
     }
 
     #[test]
     fn test_non_finite_refused_level() {
         let mut p = law();
         for c in [ctx(f32::NAN, 0.0, 1.0), ctx(10.0, f32::INFINITY, 1.0)] {
-            let out = p.update([1.0, 1.0], [0.0, 0.0], [0.0, 0.0], &c);
+            let out = p.update(&track([1.0, 1.0], [0.0, 0.0]), &c);
             assert!(!out.valid && out.roll_rad == 0.0 && out.pitch_rad == 0.0);
         }
-        let out = p.update(
-            [f32::NAN, 0.0],
-            [0.0, 0.0],
-            [0.0, 0.0],
-            &ctx(10.0, 0.0, 1.0),
-        );
+        let out = p.update(&track([f32::NAN, 0.0], [0.0, 0.0]), &ctx(10.0, 0.0, 1.0));
         assert!(!out.valid);
+        let t = track([1.0, 0.0], [0.0, 0.0]);
+        let out = p.update_with(&t, &ctx(10.0, 0.0, 1.0), |_| [f32::NAN, 0.0]);
+        assert!(!out.valid && out.pitch_rad == 0.0);
+        let mut t = track([1.0, 0.0], [0.0, 0.0]);
+        for bad in [f32::NAN, 0.0, -1.0] {
+            t.max_speed_m_s = bad;
+            assert!(!p.update(&t, &ctx(10.0, 0.0, 1.0)).valid);
+        }
+        t.max_speed_m_s = 1.0;
+        for bad in [f32::NAN, -1.0] {
+            t.max_err_speed_m_s = bad;
+            assert!(!p.update(&t, &ctx(10.0, 0.0, 1.0)).valid);
+        }
         assert!(p.set_max_tilt(f32::NAN).is_err());
     }
 }

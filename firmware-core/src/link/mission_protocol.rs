@@ -754,16 +754,18 @@ impl MissionService {
         self.executor.pause();
     }
 
-    /// One sequencer step (see [`MissionExecutor::update`]).
+    /// One sequencer step (see [`MissionExecutor::update`]): positions in local ENU from the
+    /// origin `home`, RTL items returning to `home_enu_m`.
     pub fn update(
         &mut self,
         now_us: u64,
         position_enu_m: [f32; 3],
         home: &GeoOrigin,
+        home_enu_m: [f32; 3],
     ) -> NavCommand {
         let cmd = self
             .executor
-            .update(now_us, position_enu_m, &self.store, home);
+            .update(now_us, position_enu_m, &self.store, home, home_enu_m);
         self.protocol.note_current(self.executor.current_seq());
         cmd
     }
@@ -1647,14 +1649,17 @@ mod tests {
         assert_eq!(v.svc.load(&items, 0, &HOME), Ok(()));
         assert!(v.svc.start(0, 0));
         assert_eq!(
-            v.svc.update(0, [0.0; 3], &HOME),
+            v.svc.update(0, [0.0; 3], &HOME, [0.0; 3]),
             NavCommand::Goto {
                 position_enu_m: [0.0, 0.0, 0.0],
                 speed_m_s: None,
                 yaw_rad: None
             }
         );
-        assert_eq!(v.svc.update(600_000, [0.0; 3], &HOME), NavCommand::Done);
+        assert_eq!(
+            v.svc.update(600_000, [0.0; 3], &HOME, [0.0; 3]),
+            NavCommand::Done
+        );
         let mut out = Vec::new();
         while let Some(e) = v.svc.take_event() {
             v.svc.report(&e, &mut |m| out.push(m));

@@ -91,6 +91,10 @@ pub struct Snapshot<'a> {
     pub mission: MISSION_CURRENT_DATA,
     /// Current navigation target, if navigating.
     pub target: Option<TargetSnapshot>,
+    /// Frames received and accepted by the link layer since boot.
+    pub frames_received: u32,
+    /// Frames (or runs of unreadable bytes) the link layer dropped since boot.
+    pub frames_dropped: u32,
 }
 
 impl Snapshot<'_> {
@@ -162,6 +166,16 @@ pub fn arm_pwm(angle_rad: f32) -> u16 {
 /// rpm of a rotor speed [rad/s]: Omega 60 / (2 pi) (model spec: the paper's figures are not).
 pub fn rpm(omega_rad_s: f32) -> i32 {
     (omega_rad_s * 60.0 / (2.0 * core::f32::consts::PI)) as i32
+}
+
+/// SYS_STATUS.drop_rate_comm: the share of received frames the link layer dropped since boot
+/// [c%, 0..10000].
+fn drop_rate_c_pct(received: u32, dropped: u32) -> u16 {
+    let total = received as u64 + dropped as u64;
+    if total == 0 {
+        return 0;
+    }
+    (dropped as u64 * 10_000 / total) as u16
 }
 
 /// Sensor bits present, enabled and healthy in SYS_STATUS.
@@ -249,8 +263,8 @@ pub fn build(msg_id: u32, s: &Snapshot<'_>) -> Option<MavMessage> {
                 load: 0,
                 voltage_battery: (s.battery.voltage_v * 1000.0) as u16,
                 current_battery: (s.battery.current_a * 100.0) as i16,
-                drop_rate_comm: 0,
-                errors_comm: 0,
+                drop_rate_comm: drop_rate_c_pct(s.frames_received, s.frames_dropped),
+                errors_comm: u16::try_from(s.frames_dropped).unwrap_or(u16::MAX),
                 errors_count1: 0,
                 errors_count2: 0,
                 errors_count3: 0,
@@ -514,6 +528,8 @@ mod tests {
             actuators: Actuators::idle(0.0),
             mission: MISSION_CURRENT_DATA::default(),
             target: None,
+            frames_received: 0,
+            frames_dropped: 0,
         }
     }
 
@@ -564,6 +580,26 @@ mod tests {
         s.armable = false;
         let (_, h) = health(&s);
         assert!(!h.contains(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK));
+    }
+
+    #[test]
+    fn test_sys_status_reports_dropped_frames_saturating() {
+        let o = origin();
+        let mut s = snapshot(None, &o);
+        let comm = |s: &Snapshot<'_>| match build(id::SYS_STATUS, s) {
+            Some(MavMessage::SYS_STATUS(d)) => (d.errors_comm, d.drop_rate_comm),
+            _ => panic!(),
+        };
+        assert_eq!(comm(&s), (0, 0), "nothing received yet");
+        s.frames_received = 300;
+        s.frames_dropped = 100;
+        assert_eq!(comm(&s), (100, 2500), "100 of 400 dropped: 25.00 %");
+        s.frames_received = 0;
+        s.frames_dropped = 70_000;
+        assert_eq!(comm(&s), (u16::MAX, 10_000), "saturates");
+        s.frames_received = u32::MAX;
+        s.frames_dropped = u32::MAX;
+        assert_eq!(comm(&s), (u16::MAX, 5_000), "no overflow");
     }
 
     #[test]

@@ -303,13 +303,16 @@ impl MissionExecutor {
         Some(e)
     }
 
-    /// One sequencer step at `now_us` with the vehicle at `position_enu_m` (ENU from home [m]).
+    /// One sequencer step at `now_us` with the vehicle at `position_enu_m` (local ENU from the
+    /// origin `home` the items' coordinates are converted with [m]); `home_enu_m` is where an
+    /// RTL item returns to (the current home, which DO_SET_HOME may have moved off the origin).
     pub fn update(
         &mut self,
         now_us: u64,
         position_enu_m: [f32; 3],
         store: &MissionStore,
         home: &GeoOrigin,
+        home_enu_m: [f32; 3],
     ) -> NavCommand {
         self.sync(store);
         match self.state {
@@ -325,7 +328,7 @@ impl MissionExecutor {
                     return NavCommand::Done;
                 }
             };
-            match self.step(now_us, position_enu_m, &item, home) {
+            match self.step(now_us, position_enu_m, &item, home, home_enu_m) {
                 Step::Fly(cmd) => return cmd,
                 Step::Jump(target) => {
                     self.current = target;
@@ -347,7 +350,14 @@ impl MissionExecutor {
     }
 
     /// Work on `item` (the current one).
-    fn step(&mut self, now_us: u64, pos: [f32; 3], item: &MissionItem, home: &GeoOrigin) -> Step {
+    fn step(
+        &mut self,
+        now_us: u64,
+        pos: [f32; 3],
+        item: &MissionItem,
+        home: &GeoOrigin,
+        home_enu_m: [f32; 3],
+    ) -> Step {
         let seq = self.current;
         match item.command {
             MavCmd::MAV_CMD_NAV_WAYPOINT | MavCmd::MAV_CMD_NAV_LOITER_TIME => {
@@ -449,7 +459,8 @@ impl MissionExecutor {
                     _ => None,
                 };
                 let r = self.acceptance_radius_m;
-                let home_now = distance_sq([pos[0], pos[1], 0.0], [0.0; 3]) <= r * r
+                let home_xy = [home_enu_m[0], home_enu_m[1], 0.0];
+                let home_now = distance_sq([pos[0], pos[1], 0.0], home_xy) <= r * r
                     && libm::fabsf(pos[2]) <= SURFACE_TOLERANCE_M;
                 let since_us = settled(since_us, now_us, home_now);
                 self.phase = Phase::Return { since_us };
@@ -621,6 +632,8 @@ mod tests {
         lon_deg: 121.531,
         alt_amsl_m: 0.0,
     };
+    /// Home where it booted: the origin.
+    const HOME_ENU: [f32; 3] = [0.0; 3];
     const STEP_US: u64 = 100_000;
 
     /// A waypoint in LOCAL_ENU [m] with hold time [s] and acceptance radius [m] (0: default).
@@ -666,11 +679,11 @@ mod tests {
     ) -> Vec<MissionEvent> {
         let mut events = Vec::new();
         for _ in 0..steps {
-            let target = match x.update(*t, *pos, s, &HOME) {
+            let target = match x.update(*t, *pos, s, &HOME, HOME_ENU) {
                 NavCommand::Goto { position_enu_m, .. } => Some(position_enu_m),
                 NavCommand::Takeoff { altitude_m } => Some([pos[0], pos[1], altitude_m]),
                 NavCommand::Land => Some([pos[0], pos[1], 0.0]),
-                NavCommand::ReturnToLaunch => Some([0.0, 0.0, 0.0]),
+                NavCommand::ReturnToLaunch => Some(HOME_ENU),
                 NavCommand::Hold => None,
                 NavCommand::Done => {
                     events.extend(drain(x));
@@ -705,7 +718,7 @@ mod tests {
     fn test_no_mission_update_is_done_and_start_refused() {
         let s = MissionStore::new();
         let mut x = MissionExecutor::new();
-        assert_eq!(x.update(0, [0.0; 3], &s, &HOME), NavCommand::Done);
+        assert_eq!(x.update(0, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Done);
         assert!(!x.start(0, &s, 0));
         assert_eq!(x.state(), ExecState::NoMission);
         assert_eq!(
@@ -718,7 +731,7 @@ mod tests {
     fn test_not_started_update_holds_and_start_out_of_range_refused() {
         let s = store(&[wp(1.0, 0.0, 1.0, 0.0, 0.0)]);
         let mut x = MissionExecutor::new();
-        assert_eq!(x.update(0, [0.0; 3], &s, &HOME), NavCommand::Hold);
+        assert_eq!(x.update(0, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Hold);
         assert_eq!(x.state(), ExecState::NotStarted);
         assert!(!x.start(0, &s, 1));
         assert_eq!(x.state(), ExecState::NotStarted);
@@ -730,7 +743,7 @@ mod tests {
         let (mut x, s) = active(&[wp(10.0, 0.0, -4.0, 0.0, 0.5), wp(0.0, 0.0, 1.0, 0.0, 0.5)]);
         // WHEN the vehicle is right above it, on the surface (horizontally there, 4 m off)
         for k in 0..50 {
-            let cmd = x.update(k * STEP_US, [10.0, 0.0, 0.0], &s, &HOME);
+            let cmd = x.update(k * STEP_US, [10.0, 0.0, 0.0], &s, &HOME, HOME_ENU);
             // THEN it keeps being sent there: acceptance is 3D
             assert_eq!(
                 cmd,
@@ -744,7 +757,7 @@ mod tests {
         assert_eq!(x.current_seq(), 0);
         assert!(reached(&drain(&mut x)).is_empty());
         // WHEN it gets within the radius, THEN the item is reached
-        x.update(6_000_000, [10.0, 0.0, -3.6], &s, &HOME);
+        x.update(6_000_000, [10.0, 0.0, -3.6], &s, &HOME, HOME_ENU);
         assert_eq!(reached(&drain(&mut x)), [0]);
         assert_eq!(x.current_seq(), 1);
     }
@@ -754,15 +767,15 @@ mod tests {
         let (mut x, s) = active(&[wp(5.0, 0.0, 2.0, 3.0, 0.0), wp(0.0, 0.0, 2.0, 0.0, 0.0)]);
         // Far away for 10 s: the hold time must not run while travelling.
         for k in 0..100 {
-            x.update(k * STEP_US, [0.0, 0.0, 2.0], &s, &HOME);
+            x.update(k * STEP_US, [0.0, 0.0, 2.0], &s, &HOME, HOME_ENU);
         }
         assert_eq!(x.current_seq(), 0);
         // Arrive at t = 10 s (default radius 0.5 m): still held until t = 13 s.
         let t0 = 10_000_000;
-        x.update(t0, [5.2, 0.0, 2.0], &s, &HOME);
-        x.update(t0 + 2_900_000, [5.2, 0.0, 2.0], &s, &HOME);
+        x.update(t0, [5.2, 0.0, 2.0], &s, &HOME, HOME_ENU);
+        x.update(t0 + 2_900_000, [5.2, 0.0, 2.0], &s, &HOME, HOME_ENU);
         assert_eq!(x.current_seq(), 0);
-        let cmd = x.update(t0 + 3_000_000, [5.2, 0.0, 2.0], &s, &HOME);
+        let cmd = x.update(t0 + 3_000_000, [5.2, 0.0, 2.0], &s, &HOME, HOME_ENU);
         assert_eq!(x.current_seq(), 1);
         assert!(matches!(
             cmd,
@@ -804,7 +817,10 @@ mod tests {
         ];
         let (mut x, s) = active(&items);
         for k in 0..100 {
-            assert_eq!(x.update(k * STEP_US, [0.0; 3], &s, &HOME), NavCommand::Hold);
+            assert_eq!(
+                x.update(k * STEP_US, [0.0; 3], &s, &HOME, HOME_ENU),
+                NavCommand::Hold
+            );
         }
         assert_eq!(x.state(), ExecState::Active);
     }
@@ -839,7 +855,7 @@ mod tests {
             w,
         ];
         let (mut x, s) = active(&items);
-        match x.update(0, [0.0; 3], &s, &HOME) {
+        match x.update(0, [0.0; 3], &s, &HOME, HOME_ENU) {
             NavCommand::Goto {
                 speed_m_s,
                 yaw_rad: Some(yaw),
@@ -864,18 +880,30 @@ mod tests {
         let land = MissionItem::command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 4]);
         let (mut x, s) = active(&[takeoff, land]);
         assert_eq!(
-            x.update(0, [0.0; 3], &s, &HOME),
+            x.update(0, [0.0; 3], &s, &HOME, HOME_ENU),
             NavCommand::Takeoff { altitude_m: 3.0 }
         );
-        assert_eq!(x.update(1, [0.0, 0.0, 2.6], &s, &HOME), NavCommand::Land);
-        // On the surface, but only just: the landing completes after the settle time.
-        assert_eq!(x.update(10, [0.0, 0.0, 0.1], &s, &HOME), NavCommand::Land);
         assert_eq!(
-            x.update(10 + SURFACE_SETTLE_US - 1, [0.0, 0.0, 0.0], &s, &HOME),
+            x.update(1, [0.0, 0.0, 2.6], &s, &HOME, HOME_ENU),
+            NavCommand::Land
+        );
+        // On the surface, but only just: the landing completes after the settle time.
+        assert_eq!(
+            x.update(10, [0.0, 0.0, 0.1], &s, &HOME, HOME_ENU),
             NavCommand::Land
         );
         assert_eq!(
-            x.update(10 + SURFACE_SETTLE_US, [0.0, 0.0, 0.0], &s, &HOME),
+            x.update(
+                10 + SURFACE_SETTLE_US - 1,
+                [0.0, 0.0, 0.0],
+                &s,
+                &HOME,
+                HOME_ENU
+            ),
+            NavCommand::Land
+        );
+        assert_eq!(
+            x.update(10 + SURFACE_SETTLE_US, [0.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
             NavCommand::Done
         );
         assert_eq!(reached(&drain(&mut x)), [0, 1]);
@@ -887,7 +915,10 @@ mod tests {
         let (mut x, s) = active(&[wp(0.0, 0.0, 2.0, 0.0, 0.0), land]);
         // Not on a Land item yet: nothing happens.
         assert!(!x.landed(&s));
-        assert_eq!(x.update(0, [0.0, 0.0, 2.0], &s, &HOME), NavCommand::Land);
+        assert_eq!(
+            x.update(0, [0.0, 0.0, 2.0], &s, &HOME, HOME_ENU),
+            NavCommand::Land
+        );
         // The controller landed and disarms before the settle time: the item still completes.
         assert!(x.landed(&s));
         assert_eq!(x.state(), ExecState::Complete);
@@ -905,14 +936,17 @@ mod tests {
         };
         let (mut x, s) = active(&[land]);
         assert_eq!(
-            x.update(0, [0.0, 0.0, 2.0], &s, &HOME),
+            x.update(0, [0.0, 0.0, 2.0], &s, &HOME, HOME_ENU),
             NavCommand::Goto {
                 position_enu_m: [4.0, 0.0, 2.0],
                 speed_m_s: None,
                 yaw_rad: None
             }
         );
-        assert_eq!(x.update(1, [4.0, 0.1, 2.0], &s, &HOME), NavCommand::Land);
+        assert_eq!(
+            x.update(1, [4.0, 0.1, 2.0], &s, &HOME, HOME_ENU),
+            NavCommand::Land
+        );
     }
 
     #[test]
@@ -920,20 +954,43 @@ mod tests {
         let rtl = MissionItem::command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [f32::NAN; 4]);
         let (mut x, s) = active(&[rtl]);
         assert_eq!(
-            x.update(0, [5.0, 0.0, 0.0], &s, &HOME),
+            x.update(0, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
             NavCommand::ReturnToLaunch
         );
         assert_eq!(
-            x.update(SURFACE_SETTLE_US * 3, [5.0, 0.0, 0.0], &s, &HOME),
+            x.update(SURFACE_SETTLE_US * 3, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
             NavCommand::ReturnToLaunch
         );
         let t = SURFACE_SETTLE_US * 4;
         assert_eq!(
-            x.update(t, [0.1, 0.0, -0.1], &s, &HOME),
+            x.update(t, [0.1, 0.0, -0.1], &s, &HOME, HOME_ENU),
             NavCommand::ReturnToLaunch
         );
         assert_eq!(
-            x.update(t + SURFACE_SETTLE_US, [0.1, 0.0, -0.1], &s, &HOME),
+            x.update(t + SURFACE_SETTLE_US, [0.1, 0.0, -0.1], &s, &HOME, HOME_ENU),
+            NavCommand::Done
+        );
+    }
+
+    #[test]
+    fn test_active_rtl_completes_at_a_moved_home_not_the_origin() {
+        let rtl = MissionItem::command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [f32::NAN; 4]);
+        let (mut x, s) = active(&[rtl]);
+        let home = [20.0, -10.0, 0.0];
+        // Settled at the origin (the boot home): not done, home has moved.
+        for k in 0..4 {
+            assert_eq!(
+                x.update(k * SURFACE_SETTLE_US, [0.0, 0.0, 0.0], &s, &HOME, home),
+                NavCommand::ReturnToLaunch
+            );
+        }
+        let t = SURFACE_SETTLE_US * 5;
+        assert_eq!(
+            x.update(t, [19.9, -10.1, -0.1], &s, &HOME, home),
+            NavCommand::ReturnToLaunch
+        );
+        assert_eq!(
+            x.update(t + SURFACE_SETTLE_US, [19.9, -10.1, -0.1], &s, &HOME, home),
             NavCommand::Done
         );
     }
@@ -942,10 +999,19 @@ mod tests {
     fn test_active_delay_holds_for_its_time() {
         let delay = MissionItem::command(MavCmd::MAV_CMD_NAV_DELAY, [2.0, -1.0, -1.0, -1.0]);
         let (mut x, s) = active(&[delay, wp(0.0, 0.0, 0.0, 0.0, 0.0)]);
-        assert_eq!(x.update(1_000_000, [0.0; 3], &s, &HOME), NavCommand::Hold);
-        assert_eq!(x.update(2_900_000, [0.0; 3], &s, &HOME), NavCommand::Hold);
+        assert_eq!(
+            x.update(1_000_000, [0.0; 3], &s, &HOME, HOME_ENU),
+            NavCommand::Hold
+        );
+        assert_eq!(
+            x.update(2_900_000, [0.0; 3], &s, &HOME, HOME_ENU),
+            NavCommand::Hold
+        );
         // Reached at 3 s; the zero-hold waypoint at the vehicle's position follows at once.
-        assert_eq!(x.update(3_000_000, [0.0; 3], &s, &HOME), NavCommand::Done);
+        assert_eq!(
+            x.update(3_000_000, [0.0; 3], &s, &HOME, HOME_ENU),
+            NavCommand::Done
+        );
         assert_eq!(reached(&drain(&mut x)), [0, 1]);
     }
 
@@ -959,7 +1025,7 @@ mod tests {
             ..MissionItem::EMPTY
         };
         let (mut x, s) = active(&[loiter]);
-        let cmd = x.update(0, [7.0, 8.0, 0.0], &s, &HOME);
+        let cmd = x.update(0, [7.0, 8.0, 0.0], &s, &HOME, HOME_ENU);
         assert_eq!(
             cmd,
             NavCommand::Goto {
@@ -968,10 +1034,13 @@ mod tests {
                 yaw_rad: None
             }
         );
-        x.update(100, [7.0, 8.0, -2.0], &s, &HOME);
-        assert_eq!(x.update(100 + 999_999, [7.0, 8.0, -2.0], &s, &HOME), cmd);
+        x.update(100, [7.0, 8.0, -2.0], &s, &HOME, HOME_ENU);
         assert_eq!(
-            x.update(100 + 1_000_000, [7.0, 8.0, -2.0], &s, &HOME),
+            x.update(100 + 999_999, [7.0, 8.0, -2.0], &s, &HOME, HOME_ENU),
+            cmd
+        );
+        assert_eq!(
+            x.update(100 + 1_000_000, [7.0, 8.0, -2.0], &s, &HOME, HOME_ENU),
             NavCommand::Done
         );
     }
@@ -981,11 +1050,11 @@ mod tests {
         let mut first = wp(0.0, 0.0, 0.0, 0.0, 0.0);
         first.autocontinue = 0;
         let (mut x, s) = active(&[first, wp(1.0, 0.0, 0.0, 0.0, 0.0)]);
-        assert_eq!(x.update(0, [0.0; 3], &s, &HOME), NavCommand::Hold);
+        assert_eq!(x.update(0, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Hold);
         assert_eq!((x.state(), x.current_seq()), (ExecState::Paused, 1));
         assert!(x.start(1, &s, x.current_seq()));
         assert!(matches!(
-            x.update(2, [0.0; 3], &s, &HOME),
+            x.update(2, [0.0; 3], &s, &HOME, HOME_ENU),
             NavCommand::Goto { .. }
         ));
     }
@@ -993,25 +1062,28 @@ mod tests {
     #[test]
     fn test_paused_start_resumes_same_item_and_restarts_hold() {
         let (mut x, s) = active(&[wp(0.0, 0.0, 0.0, 5.0, 0.0), wp(1.0, 0.0, 0.0, 0.0, 0.0)]);
-        x.update(0, [0.0; 3], &s, &HOME); // arrived, holding until 5 s
+        x.update(0, [0.0; 3], &s, &HOME, HOME_ENU); // arrived, holding until 5 s
         x.pause();
-        assert_eq!(x.update(6_000_000, [0.0; 3], &s, &HOME), NavCommand::Hold);
+        assert_eq!(
+            x.update(6_000_000, [0.0; 3], &s, &HOME, HOME_ENU),
+            NavCommand::Hold
+        );
         assert_eq!(
             x.state().mission_state(),
             MissionState::MISSION_STATE_PAUSED
         );
         assert!(x.start(6_000_000, &s, x.current_seq()));
-        x.update(6_000_000, [0.0; 3], &s, &HOME);
-        x.update(10_000_000, [0.0; 3], &s, &HOME);
+        x.update(6_000_000, [0.0; 3], &s, &HOME, HOME_ENU);
+        x.update(10_000_000, [0.0; 3], &s, &HOME, HOME_ENU);
         assert_eq!(x.current_seq(), 0, "hold restarted at resume");
-        x.update(11_000_000, [0.0; 3], &s, &HOME);
+        x.update(11_000_000, [0.0; 3], &s, &HOME, HOME_ENU);
         assert_eq!(x.current_seq(), 1);
     }
 
     #[test]
     fn test_active_mission_replaced_starts_over() {
         let (mut x, mut s) = active(&[wp(5.0, 0.0, 0.0, 0.0, 0.0), wp(6.0, 0.0, 0.0, 0.0, 0.0)]);
-        x.update(0, [5.0, 0.0, 0.0], &s, &HOME);
+        x.update(0, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU);
         assert_eq!(x.current_seq(), 1);
         s.load(
             &[wp(9.0, 0.0, 0.0, 0.0, 0.0)],
@@ -1020,23 +1092,29 @@ mod tests {
             &HOME,
         )
         .unwrap();
-        assert_eq!(x.update(1, [5.0, 0.0, 0.0], &s, &HOME), NavCommand::Hold);
+        assert_eq!(
+            x.update(1, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
+            NavCommand::Hold
+        );
         assert_eq!((x.state(), x.current_seq()), (ExecState::NotStarted, 0));
         s.clear();
-        assert_eq!(x.update(2, [5.0, 0.0, 0.0], &s, &HOME), NavCommand::Done);
+        assert_eq!(
+            x.update(2, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
+            NavCommand::Done
+        );
         assert_eq!(x.state(), ExecState::NoMission);
     }
 
     #[test]
     fn test_complete_set_current_makes_it_startable() {
         let (mut x, s) = active(&[wp(0.0, 0.0, 0.0, 0.0, 0.0), wp(0.0, 0.0, 0.0, 0.0, 0.0)]);
-        assert_eq!(x.update(0, [0.0; 3], &s, &HOME), NavCommand::Done);
+        assert_eq!(x.update(0, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Done);
         assert_eq!((x.state(), x.current_seq()), (ExecState::Complete, 1));
         assert!(!x.set_current(&s, 2));
         assert!(x.set_current(&s, 1));
         assert_eq!(x.state(), ExecState::NotStarted);
         assert!(x.start(1, &s, x.current_seq()));
-        assert_eq!(x.update(1, [0.0; 3], &s, &HOME), NavCommand::Done);
+        assert_eq!(x.update(1, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Done);
     }
 
     #[test]
@@ -1044,7 +1122,7 @@ mod tests {
         let (mut x, s) = active(&[wp(0.0, 0.0, 0.0, 0.0, 0.0)]);
         for k in 0..10 {
             assert!(matches!(
-                x.update(k, [f32::NAN; 3], &s, &HOME),
+                x.update(k, [f32::NAN; 3], &s, &HOME, HOME_ENU),
                 NavCommand::Goto { .. }
             ));
         }

@@ -28,6 +28,8 @@ pub struct Coefficients {
     pub air_drag_kg_m: Vector3<f64>,
     /// (kx, ky, kz) [N m s^2].
     pub rot_drag_n_m_s2: Vector3<f64>,
+    /// k_wp [N m/rad], waterplane restoring stiffness at the surface.
+    pub waterplane_stiffness_n_m_rad: f64,
     /// kT in air [N s^2].
     pub kt_air: f64,
     /// kQ in air [N m s^2].
@@ -85,6 +87,7 @@ impl Coefficients {
             water_drag_kg_m: 0.5 * m.rho_water_kg_m3 * m.cd_water * s,
             air_drag_kg_m: 0.5 * m.rho_air_kg_m3 * m.cd_air * s,
             rot_drag_n_m_s2: Vector3::new(m.kx_n_m_s2, m.ky_n_m_s2, m.kz_n_m_s2),
+            waterplane_stiffness_n_m_rad: m.waterplane_stiffness_n_m_rad,
             kt_air: p.kt_air(),
             kq_air: p.kq_air(),
             kt_water: p.kt_water(),

@@ -167,6 +167,7 @@ fn loads_in(
     let moments = body_moments(
         c,
         k,
+        &up_body,
         &forces.buoyancy,
         &body.rates_body_rad_s,
         rotor_moment,

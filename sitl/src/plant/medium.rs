@@ -13,6 +13,14 @@ pub fn ks(h_m: f64, eps_m: f64) -> f64 {
     }
 }
 
+/// w = 4 ks (1 - ks): how much waterplane the vehicle has (deviation from the spec,
+/// docs/model.md). 0 in air and fully submerged (ks = 0 or 1: no surface crosses the body), 1 at
+/// h = 0, 0.96 afloat (ks = 0.6); continuous in h because ks is.
+#[inline]
+pub fn waterplane_weight(ks: f64) -> f64 {
+    4.0 * ks * (1.0 - ks)
+}
+
 /// (1 - ks) air + ks water: the blend of kT and kQ across the layer (spec, "Rotors").
 #[inline]
 pub fn blend(air: f64, water: f64, ks: f64) -> f64 {
@@ -48,6 +56,23 @@ mod tests {
             let k = ks(h, eps);
             assert!(k <= last);
             last = k;
+        }
+    }
+
+    #[test]
+    fn waterplane_weight_vanishes_off_the_surface() {
+        let eps = 0.25;
+        assert_eq!(waterplane_weight(ks(eps, eps)), 0.0);
+        assert_eq!(waterplane_weight(ks(-eps, eps)), 0.0);
+        assert_eq!(waterplane_weight(ks(3.0, eps)), 0.0);
+        assert_eq!(waterplane_weight(ks(-3.0, eps)), 0.0);
+        assert_eq!(waterplane_weight(ks(0.0, eps)), 1.0);
+        assert!((waterplane_weight(ks(-0.05, eps)) - 0.96).abs() < 1e-14);
+        // Continuous at the layer's edges: slope 4 / (2 eps) = 8 /m there.
+        let d = 1e-9;
+        for h in [-eps, eps] {
+            let jump = waterplane_weight(ks(h + d, eps)) - waterplane_weight(ks(h - d, eps));
+            assert!(jump.abs() <= 8.0 * d * (1.0 + 1e-6), "{h}: {jump}");
         }
     }
 

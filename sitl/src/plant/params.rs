@@ -100,6 +100,9 @@ pub struct MediumParams {
     pub ky_n_m_s2: f64,
     /// kz [N m s^2].
     pub kz_n_m_s2: f64,
+    /// k_wp [N m/rad], waterplane restoring stiffness at the surface (deviation from the spec,
+    /// docs/model.md); 0 restores the spec.
+    pub waterplane_stiffness_n_m_rad: f64,
 }
 
 /// Added mass and added inertia of eq. (12), full values (scaled by ks in the model).
@@ -511,6 +514,11 @@ impl VehicleParams {
             ("medium.kx_n_m_s2", m.kx_n_m_s2, NonNegative),
             ("medium.ky_n_m_s2", m.ky_n_m_s2, NonNegative),
             ("medium.kz_n_m_s2", m.kz_n_m_s2, NonNegative),
+            (
+                "medium.waterplane_stiffness_n_m_rad",
+                m.waterplane_stiffness_n_m_rad,
+                NonNegative,
+            ),
             ("added_mass.m_u_kg", a.m_u_kg, NonNegative),
             ("added_mass.m_v_kg", a.m_v_kg, NonNegative),
             ("added_mass.m_w_kg", a.m_w_kg, NonNegative),
