@@ -63,11 +63,12 @@ def test_wind_in_air_and_current_in_water_tracking_bounded(vehicle):
 
 # --- stuck arm servo ------------------------------------------------------------------------------
 
-def _floats_upright_until(v, pattern, timeout_s):
-    """Wait for a STATUSTEXT while the vehicle stays armed and upright (the fallback floats)."""
+def _floats_upright_until(v, pattern, timeout_s, n0=None):
+    """Wait for a STATUSTEXT (received after index `n0`, default: from now) while the vehicle stays
+    armed and upright (the fallback floats)."""
     import re
     rx = re.compile(pattern, re.I)
-    n0 = len(v.state.statustexts)
+    n0 = len(v.state.statustexts) if n0 is None else n0
     worst = [0.0]
 
     def pred():
@@ -99,12 +100,14 @@ def test_stuck_arm_servo_during_water_entry_handled_by_failsafe(vehicle):
     tries = int(v.get_param("NAV_CROSS_TRIES"))
     v.wait_statustext(r"->\s*ENTRY_FLIP", 60, since_s=t0)
     for n in range(tries):
+        # The give-up text can arrive in the same datagram burst as the SURFACE text.
+        n_before = len(v.state.statustexts)
         txt = v.wait_statustext(r"ENTRY_FLIP\s*->\s*SURFACE", flip_tmo + retry_s + 40,
                                 since_s=v.sim_time_s - 0.5 if n else t0)
         assert "timeout" in txt.lower(), txt
         if n + 1 < tries:
             _floats_upright_until(v, r"->\s*ENTRY_FLIP", retry_s + 30)
-    _floats_upright_until(v, r"Crossing failed .* holding", 10)
+    _floats_upright_until(v, r"Crossing failed .* holding", 10, n0=n_before)
     v.wait_mode("HOLD", 10)
     v.wait_time(3.0)
     att = v.msg("ATTITUDE")

@@ -18,7 +18,7 @@
 //!
 //! Deterministic and pure apart from its own state; time comes in as `now_us`.
 
-use libm::{cosf, sinf, sqrtf};
+use libm::{cosf, sinf, sqrtf, tanf};
 
 use crate::control::altitude::{AltitudeControl, AltitudeGains, AltitudeModel};
 use crate::control::attitude::{AttitudeControl, AttitudeGains};
@@ -230,6 +230,33 @@ impl FlightConfig {
     }
 }
 
+/// Per-gain-set constants derived from the parameters once per [`FlightController::apply_params`]
+/// (not per step).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Derived {
+    /// Horizontal surface slope k1/k2 of the x/y law [1/s].
+    slope_xy_1_s: f32,
+    /// 1 / (k1/k2) of the altitude surface [s].
+    z_surface_time_s: f32,
+    /// delta / (lambda k2) of the altitude law [s/kg]: times m_k, 1 / eta_z.
+    z_switch_time_s_kg: f32,
+    /// Horizontal force the thrust gives at the tilt limit in steady motion [N]:
+    /// tan(max tilt) times m g in air, times rho_w g V - m g with the arms flipped.
+    force_xy_max_n: f32,
+}
+
+impl Derived {
+    fn new(g: &GainSet, vertical_force_n: f32) -> Self {
+        let (a, p) = (&g.altitude, &g.position);
+        Self {
+            slope_xy_1_s: p.k1 / p.k2,
+            z_surface_time_s: a.k2 / a.k1,
+            z_switch_time_s_kg: a.delta_m_s / (a.lambda_n * a.k2),
+            force_xy_max_n: tanf(g.max_tilt_rad.min(1.4)) * vertical_force_n,
+        }
+    }
+}
+
 /// A short fixed-capacity string for parameter names built from a prefix (no heap).
 struct Name {
     buf: [u8; 16],
@@ -294,6 +321,7 @@ pub struct FlightController {
     position: [PositionControl; 2],
     attitude: [AttitudeControl; 2],
     mixer: Mixer,
+    derived: [Derived; 2],
     last_us: Option<u64>,
     last_setpoint: Option<Setpoint>,
     hold_xy_m: Option<[f32; 2]>,
@@ -317,6 +345,7 @@ impl FlightController {
             position: [PositionControl::default(); 2],
             attitude: [AttitudeControl::default(); 2],
             mixer: Mixer::default(),
+            derived: [Derived::default(); 2],
             last_us: None,
             last_setpoint: None,
             hold_xy_m: None,
@@ -347,6 +376,10 @@ impl FlightController {
         }
         self.modes.set_config(cfg.modes);
         self.cfg = cfg;
+        self.derived = [
+            Derived::new(&cfg.air, self.nominal_vertical_force_n(AIR)),
+            Derived::new(&cfg.water, self.nominal_vertical_force_n(WATER)),
+        ];
     }
 
     /// The configuration in use.
@@ -518,8 +551,7 @@ impl FlightController {
             }
         };
 
-        let cfg = self.cfg;
-        let eps = cfg.modes.eps_m;
+        let eps = self.cfg.modes.eps_m;
         let [x, y, h] = fb.position_enu_m;
         let [roll, pitch, yaw] = fb.euler_rad;
         let [p, q, _] = fb.rates_body_rad_s;
@@ -543,9 +575,7 @@ impl FlightController {
         self.status.feedback_valid = true;
 
         // --- setpoint shaping for the mode ---
-        let shaped = self.shape(mode, fb, &sp);
-        let target = shaped.0;
-        let vff = shaped.1;
+        let (target, vff) = self.shape(mode, fb, &sp);
         let yaw_sp = sp.yaw_rad;
         self.status.target_enu_m = target;
 
@@ -555,8 +585,10 @@ impl FlightController {
         }
 
         // --- compound multi-model: gain set by arm configuration, model terms blended by ks ---
+        let cfg = &self.cfg;
         let gi = if mode.is_water_side() { WATER } else { AIR };
         let gains = if gi == WATER { &cfg.water } else { &cfg.air };
+        let der = self.derived[gi];
         let thrust_sign = if gi == WATER { -1.0 } else { 1.0 };
         let veh = &cfg.vehicle;
         let mass_k = [
@@ -566,10 +598,13 @@ impl FlightController {
         ];
         let buoyancy_n = ks * veh.rho_water_kg_m3 * veh.gravity_m_s2 * veh.volume_m3;
         let v = fb.velocity_enu_m_s;
-        // Water drag as the plant has it (spec: body frame, per axis), turned into ENU.
+        // The trigonometry of the attitude, once, from the quaternion (no libm calls).
         let rot = rotation_body_to_enu(fb.attitude_q);
+        let trig = AttitudeTrig::new(&rot, fb.euler_rad);
+        // Water drag as the plant has it (spec: body frame, per axis), turned into ENU.
         let drag_coeff = ks * 0.5 * veh.rho_water_kg_m3 * veh.cd_water;
-        let drag_n = drag_enu(&rot, v, drag_coeff, veh.area_m2);
+        let area = veh.area_m2;
+        let drag_z_n = drag_enu_z(&rot, v, drag_coeff, area);
 
         // --- errors, limited so the closed loop stays within the speed limits ---
         let critical = mode.is_critical();
@@ -578,48 +613,45 @@ impl FlightController {
         } else {
             (gains.max_speed_up_m_s, gains.max_speed_down_m_s)
         };
-        let az = &gains.altitude;
         // z: on the limited error the altitude law settles at speed |e_z| / ez_reach (surface
-        // slope k1/k2 in series with the switching term's lambda k2 / (m delta)).
-        let eta_z = az.lambda_n * az.k2 / (mass_k[2] * az.delta_m_s);
-        let ez_reach = 1.0 / (az.k1 / az.k2) + 1.0 / eta_z;
+        // slope k1/k2 in series with the switching term's eta_z = lambda k2 / (m delta)).
+        let ez_reach = der.z_surface_time_s + der.z_switch_time_s_kg * mass_k[2];
         // x/y: the velocity command is slope e, limited to the horizontal speed limit.
-        let pxy = &gains.position;
-        let slope_xy = pxy.k1 / pxy.k2;
-        let (sy, cy) = (sinf(yaw), cosf(yaw));
+        let slope_xy = der.slope_xy_1_s;
         let e_full = [x - target[0], y - target[1], h - target[2]];
-        let dir = [
-            vff[0] - slope_xy * e_full[0],
-            vff[1] - slope_xy * e_full[1],
-        ];
-        let v_xy = gains.max_speed_xy_m_s.min(feasible_speed_xy_m_s(
+        let dir = [vff[0] - slope_xy * e_full[0], vff[1] - slope_xy * e_full[1]];
+        let v_xy = speed_limit_xy_m_s(
             dir,
-            sy,
-            cy,
-            self.position[gi].tan_max_tilt() * self.nominal_vertical_force_n(gi),
+            trig.sin_yaw,
+            trig.cos_yaw,
+            der.force_xy_max_n,
             drag_coeff,
-            veh.area_m2,
-        ));
+            area,
+            gains.max_speed_xy_m_s,
+        );
         let v_z = if e_full[2] > 0.0 { v_dn } else { v_up };
         // Time to go at the limits. z's error is scaled so that z arrives when x/y do, and the
         // x/y law's position-error speed is limited so that x/y arrive when z does: the commanded
         // velocity keeps pointing at the target (errors are never enlarged).
         let exy = sqrtf(e_full[0] * e_full[0] + e_full[1] * e_full[1]);
         let t_go = (exy / v_xy).max(e_full[2].abs() / v_z);
-        let k_z = if t_go > ez_reach { ez_reach / t_go } else { 1.0 };
+        let k_z = if t_go > ez_reach {
+            ez_reach / t_go
+        } else {
+            1.0
+        };
         let v_err_xy = if t_go > 0.0 { exy / t_go } else { v_xy };
         let e = [e_full[0], e_full[1], e_full[2] * k_z];
         let e_dot = [v[0] - vff[0], v[1] - vff[1], v[2] - vff[2]];
 
         // --- altitude SMC, eqs. (23)-(26) ---
-        let tilt_cos = cosf(roll) * cosf(pitch);
-        let accel_z = (buoyancy_n - veh.mass_kg * veh.gravity_m_s2 + drag_n[2]) / mass_k[2];
+        let accel_z = (buoyancy_n - veh.mass_kg * veh.gravity_m_s2 + drag_z_n) / mass_k[2];
         let alt = self.altitude[gi].update(
             e[2],
             e_dot[2],
             0.0,
             &AltitudeModel {
-                tilt_cos,
+                tilt_cos: trig.tilt_cos,
                 mass_kg: mass_k[2],
                 accel_m_s2: accel_z,
             },
@@ -627,7 +659,6 @@ impl FlightController {
         // --- x/y -> desired roll/pitch ---
         // Drag is fed forward at the commanded horizontal velocity (see PositionControl::update_with)
         let vz = v[2];
-        let area = veh.area_m2;
         let pos = self.position[gi].update_with(
             &Tracking {
                 err_m: [e[0], e[1]],
@@ -640,8 +671,9 @@ impl FlightController {
             &ThrustContext {
                 vertical_force_n: alt.vertical_force_n,
                 mass_kg: [mass_k[0], mass_k[1]],
-                known_force_n: [drag_n[0], drag_n[1]],
-                yaw_rad: yaw,
+                known_force_n: [0.0, 0.0], // the drag comes from the closure below
+                sin_yaw: trig.sin_yaw,
+                cos_yaw: trig.cos_yaw,
                 thrust_sign,
             },
             |vc| {
@@ -659,15 +691,15 @@ impl FlightController {
             veh.inertia_kg_m2[2] + ks * veh.added_inertia_kg_m2[2],
         ];
         let _ = self.attitude[gi].set_inertia(j_k);
-        let euler_rates = euler_rates(fb.euler_rad, fb.rates_body_rad_s);
+        let euler_rates = euler_rates_sc(&trig, fb.rates_body_rad_s);
         let err = [roll - att_sp[0], pitch - att_sp[1], yaw - att_sp[2]];
-        let known = known_moments(fb, veh, buoyancy_n, j_k);
+        let cos_arm = cosf(fb.arm_angle_rad);
+        let known = known_moments(fb, &rot, cos_arm, veh, buoyancy_n, j_k);
         let att = self.attitude[gi].update(err, euler_rates, known);
 
         // --- mixer: arm-flip sign, medium coefficients, saturation priority ---
         let coeffs = RotorCoefficients::blend(&veh.air, &veh.water, ks);
-        let Some(effort) = effort_from_wrench(alt.thrust_n, att.moment_n_m, cosf(fb.arm_angle_rad))
-        else {
+        let Some(effort) = effort_from_wrench(alt.thrust_n, att.moment_n_m, cos_arm) else {
             return self.idle(true);
         };
         let mix = self.mixer.mix(effort, &coeffs);
@@ -694,33 +726,37 @@ pub const CRUISE_FORCE_SHARE: f32 = 0.8;
 /// The horizontal speed limit never goes below this [m/s], so a target is always approached.
 pub const MIN_SPEED_XY_M_S: f32 = 0.05;
 
-/// The fastest steady horizontal speed [m/s] in direction `dir` (ENU x, y; any length) that the
-/// water drag allows: quadratic drag 0.5 rho Cd S |v| v per body axis (yaw `sin_yaw`,
-/// `cos_yaw`, level) against [`CRUISE_FORCE_SHARE`] of `force_max_n`, the horizontal force the
-/// thrust gives at the tilt limit (U1 tan(tilt), U1 the vertical thrust: with reversed thrust
-/// underwater the 7.85 N of net buoyancy). `drag_coeff` = ks 0.5 rho Cd [kg/m^3]; infinite when
-/// there is no drag.
-pub fn feasible_speed_xy_m_s(
+/// The horizontal speed limit [m/s] in direction `dir` (ENU x, y; any length): `max_speed_m_s`,
+/// or less where the water drag does not allow it in steady motion: quadratic drag
+/// 0.5 rho Cd S |v| v per body axis (yaw `sin_yaw`, `cos_yaw`, level) against
+/// [`CRUISE_FORCE_SHARE`] of `force_max_n`, the horizontal force the thrust gives at the tilt
+/// limit (U1 tan(tilt), U1 the vertical thrust: with reversed thrust underwater the 7.85 N of net
+/// buoyancy). `drag_coeff` = ks 0.5 rho Cd [kg/m^3]. Never below [`MIN_SPEED_XY_M_S`].
+pub fn speed_limit_xy_m_s(
     dir: [f32; 2],
     sin_yaw: f32,
     cos_yaw: f32,
     force_max_n: f32,
     drag_coeff: f32,
     area_m2: [f32; 3],
+    max_speed_m_s: f32,
 ) -> f32 {
-    let n = sqrtf(dir[0] * dir[0] + dir[1] * dir[1]);
-    if !(n > 0.0 && drag_coeff > 0.0) {
-        return f32::INFINITY;
+    // body-frame components of dir (unnormalised): |drag| per unit v^2 along dir / |dir| is
+    // c sqrt(Q) / n^4 with Q = (Sx b1^2)^2 + (Sy b2^2)^2, n = |dir|
+    let b1 = cos_yaw * dir[0] + sin_yaw * dir[1];
+    let b2 = -sin_yaw * dir[0] + cos_yaw * dir[1];
+    let (f1, f2) = (area_m2[0] * b1 * b1, area_m2[1] * b2 * b2);
+    let q = f1 * f1 + f2 * f2;
+    let n2 = dir[0] * dir[0] + dir[1] * dir[1];
+    let force = (CRUISE_FORCE_SHARE * force_max_n).max(0.0);
+    // v_drag^2 = force n^2 / (c sqrt(Q)); the limit binds if v_drag < v_max, i.e.
+    // (force n^2)^2 < (c v_max^2)^2 Q: decided without a root in the common case.
+    let lhs = force * n2;
+    let rhs = drag_coeff * max_speed_m_s * max_speed_m_s;
+    if !(q > 0.0 && drag_coeff > 0.0 && lhs * lhs < rhs * rhs * q) {
+        return max_speed_m_s;
     }
-    let d1 = (cos_yaw * dir[0] + sin_yaw * dir[1]) / n;
-    let d2 = (-sin_yaw * dir[0] + cos_yaw * dir[1]) / n;
-    // |drag| per unit v^2: body x and y parts S_i d_i^2
-    let (f1, f2) = (area_m2[0] * d1 * d1, area_m2[1] * d2 * d2);
-    let s_eff = sqrtf(f1 * f1 + f2 * f2);
-    if !(s_eff > 0.0) {
-        return f32::INFINITY;
-    }
-    sqrtf((CRUISE_FORCE_SHARE * force_max_n).max(0.0) / (drag_coeff * s_eff)).max(MIN_SPEED_XY_M_S)
+    sqrtf(lhs / (drag_coeff * sqrtf(q))).max(MIN_SPEED_XY_M_S)
 }
 
 /// Rotation matrix body -> ENU of the unit quaternion (w, x, y, z).
@@ -752,33 +788,119 @@ pub fn drag_enu(rot: &[[f32; 3]; 3], v: [f32; 3], drag_coeff: f32, area_m2: [f32
     if drag_coeff == 0.0 {
         return [0.0; 3];
     }
-    let f_b: [f32; 3] = core::array::from_fn(|j| {
+    let mut f_b = [0.0f32; 3];
+    for j in 0..3 {
         let vb = rot[0][j] * v[0] + rot[1][j] * v[1] + rot[2][j] * v[2];
-        -drag_coeff * area_m2[j] * vb.abs() * vb
-    });
-    core::array::from_fn(|i| rot[i][0] * f_b[0] + rot[i][1] * f_b[1] + rot[i][2] * f_b[2])
+        f_b[j] = -drag_coeff * area_m2[j] * vb.abs() * vb;
+    }
+    let mut f = [0.0f32; 3];
+    for i in 0..3 {
+        f[i] = rot[i][0] * f_b[0] + rot[i][1] * f_b[1] + rot[i][2] * f_b[2];
+    }
+    f
+}
+
+/// The vertical (ENU z) part of [`drag_enu`] [N].
+pub fn drag_enu_z(rot: &[[f32; 3]; 3], v: [f32; 3], drag_coeff: f32, area_m2: [f32; 3]) -> f32 {
+    if drag_coeff == 0.0 {
+        return 0.0;
+    }
+    let mut f = 0.0;
+    for j in 0..3 {
+        let vb = rot[0][j] * v[0] + rot[1][j] * v[1] + rot[2][j] * v[2];
+        f += rot[2][j] * (-drag_coeff * area_m2[j] * vb.abs() * vb);
+    }
+    f
 }
 
 fn feedback_is_finite(fb: &Feedback) -> bool {
-    fb.position_enu_m
-        .iter()
-        .chain(fb.velocity_enu_m_s.iter())
-        .chain(fb.attitude_q.iter())
-        .chain(fb.euler_rad.iter())
-        .chain(fb.rates_body_rad_s.iter())
-        .chain(fb.rotor_omega_rad_s.iter())
-        .all(|v| v.is_finite())
-        && fb.arm_angle_rad.is_finite()
+    // 0 x is 0 for every finite x and NaN for NaN and +-inf: one sum checks them all.
+    let mut z = fb.arm_angle_rad * 0.0;
+    for a in [
+        fb.position_enu_m,
+        fb.velocity_enu_m_s,
+        fb.euler_rad,
+        fb.rates_body_rad_s,
+    ] {
+        z += a[0] * 0.0 + a[1] * 0.0 + a[2] * 0.0;
+    }
+    for a in [fb.attitude_q, fb.rotor_omega_rad_s] {
+        z += a[0] * 0.0 + a[1] * 0.0 + a[2] * 0.0 + a[3] * 0.0;
+    }
+    z == 0.0
+}
+
+/// Sines and cosines of the attitude, from the rotation matrix instead of libm: for ZYX Euler
+/// angles R = Rz(psi) Ry(theta) Rx(phi), so R31 = -sin(theta), R32 = cos(theta) sin(phi),
+/// R33 = cos(theta) cos(phi), (R11, R21) = cos(theta) (cos(psi), sin(psi)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttitudeTrig {
+    /// sin(phi), cos(phi).
+    pub sin_roll: f32,
+    /// cos(phi).
+    pub cos_roll: f32,
+    /// sin(theta).
+    pub sin_pitch: f32,
+    /// cos(theta) (>= 0: ZYX pitch is within +-90 degrees).
+    pub cos_pitch: f32,
+    /// sin(psi).
+    pub sin_yaw: f32,
+    /// cos(psi).
+    pub cos_yaw: f32,
+    /// cos(phi) cos(theta) = R33.
+    pub tilt_cos: f32,
+}
+
+impl AttitudeTrig {
+    /// From the rotation matrix body -> ENU; within 0.1 degree of pitch +-90 degrees (where roll
+    /// and yaw are not defined by R alone) from the Euler angles `euler_rad` with libm.
+    #[inline]
+    pub fn new(rot: &[[f32; 3]; 3], euler_rad: [f32; 3]) -> Self {
+        let ct = sqrtf(rot[2][1] * rot[2][1] + rot[2][2] * rot[2][2]);
+        if ct < 2e-3 {
+            return Self::from_euler(euler_rad);
+        }
+        let inv = 1.0 / ct;
+        Self {
+            sin_roll: rot[2][1] * inv,
+            cos_roll: rot[2][2] * inv,
+            sin_pitch: -rot[2][0],
+            cos_pitch: ct,
+            sin_yaw: rot[1][0] * inv,
+            cos_yaw: rot[0][0] * inv,
+            tilt_cos: rot[2][2],
+        }
+    }
+
+    /// With libm, from the Euler angles.
+    #[cold]
+    pub fn from_euler(euler_rad: [f32; 3]) -> Self {
+        let [phi, theta, psi] = euler_rad;
+        Self {
+            sin_roll: sinf(phi),
+            cos_roll: cosf(phi),
+            sin_pitch: sinf(theta),
+            cos_pitch: cosf(theta),
+            sin_yaw: sinf(psi),
+            cos_yaw: cosf(psi),
+            tilt_cos: cosf(phi) * cosf(theta),
+        }
+    }
 }
 
 /// Euler angle rates from body rates, eq. (6): eta_dot = W(eta) w_b.
 pub fn euler_rates(euler_rad: [f32; 3], rates_body_rad_s: [f32; 3]) -> [f32; 3] {
-    let [phi, theta, _] = euler_rad;
+    euler_rates_sc(&AttitudeTrig::from_euler(euler_rad), rates_body_rad_s)
+}
+
+/// [`euler_rates`] with the attitude's sines and cosines given.
+pub fn euler_rates_sc(trig: &AttitudeTrig, rates_body_rad_s: [f32; 3]) -> [f32; 3] {
     let [p, q, r] = rates_body_rad_s;
-    let (sp, cp) = (sinf(phi), cosf(phi));
+    let (sp, cp) = (trig.sin_roll, trig.cos_roll);
     // Keep W finite near theta = +-90 degrees (the attitude loop never asks for that).
-    let ct = cosf(theta).abs().max(0.05) * if cosf(theta) < 0.0 { -1.0 } else { 1.0 };
-    let tt = sinf(theta) / ct;
+    let c = trig.cos_pitch;
+    let ct = c.abs().max(0.05) * if c < 0.0 { -1.0 } else { 1.0 };
+    let tt = trig.sin_pitch / ct;
     [
         p + (q * sp + r * cp) * tt,
         q * cp - r * sp,
@@ -788,14 +910,16 @@ pub fn euler_rates(euler_rad: [f32; 3], rates_body_rad_s: [f32; 3]) -> [f32; 3] 
 
 /// Body moments the model knows, other than the rotors' U2-U4: buoyancy M_b = r_b x F_b, the
 /// rotors' gyroscopic moment w x (0, 0, cos(alpha) Jr Omega_r), and -w x (J w).
-fn known_moments(fb: &Feedback, veh: &VehicleModel, buoyancy_n: f32, j_k: [f32; 3]) -> [f32; 3] {
-    let [w, qx, qy, qz] = fb.attitude_q;
+fn known_moments(
+    fb: &Feedback,
+    rot: &[[f32; 3]; 3],
+    cos_arm: f32,
+    veh: &VehicleModel,
+    buoyancy_n: f32,
+    j_k: [f32; 3],
+) -> [f32; 3] {
     // Inertial "up" in body axes: third row of R(q) (body -> ENU).
-    let up_b = [
-        2.0 * (qx * qz - w * qy),
-        2.0 * (qy * qz + w * qx),
-        1.0 - 2.0 * (qx * qx + qy * qy),
-    ];
+    let up_b = rot[2];
     let f_b = [
         buoyancy_n * up_b[0],
         buoyancy_n * up_b[1],
@@ -803,11 +927,7 @@ fn known_moments(fb: &Feedback, veh: &VehicleModel, buoyancy_n: f32, j_k: [f32; 
     ];
     let m_b = cross(veh.buoyancy_centre_m, f_b);
     let omega_r: f32 = (0..4).map(|i| SPIN[i] * fb.rotor_omega_rad_s[i]).sum();
-    let h_r = [
-        0.0,
-        0.0,
-        cosf(fb.arm_angle_rad) * veh.rotor_inertia_kg_m2 * omega_r,
-    ];
+    let h_r = [0.0, 0.0, cos_arm * veh.rotor_inertia_kg_m2 * omega_r];
     let wb = fb.rates_body_rad_s;
     let m_gyro = cross(wb, h_r);
     let jw = [j_k[0] * wb[0], j_k[1] * wb[1], j_k[2] * wb[2]];
@@ -992,10 +1112,16 @@ mod tests {
         let h = core::f32::consts::FRAC_PI_4;
         let q = [libm::cosf(h), 0.0, 0.0, libm::sinf(h)];
         let r = rotation_body_to_enu(q);
-        assert!((r[1][0] - 1.0).abs() < 1e-6 && (r[0][1] + 1.0).abs() < 1e-6, "{r:?}");
+        assert!(
+            (r[1][0] - 1.0).abs() < 1e-6 && (r[0][1] + 1.0).abs() < 1e-6,
+            "{r:?}"
+        );
         // moving north at 0.5 m/s: drag on body x (Sx), 450 * 1.05e-2 * 0.25 = 1.18125 N south
         let d = drag_enu(&r, [0.0, 0.5, 0.0], 450.0, [1.05e-2, 1.96e-2, 4.2e-2]);
-        assert!(d[0].abs() < 1e-6 && (d[1] + 1.181_25).abs() < 1e-5 && d[2].abs() < 1e-6, "{d:?}");
+        assert!(
+            d[0].abs() < 1e-6 && (d[1] + 1.181_25).abs() < 1e-5 && d[2].abs() < 1e-6,
+            "{d:?}"
+        );
         // yaw 0: the same motion is along body y (Sy): 450 * 1.96e-2 * 0.25 = 2.205 N
         let r0 = rotation_body_to_enu([1.0, 0.0, 0.0, 0.0]);
         let d = drag_enu(&r0, [0.0, 0.5, 0.0], 450.0, [1.05e-2, 1.96e-2, 4.2e-2]);
@@ -1012,30 +1138,37 @@ mod tests {
         assert!((d[0] - (ct * fbx + st * fbz)).abs() < 1e-4, "{d:?}");
         assert!((d[2] - (-st * fbx + ct * fbz)).abs() < 1e-4, "{d:?}");
         assert_eq!(drag_enu(&r, [1.0, 2.0, 3.0], 0.0, [1.0; 3]), [0.0; 3]);
+        let z = drag_enu_z(&r, [0.3, -0.2, 0.1], 450.0, [1.05e-2, 1.96e-2, 4.2e-2]);
+        let full = drag_enu(&r, [0.3, -0.2, 0.1], 450.0, [1.05e-2, 1.96e-2, 4.2e-2]);
+        assert!((z - full[2]).abs() < 1e-7);
     }
 
     #[test]
-    fn test_feasible_speed_from_drag_and_reversed_thrust() {
+    fn test_speed_limit_from_drag_and_reversed_thrust() {
         // water: 0.8 * tan(0.45) * 7.848 N = 3.0331 N against 450 * S v^2
-        let f = 0.8 * libm::tanf(0.45) * 7.848;
+        let f = libm::tanf(0.45) * 7.848;
         let area = [1.05e-2, 1.96e-2, 4.2e-2];
+        let lim = |dir: [f32; 2], sy: f32, cy: f32, c: f32, vmax: f32| {
+            speed_limit_xy_m_s(dir, sy, cy, f, c, area, vmax)
+        };
         // along body y (yaw 0, moving north): sqrt(3.0331 / (450 * 1.96e-2)) = 0.5864 m/s
-        let v = feasible_speed_xy_m_s([0.0, 1.0], 0.0, 1.0, f / 0.8, 450.0, area);
+        let v = lim([0.0, 3.0], 0.0, 1.0, 450.0, 0.6);
         assert!((v - 0.586_4).abs() < 1e-3, "{v}");
-        // along body x (yaw 90 deg, moving north): sqrt(3.0331 / (450 * 1.05e-2)) = 0.8012 m/s
-        let v = feasible_speed_xy_m_s([0.0, 1.0], 1.0, 0.0, f / 0.8, 450.0, area);
+        // along body x (yaw 90 deg, moving north): sqrt(3.0331 / (450 * 1.05e-2)) = 0.8012 m/s,
+        // so the 0.6 m/s limit stands; with a 2 m/s limit the drag sets it
+        assert_eq!(lim([0.0, 3.0], 1.0, 0.0, 450.0, 0.6), 0.6);
+        let v = lim([0.0, 0.2], 1.0, 0.0, 450.0, 2.0);
         assert!((v - 0.801_2).abs() < 1e-3, "{v}");
-        // no drag (air) or no direction: no limit; no thrust: the floor
+        // 45 deg between the body axes, yaw 0: |drag| / v^2 = 450 sqrt(Sx^2 + Sy^2) / 4
+        let want =
+            libm::sqrtf(0.8 * f / (450.0 * libm::sqrtf(1.05e-4 * 1.05 + 1.96e-4 * 1.96) / 2.0));
+        let v = lim([1.0, 1.0], 0.0, 1.0, 450.0, 5.0);
+        assert!((v - want).abs() < 1e-3, "{v} vs {want}");
+        // no drag (air) or no direction: the limit; no thrust: the floor
+        assert_eq!(lim([1.0, 0.0], 0.0, 1.0, 0.0, 3.5), 3.5);
+        assert_eq!(lim([0.0, 0.0], 0.0, 1.0, 450.0, 0.6), 0.6);
         assert_eq!(
-            feasible_speed_xy_m_s([1.0, 0.0], 0.0, 1.0, 3.0, 0.0, area),
-            f32::INFINITY
-        );
-        assert_eq!(
-            feasible_speed_xy_m_s([0.0, 0.0], 0.0, 1.0, 3.0, 450.0, area),
-            f32::INFINITY
-        );
-        assert_eq!(
-            feasible_speed_xy_m_s([1.0, 0.0], 0.0, 1.0, 0.0, 450.0, area),
+            speed_limit_xy_m_s([1.0, 0.0], 0.0, 1.0, 0.0, 450.0, area, 0.6),
             MIN_SPEED_XY_M_S
         );
     }
@@ -1060,7 +1193,10 @@ mod tests {
         let [r, pitch, _] = fc.status().attitude_sp_rad;
         let drag = 450.0 * 1.05e-2 * 0.36;
         let want = -libm::atanf(drag / 7.848);
-        assert!((pitch - want).abs() < 0.01 && r.abs() < 1e-3, "{pitch} vs {want}");
+        assert!(
+            (pitch - want).abs() < 0.01 && r.abs() < 1e-3,
+            "{pitch} vs {want}"
+        );
         // and twice the limit (e.g. a fast moving target ran ahead): it brakes
         fb.velocity_enu_m_s[1] = 1.2;
         fc.step(1000, &fb, &sp, true);

@@ -146,13 +146,15 @@ impl Mixer {
         if !ok {
             return MixOutput::default();
         }
-        let scale = self.row_scale(c);
         // K^-1 = SIGNS^T / 4 * diag(1/scale): SIGNS has orthogonal rows of norm 2.
+        // scale = (kT, ARM_FACTOR kT l, ARM_FACTOR kT l, kQ): two divisions, not four.
+        let inv_t = 0.25 / c.kt;
+        let inv_m = inv_t / (ARM_FACTOR * self.arm_length_m);
         let w = [
-            effort[0] / scale[0] * 0.25,
-            effort[1] / scale[1] * 0.25,
-            effort[2] / scale[2] * 0.25,
-            effort[3] / scale[3] * 0.25,
+            effort[0] * inv_t,
+            effort[1] * inv_m,
+            effort[2] * inv_m,
+            effort[3] * (0.25 / c.kq),
         ];
         let o_max = self.omega_max_rad_s * self.omega_max_rad_s;
         let mut rp = [0.0f32; 4];

@@ -28,15 +28,23 @@ pub fn feedback(state: &PlantState) -> Feedback {
         attitude_q: [q.w as f32, q.i as f32, q.j as f32, q.k as f32],
         euler_rad: [e[0] as f32, e[1] as f32, e[2] as f32],
         rates_body_rad_s: [w.x as f32, w.y as f32, w.z as f32],
-        rotor_omega_rad_s: state.rotor_omega_rad_s.map(|o| o as f32),
+        rotor_omega_rad_s: f64_to_f32_4(&state.rotor_omega_rad_s),
         arm_angle_rad: state.arm_angle_rad as f32,
     }
+}
+
+// Written out: `[T; N]::map` is not always inlined and this runs every step.
+fn f64_to_f32_4(a: &[f64; 4]) -> [f32; 4] {
+    [a[0] as f32, a[1] as f32, a[2] as f32, a[3] as f32]
 }
 
 /// Firmware actuator commands as plant input, f32 -> f64.
 pub fn plant_input(act: &Actuators) -> PlantInput {
     PlantInput {
-        rotor_omega_cmd_rad_s: act.rotor_omega_cmd_rad_s.map(f64::from),
+        rotor_omega_cmd_rad_s: {
+            let w = &act.rotor_omega_cmd_rad_s;
+            [w[0].into(), w[1].into(), w[2].into(), w[3].into()]
+        },
         arm_angle_cmd_rad: f64::from(act.arm_angle_cmd_rad),
     }
 }

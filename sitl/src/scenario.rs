@@ -241,10 +241,20 @@ impl Trajectory {
                 surface_offset_m,
                 yaw_rad,
             } => {
-                let base: [f64; 3] =
-                    std::array::from_fn(|i| a[i] * (w[i] * t_s + ph[i]).sin() + o[i]);
-                let vel: [f64; 3] =
-                    std::array::from_fn(|i| a[i] * w[i] * (w[i] * t_s + ph[i]).cos());
+                // One sin_cos per distinct (w, phase): the paper's y and z share theirs.
+                let mut sc = [(0.0f64, 0.0f64); 3];
+                for i in 0..3 {
+                    sc[i] = match (0..i).find(|&j| w[j] == w[i] && ph[j] == ph[i]) {
+                        Some(j) => sc[j],
+                        None => (w[i] * t_s + ph[i]).sin_cos(),
+                    };
+                }
+                let mut base = [0.0f64; 3];
+                let mut vel = [0.0f64; 3];
+                for i in 0..3 {
+                    base[i] = a[i] * sc[i].0 + o[i];
+                    vel[i] = a[i] * w[i] * sc[i].1;
+                }
                 let side = if z_m.abs() >= eps_m {
                     z_m
                 } else {
@@ -259,8 +269,8 @@ impl Trajectory {
                 p[2] += surface_offset_m * if side < 0.0 { -1.0 } else { 1.0 };
                 (
                     Setpoint {
-                        position_enu_m: p.map(|v| v as f32),
-                        velocity_enu_m_s: vel.map(|v| v as f32),
+                        position_enu_m: [p[0] as f32, p[1] as f32, p[2] as f32],
+                        velocity_enu_m_s: [vel[0] as f32, vel[1] as f32, vel[2] as f32],
                         yaw_rad: *yaw_rad as f32,
                     },
                     base,
@@ -372,7 +382,7 @@ impl Trajectory {
                     bail!("{origin}: {k} must be finite and > 0");
                 }
             }
-            if !(dwell_s.is_finite() && *dwell_s >= 0.0) || !yaw_rad.is_finite() {
+            if !(dwell_s.is_finite() && *dwell_s >= 0.0 && yaw_rad.is_finite()) {
                 bail!("{origin}: dwell_s must be finite and >= 0, yaw_rad finite");
             }
         }
@@ -636,12 +646,16 @@ pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyho
     ));
     let mut last_mode = fc.medium();
     let mut sp_ideal = ([0.0f64; 3], [0.0f64; 3]);
+    // Countdowns instead of n % k: a 64-bit division per step costs more than the rest of the loop.
+    let (mut ctrl_in, mut log_in, mut bar_in) = (0u64, 0u64, 0u64);
     for n in 0..steps {
-        let s = *plant.state();
-        if n % ctrl_every == 0 {
-            let fb = bridge::feedback(&s);
+        let s = plant.state();
+        if ctrl_in == 0 {
+            ctrl_in = ctrl_every;
+            let fb = bridge::feedback(s);
             let (sp, ideal) = scenario.trajectory.setpoint(s.t_s, s.position_enu_m.z, eps);
-            sp_ideal = (sp.position_enu_m.map(f64::from), ideal);
+            let sp_m = &sp.position_enu_m;
+            sp_ideal = ([sp_m[0].into(), sp_m[1].into(), sp_m[2].into()], ideal);
             let now_us = (s.t_s * 1e6).round() as u64;
             let act = fc.step(now_us, &fb, &sp, scenario.armed);
             input = bridge::plant_input(&act);
@@ -649,15 +663,23 @@ pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyho
                 events.push((s.t_s, e.to_string()));
             }
         }
+        ctrl_in -= 1;
         let mode = fc.medium();
-        if opts.record && (n % log_every == 0 || mode != last_mode) {
-            samples.push(sample(&s, &fc, &input, sp_ideal));
+        if opts.record && (log_in == 0 || mode != last_mode) {
+            samples.push(sample(s, &fc, &input, sp_ideal));
         }
+        log_in = if log_in == 0 {
+            log_every - 1
+        } else {
+            log_in - 1
+        };
         last_mode = mode;
         plant.step(&input);
-        if n % 10_000 == 0 {
+        if bar_in == 0 {
+            bar_in = 10_000;
             bar.set_position(n);
         }
+        bar_in -= 1;
     }
     bar.finish_and_clear();
     let weight_n = vehicle.vehicle.mass_kg * vehicle.medium.gravity_m_s2;
@@ -793,7 +815,9 @@ pub struct LegSummary {
 
 /// Tilt of the body z axis from the vertical [rad].
 pub fn tilt_rad(euler_rad: [f64; 3]) -> f64 {
-    (euler_rad[0].cos() * euler_rad[1].cos()).clamp(-1.0, 1.0).acos()
+    (euler_rad[0].cos() * euler_rad[1].cos())
+        .clamp(-1.0, 1.0)
+        .acos()
 }
 
 impl LegSummary {
@@ -1193,6 +1217,139 @@ mod tests {
         let (sp, _) = t.setpoint(13.0, 0.1, 0.25);
         assert!((sp.position_enu_m[2] as f64 - ((0.25f64 * 13.0).sin() - 0.25)).abs() < 1e-6);
         assert!((sp.velocity_enu_m_s[0] as f64 - 0.5 * (6.5f64).cos()).abs() < 1e-6);
+    }
+
+    fn legs(moving: bool) -> Trajectory {
+        Trajectory::Legs {
+            waypoints_enu_m: vec![[0.0, 0.0, -3.0], [20.0, 0.0, -3.0], [20.0, 0.0, -1.0]],
+            speed_m_s: 0.5,
+            vertical_speed_m_s: 1.0,
+            dwell_s: 5.0,
+            moving,
+            cross_time_s: 20.0,
+            yaw_rad: 0.0,
+            tolerance_m: 0.3,
+        }
+    }
+
+    #[test]
+    fn legs_are_timed_like_the_navigator() {
+        // leg 0: 20 m at 0.5 m/s = 40 s, then 5 s dwell; leg 1: 2 m up at 1 m/s = 2 s
+        let l = legs(true).legs();
+        assert_eq!(l.len(), 2);
+        assert_eq!((l[0].start_s, l[0].arrive_s, l[0].end_s), (0.0, 40.0, 45.0));
+        assert_eq!(
+            (l[1].start_s, l[1].arrive_s, l[1].end_s),
+            (45.0, 47.0, 52.0)
+        );
+        assert!(!l[0].crossing && (l[0].length_m() - 20.0).abs() < 1e-12);
+        let (sp, ideal) = legs(true).setpoint(10.0, -3.0, 0.25);
+        assert_eq!(sp.position_enu_m, [5.0, 0.0, -3.0]);
+        assert_eq!(sp.velocity_enu_m_s, [0.5, 0.0, 0.0]);
+        assert_eq!(ideal, [5.0, 0.0, -3.0]);
+        // dwelling: at the waypoint, still
+        let (sp, _) = legs(true).setpoint(42.0, -3.0, 0.25);
+        assert_eq!(sp.position_enu_m, [20.0, 0.0, -3.0]);
+        assert_eq!(sp.velocity_enu_m_s, [0.0; 3]);
+        let (sp, _) = legs(true).setpoint(46.0, -3.0, 0.25);
+        assert_eq!(sp.position_enu_m, [20.0, 0.0, -2.0]);
+        assert_eq!(sp.velocity_enu_m_s, [0.0, 0.0, 1.0]);
+        // after the last leg: the last waypoint
+        let (sp, _) = legs(true).setpoint(1e4, -1.0, 0.25);
+        assert_eq!(sp.position_enu_m, [20.0, 0.0, -1.0]);
+        // fixed targets: the leg's end from its start, the moving point as the ideal
+        let (sp, ideal) = legs(false).setpoint(10.0, -3.0, 0.25);
+        assert_eq!(sp.position_enu_m, [20.0, 0.0, -3.0]);
+        assert_eq!(sp.velocity_enu_m_s, [0.0; 3]);
+        assert_eq!(ideal, [5.0, 0.0, -3.0]);
+    }
+
+    #[test]
+    fn a_leg_across_the_surface_is_a_fixed_target_for_cross_time() {
+        let t = |w: Vec<[f64; 3]>| Trajectory::Legs {
+            waypoints_enu_m: w,
+            speed_m_s: 0.5,
+            vertical_speed_m_s: 1.0,
+            dwell_s: 0.0,
+            moving: true,
+            cross_time_s: 20.0,
+            yaw_rad: 0.0,
+            tolerance_m: 0.3,
+        };
+        // -0.05 is on the water side too (z < 0): not a crossing
+        let dive = t(vec![[0.0, 0.0, -0.05], [0.0, 0.0, -3.0]]);
+        assert!(!dive.legs()[0].crossing);
+        let cross = t(vec![[0.0, 0.0, 1.0], [0.0, 0.0, -3.0]]);
+        let l = cross.legs();
+        assert!(l[0].crossing && l[0].arrive_s == 20.0);
+        let (sp, _) = cross.setpoint(5.0, 0.5, 0.25);
+        assert_eq!(sp.position_enu_m, [0.0, 0.0, -3.0]);
+        assert_eq!(sp.velocity_enu_m_s, [0.0; 3]);
+    }
+
+    #[test]
+    fn bad_legs_are_refused() {
+        let head = "name = \"x\"\nduration_s = 10.0\n[start]\nposition_enu_m = [0.0, 0.0, -3.0]\n\
+[trajectory]\nkind = \"legs\"\n";
+        let ok = format!("{head}waypoints_enu_m = [[0.0, 0.0, -3.0], [1.0, 0.0, -3.0]]\n");
+        Scenario::from_toml_str(&ok, "t").unwrap();
+        for (bad, why) in [
+            (
+                "waypoints_enu_m = [[0.0, 0.0, -3.0]]\n",
+                "2 to 1000 waypoints",
+            ),
+            (
+                "waypoints_enu_m = [[0.0, 0.0, -3.0], [1.0, 0.0, nan]]\n",
+                "finite",
+            ),
+            (
+                "waypoints_enu_m = [[0.0, 0.0, -3.0], [1.0, 0.0, -3.0]]\nspeed_m_s = 0.0\n",
+                "speed_m_s",
+            ),
+            (
+                "waypoints_enu_m = [[0.0, 0.0, -3.0], [1.0, 0.0, -3.0]]\ndwell_s = -1.0\n",
+                "dwell_s",
+            ),
+        ] {
+            let e = Scenario::from_toml_str(&format!("{head}{bad}"), "t").unwrap_err();
+            assert!(format!("{e:#}").contains(why), "{bad}: {e:#}");
+        }
+    }
+
+    #[test]
+    fn leg_summary_measures_overshoot_cross_track_and_settling() {
+        let leg = legs(true).legs()[0];
+        let at = |t: f64, x: f64, y: f64| Sample {
+            t_s: t,
+            mode: MediumMode::Water,
+            position_enu_m: [x, y, -3.0],
+            velocity_enu_m_s: [0.0; 3],
+            euler_rad: [0.0, 0.1, 0.0],
+            rates_body_rad_s: [0.0; 3],
+            setpoint_enu_m: [0.0; 3],
+            ideal_enu_m: [x, 0.0, -3.0],
+            target_enu_m: [0.0; 3],
+            attitude_sp_rad: [0.0; 3],
+            effort: [0.0; 4],
+            rotor_omega_rad_s: [0.0; 4],
+            arm_angle_rad: 0.0,
+            arm_cmd_rad: 0.0,
+            ks: 1.0,
+        };
+        let samples = [
+            at(0.0, 0.0, 0.0),
+            at(20.0, 10.0, 0.2),
+            at(40.0, 20.4, 0.0),
+            at(41.0, 20.2, 0.0),
+            at(42.0, 20.1, 0.0),
+            at(50.0, 30.0, 0.0), // next leg's window: ignored
+        ];
+        let s = LegSummary::compute(&leg, &samples, 45.0, 0.3);
+        assert!((s.overshoot_m - 0.4).abs() < 1e-9, "{s:?}");
+        assert!((s.cross_track_m - 0.2).abs() < 1e-9);
+        assert_eq!(s.settled_s, Some(41.0));
+        assert!((s.final_error_m - 0.1).abs() < 1e-9);
+        assert!((s.peak_tilt_rad - 0.1).abs() < 1e-9);
     }
 
     #[test]

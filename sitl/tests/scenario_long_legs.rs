@@ -68,8 +68,14 @@ fn water_long_legs_with_fixed_targets_arrive_at_the_speed_limit_without_overshoo
             // travel at the speed limit, plus 3 s to speed up and for the last metre
             let due = l.start_s + horizontal_length_m(l) / v_max + 3.0;
             let settled = l.settled_s.unwrap_or(f64::INFINITY);
-            assert!(settled <= due, "{tag}: settled {settled:.2} s, due {due:.2} s");
-            assert!(l.peak_tilt_rad <= tilt_max - 0.03, "{tag}: tilt at the limit");
+            assert!(
+                settled <= due,
+                "{tag}: settled {settled:.2} s, due {due:.2} s"
+            );
+            assert!(
+                l.peak_tilt_rad <= tilt_max - 0.03,
+                "{tag}: tilt at the limit"
+            );
             assert!(l.peak_speed_xy_m_s <= 1.1 * v_max, "{tag}");
         }
     }
@@ -86,11 +92,18 @@ fn water_long_legs_with_the_navigators_moving_target_track_it_and_stop_on_the_wa
             // the moving target stops dead (0.5 m/s -> 0): braking takes a quarter metre
             assert!(l.overshoot_m <= 0.4, "{tag}");
             assert!(l.lag_m <= 0.4, "{tag}");
-            assert!(cruise_lag_m(&r, l) <= 0.02, "{tag}: cruise lag {:.3}", cruise_lag_m(&r, l));
+            assert!(
+                cruise_lag_m(&r, l) <= 0.02,
+                "{tag}: cruise lag {:.3}",
+                cruise_lag_m(&r, l)
+            );
             assert!(l.cross_track_m <= 0.1, "{tag}");
             let settled = l.settled_s.unwrap_or(f64::INFINITY);
             assert!(settled <= l.arrive_s + 3.0, "{tag}: settled {settled:.2} s");
-            assert!(l.peak_tilt_rad <= tilt_max - 0.03, "{tag}: tilt at the limit");
+            assert!(
+                l.peak_tilt_rad <= tilt_max - 0.03,
+                "{tag}: tilt at the limit"
+            );
         }
     }
 }
@@ -124,7 +137,11 @@ fn air_long_legs_at_cruise_speed_track_the_moving_target() {
         let tag = format!("leg {i}: {l:?}");
         assert!(l.overshoot_m <= 0.4, "{tag}");
         assert!(l.lag_m <= 0.4, "{tag}");
-        assert!(cruise_lag_m(&r, l) <= 0.02, "{tag}: cruise lag {:.3}", cruise_lag_m(&r, l));
+        assert!(
+            cruise_lag_m(&r, l) <= 0.02,
+            "{tag}: cruise lag {:.3}",
+            cruise_lag_m(&r, l)
+        );
         assert!(l.cross_track_m <= 0.1, "{tag}");
         let settled = l.settled_s.unwrap_or(f64::INFINITY);
         assert!(settled <= l.arrive_s + 2.0, "{tag}: settled {settled:.2} s");

@@ -12,6 +12,8 @@ use crate::text;
 use mavlink::dialects::common::*;
 
 impl Autopilot {
+    /// Ground-station link loss (once per loss, armed) and offboard setpoint loss (armed in
+    /// Offboard), both on link time; called every step.
     pub(super) fn check_failsafes(&mut self) {
         let now = self.now_us;
         let link_now = self.link_us(now);
@@ -47,6 +49,7 @@ impl Autopilot {
         }
     }
 
+    /// Switch to the mode a failsafe action names (nothing for `None` or when already there).
     pub(super) fn apply_failsafe(&mut self, action: FailsafeAction, why: &str) {
         let mode = match action {
             FailsafeAction::None => return,

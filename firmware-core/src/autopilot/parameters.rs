@@ -32,6 +32,8 @@ impl Autopilot {
         core::mem::replace(&mut self.params_dirty, false)
     }
 
+    /// Hand a changed store to everything that reads it (navigation, flight controller, mission
+    /// limits, the blackout fault).
     pub(super) fn params_changed(&mut self) {
         self.nav_cfg = NavConfig::from_params(&self.params);
         self.fc.apply_params(&self.params);

@@ -7,7 +7,7 @@
 //! water model's buoyancy centre lies below the CG and would otherwise tip the vehicle over.
 //! Output moments are body-frame; the mixer handles the arm flip (moments reverse with the arms).
 
-use libm::{atan2f, cosf, sinf};
+use libm::floorf;
 
 use super::saturation::sat;
 use super::sliding_surface::SlidingSurface;
@@ -59,9 +59,20 @@ impl Default for AttitudeControl {
     }
 }
 
-/// Wrap an angle to (-pi, pi] [rad].
+/// Wrap an angle to (-pi, pi] [rad] (non-finite stays non-finite).
 fn wrap_pi(a: f32) -> f32 {
-    atan2f(sinf(a), cosf(a))
+    use core::f32::consts::{PI, TAU};
+    if a > -PI && a <= PI {
+        return a;
+    }
+    let r = a - TAU * floorf((a + PI) / TAU);
+    if r <= -PI {
+        r + TAU
+    } else if r > PI {
+        r - TAU
+    } else {
+        r
+    }
 }
 
 impl AttitudeControl {
@@ -185,6 +196,25 @@ mod tests {
             [0.0; 3],
         );
         assert!((out.moment_n_m[2] - 0.05 * 0.4).abs() < 1e-4, "{out:?}");
+    }
+
+    #[test]
+    fn test_wrap_pi() {
+        use core::f32::consts::PI;
+        assert_eq!(wrap_pi(0.3), 0.3);
+        assert_eq!(wrap_pi(PI), PI);
+        assert!((wrap_pi(-PI) - PI).abs() < 1e-6);
+        assert!((wrap_pi(2.0 * PI - 0.1) + 0.1).abs() < 1e-5);
+        assert!((wrap_pi(-3.0 * PI + 0.2) - (-PI + 0.2)).abs() < 1e-5);
+        assert!((wrap_pi(7.0 * PI) - PI).abs() < 1e-5);
+        for i in -40..40 {
+            let a = i as f32 * 0.37;
+            let w = wrap_pi(a);
+            assert!(w > -PI && w <= PI, "{a} -> {w}");
+            assert!((libm::sinf(w) - libm::sinf(a)).abs() < 1e-5);
+            assert!((libm::cosf(w) - libm::cosf(a)).abs() < 1e-5);
+        }
+        assert!(wrap_pi(f32::NAN).is_nan());
     }
 
     #[test]

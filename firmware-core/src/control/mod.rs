@@ -40,5 +40,6 @@ pub(crate) fn check_positive(values: &[f32]) -> Result<(), GainError> {
 
 /// True when every value is finite.
 pub(crate) fn all_finite(values: &[f32]) -> bool {
-    values.iter().all(|v| v.is_finite())
+    // 0 x is 0 for finite x and NaN for NaN and +-inf: no branch per value.
+    values.iter().fold(0.0f32, |z, v| z + v * 0.0) == 0.0
 }

@@ -17,7 +17,7 @@
 //! rows), limited to a maximum tilt. With the arms flipped the thrust acts along -z_b, so the body
 //! axis points against the force.
 
-use libm::{atan2f, cosf, sinf, sqrtf, tanf};
+use libm::{atanf, cosf, sinf, sqrtf, tanf};
 
 use super::saturation::sat;
 use super::sliding_surface::SlidingSurface;
@@ -63,8 +63,10 @@ pub struct ThrustContext {
     pub mass_kg: [f32; 2],
     /// Known horizontal force that is not thrust (e.g. water drag), inertial x, y [N].
     pub known_force_n: [f32; 2],
-    /// Yaw of the vehicle [rad].
-    pub yaw_rad: f32,
+    /// sin of the vehicle's yaw [-].
+    pub sin_yaw: f32,
+    /// cos of the vehicle's yaw [-].
+    pub cos_yaw: f32,
     /// +1 when thrust acts along +z_b (arms at 0), -1 when along -z_b (arms at pi).
     pub thrust_sign: f32,
 }
@@ -92,10 +94,11 @@ pub struct PositionOutput {
 /// `dv` through: at the limit the vector is max u (u = v / |v|), whose derivative is
 /// (max / |v|) (I - u u^T) dv: only the turning of the direction is left. Returns whether it cut.
 fn limit_with_rate(v: &mut [f32; 2], dv: &mut [f32; 2], max: f32) -> bool {
-    let n = sqrtf(v[0] * v[0] + v[1] * v[1]);
-    if n <= max {
+    let n2 = v[0] * v[0] + v[1] * v[1];
+    if n2 <= max * max {
         return false;
     }
+    let n = sqrtf(n2);
     let k = max / n;
     let u = [v[0] / n, v[1] / n];
     let radial = dv[0] * u[0] + dv[1] * u[1];
@@ -217,7 +220,8 @@ impl PositionControl {
             ctx.vertical_force_n,
             ctx.mass_kg[0],
             ctx.mass_kg[1],
-            ctx.yaw_rad,
+            ctx.sin_yaw,
+            ctx.cos_yaw,
             ctx.thrust_sign,
         ]) && ctx.mass_kg[0] > 0.0
             && ctx.mass_kg[1] > 0.0
@@ -227,13 +231,13 @@ impl PositionControl {
             self.last = PositionOutput::default();
             return self.last;
         }
-        let (k1, k2) = (self.surface.k1(), self.surface.k2());
+        let k2 = self.surface.k2();
         let (v_cmd, dv_cmd, speed_limited) = velocity_command(
             t.err_m,
             t.err_rate_m_s,
             t.ff_velocity_m_s,
             t.ff_accel_m_s2,
-            k1 / k2,
+            self.surface.slope(),
             t.max_err_speed_m_s,
             t.max_speed_m_s,
         );
@@ -255,9 +259,13 @@ impl PositionControl {
             ctx.mass_kg[1] * accel[1] - known[1],
             ctx.vertical_force_n,
         ];
-        let (sy, cy) = (sinf(ctx.yaw_rad), cosf(ctx.yaw_rad));
-        let (roll_rad, pitch_rad, tilt_limited) =
-            attitude_from_force_sc(force, sy, cy, ctx.thrust_sign, self.tan_max_tilt);
+        let (roll_rad, pitch_rad, tilt_limited) = attitude_from_force_sc(
+            force,
+            ctx.sin_yaw,
+            ctx.cos_yaw,
+            ctx.thrust_sign,
+            self.tan_max_tilt,
+        );
         self.last = PositionOutput {
             velocity_cmd_m_s: v_cmd,
             speed_limited,
@@ -319,16 +327,17 @@ pub fn attitude_from_force_sc(
     let mut v1 = cy * v[0] + sy * v[1];
     let mut v2 = -sy * v[0] + cy * v[1];
     let v3 = v[2];
-    let h = sqrtf(v1 * v1 + v2 * v2);
+    let h2 = v1 * v1 + v2 * v2;
     let h_max = tan_max_tilt * v3;
-    let limited = h > h_max;
+    let limited = h2 > h_max * h_max;
     if limited {
-        let k = h_max / h;
+        let k = h_max / sqrtf(h2);
         v1 *= k;
         v2 *= k;
     }
-    let pitch = atan2f(v1, v3);
-    let roll = atan2f(-v2, sqrtf(v1 * v1 + v3 * v3));
+    // v3 > 0 and the root > 0 here, so atan2(a, b) = atan(a / b)
+    let pitch = atanf(v1 / v3);
+    let roll = atanf(-v2 / sqrtf(v1 * v1 + v3 * v3));
     (roll, pitch, limited)
 }
 
@@ -341,7 +350,8 @@ mod tests {
             vertical_force_n: fz,
             mass_kg: [1.2, 1.2],
             known_force_n: [0.0, 0.0],
-            yaw_rad: yaw,
+            sin_yaw: libm::sinf(yaw),
+            cos_yaw: libm::cosf(yaw),
             thrust_sign: sign,
         }
     }
@@ -451,25 +461,53 @@ mod tests {
     fn test_velocity_command_is_limited_as_a_vector() {
         // GIVEN e = (-30, -40) m, slope 1, no feed-forward, limit 0.5 m/s
         // THEN v_c = 0.5 (0.6, 0.8), pointing at the target
-        let (v, dv, lim) = velocity_command([-30.0, -40.0], [0.0; 2], [0.0; 2], [0.0; 2], 1.0, INF, 0.5);
+        let (v, dv, lim) =
+            velocity_command([-30.0, -40.0], [0.0; 2], [0.0; 2], [0.0; 2], 1.0, INF, 0.5);
         assert!(lim);
-        assert!((v[0] - 0.3).abs() < 1e-6 && (v[1] - 0.4).abs() < 1e-6, "{v:?}");
+        assert!(
+            (v[0] - 0.3).abs() < 1e-6 && (v[1] - 0.4).abs() < 1e-6,
+            "{v:?}"
+        );
         assert_eq!(dv, [0.0, 0.0]);
         // moving along the command direction: the radial part of dv_c/dt is removed
-        let (_, dv, _) = velocity_command([-30.0, -40.0], [0.3, 0.4], [0.0; 2], [0.0; 2], 1.0, 0.5, INF);
+        let (_, dv, _) = velocity_command(
+            [-30.0, -40.0],
+            [0.3, 0.4],
+            [0.0; 2],
+            [0.0; 2],
+            1.0,
+            0.5,
+            INF,
+        );
         assert!(dv[0].abs() < 1e-6 && dv[1].abs() < 1e-6, "{dv:?}");
         // moving across it: the direction turns. Unlimited dv = -(0.4, -0.3); its part across
         // u = (0.6, 0.8) is all of it (it is perpendicular), scaled by 0.5 / 50 = 0.01
-        let (_, dv, _) = velocity_command([-30.0, -40.0], [0.4, -0.3], [0.0; 2], [0.0; 2], 1.0, 0.5, 0.5);
-        assert!((dv[0] + 0.004).abs() < 1e-6 && (dv[1] - 0.003).abs() < 1e-6, "{dv:?}");
+        let (_, dv, _) = velocity_command(
+            [-30.0, -40.0],
+            [0.4, -0.3],
+            [0.0; 2],
+            [0.0; 2],
+            1.0,
+            0.5,
+            0.5,
+        );
+        assert!(
+            (dv[0] + 0.004).abs() < 1e-6 && (dv[1] - 0.003).abs() < 1e-6,
+            "{dv:?}"
+        );
         // the error part's limit leaves the feed-forward alone; the total limit then cuts both
-        let (v, _, lim) = velocity_command([-3.0, 0.0], [0.0; 2], [0.0, 0.5], [0.0; 2], 1.0, 0.1, INF);
-        assert!(lim && (v[0] - 0.1).abs() < 1e-6 && (v[1] - 0.5).abs() < 1e-6, "{v:?}");
+        let (v, _, lim) =
+            velocity_command([-3.0, 0.0], [0.0; 2], [0.0, 0.5], [0.0; 2], 1.0, 0.1, INF);
+        assert!(
+            lim && (v[0] - 0.1).abs() < 1e-6 && (v[1] - 0.5).abs() < 1e-6,
+            "{v:?}"
+        );
         // a feed-forward above the limit is limited too
         let (v, _, lim) = velocity_command([0.0; 2], [0.0; 2], [2.0, 0.0], [0.0; 2], 1.0, 0.0, 0.6);
         assert!(lim && (v[0] - 0.6).abs() < 1e-6 && v[1] == 0.0);
         // no limit: infinity
-        let (v, _, lim) = velocity_command([-1e6, 0.0], [0.0; 2], [0.0; 2], [0.0; 2], 1.0, INF, INF);
+        let (v, _, lim) =
+            velocity_command([-1e6, 0.0], [0.0; 2], [0.0; 2], [0.0; 2], 1.0, INF, INF);
         assert!(!lim && v[0] == 1e6);
     }
 
@@ -483,7 +521,10 @@ mod tests {
         let c = ctx(-7.848, 0.0, -1.0);
         // at rest: sigma = k2 (0 - 0.6) = -0.6 -> sat -1 (delta 1 -> -0.6): a = 2 * 0.6 = 1.2
         let out = p.update(&t, &c);
-        assert!(out.speed_limited && (out.accel_m_s2[0] - 1.2).abs() < 1e-5, "{out:?}");
+        assert!(
+            out.speed_limited && (out.accel_m_s2[0] - 1.2).abs() < 1e-5,
+            "{out:?}"
+        );
         // WHEN moving at the limit THEN no more acceleration is asked: the surface is reached
         t.err_rate_m_s = [0.6, 0.0];
         let out = p.update(&t, &c);
@@ -520,7 +561,8 @@ mod tests {
                 vertical_force_n: -7.848,
                 mass_kg: [m, m],
                 known_force_n: [drag, 0.0],
-                yaw_rad: 0.0,
+                sin_yaw: 0.0,
+                cos_yaw: 1.0,
                 thrust_sign: -1.0,
             };
             let out = p.update(&t, &c);
@@ -532,7 +574,10 @@ mod tests {
             xmax = xmax.max(x);
         }
         assert!(xmax <= 20.0 + 1e-3, "overshoot {:.4} m", xmax - 20.0);
-        assert!((x - 20.0).abs() < 0.01 && vmax <= 0.6 + 0.01, "x {x} vmax {vmax}");
+        assert!(
+            (x - 20.0).abs() < 0.01 && vmax <= 0.6 + 0.01,
+            "x {x} vmax {vmax}"
+        );
     }
 
     #[test]
@@ -563,7 +608,11 @@ mod tests {
                 x += v * dt;
                 xmax = xmax.max(x);
             }
-            assert!(xmax <= 20.05, "model x{model}: overshoot {:.3} m", xmax - 20.0);
+            assert!(
+                xmax <= 20.05,
+                "model x{model}: overshoot {:.3} m",
+                xmax - 20.0
+            );
             assert!((x - 20.0).abs() < 0.02, "model x{model}: ends at {x}");
         }
     }

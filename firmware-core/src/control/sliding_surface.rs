@@ -8,11 +8,17 @@ use super::{check_positive, GainError};
 pub struct SlidingSurface {
     k1: f32,
     k2: f32,
+    /// k1 / k2, kept so the per-step laws do not divide.
+    slope: f32,
 }
 
 impl Default for SlidingSurface {
     fn default() -> Self {
-        Self { k1: 1.0, k2: 1.0 }
+        Self {
+            k1: 1.0,
+            k2: 1.0,
+            slope: 1.0,
+        }
     }
 }
 
@@ -29,6 +35,7 @@ impl SlidingSurface {
         check_positive(&[k1, k2])?;
         self.k1 = k1;
         self.k2 = k2;
+        self.slope = k1 / k2;
         Ok(())
     }
 
@@ -44,7 +51,7 @@ impl SlidingSurface {
 
     /// Surface slope k1 / k2 [1/s].
     pub fn slope(&self) -> f32 {
-        self.k1 / self.k2
+        self.slope
     }
 
     /// sigma = k1 e + k2 e_dot, eq. (23). Non-finite inputs give NaN; callers check.
