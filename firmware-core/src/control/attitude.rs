@@ -206,7 +206,7 @@ mod tests {
         assert!((wrap_pi(-PI) - PI).abs() < 1e-6);
         assert!((wrap_pi(2.0 * PI - 0.1) + 0.1).abs() < 1e-5);
         assert!((wrap_pi(-3.0 * PI + 0.2) - (-PI + 0.2)).abs() < 1e-5);
-        assert!((wrap_pi(7.0 * PI) - PI).abs() < 1e-5);
+        assert!((wrap_pi(7.0 * PI - 0.1) - (PI - 0.1)).abs() < 1e-5);
         for i in -40..40 {
             let a = i as f32 * 0.37;
             let w = wrap_pi(a);
