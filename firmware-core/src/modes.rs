@@ -130,7 +130,8 @@ pub enum Cause {
     AboveLayer,
     /// The phase took longer than its timeout.
     Timeout,
-    /// The vehicle was disarmed: mode follows the measured arm configuration.
+    /// The motors are off (disarmed, or armed with the motors stopped, e.g. floating in HOLD
+    /// after an abandoned crossing): mode follows the measured arm configuration.
     Disarmed,
     /// Retry after a fallback.
     Retry,
@@ -148,7 +149,7 @@ impl Cause {
             Cause::BelowLayer => "below layer",
             Cause::AboveLayer => "above layer",
             Cause::Timeout => "timeout",
-            Cause::Disarmed => "disarmed",
+            Cause::Disarmed => "motors off",
             Cause::Retry => "retry",
             Cause::Boot => "boot",
         }

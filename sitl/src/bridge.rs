@@ -1,7 +1,9 @@
 //! The one crossing between the plant (f64, nalgebra) and the firmware (f32 arrays):
 //! plant state -> firmware [`Feedback`], firmware [`Actuators`] -> plant input, and the firmware's
 //! vehicle-model parameters (`VEH_*`, `MOT_OMEGA_MAX`, `MED_EPS`) set from the plant's
-//! [`VehicleParams`] so the controller's model and the plant agree.
+//! [`VehicleParams`] so the controller's model and the plant agree, and the firmware's SIM_*
+//! settings <-> the plant's [`Environment`] (the link faults among them are the host's,
+//! `sim::link_faults`).
 //!
 //! Frames do not change here: both sides use the paper's ENU / body FLU.
 //!
@@ -13,7 +15,9 @@ use std::path::Path;
 use firmware_core::feedback::{Actuators, Feedback};
 use firmware_core::params::{ParamError, ParamStore, TABLE};
 
-use crate::plant::{PlantInput, PlantState, VehicleParams};
+use firmware_core::params::sim::SimSettings;
+
+use crate::plant::{Environment, PlantInput, PlantState, VehicleParams};
 
 /// The true plant state as the firmware sees it (estimator-free), f64 -> f32.
 pub fn feedback(state: &PlantState) -> Feedback {
@@ -84,6 +88,67 @@ pub fn vehicle_model_values(p: &VehicleParams) -> [(&'static str, f32); 28] {
         ("MOT_OMEGA_MAX", p.omega_max_rad_s() as f32),
         ("MED_EPS", m.eps_m as f32),
     ]
+}
+
+// The SIM_* parameters (issue 5) describe the plant's world: at boot they are set from the
+// vehicle file's `[environment]` so a ground station reads the world the plant starts in, and a
+// changed SIM_* parameter changes that one thing. The firmware only carries them.
+
+/// The plant's environment that `s` describes.
+pub fn environment(s: &SimSettings) -> Environment {
+    let d3 = |v: [f32; 3]| v.map(f64::from);
+    Environment {
+        wind_enu_m_s: d3(s.wind_enu_m_s),
+        current_enu_m_s: d3(s.current_enu_m_s),
+        wind_turbulence_m_s: f64::from(s.wind_turbulence_m_s),
+        current_turbulence_m_s: f64::from(s.current_turbulence_m_s),
+        turbulence_time_s: f64::from(s.turbulence_time_s),
+        seed: u64::from(s.seed),
+        force_body_n: d3(s.force_body_n),
+        moment_body_n_m: d3(s.moment_body_n_m),
+        motor_thrust_factor: s.motor_thrust_factor.map(f64::from),
+        arm_stuck: s.arm_stuck,
+        arm_rate_factor: f64::from(s.arm_rate_factor),
+    }
+}
+
+/// The SIM_* parameter values of an environment, as (name, value) pairs.
+pub fn sim_params(e: &Environment) -> Vec<(&'static str, f32)> {
+    let f = |x: f64| x as f32;
+    let mut out = vec![
+        ("SIM_WIND_E", f(e.wind_enu_m_s[0])),
+        ("SIM_WIND_N", f(e.wind_enu_m_s[1])),
+        ("SIM_WIND_U", f(e.wind_enu_m_s[2])),
+        ("SIM_WIND_TURB", f(e.wind_turbulence_m_s)),
+        ("SIM_CUR_E", f(e.current_enu_m_s[0])),
+        ("SIM_CUR_N", f(e.current_enu_m_s[1])),
+        ("SIM_CUR_U", f(e.current_enu_m_s[2])),
+        ("SIM_CUR_TURB", f(e.current_turbulence_m_s)),
+        ("SIM_TURB_TAU", f(e.turbulence_time_s)),
+        ("SIM_SEED", e.seed as f32),
+        ("SIM_DF_X", f(e.force_body_n[0])),
+        ("SIM_DF_Y", f(e.force_body_n[1])),
+        ("SIM_DF_Z", f(e.force_body_n[2])),
+        ("SIM_DM_X", f(e.moment_body_n_m[0])),
+        ("SIM_DM_Y", f(e.moment_body_n_m[1])),
+        ("SIM_DM_Z", f(e.moment_body_n_m[2])),
+        ("SIM_ARM_STUCK", f32::from(u8::from(e.arm_stuck))),
+        ("SIM_ARM_RATE", f(e.arm_rate_factor)),
+    ];
+    for (i, m) in e.motor_thrust_factor.iter().enumerate() {
+        out.push((firmware_core::params::sim::motor_param(i), f(*m)));
+    }
+    out
+}
+
+/// Whether two settings describe the same plant environment (the link part aside).
+pub fn same_environment(a: &SimSettings, b: &SimSettings) -> bool {
+    let link = |s: &SimSettings| SimSettings {
+        link_loss_pct: 0.0,
+        link_blackout: false,
+        ..*s
+    };
+    link(a) == link(b)
 }
 
 /// A vehicle value the firmware's parameter table refuses (outside its range).
@@ -293,5 +358,48 @@ mod tests {
         let err = apply_vehicle_params(&mut store, &p).unwrap_err();
         assert_eq!(err.name, "VEH_MASS");
         assert_eq!(store, before);
+    }
+
+    #[test]
+    fn test_default_settings_are_the_default_environment() {
+        assert_eq!(environment(&SimSettings::default()), Environment::default());
+    }
+
+    #[test]
+    fn test_environment_round_trips_through_the_sim_params() {
+        let mut env = Environment {
+            wind_enu_m_s: [1.5, -2.0, 0.25],
+            current_enu_m_s: [0.5, 0.0, -0.125],
+            wind_turbulence_m_s: 0.75,
+            current_turbulence_m_s: 0.125,
+            turbulence_time_s: 2.0,
+            seed: 42,
+            force_body_n: [0.5, 0.0, -1.0],
+            moment_body_n_m: [0.0, 0.0625, 0.0],
+            motor_thrust_factor: [1.0, 0.5, 1.0, 0.0],
+            arm_stuck: true,
+            arm_rate_factor: 0.5,
+        };
+        let mut store = ParamStore::new();
+        for (name, v) in sim_params(&env) {
+            store
+                .set(name, v)
+                .unwrap_or_else(|e| panic!("{name} = {v}: {e:?}"));
+        }
+        let back = environment(&SimSettings::from_params(&store, false));
+        assert_eq!(back, env);
+        env.arm_stuck = false;
+        assert_ne!(back, env);
+    }
+
+    #[test]
+    fn test_same_environment_ignores_the_link() {
+        let a = SimSettings::default();
+        let mut b = a;
+        b.link_loss_pct = 50.0;
+        b.link_blackout = true;
+        assert!(same_environment(&a, &b));
+        b.arm_stuck = true;
+        assert!(!same_environment(&a, &b));
     }
 }

@@ -3,12 +3,12 @@
 //! A scenario is data (`params/scenarios/NAME.toml`): start state, a setpoint trajectory, optional
 //! firmware parameter overrides (`[params]`) and plant overlays (`[plant]`, same sections as
 //! `params/chen2019.toml`). The runner flies `firmware_core::flight::FlightController` against
-//! the plant in lock-step, in simulated time, as fast as the CPU goes; it writes a CSV of the full
-//! state, setpoints, U1-U4, rotor speeds (rad/s and rpm = Omega 60 / (2 pi)), arm angle and mode,
-//! a summary, and the PNG plots of [`crate::plot`].
+//! the plant in lock-step, in simulated time, as fast as the CPU goes; it streams the state CSV
+//! that `sitl run` also writes ([`crate::sim::state_csv`]: full state, setpoints, U1-U4, rotor
+//! speeds in rad/s and rpm = Omega 60 / (2 pi), arm angle, mode), and writes a summary and the
+//! PNG plots of [`crate::plot`].
 
 use std::collections::BTreeMap;
-use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -20,6 +20,9 @@ use serde::Deserialize;
 
 use crate::bridge;
 use crate::plant::{Plant, PlantState, VehicleParams};
+use crate::sim::state_csv::{FirmwareView, StateCsv};
+
+pub use crate::sim::state_csv::rpm;
 
 /// Arguments of `sitl scenario`.
 #[derive(clap::Args, Debug)]
@@ -533,19 +536,12 @@ impl Scenario {
     pub fn start_state(&self, vehicle: &VehicleParams) -> PlantState {
         let mut p = self.start_position_enu_m;
         if self.floating {
-            p[2] = floating_altitude_m(vehicle);
+            p[2] = crate::plant::floating_altitude_m(vehicle);
         }
         let mut s = PlantState::at_rest(Vector3::from(p), self.start_euler_rad);
         s.arm_angle_rad = self.start_arm_angle_rad;
         s
     }
-}
-
-/// Where the vehicle floats at rest: buoyancy ks rho_w g V = m g with ks of eq. (20), so
-/// ks = m / (rho_w V) and h = eps (1 - 2 ks), clamped to the layer.
-pub fn floating_altitude_m(p: &VehicleParams) -> f64 {
-    let ks = (p.vehicle.mass_kg / (p.medium.rho_water_kg_m3 * p.vehicle.volume_m3)).clamp(0.0, 1.0);
-    p.medium.eps_m * (1.0 - 2.0 * ks)
 }
 
 /// One logged instant.
@@ -583,11 +579,6 @@ pub struct Sample {
     pub ks: f64,
 }
 
-/// Rotor speed in rpm: Omega 60 / (2 pi).
-pub fn rpm(omega_rad_s: f64) -> f64 {
-    omega_rad_s * 60.0 / (2.0 * PI)
-}
-
 /// A finished run.
 #[derive(Debug, Clone)]
 pub struct Run {
@@ -616,6 +607,26 @@ pub struct RunOptions {
 
 /// Fly the scenario against the plant with parameters `base` (plus the scenario's overlay).
 pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyhow::Result<Run> {
+    fly(scenario, base, opts, None::<&mut StateCsv<std::io::Sink>>)
+}
+
+/// [`run`], streaming a state CSV row to `csv` at every logged sample (`log_rate_hz` and every
+/// mode change).
+pub fn run_to_csv<W: std::io::Write>(
+    scenario: &Scenario,
+    base: &VehicleParams,
+    opts: RunOptions,
+    csv: &mut StateCsv<W>,
+) -> anyhow::Result<Run> {
+    fly(scenario, base, opts, Some(csv))
+}
+
+fn fly<W: std::io::Write>(
+    scenario: &Scenario,
+    base: &VehicleParams,
+    opts: RunOptions,
+    mut csv: Option<&mut StateCsv<W>>,
+) -> anyhow::Result<Run> {
     let vehicle = scenario.vehicle(base)?;
     let store = scenario.firmware_params(&vehicle)?;
     let mut fc = FlightController::new(&store);
@@ -641,11 +652,16 @@ pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyho
         0
     });
     let mut events = Vec::new();
-    let mut input = bridge::plant_input(&firmware_core::feedback::Actuators::idle(
-        scenario.start_arm_angle_rad as f32,
-    ));
+    let mut act = firmware_core::feedback::Actuators::idle(scenario.start_arm_angle_rad as f32);
+    let mut input = bridge::plant_input(&act);
     let mut last_mode = fc.medium();
-    let mut sp_ideal = ([0.0f64; 3], [0.0f64; 3]);
+    let mut sp = Setpoint {
+        position_enu_m: [0.0; 3],
+        velocity_enu_m_s: [0.0; 3],
+        yaw_rad: 0.0,
+    };
+    let mut ideal = [0.0f64; 3];
+    let log = opts.record || csv.is_some();
     // Countdowns instead of n % k: a 64-bit division per step costs more than the rest of the loop.
     let (mut ctrl_in, mut log_in, mut bar_in) = (0u64, 0u64, 0u64);
     for n in 0..steps {
@@ -653,11 +669,9 @@ pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyho
         if ctrl_in == 0 {
             ctrl_in = ctrl_every;
             let fb = bridge::feedback(s);
-            let (sp, ideal) = scenario.trajectory.setpoint(s.t_s, s.position_enu_m.z, eps);
-            let sp_m = &sp.position_enu_m;
-            sp_ideal = ([sp_m[0].into(), sp_m[1].into(), sp_m[2].into()], ideal);
+            (sp, ideal) = scenario.trajectory.setpoint(s.t_s, s.position_enu_m.z, eps);
             let now_us = (s.t_s * 1e6).round() as u64;
-            let act = fc.step(now_us, &fb, &sp, scenario.armed);
+            act = fc.step(now_us, &fb, &sp, scenario.armed);
             input = bridge::plant_input(&act);
             while let Some(e) = fc.take_event() {
                 events.push((s.t_s, e.to_string()));
@@ -665,8 +679,25 @@ pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyho
         }
         ctrl_in -= 1;
         let mode = fc.medium();
-        if opts.record && (log_in == 0 || mode != last_mode) {
-            samples.push(sample(s, &fc, &input, sp_ideal));
+        if log && (log_in == 0 || mode != last_mode) {
+            let sp_m = sp.position_enu_m.map(f64::from);
+            if opts.record {
+                samples.push(sample(s, &fc, &input, (sp_m, ideal)));
+            }
+            if let Some(csv) = csv.as_deref_mut() {
+                let st = fc.status();
+                let fw = FirmwareView {
+                    effort: Some(fc.last_effort()),
+                    setpoint: Some((sp.position_enu_m, sp.yaw_rad)),
+                    target_enu_m: Some(st.target_enu_m),
+                    attitude_sp_rad: Some(st.attitude_sp_rad),
+                    medium: Some((mode.name(), mode.number())),
+                    flight_mode: None,
+                    armed: Some(scenario.armed),
+                };
+                csv.write_row(s, &act, plant.medium_ks(), &fw, Some(ideal))
+                    .context("cannot write the state CSV")?;
+            }
         }
         log_in = if log_in == 0 {
             log_every - 1
@@ -1081,47 +1112,6 @@ lag {:.3} m, settled {}, final {:.3} m, tilt {:.3} rad, vxy {:.2} m/s",
     }
 }
 
-/// CSV header of [`write_csv`].
-pub const CSV_HEADER: &str =
-    "t_s,mode,mode_num,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,roll_rad,pitch_rad,yaw_rad,\
-p_rad_s,q_rad_s,r_rad_s,sp_x_m,sp_y_m,sp_z_m,ideal_x_m,ideal_y_m,ideal_z_m,tgt_x_m,tgt_y_m,tgt_z_m,\
-roll_sp_rad,pitch_sp_rad,yaw_sp_rad,u1_n,u2_n_m,u3_n_m,u4_n_m,w1_rad_s,w2_rad_s,w3_rad_s,w4_rad_s,\
-w1_rpm,w2_rpm,w3_rpm,w4_rpm,arm_rad,arm_cmd_rad,ks";
-
-/// Write the samples as CSV.
-pub fn write_csv(run: &Run, path: &Path) -> anyhow::Result<()> {
-    let mut out = String::with_capacity(run.samples.len() * 400);
-    out.push_str(CSV_HEADER);
-    out.push('\n');
-    for x in &run.samples {
-        let _ = write!(out, "{:.4},{},{}", x.t_s, x.mode, x.mode.number());
-        let groups: [&[f64]; 11] = [
-            &x.position_enu_m,
-            &x.velocity_enu_m_s,
-            &x.euler_rad,
-            &x.rates_body_rad_s,
-            &x.setpoint_enu_m,
-            &x.ideal_enu_m,
-            &x.target_enu_m,
-            &x.attitude_sp_rad,
-            &x.effort,
-            &x.rotor_omega_rad_s,
-            &x.rotor_omega_rad_s.map(rpm),
-        ];
-        for g in groups {
-            for v in g {
-                let _ = write!(out, ",{v:.6}");
-            }
-        }
-        let _ = writeln!(
-            out,
-            ",{:.6},{:.6},{:.6}",
-            x.arm_angle_rad, x.arm_cmd_rad, x.ks
-        );
-    }
-    std::fs::write(path, out).with_context(|| format!("{}: cannot write", path.display()))
-}
-
 /// Run `sitl scenario`.
 pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
@@ -1131,18 +1121,25 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| Path::new("out/scenarios").join(&scenario.name));
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let csv = out.join(format!("{}.csv", scenario.name));
+    let file =
+        std::fs::File::create(&csv).with_context(|| format!("{}: cannot create", csv.display()))?;
+    let mut rows =
+        StateCsv::new(file).with_context(|| format!("{}: cannot write", csv.display()))?;
     let wall = std::time::Instant::now();
-    let run = run(
+    let run = run_to_csv(
         &scenario,
         &base,
         RunOptions {
             record: true,
             progress: true,
         },
+        &mut rows,
     )?;
     let elapsed = wall.elapsed().as_secs_f64();
-    let csv = out.join(format!("{}.csv", scenario.name));
-    write_csv(&run, &csv)?;
+    rows.into_inner()
+        .and_then(|f| f.sync_all())
+        .with_context(|| format!("{}: cannot write", csv.display()))?;
     let mut text = format!(
         "scenario            {} ({})\nsimulated           {:.1} s in {:.3} s wall ({:.0}x real time, with logging)\n",
         scenario.name,
@@ -1195,7 +1192,7 @@ mod tests {
     #[test]
     fn floating_altitude_matches_the_spec() {
         // ks = 1.2 / (1000 * 2e-3) = 0.6 -> h = 0.25 (1 - 1.2) = -0.05 m
-        let h = floating_altitude_m(&VehicleParams::chen2019());
+        let h = crate::plant::floating_altitude_m(&VehicleParams::chen2019());
         assert!((h + 0.05).abs() < 1e-12);
     }
 
@@ -1354,7 +1351,7 @@ mod tests {
 
     #[test]
     fn rpm_conversion() {
-        assert!((rpm(2.0 * PI) - 60.0).abs() < 1e-12);
+        assert!((rpm(std::f64::consts::TAU) - 60.0).abs() < 1e-12);
         assert!((rpm(890.117_918_517_108) - 8500.0).abs() < 1e-6);
     }
 }

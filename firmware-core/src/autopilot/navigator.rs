@@ -24,6 +24,17 @@ const SURFACE_VZ_M_S: f32 = 0.25;
 const WATER_SIDE_MAX_Z_M: f32 = -0.01;
 /// Offboard velocity setpoints are clamped to these [m/s] (horizontal, vertical).
 const MAX_OFFBOARD_V_M_S: [f32; 2] = [5.0, 3.0];
+/// Deceleration of the moving target over the end of a leg, in air and underwater [m/s^2]: the
+/// target slows as v = sqrt(2 a d) over the last v^2 / (2 a) of the leg and arrives at zero speed
+/// instead of stopping dead (which cost 0.25-0.3 m of overshoot per waypoint). At the default
+/// speeds the ramp is 1 m (NAV_CRUISE_SPD 1 m/s) and 0.5 m (NAV_WATER_SPD 0.5 m/s), 2 s each.
+/// Far below what the tilt limits allow (g tan(LIM_TILT_A) is several m/s^2): the limit is how
+/// fast the controller follows a braking target, slower underwater (closed loop: 0.15 m past the
+/// waypoint underwater with 0.5 m/s^2, under 0.1 m with 0.25; 0.03 m in air with 0.5).
+pub const NAV_DECEL_M_S2: [f32; 2] = [0.5, 0.25];
+/// A moving target this close to its goal [m] is put on it (the last steps of the sqrt ramp
+/// would move it by less than f32 resolves at mission distances).
+const ARRIVE_SNAP_M: f32 = 1e-3;
 
 /// How the flight controller crosses the surface (from its configuration).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -451,12 +462,23 @@ impl Navigator {
         };
         let d = [target[0] - sp[0], target[1] - sp[1], target[2] - sp[2]];
         let dxy = sqrtf(d[0] * d[0] + d[1] * d[1]);
+        let dist_m = sqrtf(dxy * dxy + d[2] * d[2]);
+        // Time to the target at the full speeds (the slower axis sets it), then the speed along
+        // the line capped so the target can still stop at the end with NAV_DECEL_M_S2 (the
+        // feed-forward is this same velocity).
         let t_s = (dxy / vh.max(1e-3)).max(fabsf(d[2]) / vz.max(1e-3));
-        let (vel, arrived) = if t_s <= dt_s || t_s <= 1e-6 {
+        let speed_m_s = if t_s > 1e-6 {
+            let decel_m_s2 = NAV_DECEL_M_S2[usize::from(side_water)];
+            (dist_m / t_s).min(sqrtf(2.0 * decel_m_s2 * dist_m))
+        } else {
+            0.0
+        };
+        let (vel, arrived) = if dist_m <= (speed_m_s * dt_s).max(ARRIVE_SNAP_M) {
             sp = target;
             ([0.0; 3], true)
         } else {
-            let v = [d[0] / t_s, d[1] / t_s, d[2] / t_s];
+            let k = speed_m_s / dist_m;
+            let v = [d[0] * k, d[1] * k, d[2] * k];
             for i in 0..3 {
                 sp[i] += v[i] * dt_s;
             }
@@ -598,6 +620,111 @@ mod tests {
             fb.position_enu_m
         );
         assert!((fb.velocity_enu_m_s[0] - 2.0).abs() < 1e-3);
+    }
+
+    /// Fly a Goto from `start` to `goal` in `medium` with a perfect follower; per step the
+    /// distance left to the goal, the feed-forward speed and the target's actual speed.
+    fn goto_profile(
+        start: [f32; 3],
+        goal: [f32; 3],
+        medium: MediumMode,
+        seconds: f32,
+    ) -> Vec<(f32, f32, f32)> {
+        let mut nav = Navigator::new();
+        nav.set_task(Task::Goto {
+            target_enu_m: goal,
+            yaw_rad: 0.0,
+            speed_m_s: None,
+        });
+        let cfg = NavConfig::default();
+        let mut fb = fb_at(start);
+        let mut rows = Vec::new();
+        let steps = (seconds * 1e6 / DT_US as f32) as u64;
+        let norm = |v: [f32; 3]| sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        for k in 0..steps {
+            let out = nav.update(k * DT_US, &fb, medium, &cfg, &Crossing::default(), [0.0; 3]);
+            let p = out.setpoint.position_enu_m;
+            let moved = [
+                p[0] - fb.position_enu_m[0],
+                p[1] - fb.position_enu_m[1],
+                p[2] - fb.position_enu_m[2],
+            ];
+            let left = [goal[0] - p[0], goal[1] - p[1], goal[2] - p[2]];
+            let actual = if k == 0 {
+                0.0
+            } else {
+                norm(moved) / (DT_US as f32 * 1e-6)
+            };
+            rows.push((norm(left), norm(out.setpoint.velocity_enu_m_s), actual));
+            fb.velocity_enu_m_s = out.setpoint.velocity_enu_m_s;
+            fb.position_enu_m = p;
+        }
+        rows
+    }
+
+    /// The target's speed never exceeds the cruise speed, follows sqrt(2 a d) down over the end
+    /// of the leg, arrives at zero speed (no dead stop from cruise) and matches the feed-forward.
+    fn check_ramp(rows: &[(f32, f32, f32)], cruise_m_s: f32, decel_m_s2: f32) {
+        let dt_s = DT_US as f32 * 1e-6;
+        let ramp_m = cruise_m_s * cruise_m_s / (2.0 * decel_m_s2);
+        assert!(
+            rows.iter().any(|r| r.1 > 0.999 * cruise_m_s),
+            "reaches cruise"
+        );
+        let arrived = rows.iter().position(|r| r.0 == 0.0).expect("arrives");
+        for (k, &(left_m, ff_m_s, actual_m_s)) in rows.iter().enumerate() {
+            assert!(ff_m_s <= cruise_m_s * (1.0 + 1e-4), "step {k}: {ff_m_s}");
+            assert!(
+                actual_m_s <= cruise_m_s * (1.0 + 1e-3),
+                "step {k}: {actual_m_s}"
+            );
+            // never faster than a target that can still stop at the waypoint (from where it
+            // was at the start of the step)
+            let before_m = left_m + ff_m_s * dt_s;
+            assert!(
+                ff_m_s <= sqrtf(2.0 * decel_m_s2 * before_m) + 1e-4,
+                "step {k}: {ff_m_s} m/s with {before_m} m left"
+            );
+            if k > 0 && k < arrived {
+                // the feed-forward is the target's own motion this step
+                assert!((actual_m_s - ff_m_s).abs() <= 2e-3, "step {k}");
+                // and it slows no harder than the deceleration (no stop dead)
+                let dv = rows[k - 1].1 - ff_m_s;
+                assert!(dv <= decel_m_s2 * dt_s * 1.05 + 1e-4, "step {k}: dv {dv}");
+            }
+            if k >= arrived {
+                assert_eq!((left_m, ff_m_s), (0.0, 0.0), "step {k}: stays");
+            }
+        }
+        // at cruise speed until the ramp, then slower
+        let slowing = rows.iter().position(|r| r.0 < ramp_m).unwrap();
+        assert!(rows[slowing - 1].1 > 0.99 * cruise_m_s);
+        assert!(
+            rows[arrived - 1].1 < 0.05 * cruise_m_s,
+            "{:?}",
+            rows[arrived - 1]
+        );
+    }
+
+    #[test]
+    fn test_air_goto_target_ramps_down_to_zero_speed_at_the_waypoint() {
+        let cfg = NavConfig::default();
+        let rows = goto_profile([0.0, 0.0, 3.0], [10.0, 0.0, 3.0], MediumMode::Air, 15.0);
+        check_ramp(&rows, cfg.cruise_speed_air_m_s, NAV_DECEL_M_S2[0]);
+        // the ramp costs v / (2 a) = 1 s over 10 m at 1 m/s (less the last millimetre's
+        // 0.06 s, which is snapped)
+        let arrived = rows.iter().position(|r| r.0 == 0.0).unwrap() as f32 * 0.01;
+        assert!((arrived - 11.0).abs() < 0.1, "{arrived}");
+    }
+
+    #[test]
+    fn test_water_goto_target_ramps_down_to_zero_speed_at_the_waypoint() {
+        let cfg = NavConfig::default();
+        let rows = goto_profile([0.0, 0.0, -3.0], [3.0, 4.0, -3.0], MediumMode::Water, 15.0);
+        check_ramp(&rows, cfg.cruise_speed_water_m_s, NAV_DECEL_M_S2[1]);
+        // diagonal with a dive: the 3D speed ramps too, and still never exceeds the cruise speed
+        let rows = goto_profile([0.0, 0.0, -3.0], [3.0, 4.0, -4.0], MediumMode::Water, 15.0);
+        check_ramp(&rows, 0.5 * sqrtf(1.0 + 1.0 / 25.0), NAV_DECEL_M_S2[1]);
     }
 
     #[test]

@@ -1472,6 +1472,13 @@ fn test_armed_on_surface_stuck_arms_flip_abandoned_then_floats_motors_off() {
     assert_eq!(ap.flight_mode(), FlightMode::Hold);
     let out = run(&mut ap, &fb, 8.0);
     assert!(ap.is_armed() && !ap.status().motors_on);
+    // Armed with the motors off: the medium follows the arms, and the cause says so.
+    let all: Vec<_> = got.iter().chain(texts(&out).iter()).cloned().collect();
+    assert!(
+        all.iter().any(|t| t == "Mode SURFACE -> AIR: motors off"),
+        "{all:?}"
+    );
+    assert!(!all.iter().any(|t| t.ends_with(": disarmed")), "{all:?}");
     assert_eq!(ap.flight_mode(), FlightMode::Hold);
     assert!(
         !texts(&out).iter().any(|t| t.contains("retry")),

@@ -89,6 +89,13 @@ pub fn quaternion_to_euler(q: &UnitQuaternion<f64>) -> [f64; 3] {
     [r + 0.0, p + 0.0, y + 0.0]
 }
 
+/// Where the vehicle floats at rest: buoyancy ks rho_w g V = m g with ks of eq. (20), so
+/// ks = m / (rho_w V) and h = eps (1 - 2 ks), clamped to the layer.
+pub fn floating_altitude_m(p: &VehicleParams) -> f64 {
+    let ks = (p.vehicle.mass_kg / (p.medium.rho_water_kg_m3 * p.vehicle.volume_m3)).clamp(0.0, 1.0);
+    p.medium.eps_m * (1.0 - 2.0 * ks)
+}
+
 /// n h, computed as n / rate when the rate 1/h is a whole number of hertz (1 kHz: 16141 steps
 /// give 16.141 s, not 16.141000000000002): the correctly rounded time for the usual steps.
 fn step_time_s(n: u64, h: f64) -> f64 {

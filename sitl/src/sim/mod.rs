@@ -8,16 +8,17 @@
 //! - [`vehicle`]: plant + autopilot, the deterministic core.
 //! - [`runner`]: the loop: datagrams in and out, tlog, state CSV, parameter persistence.
 //! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`).
-//! - [`state_csv`]: the state CSV.
-//! - [`world`]: the SIM_* parameters applied to the plant's environment and to the link.
+//! - [`state_csv`]: the state CSV (also the one `sitl scenario` writes).
+//! - [`link_faults`]: the SIM_LINK_* datagram loss and blackouts (the plant's SIM_* environment is
+//!   converted in [`crate::bridge`]).
 
 pub mod args;
 pub mod clock;
+pub mod link_faults;
 pub mod param_store;
 pub mod runner;
 pub mod state_csv;
 pub mod vehicle;
-pub mod world;
 
 pub use args::RunArgs;
 
@@ -229,7 +230,7 @@ fn apply_boot_defaults(
             .map_err(|error| crate::bridge::ModelParamError { name, value, error })?;
     }
     // The world the plant starts in, so SIM_* read back what the plant does.
-    for (name, value) in world::sim_params(&vehicle.environment) {
+    for (name, value) in crate::bridge::sim_params(&vehicle.environment) {
         autopilot.set_param(name, value).map_err(|e| {
             anyhow::anyhow!(
                 "vehicle [environment] gives {name} = {value}, which the firmware refuses ({e:?})"

@@ -4,10 +4,11 @@
 //! it in-process with scripted datagrams and no wall clock.
 
 use super::clock::Pacer;
+use super::link_faults::LinkFaults;
 use super::param_store::ParamFile;
 use super::state_csv::{FirmwareView, StateCsv};
 use super::vehicle::Vehicle;
-use super::world::{self, LinkFaults};
+use crate::bridge;
 use crate::net::{Link, PeerTable};
 use crate::tlog::{self, TlogWriter};
 use firmware_core::params::sim::SimSettings;
@@ -29,7 +30,9 @@ const SPEEDUP_WINDOW: Duration = Duration::from_millis(250);
 /// Below this fraction of the requested speedup the firmware is told the measured one.
 const BEHIND_FRACTION: f64 = 0.8;
 /// The SIM_* settings are re-read at least this often [steps] (and after every datagram), so a
-/// blackout starts and ends within 10 ms of simulated time.
+/// blackout starts and ends within 10 ms of simulated time at 1 kHz. Not every step: reading them
+/// costs twice the rest of a step (host bench, hover: 0.82 ms per simulated second, 2.5 ms when
+/// read every step).
 const SIM_REFRESH_STEPS: u64 = 10;
 
 /// Counters of the host loop.
@@ -277,6 +280,7 @@ impl<L: Link, W: Write> Runner<L, W> {
                 &actuators,
                 plant.medium_ks(),
                 &firmware_view(&self.vehicle),
+                None,
             );
             self.note_log(r);
         }
@@ -308,8 +312,8 @@ impl<L: Link, W: Write> Runner<L, W> {
     /// Re-read the SIM_* settings; apply a changed environment to the plant before its next step.
     fn refresh_world(&mut self) {
         let now = self.vehicle.autopilot().sim_settings();
-        if !world::same_environment(&now, &self.sim) {
-            let env = world::environment(&now);
+        if !bridge::same_environment(&now, &self.sim) {
+            let env = bridge::environment(&now);
             if let Err((key, value, rule)) = env.check() {
                 // The firmware's ranges should prevent this; the plant sanitizes anyway.
                 tracing::warn!("SIM_* environment {key} = {value} {rule}; using its healthy value");
@@ -354,9 +358,12 @@ impl<L: Link, W: Write> Runner<L, W> {
 fn firmware_view(v: &Vehicle) -> FirmwareView {
     let ap = v.autopilot();
     let st = ap.status();
+    let fc = ap.flight_controller();
     FirmwareView {
-        effort: Some(ap.flight_controller().last_effort()),
+        effort: Some(fc.last_effort()),
         setpoint: st.setpoint.map(|sp| (sp.position_enu_m, sp.yaw_rad)),
+        target_enu_m: Some(fc.status().target_enu_m),
+        attitude_sp_rad: Some(fc.status().attitude_sp_rad),
         medium: Some((st.medium.name(), st.medium.number())),
         flight_mode: Some(st.mode.to_string()),
         armed: Some(st.armed),

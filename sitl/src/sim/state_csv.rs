@@ -1,6 +1,11 @@
-//! The state CSV of a `sitl run`: one row per logged step with the full plant state, the
-//! firmware's commands and what it reports about itself. Numbers are written in Rust's shortest
-//! round-trip form, so two runs that computed the same values produce byte-identical files.
+//! The state CSV, one writer for both closed-loop runners: `sitl run` (`<stamp>.csv`) and
+//! `sitl scenario` (`NAME.csv`), so one plot script reads both. Rows are streamed: one per logged
+//! step with the full plant state, the commands computed on it and what the firmware reports
+//! about itself. Numbers are written in Rust's shortest round-trip form, so two runs that computed
+//! the same values produce byte-identical files.
+//!
+//! A field is empty when the firmware has no such value at that step (no setpoint yet); the
+//! reference path `ideal_*` is `nan` in a run that flies no scenario (`sitl run`).
 
 use crate::plant::PlantState;
 use firmware_core::feedback::Actuators;
@@ -13,7 +18,11 @@ pub struct FirmwareView {
     pub effort: Option<[f32; 4]>,
     /// Position setpoint ENU [m] and yaw [rad], if the firmware has one.
     pub setpoint: Option<([f32; 3], f32)>,
-    /// Medium mode (Figure 5) name and number, as the scenario CSV's `mode`, `mode_num`.
+    /// Position target after the controller's shaping for the medium mode, ENU [m].
+    pub target_enu_m: Option<[f32; 3]>,
+    /// Desired roll, pitch, yaw [rad].
+    pub attitude_sp_rad: Option<[f32; 3]>,
+    /// Medium mode (Figure 5) name and number (`mode`, `mode_num`).
     pub medium: Option<(&'static str, u8)>,
     /// Flight mode name (HOLD, MISSION, ...).
     pub flight_mode: Option<String>,
@@ -21,8 +30,7 @@ pub struct FirmwareView {
     pub armed: Option<bool>,
 }
 
-/// Column names. Those the scenario CSV (`sitl scenario`) also has carry its names, so one plot
-/// script reads both.
+/// Column names, in order.
 const COLUMNS: &[&str] = &[
     "t_s",
     "x_m",
@@ -67,14 +75,25 @@ const COLUMNS: &[&str] = &[
     "sp_y_m",
     "sp_z_m",
     "sp_yaw_rad",
+    "ideal_x_m",
+    "ideal_y_m",
+    "ideal_z_m",
+    "tgt_x_m",
+    "tgt_y_m",
+    "tgt_z_m",
+    "roll_sp_rad",
+    "pitch_sp_rad",
+    "yaw_sp_rad",
     "mode",
     "mode_num",
     "flight_mode",
     "armed",
 ];
 
-/// rad/s -> rpm.
-const RAD_S_TO_RPM: f64 = 60.0 / std::f64::consts::TAU;
+/// Rotor speed in rpm: Omega 60 / (2 pi).
+pub fn rpm(omega_rad_s: f64) -> f64 {
+    omega_rad_s * (60.0 / std::f64::consts::TAU)
+}
 
 /// Writes the state CSV.
 pub struct StateCsv<W: Write> {
@@ -95,53 +114,60 @@ impl<W: Write> StateCsv<W> {
         COLUMNS
     }
 
-    /// One row: state at its time, the commands computed on it, the medium's ks, the firmware.
+    /// One row: state at its time, the commands computed on it, the medium's ks (eq. (20)), the
+    /// firmware, and the scenario's reference (ideal) position [m] if the run flies one.
     pub fn write_row(
         &mut self,
         s: &PlantState,
         cmd: &Actuators,
         ks: f64,
         fw: &FirmwareView,
+        ideal_enu_m: Option<[f64; 3]>,
     ) -> io::Result<()> {
         let v = s.velocity_enu_m_s();
         let q = s.attitude.into_inner();
         let e = s.euler_rad();
-        let mut f: Vec<String> = Vec::with_capacity(COLUMNS.len());
-        let mut num = |x: f64| f.push(format!("{x}"));
-        num(s.t_s);
-        s.position_enu_m.iter().for_each(|&x| num(x));
-        v.iter().for_each(|&x| num(x));
-        s.velocity_body_m_s.iter().for_each(|&x| num(x));
-        [q.w, q.i, q.j, q.k].into_iter().for_each(&mut num);
-        e.into_iter().for_each(&mut num);
-        s.rates_body_rad_s.iter().for_each(|&x| num(x));
-        s.rotor_omega_rad_s.into_iter().for_each(&mut num);
-        s.rotor_omega_rad_s
-            .into_iter()
-            .for_each(|o| num(o * RAD_S_TO_RPM));
-        num(s.arm_angle_rad);
-        num(ks);
-        cmd.rotor_omega_cmd_rad_s
-            .into_iter()
-            .for_each(|o| num(f64::from(o)));
-        num(f64::from(cmd.arm_angle_cmd_rad));
-        let opt = |x: Option<f32>| x.map(|v| format!("{v}")).unwrap_or_default();
-        for i in 0..4 {
-            f.push(opt(fw.effort.map(|u| u[i])));
+        let o = &mut self.out;
+        write!(o, "{}", s.t_s)?;
+        let nums = s
+            .position_enu_m
+            .iter()
+            .chain(v.iter())
+            .chain(s.velocity_body_m_s.iter())
+            .copied()
+            .chain([q.w, q.i, q.j, q.k])
+            .chain(e)
+            .chain(s.rates_body_rad_s.iter().copied())
+            .chain(s.rotor_omega_rad_s)
+            .chain(s.rotor_omega_rad_s.map(rpm))
+            .chain([s.arm_angle_rad, ks])
+            .chain(cmd.rotor_omega_cmd_rad_s.map(f64::from))
+            .chain([f64::from(cmd.arm_angle_cmd_rad)]);
+        for x in nums {
+            write!(o, ",{x}")?;
         }
-        for i in 0..3 {
-            f.push(opt(fw.setpoint.map(|(p, _)| p[i])));
+        fn opt<W: Write, const N: usize>(o: &mut W, x: Option<[f32; N]>) -> io::Result<()> {
+            match x {
+                Some(a) => a.iter().try_for_each(|v| write!(o, ",{v}")),
+                None => (0..N).try_for_each(|_| write!(o, ",")),
+            }
         }
-        f.push(opt(fw.setpoint.map(|(_, yaw)| yaw)));
-        f.push(fw.medium.map(|(n, _)| n.to_string()).unwrap_or_default());
-        f.push(fw.medium.map(|(_, k)| k.to_string()).unwrap_or_default());
-        f.push(fw.flight_mode.clone().unwrap_or_default());
-        f.push(
-            fw.armed
-                .map(|a| u8::from(a).to_string())
-                .unwrap_or_default(),
-        );
-        writeln!(self.out, "{}", f.join(","))?;
+        opt(o, fw.effort)?;
+        opt(o, fw.setpoint.map(|(p, yaw)| [p[0], p[1], p[2], yaw]))?;
+        for x in ideal_enu_m.unwrap_or([f64::NAN; 3]) {
+            write!(o, ",{x}")?;
+        }
+        opt(o, fw.target_enu_m)?;
+        opt(o, fw.attitude_sp_rad)?;
+        match fw.medium {
+            Some((name, num)) => write!(o, ",{name},{num}")?,
+            None => write!(o, ",,")?,
+        }
+        write!(o, ",{}", fw.flight_mode.as_deref().unwrap_or_default())?;
+        match fw.armed {
+            Some(a) => writeln!(o, ",{}", u8::from(a))?,
+            None => writeln!(o, ",")?,
+        }
         self.rows += 1;
         Ok(())
     }
@@ -179,7 +205,8 @@ mod tests {
             armed: Some(false),
             ..FirmwareView::default()
         };
-        csv.write_row(&s, &Actuators::idle(0.0), 0.6, &fw).unwrap();
+        csv.write_row(&s, &Actuators::idle(0.0), 0.6, &fw, None)
+            .unwrap();
         assert_eq!(csv.rows(), 1);
         let text = String::from_utf8(csv.into_inner().unwrap()).unwrap();
         let lines: Vec<&str> = text.lines().collect();
@@ -198,5 +225,48 @@ mod tests {
         assert_eq!(col("flight_mode"), "HOLD");
         assert_eq!(col("armed"), "0");
         assert!((col("yaw_rad").parse::<f64>().unwrap() - 0.5).abs() < 1e-12);
+        assert!(col("ideal_x_m").parse::<f64>().unwrap().is_nan());
+        assert_eq!(col("tgt_z_m"), "");
+    }
+
+    #[test]
+    fn test_scenario_fields_land_in_their_columns() {
+        let s = PlantState::at_rest(Vector3::zeros(), [0.0; 3]);
+        let mut csv = StateCsv::new(Vec::new()).unwrap();
+        let fw = FirmwareView {
+            setpoint: Some(([1.0, 2.0, 3.0], 0.25)),
+            target_enu_m: Some([4.0, 5.0, 6.0]),
+            attitude_sp_rad: Some([0.5, -0.5, 0.125]),
+            ..FirmwareView::default()
+        };
+        let cmd = Actuators {
+            rotor_omega_cmd_rad_s: [10.0, 20.0, 30.0, 40.0],
+            arm_angle_cmd_rad: 1.5,
+        };
+        csv.write_row(&s, &cmd, 1.0, &fw, Some([7.0, 8.0, 9.0]))
+            .unwrap();
+        let text = String::from_utf8(csv.into_inner().unwrap()).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(header, COLUMNS);
+        let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(row.len(), COLUMNS.len());
+        let col = |name: &str| row[header.iter().position(|h| *h == name).unwrap()];
+        let cols = |names: &[&str]| names.iter().map(|n| col(n)).collect::<Vec<_>>().join(" ");
+        assert_eq!(
+            cols(&["sp_x_m", "sp_y_m", "sp_z_m", "sp_yaw_rad"]),
+            "1 2 3 0.25"
+        );
+        assert_eq!(cols(&["ideal_x_m", "ideal_y_m", "ideal_z_m"]), "7 8 9");
+        assert_eq!(cols(&["tgt_x_m", "tgt_y_m", "tgt_z_m"]), "4 5 6");
+        assert_eq!(
+            cols(&["roll_sp_rad", "pitch_sp_rad", "yaw_sp_rad"]),
+            "0.5 -0.5 0.125"
+        );
+        assert_eq!(
+            cols(&["cmd_w1_rad_s", "cmd_w4_rad_s", "arm_cmd_rad"]),
+            "10 40 1.5"
+        );
+        assert_eq!(cols(&["u1_n", "mode", "flight_mode", "armed"]), "   ");
     }
 }

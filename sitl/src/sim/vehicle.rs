@@ -83,7 +83,7 @@ impl Vehicle {
 
 /// The start of `sitl run`: floating level at home (the ENU origin), facing east, disarmed.
 pub fn floating_at_home(p: &VehicleParams) -> PlantState {
-    let h_m = crate::scenario::floating_altitude_m(p);
+    let h_m = crate::plant::floating_altitude_m(p);
     PlantState::at_rest(Vector3::new(0.0, 0.0, h_m), [0.0; 3])
 }
 
