@@ -3,7 +3,8 @@
 //!
 //! Legs on one side of the surface are flown as a moving target that travels at the configured
 //! speed along the straight line to the goal (position plus velocity feed-forward), so
-//! DO_CHANGE_SPEED and the NAV_*_SPD parameters mean what they say. A leg whose goal is on the
+//! DO_CHANGE_SPEED and the NAV_*_SPD parameters mean what they say, and that slows down at
+//! [`NAV_DECEL_M_S2`] over the end of the leg to arrive at zero speed. A leg whose goal is on the
 //! other side of the surface is flown the way the flight controller crosses: the target first
 //! travels on the vehicle's side to above (or below) the goal, then the goal itself is handed to
 //! the controller, which slows, flips the arms and moves vertically through the layer; once the
