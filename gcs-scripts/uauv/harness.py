@@ -57,8 +57,14 @@ GCS_COMPID = mavlink.MAV_COMP_ID_MISSIONPLANNER
 
 
 def sitl_binary() -> Path:
-    """The `sitl` binary: $UAUV_SITL_BIN, else <repo>/target/release/sitl."""
-    return Path(os.environ.get("UAUV_SITL_BIN", str(DEFAULT_BINARY)))
+    """The `sitl` binary: $UAUV_SITL_BIN, else where `cargo build --release` puts it
+    ($CARGO_TARGET_DIR/release/sitl if that is set, else <repo>/target/release/sitl)."""
+    if "UAUV_SITL_BIN" in os.environ:
+        return Path(os.environ["UAUV_SITL_BIN"])
+    target_dir = os.environ.get("CARGO_TARGET_DIR")
+    if target_dir:
+        return (REPO_ROOT / target_dir / "release" / "sitl").resolve()
+    return DEFAULT_BINARY
 
 
 def default_speedup() -> float:
