@@ -28,7 +28,7 @@ use crate::geometry::SPIN;
 use crate::mixer::{effort_from_wrench, Mixer, RotorCoefficients};
 pub use crate::modes::{MediumMode, ModeEvent};
 use crate::modes::{ModeConfig, ModeInputs, ModeMachine};
-use crate::params::ParamStore;
+use crate::params::{Param, ParamStore};
 
 /// What the mission layer asks for: a position target in ENU with optional feed-forward velocity.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -140,92 +140,93 @@ pub struct FlightConfig {
 }
 
 impl FlightConfig {
-    /// Read every control parameter.
+    /// Read every control and vehicle-model parameter.
     pub fn from_params(p: &ParamStore) -> Self {
-        let v = |n: &str| p.value(n);
-        let alt = |pre: &str| AltitudeGains {
-            k1: v(cat(pre, "K1").as_str()),
-            k2: v(cat(pre, "K2").as_str()),
-            lambda_n: v(cat(pre, "LAM").as_str()),
-            delta_m_s: v(cat(pre, "DLT").as_str()),
+        use Param as P;
+        let v = |id: P| p.get(id);
+        let alt = |[k1, k2, lam, dlt]: [P; 4]| AltitudeGains {
+            k1: v(k1),
+            k2: v(k2),
+            lambda_n: v(lam),
+            delta_m_s: v(dlt),
         };
-        let pos = |pre: &str| PositionGains {
-            k1: v(cat(pre, "K1").as_str()),
-            k2: v(cat(pre, "K2").as_str()),
-            lambda_m_s2: v(cat(pre, "LAM").as_str()),
-            delta_m_s: v(cat(pre, "DLT").as_str()),
+        let pos = |[k1, k2, lam, dlt]: [P; 4]| PositionGains {
+            k1: v(k1),
+            k2: v(k2),
+            lambda_m_s2: v(lam),
+            delta_m_s: v(dlt),
         };
-        let att = |pre: &str| AttitudeGains {
-            k1: v(cat(pre, "K1").as_str()),
-            k2: v(cat(pre, "K2").as_str()),
-            lambda_n_m: v(cat(pre, "LAM").as_str()),
-            delta_rad_s: v(cat(pre, "DLT").as_str()),
+        let att = |[k1, k2, lam, dlt]: [P; 4]| AttitudeGains {
+            k1: v(k1),
+            k2: v(k2),
+            lambda_n_m: v(lam),
+            delta_rad_s: v(dlt),
         };
         let vehicle = VehicleModel {
-            mass_kg: v("VEH_MASS"),
-            volume_m3: v("VEH_VOLUME"),
-            gravity_m_s2: v("VEH_G"),
-            rho_water_kg_m3: v("VEH_RHO_W"),
+            mass_kg: v(P::VEH_MASS),
+            volume_m3: v(P::VEH_VOLUME),
+            gravity_m_s2: v(P::VEH_G),
+            rho_water_kg_m3: v(P::VEH_RHO_W),
             air: RotorCoefficients {
-                kt: v("VEH_KT_AIR"),
-                kq: v("VEH_KQ_AIR"),
+                kt: v(P::VEH_KT_AIR),
+                kq: v(P::VEH_KQ_AIR),
             },
             water: RotorCoefficients {
-                kt: v("VEH_KT_WAT"),
-                kq: v("VEH_KQ_WAT"),
+                kt: v(P::VEH_KT_WAT),
+                kq: v(P::VEH_KQ_WAT),
             },
-            inertia_kg_m2: [v("VEH_JX"), v("VEH_JY"), v("VEH_JZ")],
-            rotor_inertia_kg_m2: v("VEH_JR"),
-            buoyancy_centre_m: [v("VEH_CB_X"), v("VEH_CB_Y"), v("VEH_CB_Z")],
-            added_mass_kg: [v("VEH_ADDM_X"), v("VEH_ADDM_Y"), v("VEH_ADDM_Z")],
-            added_inertia_kg_m2: [v("VEH_ADDJ_X"), v("VEH_ADDJ_Y"), v("VEH_ADDJ_Z")],
-            cd_water: v("VEH_CD_W"),
-            area_m2: [v("VEH_AREA_X"), v("VEH_AREA_Y"), v("VEH_AREA_Z")],
+            inertia_kg_m2: [v(P::VEH_JX), v(P::VEH_JY), v(P::VEH_JZ)],
+            rotor_inertia_kg_m2: v(P::VEH_JR),
+            buoyancy_centre_m: [v(P::VEH_CB_X), v(P::VEH_CB_Y), v(P::VEH_CB_Z)],
+            added_mass_kg: [v(P::VEH_ADDM_X), v(P::VEH_ADDM_Y), v(P::VEH_ADDM_Z)],
+            added_inertia_kg_m2: [v(P::VEH_ADDJ_X), v(P::VEH_ADDJ_Y), v(P::VEH_ADDJ_Z)],
+            cd_water: v(P::VEH_CD_W),
+            area_m2: [v(P::VEH_AREA_X), v(P::VEH_AREA_Y), v(P::VEH_AREA_Z)],
         };
         let air = GainSet {
-            altitude: alt("SMC_AZ_"),
-            position: pos("SMC_AXY_"),
-            roll_pitch: att("SMC_ARP_"),
-            yaw: att("SMC_AYW_"),
-            max_tilt_rad: v("LIM_TILT_A"),
-            max_speed_xy_m_s: v("LIM_VXY_A"),
-            max_speed_up_m_s: v("LIM_VUP_A"),
-            max_speed_down_m_s: v("LIM_VDN_A"),
+            altitude: alt([P::SMC_AZ_K1, P::SMC_AZ_K2, P::SMC_AZ_LAM, P::SMC_AZ_DLT]),
+            position: pos([P::SMC_AXY_K1, P::SMC_AXY_K2, P::SMC_AXY_LAM, P::SMC_AXY_DLT]),
+            roll_pitch: att([P::SMC_ARP_K1, P::SMC_ARP_K2, P::SMC_ARP_LAM, P::SMC_ARP_DLT]),
+            yaw: att([P::SMC_AYW_K1, P::SMC_AYW_K2, P::SMC_AYW_LAM, P::SMC_AYW_DLT]),
+            max_tilt_rad: v(P::LIM_TILT_A),
+            max_speed_xy_m_s: v(P::LIM_VXY_A),
+            max_speed_up_m_s: v(P::LIM_VUP_A),
+            max_speed_down_m_s: v(P::LIM_VDN_A),
         };
         let water = GainSet {
-            altitude: alt("SMC_WZ_"),
-            position: pos("SMC_WXY_"),
-            roll_pitch: att("SMC_WRP_"),
-            yaw: att("SMC_WYW_"),
-            max_tilt_rad: v("LIM_TILT_W"),
-            max_speed_xy_m_s: v("LIM_VXY_W"),
-            max_speed_up_m_s: v("LIM_VUP_W"),
-            max_speed_down_m_s: v("LIM_VDN_W"),
+            altitude: alt([P::SMC_WZ_K1, P::SMC_WZ_K2, P::SMC_WZ_LAM, P::SMC_WZ_DLT]),
+            position: pos([P::SMC_WXY_K1, P::SMC_WXY_K2, P::SMC_WXY_LAM, P::SMC_WXY_DLT]),
+            roll_pitch: att([P::SMC_WRP_K1, P::SMC_WRP_K2, P::SMC_WRP_LAM, P::SMC_WRP_DLT]),
+            yaw: att([P::SMC_WYW_K1, P::SMC_WYW_K2, P::SMC_WYW_LAM, P::SMC_WYW_DLT]),
+            max_tilt_rad: v(P::LIM_TILT_W),
+            max_speed_xy_m_s: v(P::LIM_VXY_W),
+            max_speed_up_m_s: v(P::LIM_VUP_W),
+            max_speed_down_m_s: v(P::LIM_VDN_W),
         };
         let modes = ModeConfig {
-            eps_m: v("MED_EPS"),
-            tilt_ok_rad: v("MOD_TILT_OK"),
-            rate_ok_rad_s: v("MOD_RATE_OK"),
-            rotor_slow_rad_s: v("MOD_W_SLOW"),
-            arm_tol_rad: v("MOD_ARM_TOL"),
-            decel_timeout_s: v("MOD_DEC_TMO"),
-            flip_timeout_s: v("MOD_FLIP_TMO"),
-            dive_timeout_s: v("MOD_DIVE_TMO"),
-            exit_timeout_s: v("MOD_EXIT_TMO"),
-            retry_s: v("MOD_RETRY_S"),
+            eps_m: v(P::MED_EPS),
+            tilt_ok_rad: v(P::MOD_TILT_OK),
+            rate_ok_rad_s: v(P::MOD_RATE_OK),
+            rotor_slow_rad_s: v(P::MOD_W_SLOW),
+            arm_tol_rad: v(P::MOD_ARM_TOL),
+            decel_timeout_s: v(P::MOD_DEC_TMO),
+            flip_timeout_s: v(P::MOD_FLIP_TMO),
+            dive_timeout_s: v(P::MOD_DIVE_TMO),
+            exit_timeout_s: v(P::MOD_EXIT_TMO),
+            retry_s: v(P::MOD_RETRY_S),
         };
         Self {
             vehicle,
-            omega_max_rad_s: v("MOT_OMEGA_MAX"),
-            arm_length_m: v("VEH_ARM_L"),
+            omega_max_rad_s: v(P::MOT_OMEGA_MAX),
+            arm_length_m: v(P::VEH_ARM_L),
             air,
             water,
             modes,
-            layer_speed_m_s: v("MOD_LYR_VZ"),
-            layer_margin_m: v("MOD_MARGIN"),
-            cross_radius_m: v("MOD_XY_RAD"),
-            cross_speed_ok_m_s: v("MOD_VXY_OK"),
-            cross_offset_ok_m: v("MOD_XY_OK"),
+            layer_speed_m_s: v(P::MOD_LYR_VZ),
+            layer_margin_m: v(P::MOD_MARGIN),
+            cross_radius_m: v(P::MOD_XY_RAD),
+            cross_speed_ok_m_s: v(P::MOD_VXY_OK),
+            cross_offset_ok_m: v(P::MOD_XY_OK),
         }
     }
 }
@@ -255,32 +256,6 @@ impl Derived {
             force_xy_max_n: tanf(g.max_tilt_rad.min(1.4)) * vertical_force_n,
         }
     }
-}
-
-/// A short fixed-capacity string for parameter names built from a prefix (no heap).
-struct Name {
-    buf: [u8; 16],
-    len: usize,
-}
-
-impl Name {
-    fn as_str(&self) -> &str {
-        core::str::from_utf8(&self.buf[..self.len]).unwrap_or("")
-    }
-}
-
-fn cat(a: &str, b: &str) -> Name {
-    let mut n = Name {
-        buf: [0; 16],
-        len: 0,
-    };
-    for &c in a.as_bytes().iter().chain(b.as_bytes()) {
-        if n.len < n.buf.len() {
-            n.buf[n.len] = c;
-            n.len += 1;
-        }
-    }
-    n
 }
 
 /// ks of eq. (20): 0 above the layer, 1 below it, linear inside.
@@ -971,11 +946,11 @@ mod tests {
         assert_eq!(fc.config().vehicle.mass_kg, 1.2);
         assert_eq!(
             fc.config().air.altitude.k1,
-            ParamStore::new().value("SMC_AZ_K1")
+            Param::SMC_AZ_K1.default_value()
         );
         assert_eq!(
             fc.config().water.yaw.lambda_n_m,
-            ParamStore::new().value("SMC_WYW_LAM")
+            Param::SMC_WYW_LAM.default_value()
         );
         assert_eq!(fc.medium(), MediumMode::Air);
     }
@@ -1040,7 +1015,7 @@ mod tests {
         let fb = fb_at([0.0, 0.0, 5.0], 0.0);
         let out = fc.step(0, &fb, &Setpoint::hold([1000.0, -800.0, 5.0]), true);
         let [r, p, _] = fc.status().attitude_sp_rad;
-        let lim = ParamStore::new().value("LIM_TILT_A");
+        let lim = Param::LIM_TILT_A.default_value();
         assert!(r.abs() <= lim + 1e-4 && p.abs() <= lim + 1e-4, "{r} {p}");
         assert!(r != 0.0 && p != 0.0);
         for w in out.rotor_omega_cmd_rad_s {
@@ -1100,7 +1075,7 @@ mod tests {
         let fb = fb_at([0.0, 0.0, 4.0], 0.0);
         let sp = Setpoint::hold([0.0, 0.0, 5.0]);
         let before = fc.step(0, &fb, &sp, true);
-        p.set("SMC_AZ_LAM", 12.0).unwrap();
+        p.set(Param::SMC_AZ_LAM, 12.0).unwrap();
         fc.apply_params(&p);
         let after = fc.step(1000, &fb, &sp, true);
         assert!(after.rotor_omega_cmd_rad_s[0] > before.rotor_omega_cmd_rad_s[0]);
@@ -1184,7 +1159,7 @@ mod tests {
         let mut fb = fb_at([0.0, 0.0, -3.0], PI);
         fb.attitude_q = [libm::cosf(h), 0.0, 0.0, libm::sinf(h)];
         fb.euler_rad = [0.0, 0.0, 2.0 * h];
-        fb.velocity_enu_m_s = [0.0, p.value("LIM_VXY_W"), 0.0];
+        fb.velocity_enu_m_s = [0.0, p.get(Param::LIM_VXY_W), 0.0];
         let sp = Setpoint {
             yaw_rad: 2.0 * h,
             ..Setpoint::hold([0.0, 20.0, -3.0])

@@ -228,23 +228,6 @@ pub struct ModeConfig {
     pub retry_s: f32,
 }
 
-impl Default for ModeConfig {
-    fn default() -> Self {
-        Self {
-            eps_m: 0.25,
-            tilt_ok_rad: 0.05,
-            rate_ok_rad_s: 0.2,
-            rotor_slow_rad_s: 60.0,
-            arm_tol_rad: 0.05,
-            decel_timeout_s: 8.0,
-            flip_timeout_s: 3.0,
-            dive_timeout_s: 6.0,
-            exit_timeout_s: 6.0,
-            retry_s: 5.0,
-        }
-    }
-}
-
 /// What the machine looks at each step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModeInputs {
@@ -570,8 +553,13 @@ mod tests {
         }
     }
 
+    /// The configuration the default parameter table gives.
+    fn table_config() -> ModeConfig {
+        crate::flight::FlightConfig::from_params(&crate::params::ParamStore::new()).modes
+    }
+
     fn machine_in(state: MediumMode) -> ModeMachine {
-        ModeMachine::in_state(ModeConfig::default(), state)
+        ModeMachine::in_state(table_config(), state)
     }
 
     fn drain(m: &mut ModeMachine) -> std::vec::Vec<ModeEvent> {
@@ -588,7 +576,7 @@ mod tests {
 
     #[test]
     fn test_boot_arms_flipped_starts_in_water() {
-        let mut m = ModeMachine::new(ModeConfig::default());
+        let mut m = ModeMachine::new(table_config());
         let inp = ModeInputs {
             arm_angle_rad: PI,
             altitude_m: -2.0,
@@ -605,7 +593,7 @@ mod tests {
             })
         );
         // boot with arms at 0 stays in AIR silently
-        let mut m = ModeMachine::new(ModeConfig::default());
+        let mut m = ModeMachine::new(table_config());
         assert_eq!(m.update(&inputs()), MediumMode::Air);
         assert_eq!(m.take_event(), None);
     }

@@ -8,14 +8,14 @@
 //! Frames do not change here: both sides use the paper's ENU / body FLU.
 //!
 //! Also the loader of `params/controller.toml` (the firmware's control defaults keyed by parameter
-//! name, a mirror of `firmware_core::params::control::DEFS` that a test keeps equal).
+//! name: the `control` group of the table, which a test keeps it equal to; the vehicle model is
+//! not in it, it comes from the vehicle file).
 
 use std::path::Path;
 
 use firmware_core::feedback::{Actuators, Feedback};
-use firmware_core::params::{ParamError, ParamStore, TABLE};
-
-use firmware_core::params::sim::SimSettings;
+use firmware_core::params::sim::{SimSettings, MOTOR_THRUST_FACTOR};
+use firmware_core::params::{Group, Param, ParamError, ParamStore};
 
 use crate::plant::{Environment, PlantInput, PlantState, VehicleParams};
 
@@ -53,40 +53,41 @@ pub fn plant_input(act: &Actuators) -> PlantInput {
     }
 }
 
-/// The firmware's vehicle-model parameters derived from the plant's, as (name, value) pairs.
-pub fn vehicle_model_values(p: &VehicleParams) -> [(&'static str, f32); 28] {
+/// The firmware's vehicle-model parameters (the table's `vehicle` group) derived from the
+/// plant's.
+pub fn vehicle_model_values(p: &VehicleParams) -> [(Param, f32); 28] {
     let b = &p.vehicle;
     let m = &p.medium;
     let a = &p.added_mass;
     [
-        ("VEH_MASS", b.mass_kg as f32),
-        ("VEH_VOLUME", b.volume_m3 as f32),
-        ("VEH_G", m.gravity_m_s2 as f32),
-        ("VEH_RHO_W", m.rho_water_kg_m3 as f32),
-        ("VEH_KT_AIR", p.kt_air() as f32),
-        ("VEH_KQ_AIR", p.kq_air() as f32),
-        ("VEH_KT_WAT", p.kt_water() as f32),
-        ("VEH_KQ_WAT", p.kq_water() as f32),
-        ("VEH_ARM_L", b.arm_length_m as f32),
-        ("VEH_JX", b.jx_kg_m2 as f32),
-        ("VEH_JY", b.jy_kg_m2 as f32),
-        ("VEH_JZ", b.jz_kg_m2 as f32),
-        ("VEH_JR", p.rotor.jr_kg_m2 as f32),
-        ("VEH_CB_X", b.buoyancy_x_m as f32),
-        ("VEH_CB_Y", b.buoyancy_y_m as f32),
-        ("VEH_CB_Z", b.buoyancy_z_m as f32),
-        ("VEH_ADDM_X", a.m_u_kg as f32),
-        ("VEH_ADDM_Y", a.m_v_kg as f32),
-        ("VEH_ADDM_Z", a.m_w_kg as f32),
-        ("VEH_ADDJ_X", a.m_p_kg_m2 as f32),
-        ("VEH_ADDJ_Y", a.m_q_kg_m2 as f32),
-        ("VEH_ADDJ_Z", a.m_r_kg_m2 as f32),
-        ("VEH_CD_W", m.cd_water as f32),
-        ("VEH_AREA_X", b.area_x_m2 as f32),
-        ("VEH_AREA_Y", b.area_y_m2 as f32),
-        ("VEH_AREA_Z", b.area_z_m2 as f32),
-        ("MOT_OMEGA_MAX", p.omega_max_rad_s() as f32),
-        ("MED_EPS", m.eps_m as f32),
+        (Param::VEH_MASS, b.mass_kg as f32),
+        (Param::VEH_VOLUME, b.volume_m3 as f32),
+        (Param::VEH_G, m.gravity_m_s2 as f32),
+        (Param::VEH_RHO_W, m.rho_water_kg_m3 as f32),
+        (Param::VEH_KT_AIR, p.kt_air() as f32),
+        (Param::VEH_KQ_AIR, p.kq_air() as f32),
+        (Param::VEH_KT_WAT, p.kt_water() as f32),
+        (Param::VEH_KQ_WAT, p.kq_water() as f32),
+        (Param::VEH_ARM_L, b.arm_length_m as f32),
+        (Param::VEH_JX, b.jx_kg_m2 as f32),
+        (Param::VEH_JY, b.jy_kg_m2 as f32),
+        (Param::VEH_JZ, b.jz_kg_m2 as f32),
+        (Param::VEH_JR, p.rotor.jr_kg_m2 as f32),
+        (Param::VEH_CB_X, b.buoyancy_x_m as f32),
+        (Param::VEH_CB_Y, b.buoyancy_y_m as f32),
+        (Param::VEH_CB_Z, b.buoyancy_z_m as f32),
+        (Param::VEH_ADDM_X, a.m_u_kg as f32),
+        (Param::VEH_ADDM_Y, a.m_v_kg as f32),
+        (Param::VEH_ADDM_Z, a.m_w_kg as f32),
+        (Param::VEH_ADDJ_X, a.m_p_kg_m2 as f32),
+        (Param::VEH_ADDJ_Y, a.m_q_kg_m2 as f32),
+        (Param::VEH_ADDJ_Z, a.m_r_kg_m2 as f32),
+        (Param::VEH_CD_W, m.cd_water as f32),
+        (Param::VEH_AREA_X, b.area_x_m2 as f32),
+        (Param::VEH_AREA_Y, b.area_y_m2 as f32),
+        (Param::VEH_AREA_Z, b.area_z_m2 as f32),
+        (Param::MOT_OMEGA_MAX, p.omega_max_rad_s() as f32),
+        (Param::MED_EPS, m.eps_m as f32),
     ]
 }
 
@@ -112,31 +113,31 @@ pub fn environment(s: &SimSettings) -> Environment {
     }
 }
 
-/// The SIM_* parameter values of an environment, as (name, value) pairs.
-pub fn sim_params(e: &Environment) -> Vec<(&'static str, f32)> {
+/// The SIM_* parameter values of an environment.
+pub fn sim_params(e: &Environment) -> Vec<(Param, f32)> {
     let f = |x: f64| x as f32;
     let mut out = vec![
-        ("SIM_WIND_E", f(e.wind_enu_m_s[0])),
-        ("SIM_WIND_N", f(e.wind_enu_m_s[1])),
-        ("SIM_WIND_U", f(e.wind_enu_m_s[2])),
-        ("SIM_WIND_TURB", f(e.wind_turbulence_m_s)),
-        ("SIM_CUR_E", f(e.current_enu_m_s[0])),
-        ("SIM_CUR_N", f(e.current_enu_m_s[1])),
-        ("SIM_CUR_U", f(e.current_enu_m_s[2])),
-        ("SIM_CUR_TURB", f(e.current_turbulence_m_s)),
-        ("SIM_TURB_TAU", f(e.turbulence_time_s)),
-        ("SIM_SEED", e.seed as f32),
-        ("SIM_DF_X", f(e.force_body_n[0])),
-        ("SIM_DF_Y", f(e.force_body_n[1])),
-        ("SIM_DF_Z", f(e.force_body_n[2])),
-        ("SIM_DM_X", f(e.moment_body_n_m[0])),
-        ("SIM_DM_Y", f(e.moment_body_n_m[1])),
-        ("SIM_DM_Z", f(e.moment_body_n_m[2])),
-        ("SIM_ARM_STUCK", f32::from(u8::from(e.arm_stuck))),
-        ("SIM_ARM_RATE", f(e.arm_rate_factor)),
+        (Param::SIM_WIND_E, f(e.wind_enu_m_s[0])),
+        (Param::SIM_WIND_N, f(e.wind_enu_m_s[1])),
+        (Param::SIM_WIND_U, f(e.wind_enu_m_s[2])),
+        (Param::SIM_WIND_TURB, f(e.wind_turbulence_m_s)),
+        (Param::SIM_CUR_E, f(e.current_enu_m_s[0])),
+        (Param::SIM_CUR_N, f(e.current_enu_m_s[1])),
+        (Param::SIM_CUR_U, f(e.current_enu_m_s[2])),
+        (Param::SIM_CUR_TURB, f(e.current_turbulence_m_s)),
+        (Param::SIM_TURB_TAU, f(e.turbulence_time_s)),
+        (Param::SIM_SEED, e.seed as f32),
+        (Param::SIM_DF_X, f(e.force_body_n[0])),
+        (Param::SIM_DF_Y, f(e.force_body_n[1])),
+        (Param::SIM_DF_Z, f(e.force_body_n[2])),
+        (Param::SIM_DM_X, f(e.moment_body_n_m[0])),
+        (Param::SIM_DM_Y, f(e.moment_body_n_m[1])),
+        (Param::SIM_DM_Z, f(e.moment_body_n_m[2])),
+        (Param::SIM_ARM_STUCK, f32::from(u8::from(e.arm_stuck))),
+        (Param::SIM_ARM_RATE, f(e.arm_rate_factor)),
     ];
-    for (i, m) in e.motor_thrust_factor.iter().enumerate() {
-        out.push((firmware_core::params::sim::motor_param(i), f(*m)));
+    for (p, m) in MOTOR_THRUST_FACTOR.iter().zip(&e.motor_thrust_factor) {
+        out.push((*p, f(*m)));
     }
     out
 }
@@ -153,10 +154,10 @@ pub fn same_environment(a: &SimSettings, b: &SimSettings) -> bool {
 
 /// A vehicle value the firmware's parameter table refuses (outside its range).
 #[derive(Debug, thiserror::Error)]
-#[error("vehicle parameter {name} = {value} does not fit the firmware's table: {error:?}")]
+#[error("vehicle parameter {param} = {value} does not fit the firmware's table: {error:?}")]
 pub struct ModelParamError {
-    /// Firmware parameter name.
-    pub name: &'static str,
+    /// Firmware parameter.
+    pub param: Param,
     /// The value derived from the plant's parameters.
     pub value: f32,
     /// Why the table refused it.
@@ -170,9 +171,12 @@ pub fn apply_vehicle_params(
     p: &VehicleParams,
 ) -> Result<(), ModelParamError> {
     let mut next = store.clone();
-    for (name, value) in vehicle_model_values(p) {
-        next.set(name, value)
-            .map_err(|error| ModelParamError { name, value, error })?;
+    for (param, value) in vehicle_model_values(p) {
+        next.set(param, value).map_err(|error| ModelParamError {
+            param,
+            value,
+            error,
+        })?;
     }
     *store = next;
     Ok(())
@@ -198,7 +202,8 @@ pub enum ControllerFileError {
         /// Parser message.
         message: String,
     },
-    /// A key that is not a firmware parameter, or a value that is not a number.
+    /// A key that is not a firmware parameter or is one the vehicle file sets, or a value that
+    /// is not a number.
     #[error("{origin}: `{key}`: {reason}")]
     Key {
         /// File.
@@ -211,11 +216,12 @@ pub enum ControllerFileError {
 }
 
 /// Parse a controller defaults file: a flat TOML table `PARAM_NAME = number`. Every key must be a
-/// firmware parameter and every value inside its range; all-or-nothing.
+/// firmware parameter other than the vehicle model and the SIM_* world (both come from the
+/// vehicle file) and every value inside its range; all-or-nothing.
 pub fn parse_controller_toml(
     text: &str,
     origin: &str,
-) -> Result<Vec<(&'static str, f32)>, ControllerFileError> {
+) -> Result<Vec<(Param, f32)>, ControllerFileError> {
     let table: toml::Table =
         text.parse()
             .map_err(|e: toml::de::Error| ControllerFileError::Syntax {
@@ -234,20 +240,34 @@ pub fn parse_controller_toml(
             toml::Value::Integer(i) => *i as f32,
             _ => return Err(bad("expected a number")),
         };
-        let Some(i) = ParamStore::index_of(key) else {
+        let Some(param) = Param::from_name(key) else {
             return Err(bad("no such firmware parameter"));
         };
-        let def = &TABLE[i];
+        // Both would be overwritten at boot without a word.
+        match param.group() {
+            Group::Control | Group::Nav => {}
+            Group::Vehicle => {
+                return Err(bad(
+                    "vehicle model: set from the vehicle file (--params), not here",
+                ))
+            }
+            Group::Sim => {
+                return Err(bad(
+                    "simulated world: set from the vehicle file's [environment], not here",
+                ))
+            }
+        }
+        let def = param.def();
         if !def.accepts(v) {
             return Err(bad(&format!("{v} outside [{}, {}]", def.min, def.max)));
         }
-        out.push((def.name, v));
+        out.push((param, v));
     }
     Ok(out)
 }
 
 /// Read and parse a controller defaults file (see [`parse_controller_toml`]).
-pub fn load_controller_toml(path: &Path) -> Result<Vec<(&'static str, f32)>, ControllerFileError> {
+pub fn load_controller_toml(path: &Path) -> Result<Vec<(Param, f32)>, ControllerFileError> {
     let origin = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| ControllerFileError::Io {
         origin: origin.clone(),
@@ -256,15 +276,17 @@ pub fn load_controller_toml(path: &Path) -> Result<Vec<(&'static str, f32)>, Con
     parse_controller_toml(&text, &origin)
 }
 
-/// `params/controller.toml` as it must read: every control row with its default, unit and doc.
+/// `params/controller.toml` as it must read: every row of the `control` group with its default,
+/// unit and doc.
 pub fn controller_toml_from_table() -> String {
     let mut out = String::from(
-        "# Firmware control defaults (CONTROL helper), keyed by parameter name. This file mirrors\n\
-         # firmware-core/src/params/control.rs, the one table; a test keeps the two equal. VEH_*,\n\
-         # MOT_OMEGA_MAX and MED_EPS are overwritten at boot from the plant's parameters\n\
-         # (params/chen2019.toml) by sitl::bridge::apply_vehicle_params.\n",
+        "# Firmware control defaults (CONTROL helper), keyed by parameter name: the control group\n\
+         # of the one table, firmware-core/src/params/control.rs; a test keeps the two equal\n\
+         # (regenerate: sitl param-table --format controller-toml). The controller's vehicle\n\
+         # model (VEH_*, MOT_OMEGA_MAX, MED_EPS) is not here: it comes from the vehicle file\n\
+         # (params/chen2019.toml, --params) via sitl::bridge::apply_vehicle_params.\n",
     );
-    for d in firmware_core::params::control::DEFS.iter() {
+    for d in Group::Control.params().map(Param::def) {
         let unit = if d.unit.is_empty() { "-" } else { d.unit };
         out.push_str(&format!(
             "{} = {:?} # [{unit}] {}\n",
@@ -315,25 +337,49 @@ mod tests {
     }
 
     #[test]
-    fn vehicle_params_agree_with_the_firmware_defaults() {
-        // The firmware's defaults are Table A1, as is params/chen2019.toml: applying changes ~nothing.
+    fn test_vehicle_defaults_are_what_the_bundled_vehicle_file_gives() {
+        // GIVEN the bundled params/chen2019.toml as the plant reads it WHEN the SITL derives the
+        // firmware's vehicle model from it THEN that is every row of the vehicle group, each
+        // equal to the firmware's default bit for bit: applying it changes nothing.
         let p = VehicleParams::chen2019();
-        let defaults = ParamStore::new();
-        for (name, value) in vehicle_model_values(&p) {
-            let d = defaults.value(name);
-            assert!(
-                (d - value).abs() <= 1e-5 * d.abs().max(1e-9),
-                "{name}: default {d}, plant {value}"
+        let values = vehicle_model_values(&p);
+        let rows: Vec<Param> = values.iter().map(|(param, _)| *param).collect();
+        assert_eq!(rows, Group::Vehicle.params().collect::<Vec<_>>());
+        for (param, value) in values {
+            let d = param.default_value();
+            assert_eq!(
+                d.to_bits(),
+                value.to_bits(),
+                "{param}: default {d}, plant {value}"
             );
         }
         let mut store = ParamStore::new();
         apply_vehicle_params(&mut store, &p).unwrap();
-        assert_eq!(store.value("VEH_KT_AIR"), p.kt_air() as f32);
+        assert_eq!(store, ParamStore::new());
+        // and another vehicle file reaches the model
+        let mut heavy = p.clone();
+        heavy.vehicle.mass_kg = 1.5;
+        heavy.rotor.ct_air *= 2.0;
+        apply_vehicle_params(&mut store, &heavy).unwrap();
+        assert_eq!(store.get(Param::VEH_MASS), 1.5);
+        assert_eq!(store.get(Param::VEH_KT_AIR), heavy.kt_air() as f32);
+        assert_ne!(
+            store.get(Param::VEH_KT_AIR),
+            Param::VEH_KT_AIR.default_value()
+        );
     }
 
     #[test]
     fn controller_file_refuses_unknown_and_out_of_range() {
-        assert!(parse_controller_toml("SMC_AZ_K1 = 2.0\nMED_EPS = 1", "t").is_ok());
+        assert_eq!(
+            parse_controller_toml("SMC_AZ_K1 = 2.0\nNAV_TKO_ALT = 3", "t").unwrap(),
+            [(Param::NAV_TKO_ALT, 3.0), (Param::SMC_AZ_K1, 2.0)]
+        );
+        // what the vehicle file sets has no place here: it would be overwritten at boot
+        for key in ["MED_EPS = 0.3", "VEH_MASS = 1.3", "SIM_WIND_E = 1.0"] {
+            let e = parse_controller_toml(key, "t").unwrap_err().to_string();
+            assert!(e.contains("vehicle file"), "{e}");
+        }
         let e = parse_controller_toml("NOPE = 1.0", "t")
             .unwrap_err()
             .to_string();
@@ -356,7 +402,7 @@ mod tests {
         let mut store = ParamStore::new();
         let before = store.clone();
         let err = apply_vehicle_params(&mut store, &p).unwrap_err();
-        assert_eq!(err.name, "VEH_MASS");
+        assert_eq!(err.param, Param::VEH_MASS);
         assert_eq!(store, before);
     }
 
@@ -381,10 +427,10 @@ mod tests {
             arm_rate_factor: 0.5,
         };
         let mut store = ParamStore::new();
-        for (name, v) in sim_params(&env) {
+        for (p, v) in sim_params(&env) {
             store
-                .set(name, v)
-                .unwrap_or_else(|e| panic!("{name} = {v}: {e:?}"));
+                .set(p, v)
+                .unwrap_or_else(|e| panic!("{p} = {v}: {e:?}"));
         }
         let back = environment(&SimSettings::from_params(&store, false));
         assert_eq!(back, env);

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use firmware_core::flight::{FlightController, MediumMode, Setpoint};
-use firmware_core::params::ParamStore;
+use firmware_core::params::{Param, ParamStore};
 use nalgebra::Vector3;
 use serde::Deserialize;
 
@@ -451,10 +451,10 @@ impl Scenario {
         }
         f.trajectory.validate(origin)?;
         for (k, v) in &f.params {
-            let Some(i) = ParamStore::index_of(k) else {
+            let Some(p) = Param::from_name(k) else {
                 bail!("{origin}: [params] {k}: no such firmware parameter");
             };
-            if !firmware_core::params::TABLE[i].accepts(*v as f32) {
+            if !p.def().accepts(*v as f32) {
                 bail!("{origin}: [params] {k} = {v}: out of range");
             }
         }
@@ -525,8 +525,11 @@ impl Scenario {
         let mut store = ParamStore::new();
         bridge::apply_vehicle_params(&mut store, vehicle)?;
         for (k, v) in &self.params {
+            let p = Param::from_name(k).ok_or_else(|| {
+                anyhow::anyhow!("{}: [params] {k}: no such parameter", self.origin)
+            })?;
             store
-                .set(k, *v as f32)
+                .set(p, *v as f32)
                 .map_err(|e| anyhow::anyhow!("{}: [params] {k} = {v}: {e:?}", self.origin))?;
         }
         Ok(store)

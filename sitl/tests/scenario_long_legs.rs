@@ -4,7 +4,7 @@
 //! to 17.7 m) past a waypoint with the pitch pinned at LIM_TILT_W. Bounds and their reasons are
 //! in docs/reproduction.md ("Long legs").
 
-use firmware_core::params::ParamStore;
+use firmware_core::params::{Param, ParamStore};
 use sitl::plant::VehicleParams;
 use sitl::scenario::{run, LegSummary, Run, RunOptions, Scenario, Trajectory};
 
@@ -32,8 +32,8 @@ fn fly(name: &str, yaw_rad: Option<f64>, params: &[(&str, f64)]) -> Run {
     .unwrap()
 }
 
-fn p(name: &str) -> f64 {
-    f64::from(ParamStore::new().value(name))
+fn p(param: Param) -> f64 {
+    f64::from(ParamStore::new().get(param))
 }
 
 fn horizontal_length_m(l: &LegSummary) -> f64 {
@@ -56,8 +56,8 @@ fn cruise_lag_m(r: &Run, l: &LegSummary) -> f64 {
 
 #[test]
 fn water_long_legs_with_fixed_targets_arrive_at_the_speed_limit_without_overshoot() {
-    let v_max = p("LIM_VXY_W");
-    let tilt_max = p("LIM_TILT_W");
+    let v_max = p(Param::LIM_VXY_W);
+    let tilt_max = p(Param::LIM_TILT_W);
     for yaw in [None, Some(0.0)] {
         let r = fly("water-long-leg", yaw, &[]);
         assert_eq!(r.summary.legs.len(), 3);
@@ -83,7 +83,7 @@ fn water_long_legs_with_fixed_targets_arrive_at_the_speed_limit_without_overshoo
 
 #[test]
 fn water_long_legs_with_the_navigators_moving_target_track_it_and_stop_on_the_waypoint() {
-    let tilt_max = p("LIM_TILT_W");
+    let tilt_max = p(Param::LIM_TILT_W);
     for yaw in [None, Some(0.0)] {
         let r = fly("water-long-leg-nav", yaw, &[]);
         assert_eq!(r.summary.legs.len(), 3);
@@ -130,7 +130,7 @@ fn water_long_legs_converge_with_a_drag_model_50_percent_off() {
 
 #[test]
 fn air_long_legs_at_cruise_speed_track_the_moving_target() {
-    let tilt_max = p("LIM_TILT_A");
+    let tilt_max = p(Param::LIM_TILT_A);
     let r = fly("air-long-leg", None, &[]);
     assert_eq!(r.summary.legs.len(), 2);
     for (i, l) in r.summary.legs.iter().enumerate() {

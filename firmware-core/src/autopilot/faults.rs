@@ -7,7 +7,8 @@
 
 use super::Autopilot;
 use crate::link::command::CommandRequest;
-use crate::params::sim::{motor_param, SimSettings};
+use crate::params::sim::{SimSettings, MOTOR_THRUST_FACTOR};
+use crate::params::Param;
 use crate::text;
 use mavlink::dialects::common::*;
 
@@ -15,8 +16,9 @@ use mavlink::dialects::common::*;
 /// COMMAND_ACK that confirms it still gets out.
 const BLACKOUT_DELAY_US: u64 = 200_000;
 /// The end of a blackout is announced this long after it [us, link time]: a host re-reads
-/// [`Autopilot::sim_settings`] only every few steps and drops what it sends until it has seen
-/// the link back, which would swallow a notice sent at the end itself.
+/// [`Autopilot::sim_settings`] only after a step's frames went out (and maybe not every step)
+/// and drops what it sends until it has seen the link back, which would swallow a notice sent at
+/// the end itself.
 const NOTICE_DELAY_US: u64 = 200_000;
 /// Thrust factor of FAILURE_TYPE_WRONG for a motor (a weak motor).
 const WEAK_MOTOR_FACTOR: f32 = 0.5;
@@ -56,12 +58,12 @@ impl Autopilot {
 
     /// Keep the blackout in step with SIM_LINK_OUT (called after every parameter change).
     pub(super) fn sync_blackout(&mut self) {
-        let wanted = self.params.get("SIM_LINK_OUT") == Some(1.0);
+        let wanted = self.params.get(Param::SIM_LINK_OUT) == 1.0;
         let scheduled = self.blackout.start_us.is_some();
         if wanted && !scheduled {
             let now = self.now_us;
             let start = self.link_us(now).saturating_add(BLACKOUT_DELAY_US);
-            let len_s = self.params.get("SIM_LINK_OUT_S").unwrap_or(30.0);
+            let len_s = self.params.get(Param::SIM_LINK_OUT_S);
             let end = start.saturating_add((len_s as f64 * 1e6) as u64);
             // A new blackout supersedes the notice of an earlier one still pending.
             self.blackout = Blackout {
@@ -87,7 +89,7 @@ impl Autopilot {
                     notice_us: Some(end.saturating_add(NOTICE_DELAY_US)),
                     ..Blackout::default()
                 };
-                let _ = self.params.set("SIM_LINK_OUT", 0.0);
+                let _ = self.params.set(Param::SIM_LINK_OUT, 0.0);
             }
         }
         if let Some(due) = self.blackout.notice_us {
@@ -103,7 +105,7 @@ impl Autopilot {
 
     /// MAV_CMD_INJECT_FAILURE: param1 unit, param2 type, param3 instance (0: all).
     pub(super) fn inject_failure(&mut self, req: &CommandRequest) -> Injected {
-        if self.params.get("SIM_FAIL_EN") != Some(1.0) {
+        if self.params.get(Param::SIM_FAIL_EN) != 1.0 {
             return Injected::Denied(text!("Failure injection disabled (SIM_FAIL_EN)"));
         }
         let (Some(unit), Some(kind)) = (req.param(1), req.param(2)) else {
@@ -119,8 +121,8 @@ impl Autopilot {
         const WRONG: f32 = FailureType::FAILURE_TYPE_WRONG as u32 as f32;
         const SLOW: f32 = FailureType::FAILURE_TYPE_SLOW as u32 as f32;
         const INTERMITTENT: f32 = FailureType::FAILURE_TYPE_INTERMITTENT as u32 as f32;
-        let set = |ap: &mut Self, name: &str, v: f32| {
-            let _ = ap.params.set(name, v);
+        let set = |ap: &mut Self, p: Param, v: f32| {
+            let _ = ap.params.set(p, v);
         };
         match unit {
             MOTOR => {
@@ -144,7 +146,7 @@ impl Autopilot {
                     }
                 };
                 for &m in motors {
-                    set(self, motor_param(m), factor);
+                    set(self, MOTOR_THRUST_FACTOR[m], factor);
                 }
                 self.tx.statustext(
                     MavSeverity::MAV_SEVERITY_WARNING,
@@ -158,8 +160,8 @@ impl Autopilot {
                     SLOW => (0.0, SLOW_SERVO_FACTOR),
                     _ => return Injected::Unsupported,
                 };
-                set(self, "SIM_ARM_STUCK", stuck);
-                set(self, "SIM_ARM_RATE", rate);
+                set(self, Param::SIM_ARM_STUCK, stuck);
+                set(self, Param::SIM_ARM_RATE, rate);
                 self.tx.statustext(
                     MavSeverity::MAV_SEVERITY_WARNING,
                     text!("SIM: arm servo stuck {} rate {}", stuck, rate),
@@ -167,14 +169,14 @@ impl Autopilot {
             }
             LINK => match kind {
                 OK => {
-                    set(self, "SIM_LINK_OUT", 0.0);
-                    set(self, "SIM_LINK_LOSS", 0.0);
+                    set(self, Param::SIM_LINK_OUT, 0.0);
+                    set(self, Param::SIM_LINK_LOSS, 0.0);
                     self.tx
                         .statustext(MavSeverity::MAV_SEVERITY_NOTICE, text!("SIM: link healthy"));
                 }
-                OFF => set(self, "SIM_LINK_OUT", 1.0),
+                OFF => set(self, Param::SIM_LINK_OUT, 1.0),
                 INTERMITTENT => {
-                    set(self, "SIM_LINK_LOSS", INTERMITTENT_LOSS_PCT);
+                    set(self, Param::SIM_LINK_LOSS, INTERMITTENT_LOSS_PCT);
                     self.tx.statustext(
                         MavSeverity::MAV_SEVERITY_WARNING,
                         text!("SIM: link loss {:.0}%", INTERMITTENT_LOSS_PCT),

@@ -334,12 +334,7 @@ impl Autopilot {
 
     /// How the flight controller crosses the surface, for the navigator.
     fn crossing(&self) -> Crossing {
-        let c = self.fc.config();
-        Crossing {
-            eps_m: c.modes.eps_m,
-            margin_m: c.layer_margin_m,
-            cross_radius_m: c.cross_radius_m,
-        }
+        Crossing::from(self.fc.config())
     }
 
     /// The last feedback (at rest before the first step).

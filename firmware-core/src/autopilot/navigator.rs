@@ -11,7 +11,7 @@
 //! vehicle is out on the goal's side the moving target resumes from where the vehicle is.
 
 use crate::feedback::Feedback;
-use crate::flight::{MediumMode, Setpoint};
+use crate::flight::{FlightConfig, MediumMode, Setpoint};
 use crate::params::nav::NavConfig;
 use libm::{fabsf, sqrtf};
 
@@ -48,12 +48,12 @@ pub struct Crossing {
     pub cross_radius_m: f32,
 }
 
-impl Default for Crossing {
-    fn default() -> Self {
+impl From<&FlightConfig> for Crossing {
+    fn from(c: &FlightConfig) -> Self {
         Self {
-            eps_m: 0.25,
-            margin_m: 0.1,
-            cross_radius_m: 1.0,
+            eps_m: c.modes.eps_m,
+            margin_m: c.layer_margin_m,
+            cross_radius_m: c.cross_radius_m,
         }
     }
 }
@@ -522,6 +522,11 @@ mod tests {
 
     const DT_US: u64 = 10_000;
 
+    /// How the controller of the default parameter table crosses.
+    fn table_crossing() -> Crossing {
+        Crossing::from(&FlightConfig::from_params(&crate::params::ParamStore::new()))
+    }
+
     fn fb_at(p: [f32; 3]) -> Feedback {
         Feedback {
             position_enu_m: p,
@@ -541,7 +546,7 @@ mod tests {
         let mut events = Vec::new();
         let steps = (seconds * 1e6 / DT_US as f32) as u64;
         for k in 0..steps {
-            let out = nav.update(k * DT_US, &fb, medium, &cfg, &Crossing::default(), [0.0; 3]);
+            let out = nav.update(k * DT_US, &fb, medium, &cfg, &table_crossing(), [0.0; 3]);
             fb.velocity_enu_m_s = out.setpoint.velocity_enu_m_s;
             fb.position_enu_m = out.setpoint.position_enu_m;
             if let Some(e) = out.event {
@@ -560,7 +565,7 @@ mod tests {
             &fb_at([1.0, 2.0, -0.05]),
             MediumMode::Air,
             &NavConfig::default(),
-            &Crossing::default(),
+            &table_crossing(),
             [0.0; 3],
         );
         assert!(!out.motors);
@@ -578,21 +583,14 @@ mod tests {
         });
         let cfg = NavConfig::default();
         let fb = fb_at([0.0, 0.0, -0.05]);
-        let out = nav.update(
-            0,
-            &fb,
-            MediumMode::Air,
-            &cfg,
-            &Crossing::default(),
-            [0.0; 3],
-        );
+        let out = nav.update(0, &fb, MediumMode::Air, &cfg, &table_crossing(), [0.0; 3]);
         assert!(out.setpoint.position_enu_m[2] >= 0.0, "{out:?}");
         let out = nav.update(
             100_000,
             &fb,
             MediumMode::Air,
             &cfg,
-            &Crossing::default(),
+            &table_crossing(),
             [0.0; 3],
         );
         // Climbs at NAV_CLIMB_SPD: 0.1 m after 0.1 s.
@@ -643,7 +641,7 @@ mod tests {
         let steps = (seconds * 1e6 / DT_US as f32) as u64;
         let norm = |v: [f32; 3]| sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
         for k in 0..steps {
-            let out = nav.update(k * DT_US, &fb, medium, &cfg, &Crossing::default(), [0.0; 3]);
+            let out = nav.update(k * DT_US, &fb, medium, &cfg, &table_crossing(), [0.0; 3]);
             let p = out.setpoint.position_enu_m;
             let moved = [
                 p[0] - fb.position_enu_m[0],
@@ -738,7 +736,7 @@ mod tests {
             speed_m_s: None,
         });
         let cfg = NavConfig::default();
-        let cr = Crossing::default();
+        let cr = table_crossing();
         // Far from the goal in air: the target stays on the air side, heading for the goal.
         let out = nav.update(
             0,
@@ -809,7 +807,7 @@ mod tests {
             &fb_at([0.0, 0.0, -0.05]),
             MediumMode::Air,
             &NavConfig::default(),
-            &Crossing::default(),
+            &table_crossing(),
             [0.0; 3],
         );
         assert_eq!(out.setpoint.position_enu_m, goal);

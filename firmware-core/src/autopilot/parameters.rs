@@ -8,16 +8,15 @@ use crate::link::mission_protocol::ProtocolTiming;
 use crate::link::param_protocol::{self, SetOutcome};
 use crate::mission::{MissionLimits, MAX_ITEMS};
 use crate::params::nav::NavConfig;
-use crate::params::{ParamError, ParamStore};
+use crate::params::{Group, Param, ParamError, ParamStore};
 use crate::text;
 use mavlink::dialects::common::*;
 
 impl Autopilot {
-    /// Set a parameter by name (used by the host to load defaults from `params/` and the
-    /// persisted store). Refused values leave the old value in place. Does not mark the store
-    /// dirty.
-    pub fn set_param(&mut self, name: &str, value: f32) -> Result<(), ParamError> {
-        self.params.set(name, value)?;
+    /// Set a parameter (used by the host to load defaults from `params/` and the persisted
+    /// store). Refused values leave the old value in place. Does not mark the store dirty.
+    pub fn set_param(&mut self, p: Param, value: f32) -> Result<(), ParamError> {
+        self.params.set(p, value)?;
         self.params_changed();
         Ok(())
     }
@@ -50,13 +49,13 @@ impl Autopilot {
 
     /// PARAM_REQUEST_READ: by index, or by name with index -1.
     pub(super) fn on_param_request_read(&mut self, r: &PARAM_REQUEST_READ_DATA) {
-        let index = if r.param_index >= 0 {
-            Some(r.param_index as usize)
+        let p = if r.param_index >= 0 {
+            Param::from_index(r.param_index as usize)
         } else {
-            r.param_id.to_str().ok().and_then(ParamStore::index_of)
+            r.param_id.to_str().ok().and_then(Param::from_name)
         };
-        match index.and_then(|i| param_protocol::param_value(&self.params, i)) {
-            Some(m) => self.tx.send(&m),
+        match p {
+            Some(p) => self.tx.send(&param_protocol::param_value(&self.params, p)),
             None => self.tx.statustext(
                 MavSeverity::MAV_SEVERITY_WARNING,
                 text!(
@@ -72,10 +71,10 @@ impl Autopilot {
     pub(super) fn on_param_set(&mut self, p: &PARAM_SET_DATA) {
         let name = p.param_id.to_str().unwrap_or("");
         match param_protocol::handle_set(&mut self.params, name, p.param_value, p.param_type) {
-            SetOutcome::Changed(m) => {
+            SetOutcome::Changed(param, m) => {
                 self.tx.send(&m);
                 // SIM_* describe the simulated world, not the vehicle: not persisted.
-                if !name.starts_with("SIM_") {
+                if param.group() != Group::Sim {
                     self.params_dirty = true;
                 }
                 self.params_changed();

@@ -7,6 +7,7 @@ use crate::link::param_protocol;
 use crate::link::streams::STREAMS;
 use crate::link::telemetry;
 use crate::link::wire;
+use crate::params::Param;
 use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
 use std::vec::Vec;
@@ -776,7 +777,7 @@ fn test_any_param_set_and_refusal() {
         _ => None,
     });
     assert_eq!(v, Some(1));
-    assert_eq!(ap.params().get("FS_LINK_ACT"), Some(1.0));
+    assert_eq!(ap.params().get(Param::FS_LINK_ACT), 1.0);
     assert!(ap.take_params_dirty());
     assert!(!ap.take_params_dirty());
     // Out of range: the old value echoed, a STATUSTEXT, nothing persisted.
@@ -1226,7 +1227,7 @@ fn test_armed_hover_inject_motor_and_servo_failures() {
     );
     assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
     assert_eq!(ap.sim_settings().motor_thrust_factor, [1.0, 0.0, 1.0, 1.0]);
-    assert_eq!(ap.params().get("SIM_MOT2_FACT"), Some(0.0));
+    assert_eq!(ap.params().get(Param::SIM_MOT2_FACT), 0.0);
     assert!(!ap.take_params_dirty(), "faults are not persisted");
     let out = inject(
         &mut ap,
@@ -1288,7 +1289,7 @@ fn test_armed_hover_injected_link_blackout_starts_late_and_ends() {
     assert!(ap.sim_settings().link_blackout);
     let out = run(&mut ap, &fb_at(HOVER, 0.0), 30.0);
     assert!(!ap.sim_settings().link_blackout);
-    assert_eq!(ap.params().get("SIM_LINK_OUT"), Some(0.0));
+    assert_eq!(ap.params().get(Param::SIM_LINK_OUT), 0.0);
     // Announced a little after the end, once the host has seen the link back.
     assert!(!texts(&out).iter().any(|t| t.contains("blackout over")));
     let out = run(&mut ap, &fb_at(HOVER, 0.0), 0.5);
@@ -1450,7 +1451,7 @@ fn test_armed_on_surface_stuck_arms_flip_abandoned_then_floats_motors_off() {
         }
     }
     let got = texts(&out);
-    let tries = ap.params().get("NAV_CROSS_TRIES").unwrap() as usize;
+    let tries = ap.params().get(Param::NAV_CROSS_TRIES) as usize;
     let flips = got
         .iter()
         .filter(|t| t.starts_with("Mode ENTRY_FLIP -> SURFACE: timeout"))

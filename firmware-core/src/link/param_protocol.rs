@@ -4,7 +4,7 @@
 //! an INT32 value travels as its four bytes in the float field.
 
 use crate::link::text::Text;
-use crate::params::{ParamError, ParamKind, ParamStore, COUNT, TABLE};
+use crate::params::{Param, ParamError, ParamKind, ParamStore, COUNT};
 use crate::text;
 use mavlink::dialects::common::{MavMessage, MavParamType, PARAM_VALUE_DATA};
 use mavlink::types::CharArray;
@@ -39,24 +39,23 @@ pub fn mav_type(kind: ParamKind) -> MavParamType {
     }
 }
 
-/// PARAM_VALUE of the parameter at `index`.
-pub fn param_value(store: &ParamStore, index: usize) -> Option<MavMessage> {
-    let def = TABLE.get(index)?;
-    let value = store.get_index(index)?;
-    Some(MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
-        param_value: encode_value(def.kind, value),
+/// PARAM_VALUE of `p`.
+pub fn param_value(store: &ParamStore, p: Param) -> MavMessage {
+    let def = p.def();
+    MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+        param_value: encode_value(def.kind, store.get(p)),
         param_count: COUNT as u16,
-        param_index: index as u16,
+        param_index: p.index() as u16,
         param_id: CharArray::from(def.name),
         param_type: mav_type(def.kind),
-    }))
+    })
 }
 
 /// What a PARAM_SET did.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SetOutcome {
-    /// Stored; the PARAM_VALUE to broadcast.
-    Changed(MavMessage),
+    /// Stored; the parameter and the PARAM_VALUE to broadcast.
+    Changed(Param, MavMessage),
     /// Refused; the PARAM_VALUE echoing the unchanged value, and why.
     Refused(MavMessage, Text),
     /// No such parameter; why.
@@ -74,10 +73,10 @@ pub fn handle_set(
     field: f32,
     param_type: MavParamType,
 ) -> SetOutcome {
-    let Some(index) = ParamStore::index_of(name) else {
+    let Some(p) = Param::from_name(name) else {
         return SetOutcome::Unknown(text!("PARAM_SET: no parameter {}", name));
     };
-    let def = &TABLE[index];
+    let def = p.def();
     let decoded = decode_value(param_type, field);
     let value = if param_type != MavParamType::MAV_PARAM_TYPE_REAL32
         && !def.accepts(decoded)
@@ -87,15 +86,11 @@ pub fn handle_set(
     } else {
         decoded
     };
-    match store.set_index(index, value) {
-        Ok(()) => match param_value(store, index) {
-            Some(m) => SetOutcome::Changed(m),
-            None => SetOutcome::Unknown(text!("PARAM_SET: no parameter {}", name)),
-        },
+    match store.set(p, value) {
+        Ok(()) => SetOutcome::Changed(p, param_value(store, p)),
         Err(e) => {
             let why = match e {
                 ParamError::NotFinite => text!("{} refused: value not finite", def.name),
-                ParamError::UnknownName => text!("PARAM_SET: no parameter {}", name),
                 ParamError::OutOfRange if def.kind == ParamKind::Int32 => text!(
                     "{} refused: {} not a whole number in [{}, {}]",
                     def.name,
@@ -111,10 +106,7 @@ pub fn handle_set(
                     def.max
                 ),
             };
-            match param_value(store, index) {
-                Some(m) => SetOutcome::Refused(m, why),
-                None => SetOutcome::Unknown(why),
-            }
+            SetOutcome::Refused(param_value(store, p), why)
         }
     }
 }
@@ -138,9 +130,11 @@ impl ParamList {
 
     /// Next PARAM_VALUE of the list.
     pub fn next(&mut self, store: &ParamStore) -> Option<MavMessage> {
-        let i = self.next?;
-        self.next = if i + 1 < COUNT { Some(i + 1) } else { None };
-        param_value(store, i)
+        let p = Param::from_index(self.next?);
+        self.next = p
+            .and_then(|p| Param::from_index(p.index() + 1))
+            .map(Param::index);
+        p.map(|p| param_value(store, p))
     }
 }
 
@@ -167,15 +161,16 @@ mod tests {
             field,
             MavParamType::MAV_PARAM_TYPE_INT32,
         );
-        let SetOutcome::Changed(m) = out else {
+        let SetOutcome::Changed(p, m) = out else {
             panic!("{out:?}")
         };
         let (v, index, count, ty) = value_of(&m);
+        assert_eq!(p, Param::FS_LINK_ACT);
         assert_eq!(v.to_bits(), 3);
         assert_eq!(ty, MavParamType::MAV_PARAM_TYPE_INT32);
         assert_eq!(count as usize, COUNT);
-        assert_eq!(TABLE[index as usize].name, "FS_LINK_ACT");
-        assert_eq!(store.get("FS_LINK_ACT"), Some(3.0));
+        assert_eq!(index as usize, Param::FS_LINK_ACT.index());
+        assert_eq!(store.get(Param::FS_LINK_ACT), 3.0);
     }
 
     #[test]
@@ -187,16 +182,16 @@ mod tests {
             1.0,
             MavParamType::MAV_PARAM_TYPE_INT32,
         );
-        assert!(matches!(out, SetOutcome::Changed(_)), "{out:?}");
-        assert_eq!(store.get("FS_LINK_ACT"), Some(1.0));
+        assert!(matches!(out, SetOutcome::Changed(..)), "{out:?}");
+        assert_eq!(store.get(Param::FS_LINK_ACT), 1.0);
         let out = handle_set(
             &mut store,
             "FS_LINK_ACT",
             0.0,
             MavParamType::MAV_PARAM_TYPE_REAL32,
         );
-        assert!(matches!(out, SetOutcome::Changed(_)), "{out:?}");
-        assert_eq!(store.get("FS_LINK_ACT"), Some(0.0));
+        assert!(matches!(out, SetOutcome::Changed(..)), "{out:?}");
+        assert_eq!(store.get(Param::FS_LINK_ACT), 0.0);
     }
 
     #[test]
@@ -215,7 +210,7 @@ mod tests {
             assert_eq!(value_of(&m).0, 10.0);
             assert!(why.as_str().starts_with("MIS_MAX_DEPTH refused"), "{why:?}");
         }
-        assert_eq!(store.get("MIS_MAX_DEPTH"), Some(10.0));
+        assert_eq!(store.get(Param::MIS_MAX_DEPTH), 10.0);
         let out = handle_set(&mut store, "NOPE", 1.0, MavParamType::MAV_PARAM_TYPE_REAL32);
         assert!(matches!(out, SetOutcome::Unknown(_)));
     }

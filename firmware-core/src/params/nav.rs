@@ -2,195 +2,60 @@
 //! See [`super`] for the table these rows join; [`NavConfig::from_params`] is the one place that
 //! turns them into typed values for the autopilot.
 
-use super::{ParamDef, ParamStore};
+use super::{Param, ParamStore};
 
-/// Rows of this group, in PARAM index order.
-pub const DEFS: [ParamDef; 23] = [
-    ParamDef::real(
-        "NAV_TKO_ALT",
-        2.5,
-        0.5,
-        100.0,
-        "m",
-        "Takeoff altitude above the water surface when NAV_TAKEOFF gives none",
-    ),
-    ParamDef::real(
-        "NAV_RTL_ALT",
-        5.0,
-        1.0,
-        100.0,
-        "m",
-        "Altitude above the surface at which RTL flies home",
-    ),
-    ParamDef::real(
-        "NAV_CRUISE_SPD",
-        1.0,
-        0.1,
-        10.0,
-        "m/s",
-        "Horizontal speed in air (RTL, Land repositioning, offboard and hold targets)",
-    ),
-    ParamDef::real(
-        "NAV_WATER_SPD",
-        0.5,
-        0.05,
-        3.0,
-        "m/s",
-        "Horizontal speed underwater",
-    ),
-    ParamDef::real(
-        "NAV_CLIMB_SPD",
-        1.0,
-        0.1,
-        5.0,
-        "m/s",
-        "Vertical speed of takeoff, climbs and dives",
-    ),
-    ParamDef::real(
-        "NAV_LAND_SPD",
-        0.5,
-        0.1,
-        3.0,
-        "m/s",
-        "Vertical speed of the last approach to the surface when landing or surfacing",
-    ),
-    ParamDef::real(
-        "NAV_ACC_RAD",
-        0.5,
-        0.05,
-        20.0,
-        "m",
-        "Distance at which a navigation target counts as reached",
-    ),
-    ParamDef::real(
-        "NAV_LAND_TIME",
-        1.0,
-        0.1,
-        10.0,
-        "s",
-        "Time still at the surface before Land or RTL disarms",
-    ),
-    ParamDef::real(
-        "COM_ARM_TILT",
-        30.0,
-        1.0,
-        90.0,
-        "deg",
-        "Pre-arm check: largest roll or pitch at which arming is allowed",
-    ),
-    ParamDef::real(
-        "COM_ARM_BAT",
-        10.0,
-        0.0,
-        100.0,
-        "%",
-        "Pre-arm check: smallest battery charge at which arming is allowed",
-    ),
-    ParamDef::int(
-        "FS_LINK_ACT",
-        2,
-        0,
-        3,
-        "",
-        "Action when every ground station is lost while armed: 0 none, 1 Hold, 2 RTL, 3 surface and disarm",
-    ),
-    ParamDef::real(
-        "FS_LINK_TIMEOUT",
-        10.0,
-        1.0,
-        300.0,
-        "s",
-        "Time without a ground-station HEARTBEAT before the link counts as lost (wall-clock)",
-    ),
-    ParamDef::int(
-        "FS_OFFB_ACT",
-        1,
-        1,
-        3,
-        "",
-        "Action when offboard setpoints stop while armed in Offboard: 1 Hold, 2 RTL, 3 surface and disarm",
-    ),
-    ParamDef::real(
-        "FS_OFFB_TIMEOUT",
-        1.0,
-        0.1,
-        60.0,
-        "s",
-        "Time without an offboard setpoint before the offboard failsafe acts (wall-clock)",
-    ),
-    ParamDef::int(
-        "NAV_CROSS_TRIES",
-        2,
-        1,
-        10,
-        "",
-        "Failed surface crossings (flip timeouts) in a row before the crossing is abandoned (Hold)",
-    ),
-    ParamDef::real(
-        "FS_ATT_MAX",
-        60.0,
-        10.0,
-        180.0,
-        "deg",
-        "Loss of control: roll or pitch beyond this for FS_ATT_TIME stops the motors",
-    ),
-    ParamDef::real(
-        "FS_ATT_TIME",
-        0.5,
-        0.05,
-        10.0,
-        "s",
-        "How long the attitude must stay beyond FS_ATT_MAX",
-    ),
-    ParamDef::real(
-        "MIS_MAX_DEPTH",
-        10.0,
-        0.0,
-        100.0,
-        "m",
-        "Deepest target accepted below the surface (missions, commands, offboard)",
-    ),
-    ParamDef::real(
-        "MIS_CEILING",
-        50.0,
-        1.0,
-        500.0,
-        "m",
-        "Highest target accepted above the surface (missions, commands, offboard)",
-    ),
-    ParamDef::real(
-        "MIS_MAX_DIST",
-        1000.0,
-        10.0,
-        10000.0,
-        "m",
-        "Largest horizontal distance of a target or home from the local origin",
-    ),
-    ParamDef::int(
-        "MIS_MAX_ITEMS",
-        256,
-        1,
-        256,
-        "",
-        "Most mission items accepted; a larger MISSION_COUNT is refused with MAV_MISSION_NO_SPACE",
-    ),
-    ParamDef::real(
-        "BAT_CAPACITY",
-        5000.0,
-        100.0,
-        100000.0,
-        "mAh",
-        "Battery capacity of the simple battery model",
-    ),
-    ParamDef::int(
-        "BAT_N_CELLS",
-        4,
-        1,
-        14,
-        "",
-        "Series cells of the battery model (4.2 V full, 3.5 V empty per cell)",
-    ),
-];
+/// This group's rows, handed on by `next_group!` (see [`super`]).
+macro_rules! nav_rows {
+    ([$($rest:ident),*] $($rows:tt)*) => {
+        next_group! { [$($rest),*] $($rows)* Nav {
+            NAV_TKO_ALT: real(2.5, 0.5, 100.0, "m",
+                "Takeoff altitude above the water surface when NAV_TAKEOFF gives none"),
+            NAV_RTL_ALT: real(5.0, 1.0, 100.0, "m",
+                "Altitude above the surface at which RTL flies home"),
+            NAV_CRUISE_SPD: real(1.0, 0.1, 10.0, "m/s",
+                "Horizontal speed in air (RTL, Land repositioning, offboard and hold targets)"),
+            NAV_WATER_SPD: real(0.5, 0.05, 3.0, "m/s", "Horizontal speed underwater"),
+            NAV_CLIMB_SPD: real(1.0, 0.1, 5.0, "m/s",
+                "Vertical speed of takeoff, climbs and dives"),
+            NAV_LAND_SPD: real(0.5, 0.1, 3.0, "m/s",
+                "Vertical speed of the last approach to the surface when landing or surfacing"),
+            NAV_ACC_RAD: real(0.5, 0.05, 20.0, "m",
+                "Distance at which a navigation target counts as reached (also the mission items' default)"),
+            NAV_LAND_TIME: real(1.0, 0.1, 10.0, "s",
+                "Time still at the surface before Land or RTL disarms"),
+            COM_ARM_TILT: real(30.0, 1.0, 90.0, "deg",
+                "Pre-arm check: largest roll or pitch at which arming is allowed"),
+            COM_ARM_BAT: real(10.0, 0.0, 100.0, "%",
+                "Pre-arm check: smallest battery charge at which arming is allowed"),
+            FS_LINK_ACT: int(2, 0, 3, "",
+                "Action when every ground station is lost while armed: 0 none, 1 Hold, 2 RTL, 3 surface and disarm"),
+            FS_LINK_TIMEOUT: real(10.0, 1.0, 300.0, "s",
+                "Time without a ground-station HEARTBEAT before the link counts as lost (wall-clock)"),
+            FS_OFFB_ACT: int(1, 1, 3, "",
+                "Action when offboard setpoints stop while armed in Offboard: 1 Hold, 2 RTL, 3 surface and disarm"),
+            FS_OFFB_TIMEOUT: real(1.0, 0.1, 60.0, "s",
+                "Time without an offboard setpoint before the offboard failsafe acts (wall-clock)"),
+            NAV_CROSS_TRIES: int(2, 1, 10, "",
+                "Failed surface crossings (flip timeouts) in a row before the crossing is abandoned (Hold)"),
+            FS_ATT_MAX: real(60.0, 10.0, 180.0, "deg",
+                "Loss of control: roll or pitch beyond this for FS_ATT_TIME stops the motors"),
+            FS_ATT_TIME: real(0.5, 0.05, 10.0, "s",
+                "How long the attitude must stay beyond FS_ATT_MAX"),
+            MIS_MAX_DEPTH: real(10.0, 0.0, 100.0, "m",
+                "Deepest target accepted below the surface (missions, commands, offboard)"),
+            MIS_CEILING: real(50.0, 1.0, 500.0, "m",
+                "Highest target accepted above the surface (missions, commands, offboard)"),
+            MIS_MAX_DIST: real(1000.0, 10.0, 10000.0, "m",
+                "Largest horizontal distance of a target or home from the local origin"),
+            MIS_MAX_ITEMS: int(256, 1, 256, "",
+                "Most mission items accepted; a larger MISSION_COUNT is refused with MAV_MISSION_NO_SPACE"),
+            BAT_CAPACITY: real(5000.0, 100.0, 100000.0, "mAh",
+                "Battery capacity of the simple battery model"),
+            BAT_N_CELLS: int(4, 1, 14, "",
+                "Series cells of the battery model (4.2 V full, 3.5 V empty per cell)"),
+        } }
+    };
+}
 
 /// What the autopilot does when a failsafe fires.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -268,41 +133,36 @@ pub struct NavConfig {
 }
 
 impl NavConfig {
-    /// Read this group from the store (defaults for anything missing, so it never panics).
+    /// Read this group from the store.
     pub fn from_params(store: &ParamStore) -> Self {
-        let v = |name: &str| -> f32 {
-            store
-                .get(name)
-                .or_else(|| DEFS.iter().find(|d| d.name == name).map(|d| d.default))
-                .unwrap_or(0.0)
-        };
+        let v = |p: Param| store.get(p);
         Self {
-            takeoff_alt_m: v("NAV_TKO_ALT"),
-            rtl_alt_m: v("NAV_RTL_ALT"),
-            cruise_speed_air_m_s: v("NAV_CRUISE_SPD"),
-            cruise_speed_water_m_s: v("NAV_WATER_SPD"),
-            climb_speed_m_s: v("NAV_CLIMB_SPD"),
-            land_speed_m_s: v("NAV_LAND_SPD"),
-            acceptance_radius_m: v("NAV_ACC_RAD"),
-            land_disarm_time_s: v("NAV_LAND_TIME"),
-            arm_max_tilt_rad: v("COM_ARM_TILT").to_radians(),
-            arm_min_battery_pct: v("COM_ARM_BAT"),
-            link_loss_action: FailsafeAction::from_code(v("FS_LINK_ACT")),
-            link_loss_timeout_s: v("FS_LINK_TIMEOUT"),
-            offboard_loss_action: match FailsafeAction::from_code(v("FS_OFFB_ACT")) {
+            takeoff_alt_m: v(Param::NAV_TKO_ALT),
+            rtl_alt_m: v(Param::NAV_RTL_ALT),
+            cruise_speed_air_m_s: v(Param::NAV_CRUISE_SPD),
+            cruise_speed_water_m_s: v(Param::NAV_WATER_SPD),
+            climb_speed_m_s: v(Param::NAV_CLIMB_SPD),
+            land_speed_m_s: v(Param::NAV_LAND_SPD),
+            acceptance_radius_m: v(Param::NAV_ACC_RAD),
+            land_disarm_time_s: v(Param::NAV_LAND_TIME),
+            arm_max_tilt_rad: v(Param::COM_ARM_TILT).to_radians(),
+            arm_min_battery_pct: v(Param::COM_ARM_BAT),
+            link_loss_action: FailsafeAction::from_code(v(Param::FS_LINK_ACT)),
+            link_loss_timeout_s: v(Param::FS_LINK_TIMEOUT),
+            offboard_loss_action: match FailsafeAction::from_code(v(Param::FS_OFFB_ACT)) {
                 FailsafeAction::None => FailsafeAction::Hold,
                 a => a,
             },
-            offboard_timeout_s: v("FS_OFFB_TIMEOUT"),
-            cross_tries: v("NAV_CROSS_TRIES") as u8,
-            loc_tilt_rad: v("FS_ATT_MAX").to_radians(),
-            loc_time_s: v("FS_ATT_TIME"),
-            max_depth_m: v("MIS_MAX_DEPTH"),
-            ceiling_m: v("MIS_CEILING"),
-            max_distance_m: v("MIS_MAX_DIST"),
-            max_mission_items: v("MIS_MAX_ITEMS") as u16,
-            battery_capacity_mah: v("BAT_CAPACITY"),
-            battery_cells: v("BAT_N_CELLS") as u8,
+            offboard_timeout_s: v(Param::FS_OFFB_TIMEOUT),
+            cross_tries: v(Param::NAV_CROSS_TRIES) as u8,
+            loc_tilt_rad: v(Param::FS_ATT_MAX).to_radians(),
+            loc_time_s: v(Param::FS_ATT_TIME),
+            max_depth_m: v(Param::MIS_MAX_DEPTH),
+            ceiling_m: v(Param::MIS_CEILING),
+            max_distance_m: v(Param::MIS_MAX_DIST),
+            max_mission_items: v(Param::MIS_MAX_ITEMS) as u16,
+            battery_capacity_mah: v(Param::BAT_CAPACITY),
+            battery_cells: v(Param::BAT_N_CELLS) as u8,
         }
     }
 }
@@ -318,30 +178,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_row_is_read_by_the_config() {
-        // A renamed row that from_params still asks for would silently fall back to 0.
+    fn test_defaults_reach_the_config() {
         let cfg = NavConfig::default();
-        assert_eq!(cfg.takeoff_alt_m, 2.5);
+        assert_eq!(cfg.takeoff_alt_m, Param::NAV_TKO_ALT.default_value());
         assert_eq!(cfg.link_loss_action, FailsafeAction::Rtl);
         assert_eq!(cfg.offboard_loss_action, FailsafeAction::Hold);
         assert_eq!(cfg.battery_cells, 4);
         assert!((cfg.arm_max_tilt_rad - 30f32.to_radians()).abs() < 1e-6);
-        for d in DEFS.iter() {
-            assert!(ParamStore::index_of(d.name).is_some(), "{}", d.name);
-        }
         // The item limit cannot exceed the storage.
-        let items = DEFS.iter().find(|d| d.name == "MIS_MAX_ITEMS").unwrap();
-        assert_eq!(items.max as usize, crate::mission::MAX_ITEMS);
+        assert_eq!(
+            Param::MIS_MAX_ITEMS.def().max as usize,
+            crate::mission::MAX_ITEMS
+        );
         assert_eq!(cfg.max_mission_items as usize, crate::mission::MAX_ITEMS);
     }
 
     #[test]
-    fn changed_values_reach_the_config() {
+    fn test_changed_values_reach_the_config() {
         let mut store = ParamStore::new();
-        store.set("FS_LINK_ACT", 3.0).unwrap();
-        store.set("MIS_MAX_DEPTH", 4.5).unwrap();
+        store.set(Param::FS_LINK_ACT, 3.0).unwrap();
+        store.set(Param::MIS_MAX_DEPTH, 4.5).unwrap();
+        store.set(Param::FS_OFFB_ACT, 2.0).unwrap();
         let cfg = NavConfig::from_params(&store);
         assert_eq!(cfg.link_loss_action, FailsafeAction::SurfaceAndDisarm);
+        assert_eq!(cfg.offboard_loss_action, FailsafeAction::Rtl);
         assert_eq!(cfg.max_depth_m, 4.5);
     }
 }

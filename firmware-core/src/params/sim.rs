@@ -5,219 +5,50 @@
 //! environment and to its MAVLink link. Nothing here is persisted by design: the host should not
 //! store SIM_* values across restarts.
 
-use super::{ParamDef, ParamStore};
+use super::{Param, ParamStore};
 
-/// Rows of this group, in PARAM index order.
-pub const DEFS: [ParamDef; 26] = [
-    ParamDef::real(
-        "SIM_WIND_E",
-        0.0,
-        -30.0,
-        30.0,
-        "m/s",
-        "Mean wind toward east (ENU)",
-    ),
-    ParamDef::real(
-        "SIM_WIND_N",
-        0.0,
-        -30.0,
-        30.0,
-        "m/s",
-        "Mean wind toward north (ENU)",
-    ),
-    ParamDef::real(
-        "SIM_WIND_U",
-        0.0,
-        -10.0,
-        10.0,
-        "m/s",
-        "Mean wind upward (ENU)",
-    ),
-    ParamDef::real(
-        "SIM_WIND_TURB",
-        0.0,
-        0.0,
-        10.0,
-        "m/s",
-        "Wind gust standard deviation per axis",
-    ),
-    ParamDef::real(
-        "SIM_CUR_E",
-        0.0,
-        -5.0,
-        5.0,
-        "m/s",
-        "Mean water current toward east (ENU)",
-    ),
-    ParamDef::real(
-        "SIM_CUR_N",
-        0.0,
-        -5.0,
-        5.0,
-        "m/s",
-        "Mean water current toward north (ENU)",
-    ),
-    ParamDef::real(
-        "SIM_CUR_U",
-        0.0,
-        -2.0,
-        2.0,
-        "m/s",
-        "Mean water current upward (ENU)",
-    ),
-    ParamDef::real(
-        "SIM_CUR_TURB",
-        0.0,
-        0.0,
-        3.0,
-        "m/s",
-        "Current fluctuation standard deviation per axis",
-    ),
-    ParamDef::real(
-        "SIM_TURB_TAU",
-        1.0,
-        0.05,
-        60.0,
-        "s",
-        "Correlation time of the gust processes",
-    ),
-    ParamDef::int(
-        "SIM_SEED",
-        1,
-        0,
-        16_777_215,
-        "",
-        "Seed of the turbulence random source",
-    ),
-    ParamDef::real(
-        "SIM_DF_X",
-        0.0,
-        -50.0,
-        50.0,
-        "N",
-        "Disturbance force d_F, body x (eq. 7)",
-    ),
-    ParamDef::real(
-        "SIM_DF_Y",
-        0.0,
-        -50.0,
-        50.0,
-        "N",
-        "Disturbance force d_F, body y (eq. 7)",
-    ),
-    ParamDef::real(
-        "SIM_DF_Z",
-        0.0,
-        -50.0,
-        50.0,
-        "N",
-        "Disturbance force d_F, body z (eq. 7)",
-    ),
-    ParamDef::real(
-        "SIM_DM_X",
-        0.0,
-        -10.0,
-        10.0,
-        "N m",
-        "Disturbance moment d_M, body x (eq. 8)",
-    ),
-    ParamDef::real(
-        "SIM_DM_Y",
-        0.0,
-        -10.0,
-        10.0,
-        "N m",
-        "Disturbance moment d_M, body y (eq. 8)",
-    ),
-    ParamDef::real(
-        "SIM_DM_Z",
-        0.0,
-        -10.0,
-        10.0,
-        "N m",
-        "Disturbance moment d_M, body z (eq. 8)",
-    ),
-    ParamDef::real(
-        "SIM_MOT1_FACT",
-        1.0,
-        0.0,
-        1.0,
-        "",
-        "Thrust factor of motor 1 (1 healthy, 0 failed)",
-    ),
-    ParamDef::real(
-        "SIM_MOT2_FACT",
-        1.0,
-        0.0,
-        1.0,
-        "",
-        "Thrust factor of motor 2 (1 healthy, 0 failed)",
-    ),
-    ParamDef::real(
-        "SIM_MOT3_FACT",
-        1.0,
-        0.0,
-        1.0,
-        "",
-        "Thrust factor of motor 3 (1 healthy, 0 failed)",
-    ),
-    ParamDef::real(
-        "SIM_MOT4_FACT",
-        1.0,
-        0.0,
-        1.0,
-        "",
-        "Thrust factor of motor 4 (1 healthy, 0 failed)",
-    ),
-    ParamDef::int(
-        "SIM_ARM_STUCK",
-        0,
-        0,
-        1,
-        "",
-        "Arm servo stuck where it is (1) or healthy (0)",
-    ),
-    ParamDef::real(
-        "SIM_ARM_RATE",
-        1.0,
-        0.0,
-        1.0,
-        "",
-        "Factor on the arm servo rate (1 healthy, below 1 slow)",
-    ),
-    ParamDef::real(
-        "SIM_LINK_LOSS",
-        0.0,
-        0.0,
-        100.0,
-        "%",
-        "MAVLink datagrams lost at random, each direction",
-    ),
-    ParamDef::real(
-        "SIM_LINK_OUT_S",
-        30.0,
-        1.0,
-        3600.0,
-        "s",
-        "Length of an injected link blackout (wall-clock)",
-    ),
-    ParamDef::int(
-        "SIM_LINK_OUT",
-        0,
-        0,
-        1,
-        "",
-        "1 starts a link blackout of SIM_LINK_OUT_S; back to 0 when over",
-    ),
-    ParamDef::int(
-        "SIM_FAIL_EN",
-        1,
-        0,
-        1,
-        "",
-        "Accept MAV_CMD_INJECT_FAILURE (1) or refuse it (0)",
-    ),
-];
+/// This group's rows, handed on by `next_group!` (see [`super`]).
+macro_rules! sim_rows {
+    ([$($rest:ident),*] $($rows:tt)*) => {
+        next_group! { [$($rest),*] $($rows)* Sim {
+            SIM_WIND_E: real(0.0, -30.0, 30.0, "m/s", "Mean wind toward east (ENU)"),
+            SIM_WIND_N: real(0.0, -30.0, 30.0, "m/s", "Mean wind toward north (ENU)"),
+            SIM_WIND_U: real(0.0, -10.0, 10.0, "m/s", "Mean wind upward (ENU)"),
+            SIM_WIND_TURB: real(0.0, 0.0, 10.0, "m/s", "Wind gust standard deviation per axis"),
+            SIM_CUR_E: real(0.0, -5.0, 5.0, "m/s", "Mean water current toward east (ENU)"),
+            SIM_CUR_N: real(0.0, -5.0, 5.0, "m/s", "Mean water current toward north (ENU)"),
+            SIM_CUR_U: real(0.0, -2.0, 2.0, "m/s", "Mean water current upward (ENU)"),
+            SIM_CUR_TURB: real(0.0, 0.0, 3.0, "m/s",
+                "Current fluctuation standard deviation per axis"),
+            SIM_TURB_TAU: real(1.0, 0.05, 60.0, "s", "Correlation time of the gust processes"),
+            SIM_SEED: int(1, 0, 16_777_215, "", "Seed of the turbulence random source"),
+            SIM_DF_X: real(0.0, -50.0, 50.0, "N", "Disturbance force d_F, body x (eq. 7)"),
+            SIM_DF_Y: real(0.0, -50.0, 50.0, "N", "Disturbance force d_F, body y (eq. 7)"),
+            SIM_DF_Z: real(0.0, -50.0, 50.0, "N", "Disturbance force d_F, body z (eq. 7)"),
+            SIM_DM_X: real(0.0, -10.0, 10.0, "N m", "Disturbance moment d_M, body x (eq. 8)"),
+            SIM_DM_Y: real(0.0, -10.0, 10.0, "N m", "Disturbance moment d_M, body y (eq. 8)"),
+            SIM_DM_Z: real(0.0, -10.0, 10.0, "N m", "Disturbance moment d_M, body z (eq. 8)"),
+            SIM_MOT1_FACT: real(1.0, 0.0, 1.0, "",
+                "Thrust factor of motor 1 (1 healthy, 0 failed)"),
+            SIM_MOT2_FACT: real(1.0, 0.0, 1.0, "",
+                "Thrust factor of motor 2 (1 healthy, 0 failed)"),
+            SIM_MOT3_FACT: real(1.0, 0.0, 1.0, "",
+                "Thrust factor of motor 3 (1 healthy, 0 failed)"),
+            SIM_MOT4_FACT: real(1.0, 0.0, 1.0, "",
+                "Thrust factor of motor 4 (1 healthy, 0 failed)"),
+            SIM_ARM_STUCK: int(0, 0, 1, "", "Arm servo stuck where it is (1) or healthy (0)"),
+            SIM_ARM_RATE: real(1.0, 0.0, 1.0, "",
+                "Factor on the arm servo rate (1 healthy, below 1 slow)"),
+            SIM_LINK_LOSS: real(0.0, 0.0, 100.0, "%",
+                "MAVLink datagrams lost at random, each direction"),
+            SIM_LINK_OUT_S: real(30.0, 1.0, 3600.0, "s",
+                "Length of an injected link blackout (wall-clock)"),
+            SIM_LINK_OUT: int(0, 0, 1, "",
+                "1 starts a link blackout of SIM_LINK_OUT_S; back to 0 when over"),
+            SIM_FAIL_EN: int(1, 0, 1, "", "Accept MAV_CMD_INJECT_FAILURE (1) or refuse it (0)"),
+        } }
+    };
+}
 
 /// What the host applies to the simulated world: the plant's environment and the link.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -257,33 +88,31 @@ impl Default for SimSettings {
 }
 
 impl SimSettings {
-    /// Read this group from the store (defaults for anything missing); `link_blackout` is the
-    /// autopilot's blackout state (it times the blackout).
+    /// Read this group from the store; `link_blackout` is the autopilot's blackout state (it
+    /// times the blackout).
     pub fn from_params(store: &ParamStore, link_blackout: bool) -> Self {
-        let v = |name: &str| -> f32 {
-            store
-                .get(name)
-                .or_else(|| DEFS.iter().find(|d| d.name == name).map(|d| d.default))
-                .unwrap_or(0.0)
-        };
+        let v = |p: Param| store.get(p);
         Self {
-            wind_enu_m_s: [v("SIM_WIND_E"), v("SIM_WIND_N"), v("SIM_WIND_U")],
-            current_enu_m_s: [v("SIM_CUR_E"), v("SIM_CUR_N"), v("SIM_CUR_U")],
-            wind_turbulence_m_s: v("SIM_WIND_TURB"),
-            current_turbulence_m_s: v("SIM_CUR_TURB"),
-            turbulence_time_s: v("SIM_TURB_TAU"),
-            seed: v("SIM_SEED") as u32,
-            force_body_n: [v("SIM_DF_X"), v("SIM_DF_Y"), v("SIM_DF_Z")],
-            moment_body_n_m: [v("SIM_DM_X"), v("SIM_DM_Y"), v("SIM_DM_Z")],
-            motor_thrust_factor: [
-                v("SIM_MOT1_FACT"),
-                v("SIM_MOT2_FACT"),
-                v("SIM_MOT3_FACT"),
-                v("SIM_MOT4_FACT"),
+            wind_enu_m_s: [
+                v(Param::SIM_WIND_E),
+                v(Param::SIM_WIND_N),
+                v(Param::SIM_WIND_U),
             ],
-            arm_stuck: v("SIM_ARM_STUCK") != 0.0,
-            arm_rate_factor: v("SIM_ARM_RATE"),
-            link_loss_pct: v("SIM_LINK_LOSS"),
+            current_enu_m_s: [
+                v(Param::SIM_CUR_E),
+                v(Param::SIM_CUR_N),
+                v(Param::SIM_CUR_U),
+            ],
+            wind_turbulence_m_s: v(Param::SIM_WIND_TURB),
+            current_turbulence_m_s: v(Param::SIM_CUR_TURB),
+            turbulence_time_s: v(Param::SIM_TURB_TAU),
+            seed: v(Param::SIM_SEED) as u32,
+            force_body_n: [v(Param::SIM_DF_X), v(Param::SIM_DF_Y), v(Param::SIM_DF_Z)],
+            moment_body_n_m: [v(Param::SIM_DM_X), v(Param::SIM_DM_Y), v(Param::SIM_DM_Z)],
+            motor_thrust_factor: MOTOR_THRUST_FACTOR.map(v),
+            arm_stuck: v(Param::SIM_ARM_STUCK) != 0.0,
+            arm_rate_factor: v(Param::SIM_ARM_RATE),
+            link_loss_pct: v(Param::SIM_LINK_LOSS),
             link_blackout,
         }
     }
@@ -294,15 +123,13 @@ impl SimSettings {
     }
 }
 
-/// Name of the parameter of motor `i` (0-3).
-pub fn motor_param(i: usize) -> &'static str {
-    match i {
-        0 => "SIM_MOT1_FACT",
-        1 => "SIM_MOT2_FACT",
-        2 => "SIM_MOT3_FACT",
-        _ => "SIM_MOT4_FACT",
-    }
-}
+/// The thrust factor parameter of each motor, motor 1 first.
+pub const MOTOR_THRUST_FACTOR: [Param; 4] = [
+    Param::SIM_MOT1_FACT,
+    Param::SIM_MOT2_FACT,
+    Param::SIM_MOT3_FACT,
+    Param::SIM_MOT4_FACT,
+];
 
 #[cfg(test)]
 mod tests {
@@ -315,15 +142,15 @@ mod tests {
         assert_eq!(s.motor_thrust_factor, [1.0; 4]);
         assert_eq!(s.turbulence_time_s, 1.0);
         let mut store = ParamStore::new();
-        store.set("SIM_MOT3_FACT", 0.0).unwrap();
-        store.set("SIM_CUR_N", 0.4).unwrap();
-        store.set("SIM_ARM_STUCK", 1.0).unwrap();
+        store.set(Param::SIM_MOT3_FACT, 0.0).unwrap();
+        store.set(Param::SIM_CUR_N, 0.4).unwrap();
+        store.set(Param::SIM_ARM_STUCK, 1.0).unwrap();
         let s = SimSettings::from_params(&store, true);
         assert_eq!(s.motor_thrust_factor, [1.0, 1.0, 0.0, 1.0]);
         assert_eq!(s.current_enu_m_s, [0.0, 0.4, 0.0]);
         assert!(s.arm_stuck && s.link_blackout && !s.is_nominal());
-        for d in DEFS.iter() {
-            assert!(d.name.starts_with("SIM_"), "{}", d.name);
+        for p in super::super::Group::Sim.params() {
+            assert!(p.name().starts_with("SIM_"), "{p}");
         }
     }
 }

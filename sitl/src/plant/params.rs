@@ -8,6 +8,9 @@ use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::sync::OnceLock;
 
+use firmware_core::params::vehicle::{
+    rad_s_from_rpm, thrust_coefficient_n_s2, torque_coefficient_n_m_s2,
+};
 use serde::{Deserialize, Serialize};
 use toml::{Table, Value};
 
@@ -549,31 +552,48 @@ impl VehicleParams {
             .map_err(|(k, v, rule)| (format!("environment.{k}"), v, rule))
     }
 
-    // ---- derived coefficients (eq. 2 and the spec) ----
+    // ---- derived coefficients (eq. 2 and the spec), by the functions the firmware's defaults
+    // of the bundled vehicle are computed with ----
 
     /// kT in air [N s^2] = cT rho_air pi r^4 (eq. 2).
     pub fn kt_air(&self) -> f64 {
-        self.rotor.ct_air * self.medium.rho_air_kg_m3 * PI * self.rotor.radius_m.powi(4)
+        thrust_coefficient_n_s2(
+            self.rotor.ct_air,
+            self.medium.rho_air_kg_m3,
+            self.rotor.radius_m,
+        )
     }
 
     /// kQ in air [N m s^2] = cQ rho_air pi r^5 (eq. 2).
     pub fn kq_air(&self) -> f64 {
-        self.rotor.cq_air * self.medium.rho_air_kg_m3 * PI * self.rotor.radius_m.powi(5)
+        torque_coefficient_n_m_s2(
+            self.rotor.cq_air,
+            self.medium.rho_air_kg_m3,
+            self.rotor.radius_m,
+        )
     }
 
     /// kT in water [N s^2] = cTw rho_w pi r^4 (eq. 2).
     pub fn kt_water(&self) -> f64 {
-        self.rotor.ct_water * self.medium.rho_water_kg_m3 * PI * self.rotor.radius_m.powi(4)
+        thrust_coefficient_n_s2(
+            self.rotor.ct_water,
+            self.medium.rho_water_kg_m3,
+            self.rotor.radius_m,
+        )
     }
 
     /// kQ in water [N m s^2] = cQw rho_w pi r^5 (eq. 2).
     pub fn kq_water(&self) -> f64 {
-        self.rotor.cq_water * self.medium.rho_water_kg_m3 * PI * self.rotor.radius_m.powi(5)
+        torque_coefficient_n_m_s2(
+            self.rotor.cq_water,
+            self.medium.rho_water_kg_m3,
+            self.rotor.radius_m,
+        )
     }
 
     /// Omega_max [rad/s].
     pub fn omega_max_rad_s(&self) -> f64 {
-        self.rotor.omega_max_rpm * std::f64::consts::TAU / 60.0
+        rad_s_from_rpm(self.rotor.omega_max_rpm)
     }
 
     /// Integration step [s].

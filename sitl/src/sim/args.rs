@@ -68,8 +68,9 @@ pub struct RunArgs {
     /// Rows per simulated second in the state CSV (at most one per integration step).
     #[arg(long, default_value_t = 50.0, value_name = "HZ")]
     pub csv_rate: f64,
-    /// Firmware controller defaults, applied before the persisted parameters [default:
-    /// params/controller.toml if present, else the firmware's built-in defaults it mirrors].
+    /// Firmware controller defaults (`NAME = value`; not the vehicle model or SIM_*, which come
+    /// from the vehicle file), applied before the persisted parameters [default:
+    /// params/controller.toml if present, else the firmware's built-in defaults it lists].
     #[arg(long, value_name = "FILE")]
     pub controller: Option<PathBuf>,
 }

@@ -71,12 +71,12 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     }
     let mut applied = 0;
     for e in &loaded.entries {
-        match autopilot.set_param(&e.name, e.value) {
+        match autopilot.set_param(e.param, e.value) {
             Ok(()) => applied += 1,
             Err(why) => tracing::warn!(
                 "{}: {} = {} refused by the firmware ({why:?}), skipped",
                 store.path().display(),
-                e.name,
+                e.param,
                 e.value
             ),
         }
@@ -198,7 +198,7 @@ pub const DEFAULT_CONTROLLER_FILE: &str = "params/controller.toml";
 
 /// Firmware defaults before any persisted value: the controller's defaults (`--controller`, or
 /// `params/controller.toml` if it exists, else the firmware table's own defaults, which that file
-/// mirrors), then the vehicle-model parameters derived from the plant's so the controller's model
+/// lists), then the vehicle-model parameters derived from the plant's so the controller's model
 /// and the plant agree, then the SIM_* parameters from the vehicle file's `[environment]`. A
 /// value the firmware refuses stops the start: the files are wrong.
 fn apply_boot_defaults(
@@ -218,22 +218,26 @@ fn apply_boot_defaults(
         }
     };
     if let Some(path) = file {
-        for (name, value) in crate::bridge::load_controller_toml(path)? {
-            autopilot.set_param(name, value).map_err(|e| {
-                anyhow::anyhow!("{}: {name} = {value} refused: {e:?}", path.display())
+        for (param, value) in crate::bridge::load_controller_toml(path)? {
+            autopilot.set_param(param, value).map_err(|e| {
+                anyhow::anyhow!("{}: {param} = {value} refused: {e:?}", path.display())
             })?;
         }
     }
-    for (name, value) in crate::bridge::vehicle_model_values(vehicle) {
+    for (param, value) in crate::bridge::vehicle_model_values(vehicle) {
         autopilot
-            .set_param(name, value)
-            .map_err(|error| crate::bridge::ModelParamError { name, value, error })?;
+            .set_param(param, value)
+            .map_err(|error| crate::bridge::ModelParamError {
+                param,
+                value,
+                error,
+            })?;
     }
     // The world the plant starts in, so SIM_* read back what the plant does.
-    for (name, value) in crate::bridge::sim_params(&vehicle.environment) {
-        autopilot.set_param(name, value).map_err(|e| {
+    for (param, value) in crate::bridge::sim_params(&vehicle.environment) {
+        autopilot.set_param(param, value).map_err(|e| {
             anyhow::anyhow!(
-                "vehicle [environment] gives {name} = {value}, which the firmware refuses ({e:?})"
+                "vehicle [environment] gives {param} = {value}, which the firmware refuses ({e:?})"
             )
         })?;
     }

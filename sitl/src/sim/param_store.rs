@@ -10,7 +10,7 @@
 //! with a warning. Unknown names are kept in the file (they may belong to another firmware
 //! version); a bad value of a known parameter is replaced the next time the store is written.
 
-use firmware_core::params::{ParamDef, ParamKind, ParamStore, TABLE};
+use firmware_core::params::{Group, Param, ParamDef, ParamKind, ParamStore};
 use std::collections::BTreeMap;
 use std::fs;
 use std::io::{self, Write};
@@ -51,8 +51,8 @@ pub enum ParamFileError {
 /// One entry read from the file, valid against the parameter table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Entry {
-    /// Parameter name.
-    pub name: String,
+    /// Parameter.
+    pub param: Param,
     /// Value.
     pub value: f32,
 }
@@ -119,14 +119,7 @@ impl ParamFile {
                 })?;
         let mut loaded = Loaded::default();
         for (name, value) in table {
-            if !persisted(&name) {
-                loaded.warnings.push(format!(
-                    "{}: {name} skipped: SIM_* parameters are not persisted",
-                    self.path.display()
-                ));
-                continue;
-            }
-            let Some(def) = TABLE.iter().find(|d| d.name == name) else {
+            let Some(param) = Param::from_name(&name) else {
                 loaded.warnings.push(format!(
                     "{}: unknown parameter {name} skipped (kept in the file)",
                     self.path.display()
@@ -134,8 +127,15 @@ impl ParamFile {
                 self.foreign.insert(name, value);
                 continue;
             };
-            match entry_value(def, &value) {
-                Ok(v) => loaded.entries.push(Entry { name, value: v }),
+            if !persisted(param) {
+                loaded.warnings.push(format!(
+                    "{}: {name} skipped: SIM_* parameters are not persisted",
+                    self.path.display()
+                ));
+                continue;
+            }
+            match entry_value(param.def(), &value) {
+                Ok(v) => loaded.entries.push(Entry { param, value: v }),
                 Err(why) => loaded.warnings.push(format!(
                     "{}: {name} = {value} skipped: {why}",
                     self.path.display()
@@ -149,12 +149,10 @@ impl ParamFile {
     /// then the unknown names read at load, each sorted by name.
     pub fn render(&self, current: &ParamStore) -> String {
         let mut changed: Vec<(&str, String)> = Vec::new();
-        for (i, def) in TABLE.iter().enumerate() {
-            let (Some(now), Some(base)) = (current.get_index(i), self.baseline.get_index(i)) else {
-                continue;
-            };
-            if now.to_bits() != base.to_bits() && persisted(def.name) {
-                changed.push((def.name, format_value(def, now)));
+        for p in Param::ALL {
+            let (now, base) = (current.get(p), self.baseline.get(p));
+            if now.to_bits() != base.to_bits() && persisted(p) {
+                changed.push((p.name(), format_value(p.def(), now)));
             }
         }
         changed.sort();
@@ -191,10 +189,8 @@ impl ParamFile {
 }
 
 /// Whether a parameter belongs in the store (everything but the SIM_* group).
-pub fn persisted(name: &str) -> bool {
-    !firmware_core::params::sim::DEFS
-        .iter()
-        .any(|d| d.name == name)
+pub fn persisted(p: Param) -> bool {
+    p.group() != Group::Sim
 }
 
 fn entry_value(def: &ParamDef, value: &toml::Value) -> Result<f32, String> {
@@ -234,7 +230,7 @@ mod tests {
     use super::*;
 
     fn real_def() -> Option<(usize, &'static ParamDef)> {
-        TABLE
+        firmware_core::params::TABLE
             .iter()
             .enumerate()
             .find(|(_, d)| d.kind == ParamKind::Real32 && d.min < d.max)
@@ -305,9 +301,10 @@ mod tests {
         let baseline = ParamStore::new();
         let mut current = baseline.clone();
         let mut expected = Vec::new();
-        for (i, def) in TABLE.iter().enumerate() {
+        for (i, p) in Param::ALL.into_iter().enumerate() {
+            let def = p.def();
             // A value inside the range that differs from the default, for every other entry.
-            if i % 2 == 1 || def.min == def.max || !persisted(def.name) {
+            if i % 2 == 1 || def.min == def.max || !persisted(p) {
                 continue;
             }
             let v = if def.kind == ParamKind::Int32 {
@@ -319,11 +316,8 @@ mod tests {
             } else {
                 def.min + (def.max - def.min) * 0.3137
             };
-            if v.to_bits() != def.default.to_bits() && current.set(def.name, v).is_ok() {
-                expected.push(Entry {
-                    name: def.name.to_string(),
-                    value: v,
-                });
+            if v.to_bits() != def.default.to_bits() && current.set(p, v).is_ok() {
+                expected.push(Entry { param: p, value: v });
             }
         }
         let f = ParamFile::new(dir.path().join("nested").as_path(), baseline.clone());
@@ -332,7 +326,7 @@ mod tests {
         let mut again = ParamFile::new(dir.path().join("nested").as_path(), baseline);
         let loaded = again.load().unwrap();
         assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
-        expected.sort_by(|a, b| a.name.cmp(&b.name));
+        expected.sort_by(|a, b| a.param.name().cmp(b.param.name()));
         // Bit-exact: the text form reads back as the same f32.
         assert_eq!(loaded.entries, expected);
         assert!(f.wipe().unwrap());
@@ -341,16 +335,17 @@ mod tests {
 
     #[test]
     fn test_sim_parameters_are_never_persisted() {
-        let Some(def) = firmware_core::params::sim::DEFS
-            .iter()
-            .find(|d| d.kind == ParamKind::Real32 && d.min < d.max)
+        let Some(p) = Group::Sim
+            .params()
+            .find(|p| p.def().kind == ParamKind::Real32 && p.def().min < p.def().max)
         else {
             return;
         };
+        let def = p.def();
         let dir = tempfile::tempdir().unwrap();
         let mut current = ParamStore::new();
         let v = def.min + (def.max - def.min) * 0.5;
-        current.set(def.name, v).unwrap();
+        current.set(p, v).unwrap();
         let f = ParamFile::new(dir.path(), ParamStore::new());
         assert!(!f.render(&current).contains(def.name));
         fs::write(f.path(), format!("{} = {v:?}\n", def.name)).unwrap();
