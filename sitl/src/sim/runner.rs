@@ -29,11 +29,6 @@ const FLUSH_EVERY: Duration = Duration::from_secs(1);
 const SPEEDUP_WINDOW: Duration = Duration::from_millis(250);
 /// Below this fraction of the requested speedup the firmware is told the measured one.
 const BEHIND_FRACTION: f64 = 0.8;
-/// The SIM_* settings are re-read at least this often [steps] (and after every datagram), so a
-/// blackout starts and ends within 10 ms of simulated time at 1 kHz. Not every step: reading them
-/// costs twice the rest of a step (host bench, hover: 0.82 ms per simulated second, 2.5 ms when
-/// read every step).
-const SIM_REFRESH_STEPS: u64 = 10;
 
 /// Counters of the host loop.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -205,7 +200,6 @@ impl<L: Link, W: Write> Runner<L, W> {
         let now_us = self.vehicle.now_us();
         let stamp_us = self.unix_time_at_boot_us + now_us;
 
-        let mut received = false;
         for _ in 0..MAX_DATAGRAMS_PER_STEP {
             let Some(d) = self.link.recv(now_us) else {
                 break;
@@ -214,7 +208,6 @@ impl<L: Link, W: Write> Runner<L, W> {
                 self.stats.sim_lost_in += 1;
                 continue;
             }
-            received = true;
             let Some(peer) = self.peers.note_sender(d.endpoint, d.addr, now_us) else {
                 self.stats.datagrams_no_peer_slot += 1;
                 continue;
@@ -258,15 +251,9 @@ impl<L: Link, W: Write> Runner<L, W> {
             self.save_params();
         }
 
-        if received
-            || self
-                .vehicle
-                .clock()
-                .steps()
-                .is_multiple_of(SIM_REFRESH_STEPS)
-        {
-            self.refresh_world();
-        }
+        // Every step: a blackout starts and ends with the step that times it, and a changed
+        // SIM_* value reaches the plant before its next step.
+        self.refresh_world();
 
         if self
             .vehicle
