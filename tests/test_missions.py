@@ -75,7 +75,7 @@ def _depth_limit_row():
     rows = [r for r in fw_table.read_table() if "DEPTH" in r.name and r.kind == "real"
             and ("MAX" in r.name or "LIM" in r.name)]
     if not rows:
-        pytest.fail("no depth-limit parameter (name with DEPTH and MAX/LIM) in firmware-core/src/params")
+        pytest.fail("no depth-limit parameter (name with DEPTH and MAX/LIM) in the firmware table")
     return rows[0]
 
 
@@ -83,7 +83,7 @@ def _ceiling_row():
     rows = [r for r in fw_table.read_table() if r.kind == "real" and
             ("CEIL" in r.name or ("ALT" in r.name and "MAX" in r.name))]
     if not rows:
-        pytest.fail("no ceiling parameter (name with CEIL or ALT+MAX) in firmware-core/src/params")
+        pytest.fail("no ceiling parameter (name with CEIL or ALT+MAX) in the firmware table")
     return rows[0]
 
 

@@ -1,7 +1,7 @@
 """Parameter protocol over real UDP with pymavlink: list, read, set, refusals, persistence.
 
-The expected table is read from firmware-core/src/params/*.rs (tests/fw_table.py), so the
-vehicle is checked against the table the firmware is built from.
+The expected table is the binary's own (`sitl param-table --format json`, tests/fw_table.py), so
+the vehicle is checked against the table the firmware is built from.
 """
 
 import math
@@ -15,16 +15,16 @@ from uauv import params as pl
 def _table():
     rows = fw_table.read_table()
     if not rows:
-        pytest.fail("firmware-core/src/params/*.rs has no parameter rows")
+        pytest.fail("sitl param-table lists no parameters")
     return rows
 
 
 def _settable(kind):
-    """A parameter of `kind` with a literal range and a value inside it that differs from the default."""
+    """A parameter of `kind` with a range and a value inside it that differs from the default."""
     # Navigation rows first: the vehicle-model rows (VEH_*) are set by the SITL from the plant.
     rows = sorted(_table(), key=lambda r: r.group != "nav")
     for r in rows:
-        if r.kind != kind or None in (r.default, r.min, r.max) or r.min == r.max:
+        if r.kind != kind or r.min == r.max:
             continue
         if kind == "int":
             for v in (r.default + 1, r.default - 1):
@@ -35,14 +35,14 @@ def _settable(kind):
             v = r.default + (hi - r.default) * 0.37 if hi > r.default else (r.default + r.min) / 2
             if r.min <= v <= r.max and v != r.default:
                 return r, float(v)
-    pytest.fail("no %s parameter with a literal range in the firmware table" % kind)
+    pytest.fail("no %s parameter with a range in the firmware table" % kind)
 
 
 def _bounded_real():
     for r in sorted(_table(), key=lambda r: r.group != "nav"):
-        if r.kind == "real" and None not in (r.default, r.min, r.max) and r.max < 1e30:
+        if r.kind == "real" and r.max < 1e30:
             return r
-    pytest.fail("no REAL32 parameter with a finite literal maximum in the firmware table")
+    pytest.fail("no REAL32 parameter with a finite maximum in the firmware table")
 
 
 def test_list_has_every_firmware_parameter_with_count_and_index(module_vehicle):
@@ -57,8 +57,10 @@ def test_list_has_every_firmware_parameter_with_count_and_index(module_vehicle):
         assert len(p.name) <= 16
         want = pl.REAL32 if row.kind == "real" else pl.INT32
         assert p.type == want, "%s: type %d, expected %d" % (p.name, p.type, want)
-        if row.default is not None and row.group != "control":
-            # control defaults may be overridden by params/controller.toml at boot
+        if row.group != "control":
+            # Control defaults may be overridden by params/controller.toml at boot. The vehicle
+            # rows are set from the vehicle file, the bundled params/chen2019.toml here, which
+            # their defaults are built from: equal too.
             assert p.value == pytest.approx(row.default, rel=1e-6, abs=1e-6), p.name
 
 

@@ -5,6 +5,7 @@
 //!
 //! - [`plant`]: the vehicle's physics (`../shared/spec/model.md`), parameters from TOML, RK4.
 //! - [`cli`]: the parameter flags every subcommand shares (`--params`, `--overlay`, `--set`).
+//! - [`param_table`]: the firmware's parameter table for scripts and docs (`sitl param-table`).
 //! - [`replay`]: open-loop replay of logged rotor/arm commands (`sitl replay`).
 //! - [`bridge`]: plant state -> firmware feedback, firmware actuators -> plant input.
 //! - [`scenario`] and [`plot`]: the headless closed-loop runner of the paper's Section 5 cases.
@@ -13,6 +14,7 @@
 pub mod bridge;
 pub mod cli;
 pub mod net;
+pub mod param_table;
 pub mod plant;
 pub mod plot;
 pub mod replay;

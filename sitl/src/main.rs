@@ -1,5 +1,6 @@
 //! `sitl`: the host binary. Subcommands: `run` (the MAVLink vehicle), `replay` (open loop),
-//! `scenario` (closed loop, headless), `params` (print the effective vehicle parameters).
+//! `scenario` (closed loop, headless), `params` (print the effective vehicle parameters),
+//! `param-table` (print the firmware's parameter table).
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -25,6 +26,8 @@ enum Command {
     Scenario(sitl::scenario::ScenarioArgs),
     /// Print the effective vehicle parameters (after overlays and --set) as TOML.
     Params(sitl::cli::PrintParamsArgs),
+    /// Print the firmware's parameter table (names, types, defaults, ranges, units, docs).
+    ParamTable(sitl::param_table::ParamTableArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +44,7 @@ fn main() -> ExitCode {
         Command::Replay(args) => sitl::replay::main(args),
         Command::Scenario(args) => sitl::scenario::main(args),
         Command::Params(args) => sitl::cli::print_params(args),
+        Command::ParamTable(args) => sitl::param_table::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
