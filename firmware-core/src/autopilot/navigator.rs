@@ -545,8 +545,9 @@ mod tests {
         let mut fb = fb_at(start);
         let mut events = Vec::new();
         let steps = (seconds * 1e6 / DT_US as f32) as u64;
+        let cr = table_crossing();
         for k in 0..steps {
-            let out = nav.update(k * DT_US, &fb, medium, &cfg, &table_crossing(), [0.0; 3]);
+            let out = nav.update(k * DT_US, &fb, medium, &cfg, &cr, [0.0; 3]);
             fb.velocity_enu_m_s = out.setpoint.velocity_enu_m_s;
             fb.position_enu_m = out.setpoint.position_enu_m;
             if let Some(e) = out.event {
@@ -640,8 +641,9 @@ mod tests {
         let mut rows = Vec::new();
         let steps = (seconds * 1e6 / DT_US as f32) as u64;
         let norm = |v: [f32; 3]| sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        let cr = table_crossing();
         for k in 0..steps {
-            let out = nav.update(k * DT_US, &fb, medium, &cfg, &table_crossing(), [0.0; 3]);
+            let out = nav.update(k * DT_US, &fb, medium, &cfg, &cr, [0.0; 3]);
             let p = out.setpoint.position_enu_m;
             let moved = [
                 p[0] - fb.position_enu_m[0],
