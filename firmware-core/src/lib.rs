@@ -3,6 +3,8 @@
 //! `#![no_std]`, no heap, no I/O, no clock: every entry point takes the time.
 //! Layers, bottom up:
 //!
+//! - [`frames`]: the frames (ENU/NED, FLU/FRD, Euler angles, quaternions, the local tangent plane
+//!   around [`frames::GeoOrigin`]) and their conversions; no MAVLink.
 //! - [`feedback`]: the true state the host hands in (estimator-free) and the actuator commands out.
 //! - [`geometry`]: the rotor geometry matrix K of eq. (4), shared with the plant.
 //! - [`control`]: sliding-mode altitude, position and attitude laws (eqs. 23-28).
@@ -10,8 +12,10 @@
 //! - [`modes`]: the Figure 5 medium state machine (air, critical adjustment, water).
 //! - [`flight`]: one control step: setpoint + feedback -> modes -> SMC -> mixer -> actuators.
 //! - [`params`]: the one parameter table (name, type, default, range, unit, doc).
-//! - [`mission`]: fixed-capacity mission storage, whole-mission validation, the sequencer.
-//! - [`link`]: the MAVLink microservices (commands, missions, parameters, streams).
+//! - [`mission`]: fixed-capacity mission storage, whole-mission validation, the sequencer, all in
+//!   local ENU; and the mission service tying them to the link's mission protocol.
+//! - [`link`]: the MAVLink microservices (commands, missions, parameters, streams, offboard
+//!   setpoints): the boundary where MAVLink's frames are converted to ours and back, once.
 //! - [`autopilot`]: the aggregate the host drives: `step`, `handle_datagram`, `poll_transmit`.
 #![no_std]
 #![deny(unsafe_code)]
@@ -23,6 +27,7 @@ pub mod autopilot;
 pub mod control;
 pub mod feedback;
 pub mod flight;
+pub mod frames;
 pub mod geometry;
 pub mod link;
 pub mod mission;

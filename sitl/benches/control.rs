@@ -19,7 +19,7 @@ fn controller_step(c: &mut Criterion) {
         position_enu_m: [4.9, 5.1, 5.0],
         velocity_enu_m_s: [0.2, -0.1, 0.05],
         euler_rad: [0.02, -0.03, 0.01],
-        attitude_q: firmware_core::link::frames::quaternion_from_euler([0.02, -0.03, 0.01]),
+        attitude_q: firmware_core::frames::quaternion_from_euler([0.02, -0.03, 0.01]),
         rates_body_rad_s: [0.1, -0.05, 0.02],
         rotor_omega_rad_s: [202.0; 4],
         arm_angle_rad: 0.0,

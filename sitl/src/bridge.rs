@@ -293,7 +293,7 @@ mod tests {
         let n: f32 = fb.attitude_q.iter().map(|c| c * c).sum();
         assert!((n - 1.0).abs() < 1e-6);
         // the firmware's quaternion agrees with its Euler angles
-        let q = firmware_core::link::frames::quaternion_from_euler(fb.euler_rad);
+        let q = firmware_core::frames::quaternion_from_euler(fb.euler_rad);
         for i in 0..4 {
             assert!(
                 (q[i] - fb.attitude_q[i]).abs() < 1e-5,

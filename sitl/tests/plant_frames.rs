@@ -1,8 +1,8 @@
 //! The plant's frames (ENU / body FLU, paper Euler angles) against the firmware's one conversion
-//! point to MAVLink's (NED / body FRD, `firmware_core::link::frames`): round trips, and the same
+//! point to MAVLink's (NED / body FRD, `firmware_core::frames`): round trips, and the same
 //! physical attitude on both sides.
 
-use firmware_core::link::frames::{
+use firmware_core::frames::{
     enu_to_ned, euler_enu_flu_to_ned_frd, euler_ned_frd_to_enu_flu, flu_to_frd, ned_to_enu,
 };
 use nalgebra::{Matrix3, Rotation3, Vector3};

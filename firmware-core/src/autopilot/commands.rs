@@ -1,6 +1,7 @@
 //! The command microservice: every COMMAND_LONG / COMMAND_INT (and the legacy SET_MODE) gets
 //! one COMMAND_ACK. Unknown commands: MAV_RESULT_UNSUPPORTED. Arguments out of range:
-//! MAV_RESULT_DENIED plus a STATUSTEXT saying why. NaN parameters mean "not set".
+//! MAV_RESULT_DENIED plus a STATUSTEXT saying why. NaN parameters mean "not set". Targets come
+//! decoded into local ENU by [`CommandRequest`]; nothing here converts a frame.
 
 // Ground stations still send the legacy commands, frames and messages (SET_MODE, PING,
 // GET_HOME_POSITION, *_INT frames); they must be understood.
@@ -10,7 +11,7 @@ use super::faults::Injected;
 use super::flight_mode::FlightMode;
 use super::navigator::Task;
 use super::{Autopilot, ARM_FORCE_MAGIC};
-use crate::link::command::CommandRequest;
+use crate::link::command::{AltitudeRef, CommandRequest};
 use crate::link::streams::{self, IntervalError, StreamScheduler};
 use crate::link::text::Text;
 use crate::mission::ExecState;
@@ -64,14 +65,6 @@ impl Outcome {
 fn whole(v: Option<f32>, lo: f32, hi: f32) -> Option<u32> {
     let v = v?;
     (libm::truncf(v) == v && v >= lo && v <= hi).then_some(v as u32)
-}
-
-/// True for frames whose altitude is above mean sea level.
-fn is_amsl(frame: Option<MavFrame>) -> bool {
-    matches!(
-        frame,
-        Some(MavFrame::MAV_FRAME_GLOBAL) | Some(MavFrame::MAV_FRAME_GLOBAL_INT)
-    )
 }
 
 impl Autopilot {
@@ -167,11 +160,10 @@ impl Autopilot {
     }
 
     fn cmd_takeoff(&mut self, req: &CommandRequest) -> Outcome {
-        let alt = match req.param(7) {
-            Some(z) if is_amsl(req.frame) => z - self.origin.alt_amsl_m,
-            Some(z) => z,
-            None => self.nav_cfg.takeoff_alt_m,
-        };
+        // Param 7: above the surface, unless the frame says AMSL.
+        let alt = req
+            .altitude_up_m(&self.origin, AltitudeRef::Relative)
+            .unwrap_or(self.nav_cfg.takeoff_alt_m);
         if alt <= 0.0 {
             return Outcome::denied(text!(
                 "Takeoff denied: altitude {:.1} m not above surface",
@@ -190,13 +182,15 @@ impl Autopilot {
         Outcome::accepted()
     }
 
-    /// Local ENU of a command's latitude/longitude, checked against the limits.
-    fn command_location(&self, lat: f64, lon: f64, z_up_m: f32) -> Result<[f32; 3], Text> {
-        if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
-            return Err(text!("latitude/longitude {:.5}/{:.5} invalid", lat, lon));
-        }
-        let mut p = self.origin.to_local_enu(lat, lon, self.origin.alt_amsl_m);
-        p[2] = z_up_m;
+    /// A command's decoded location (east, north [m]) at height `z_up_m`, checked against the
+    /// limits.
+    fn command_location(
+        &self,
+        horizontal: Result<[f32; 2], Text>,
+        z_up_m: f32,
+    ) -> Result<[f32; 3], Text> {
+        let h = horizontal?;
+        let p = [h[0], h[1], z_up_m];
         self.check_target(p)?;
         Ok(p)
     }
@@ -234,8 +228,8 @@ impl Autopilot {
 
     fn cmd_land(&mut self, req: &CommandRequest) -> Outcome {
         let fb = self.feedback();
-        let xy = match req.location_deg() {
-            Some((lat, lon)) => match self.command_location(lat, lon, 0.0) {
+        let xy = match req.horizontal_enu_m(&self.origin) {
+            Some(h) => match self.command_location(h, 0.0) {
                 Ok(p) => [p[0], p[1]],
                 Err(why) => return Outcome::denied(text!("Land denied: {}", why.as_str())),
             },
@@ -387,10 +381,10 @@ impl Autopilot {
             let p = fb.position_enu_m;
             [p[0], p[1], 0.0]
         } else {
-            let Some((lat, lon)) = req.location_deg() else {
+            let Some(h) = req.horizontal_enu_m(&self.origin) else {
                 return Outcome::denied(Text::of("Set home denied: no location given"));
             };
-            match self.command_location(lat, lon, 0.0) {
+            match self.command_location(h, 0.0) {
                 Ok(p) => p,
                 Err(why) => return Outcome::denied(text!("Set home denied: {}", why.as_str())),
             }
@@ -403,30 +397,19 @@ impl Autopilot {
         if !self.armed {
             return Outcome::denied(Text::of("Reposition denied: not armed"));
         }
-        let Some((lat, lon)) = req.location_deg() else {
+        let Some(h) = req.horizontal_enu_m(&self.origin) else {
             return Outcome::denied(Text::of("Reposition denied: no location"));
         };
-        let z = match req.param(7) {
-            Some(z)
-                if matches!(
-                    req.frame,
-                    Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT)
-                        | Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-                ) =>
-            {
-                z
-            }
-            Some(z) => z - self.origin.alt_amsl_m,
-            None => self.feedback().altitude_m(),
-        };
-        let target = match self.command_location(lat, lon, z) {
+        // Param 7: AMSL, unless the frame says relative.
+        let z = req
+            .altitude_up_m(&self.origin, AltitudeRef::Amsl)
+            .unwrap_or_else(|| self.feedback().altitude_m());
+        let target = match self.command_location(h, z) {
             Ok(p) => p,
             Err(why) => return Outcome::denied(text!("Reposition denied: {}", why.as_str())),
         };
-        let yaw = match req.param(4) {
-            Some(y) => crate::link::frames::yaw_ned_to_enu(y),
-            None => self.yaw_now(),
-        };
+        // Param 4: yaw [rad].
+        let yaw = req.yaw_enu_rad(4).unwrap_or_else(|| self.yaw_now());
         self.set_mode(FlightMode::Hold, "reposition");
         self.navigator.set_task(Task::Goto {
             target_enu_m: target,

@@ -11,12 +11,9 @@ use crate::mission::{MissionEvent, NavCommand};
 
 impl Autopilot {
     pub(super) fn run_mission(&mut self, fb: &Feedback) {
-        let cmd = self.mission.update(
-            self.now_us,
-            fb.position_enu_m,
-            &self.origin,
-            self.home_enu_m,
-        );
+        let cmd = self
+            .mission
+            .update(self.now_us, fb.position_enu_m, self.home_enu_m);
         let yaw_now = fb.euler_rad[2];
         let current_yaw = match self.navigator.task() {
             Task::Goto { yaw_rad, .. } => yaw_rad,

@@ -45,11 +45,11 @@ pub use status::medium_event_text;
 
 use crate::feedback::{Actuators, Feedback};
 use crate::flight::{FlightController, MediumMode, Setpoint};
-use crate::link::frames::GeoOrigin;
-use crate::link::mission_protocol::MissionService;
+use crate::frames::GeoOrigin;
 use crate::link::param_protocol::ParamList;
 use crate::link::peers::PeerTable;
 use crate::link::streams::StreamScheduler;
+use crate::mission::MissionService;
 use crate::params::nav::NavConfig;
 use crate::params::ParamStore;
 use battery::Battery;

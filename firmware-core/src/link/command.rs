@@ -1,8 +1,17 @@
 //! The command microservice's wire side: COMMAND_LONG and COMMAND_INT read into one
-//! [`CommandRequest`], and COMMAND_ACK built back, including for command ids the typed dialect
-//! does not know (those must still be answered MAV_RESULT_UNSUPPORTED).
+//! [`CommandRequest`] (whose targets it decodes into local ENU: [`CommandRequest::horizontal_enu_m`],
+//! [`CommandRequest::altitude_up_m`], [`CommandRequest::yaw_enu_rad`]), and COMMAND_ACK built
+//! back, including for command ids the typed dialect does not know (those must still be answered
+//! MAV_RESULT_UNSUPPORTED).
 
+// The plain and *_INT global frames are deprecated in MAVLink but still sent; they must be
+// understood.
+#![allow(deprecated)]
+
+use crate::frames::{yaw_ned_to_enu, GeoOrigin};
+use crate::link::text::Text;
 use crate::link::wire::{self, RawFrame};
+use crate::text;
 use mavlink::dialects::common::{
     MavCmd, MavFrame, MavMessage, MavResult, COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA,
 };
@@ -17,6 +26,16 @@ pub struct Sender {
     pub compid: u8,
     /// The host's peer index the datagram came from.
     pub peer: u8,
+}
+
+/// What param 7 is when the frame does not say (COMMAND_LONG, or a frame that is neither
+/// GLOBAL nor GLOBAL_RELATIVE_ALT).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AltitudeRef {
+    /// Above mean sea level.
+    Amsl,
+    /// Above home (the water surface).
+    Relative,
 }
 
 /// A command from COMMAND_LONG or COMMAND_INT. NaN parameters mean "not set".
@@ -88,6 +107,46 @@ impl CommandRequest {
                 Some((lat as f64, lon as f64))
             }
         }
+    }
+
+    /// The location of params 5/6 ([`Self::location_deg`]) as east and north of `origin` [m];
+    /// None when not set, Err (saying why) when latitude or longitude is out of range.
+    pub fn horizontal_enu_m(&self, origin: &GeoOrigin) -> Option<Result<[f32; 2], Text>> {
+        let (lat, lon) = self.location_deg()?;
+        if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
+            return Some(Err(text!(
+                "latitude/longitude {:.5}/{:.5} invalid",
+                lat,
+                lon
+            )));
+        }
+        let p = origin.to_local_enu(lat, lon, origin.alt_amsl_m);
+        Some(Ok([p[0], p[1]]))
+    }
+
+    /// Param 7 as height above the home water surface [m] (negative: depth), None when not set:
+    /// AMSL in the GLOBAL frames, relative in the GLOBAL_RELATIVE_ALT ones, `otherwise` without
+    /// a frame (COMMAND_LONG) or in any other frame.
+    pub fn altitude_up_m(&self, origin: &GeoOrigin, otherwise: AltitudeRef) -> Option<f32> {
+        let z = self.param(7)?;
+        let reference = match self.frame {
+            Some(MavFrame::MAV_FRAME_GLOBAL) | Some(MavFrame::MAV_FRAME_GLOBAL_INT) => {
+                AltitudeRef::Amsl
+            }
+            Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT)
+            | Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) => AltitudeRef::Relative,
+            _ => otherwise,
+        };
+        Some(match reference {
+            AltitudeRef::Amsl => z - origin.alt_amsl_m,
+            AltitudeRef::Relative => z,
+        })
+    }
+
+    /// Param `n` as a heading in the paper's convention (ENU, from east counter-clockwise)
+    /// [rad]; MAVLink's is from north, clockwise [rad]. None when not set.
+    pub fn yaw_enu_rad(&self, n: usize) -> Option<f32> {
+        self.param(n).map(yaw_ned_to_enu)
     }
 
     /// The COMMAND_ACK answering this command.
@@ -169,6 +228,106 @@ mod tests {
     use super::*;
     use crate::link::wire::Frames;
     use mavlink::Message;
+
+    const ORIGIN: GeoOrigin = GeoOrigin {
+        lat_deg: 38.867,
+        lon_deg: 121.531,
+        alt_amsl_m: 2.0,
+    };
+    const FROM: Sender = Sender {
+        sysid: 255,
+        compid: 190,
+        peer: 0,
+    };
+
+    fn long(params: [f32; 7]) -> CommandRequest {
+        let c = COMMAND_LONG_DATA {
+            param1: params[0],
+            param2: params[1],
+            param3: params[2],
+            param4: params[3],
+            param5: params[4],
+            param6: params[5],
+            param7: params[6],
+            command: MavCmd::MAV_CMD_DO_REPOSITION,
+            ..Default::default()
+        };
+        CommandRequest::from_long(&c, FROM)
+    }
+
+    fn int(frame: MavFrame, x: i32, y: i32, z: f32) -> CommandRequest {
+        let c = COMMAND_INT_DATA {
+            param1: f32::NAN,
+            param2: f32::NAN,
+            param3: f32::NAN,
+            param4: f32::NAN,
+            x,
+            y,
+            z,
+            command: MavCmd::MAV_CMD_DO_REPOSITION,
+            frame,
+            ..Default::default()
+        };
+        CommandRequest::from_int(&c, FROM)
+    }
+
+    #[test]
+    fn test_location_decoded_east_north_of_origin() {
+        let nan = f32::NAN;
+        // COMMAND_LONG: degrees; NaN or 0/0 is "not set".
+        assert!(long([nan; 7]).horizontal_enu_m(&ORIGIN).is_none());
+        assert!(long([0.0; 7]).horizontal_enu_m(&ORIGIN).is_none());
+        let at = |r: &CommandRequest| r.horizontal_enu_m(&ORIGIN).unwrap().unwrap();
+        let here = long([nan, nan, nan, nan, 38.867, 121.531, nan]);
+        let h = at(&here);
+        // f32 degrees are good to about a metre here.
+        assert!(h[0].abs() < 1.5 && h[1].abs() < 1.5, "{h:?}");
+        // COMMAND_INT: 1e-7 degrees, exact; 0.00001 degree north is 1.11 m.
+        let north = int(
+            MavFrame::MAV_FRAME_GLOBAL_INT,
+            388_670_100,
+            1_215_310_000,
+            nan,
+        );
+        let h = at(&north);
+        assert!(h[0].abs() < 1e-3 && (h[1] - 1.113).abs() < 0.01, "{h:?}");
+        assert!(int(MavFrame::MAV_FRAME_GLOBAL_INT, 0, 0, nan)
+            .horizontal_enu_m(&ORIGIN)
+            .is_none());
+        let bad = int(MavFrame::MAV_FRAME_GLOBAL_INT, 950_000_000, 0, nan);
+        let why = bad.horizontal_enu_m(&ORIGIN).unwrap().unwrap_err();
+        assert_eq!(why.as_str(), "latitude/longitude 95.00000/0.00000 invalid");
+    }
+
+    #[test]
+    fn test_altitude_reference_by_frame() {
+        let (amsl, rel) = (AltitudeRef::Amsl, AltitudeRef::Relative);
+        let nan = f32::NAN;
+        let z = |frame| int(frame, 1, 1, 5.0);
+        // The frame decides where it says; 5 m AMSL with the surface at 2 m is 3 m up.
+        for otherwise in [amsl, rel] {
+            let global = z(MavFrame::MAV_FRAME_GLOBAL_INT);
+            assert_eq!(global.altitude_up_m(&ORIGIN, otherwise), Some(3.0));
+            let relative = z(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT);
+            assert_eq!(relative.altitude_up_m(&ORIGIN, otherwise), Some(5.0));
+        }
+        // Otherwise the caller's default.
+        let local = z(MavFrame::MAV_FRAME_LOCAL_NED);
+        assert_eq!(local.altitude_up_m(&ORIGIN, amsl), Some(3.0));
+        assert_eq!(local.altitude_up_m(&ORIGIN, rel), Some(5.0));
+        let l = long([nan, nan, nan, nan, nan, nan, 5.0]);
+        assert_eq!(l.altitude_up_m(&ORIGIN, amsl), Some(3.0));
+        assert_eq!(l.altitude_up_m(&ORIGIN, rel), Some(5.0));
+        assert_eq!(long([nan; 7]).altitude_up_m(&ORIGIN, amsl), None);
+    }
+
+    #[test]
+    fn test_yaw_decoded_to_enu() {
+        let nan = f32::NAN;
+        let east = long([nan, nan, nan, core::f32::consts::FRAC_PI_2, nan, nan, nan]);
+        assert!(east.yaw_enu_rad(4).unwrap().abs() < 1e-6);
+        assert_eq!(long([nan; 7]).yaw_enu_rad(4), None);
+    }
 
     #[test]
     fn test_raw_ack_decodes_as_command_ack_of_known_id() {

@@ -7,27 +7,27 @@
 //! - Download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT -> MISSION_ITEM_INT
 //!   (legacy MISSION_REQUEST -> MISSION_ITEM); the closing MISSION_ACK needs no answer.
 //!   Downloads are stateless, so any number of clients may download at once.
-//! - MISSION_CLEAR_ALL, MISSION_SET_CURRENT (answered by MISSION_CURRENT), and
-//!   DO_SET_MISSION_CURRENT through [`MissionService::set_current`].
+//! - MISSION_CLEAR_ALL and MISSION_SET_CURRENT (applied and answered with MISSION_CURRENT by
+//!   the mission service, `crate::mission::MissionService`, which owns this protocol).
 //! - Fence and rally plan types are refused with MAV_MISSION_UNSUPPORTED.
 //!
-//! [`MissionService`] bundles the store, the executor and this protocol: the link layer
-//! hands it every message and drives it each step. Time is passed in (no clock).
+//! Each uploaded item is decoded into local ENU on arrival ([`mission_item::decode`]), so the
+//! store, validation and the sequencer never see a MAVLink frame; a download sends back the
+//! item as uploaded. Time is passed in (no clock).
 
 // MISSION_ITEM / MISSION_REQUEST are deprecated in MAVLink but still sent by pymavlink users.
 #![allow(deprecated)]
 
-use crate::link::frames::GeoOrigin;
+use crate::frames::GeoOrigin;
+use crate::link::mission_item;
+use crate::link::mission_messages::{
+    ack, refusal_text, request_int, statustext, unsupported, Partner,
+};
 use crate::link::text::Text;
 use crate::mission::validate::{validate_count, validate_item, validate_mission};
-use crate::mission::{
-    MissionBuffer, MissionEvent, MissionExecutor, MissionItem, MissionLimits, MissionStore,
-    NavCommand, Refusal,
-};
+use crate::mission::{MissionBuffer, MissionItem, MissionLimits, MissionStore, Refusal};
 use mavlink::dialects::common::{
-    MavMessage, MavMissionResult, MavMissionType, MavSeverity, MISSION_ACK_DATA,
-    MISSION_COUNT_DATA, MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA, MISSION_REQUEST_INT_DATA,
-    STATUSTEXT_DATA,
+    MavMessage, MavMissionResult, MavMissionType, MavSeverity, MISSION_COUNT_DATA,
 };
 use mavlink::MavHeader;
 
@@ -66,22 +66,6 @@ pub enum ProtocolEvent {
     Cleared,
     /// MISSION_SET_CURRENT asked for this (valid) item; answer with MISSION_CURRENT once applied.
     SetCurrent(u16),
-}
-
-/// The other end of a transfer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Partner {
-    system_id: u8,
-    component_id: u8,
-}
-
-impl Partner {
-    fn of(header: &MavHeader) -> Partner {
-        Partner {
-            system_id: u8::try_from(header.system_id).unwrap_or(u8::MAX),
-            component_id: header.component_id,
-        }
-    }
 }
 
 /// Upload in progress.
@@ -151,9 +135,10 @@ impl MissionProtocol {
         e
     }
 
-    /// Handle one received message from `header`'s sender. Replies go to `reply`, addressed
-    /// to the sender. Returns true if it was a mission-protocol message (handled or refused),
-    /// false for anything else. Target ids are the caller's to check.
+    /// Handle one received message from `header`'s sender; uploaded items are decoded relative
+    /// to `home` (the local origin). Replies go to `reply`, addressed to the sender. Returns
+    /// true if it was a mission-protocol message (handled or refused), false for anything else.
+    /// Target ids are the caller's to check.
     #[allow(clippy::too_many_arguments)] // store, limits, home stay the caller's; MissionService bundles them
     pub fn handle(
         &mut self,
@@ -169,12 +154,7 @@ impl MissionProtocol {
         match msg {
             MavMessage::MISSION_COUNT(m) => {
                 if m.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
-                    reply(ack(
-                        from,
-                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                        m.mission_type,
-                        0,
-                    ));
+                    reply(unsupported(from, m.mission_type));
                 } else {
                     self.on_count(now_us, from, m.count, store, limits, reply);
                 }
@@ -186,7 +166,7 @@ impl MissionProtocol {
                         from,
                         m.seq,
                         m.current,
-                        Ok(MissionItem::from_item_int(m)),
+                        Ok(mission_item::from_item_int(m)),
                         store,
                         limits,
                         home,
@@ -201,7 +181,7 @@ impl MissionProtocol {
                         from,
                         m.seq,
                         m.current,
-                        MissionItem::from_item_float(m),
+                        mission_item::from_item_float(m),
                         store,
                         limits,
                         home,
@@ -211,12 +191,7 @@ impl MissionProtocol {
             }
             MavMessage::MISSION_REQUEST_LIST(m) => {
                 if m.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
-                    reply(ack(
-                        from,
-                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                        m.mission_type,
-                        0,
-                    ));
+                    reply(unsupported(from, m.mission_type));
                 } else {
                     reply(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
                         count: store.len(),
@@ -256,20 +231,10 @@ impl MissionProtocol {
                 }
             }
             MavMessage::MISSION_WRITE_PARTIAL_LIST(m) => {
-                reply(ack(
-                    from,
-                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                    m.mission_type,
-                    0,
-                ));
+                reply(unsupported(from, m.mission_type));
             }
             MavMessage::MISSION_REQUEST_PARTIAL_LIST(m) => {
-                reply(ack(
-                    from,
-                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                    m.mission_type,
-                    0,
-                ));
+                reply(unsupported(from, m.mission_type));
             }
             _ => return false,
         }
@@ -370,12 +335,7 @@ impl MissionProtocol {
         if self.upload.map(|u| u.partner) == Some(from) {
             self.upload = None;
         }
-        reply(ack(
-            from,
-            MavMissionResult::MAV_MISSION_UNSUPPORTED,
-            mission_type,
-            0,
-        ));
+        reply(unsupported(from, mission_type));
         false
     }
 
@@ -431,31 +391,20 @@ impl MissionProtocol {
             return;
         }
         let item = match item {
-            Ok(item) => item,
+            Ok(item) => mission_item::stored(&item, home),
             Err(result) => {
-                self.fail(
-                    from,
-                    result,
-                    refusal_text(seq, result, None, limits, home),
-                    reply,
-                );
+                self.fail(from, result, refusal_text(seq, result, None, limits), reply);
                 return;
             }
         };
-        if let Err(result) = validate_item(&item, seq, up.count, limits, home) {
-            let text = refusal_text(seq, result, Some(&item), limits, home);
+        if let Err(result) = validate_item(&item.nav, seq, up.count, limits) {
+            let text = refusal_text(seq, result, Some(&item.nav), limits);
             self.fail(from, result, text, reply);
             return;
         }
         // validate_count kept count within capacity, so this push always fits.
         if !self.staging.push(item) {
-            let text = refusal_text(
-                seq,
-                MavMissionResult::MAV_MISSION_NO_SPACE,
-                None,
-                limits,
-                home,
-            );
+            let text = refusal_text(seq, MavMissionResult::MAV_MISSION_NO_SPACE, None, limits);
             self.fail(from, MavMissionResult::MAV_MISSION_NO_SPACE, text, reply);
             return;
         }
@@ -471,7 +420,7 @@ impl MissionProtocol {
         }
         // All items in: validate the mission whole, then swap it in.
         self.upload = None;
-        match validate_mission(self.staging.items(), limits, home) {
+        match validate_mission(self.staging.items().iter().map(|i| &i.nav), limits) {
             Ok(()) => {
                 store.commit(&self.staging, up.start_seq.unwrap_or(0));
                 self.last_accepted = Some(Accepted {
@@ -488,8 +437,8 @@ impl MissionProtocol {
                 ));
             }
             Err(Refusal { seq, result }) => {
-                let item = self.staging.get(seq).copied();
-                let text = refusal_text(seq, result, item.as_ref(), limits, home);
+                let item = self.staging.get(seq).map(|i| i.nav);
+                let text = refusal_text(seq, result, item.as_ref(), limits);
                 self.fail(from, result, text, reply);
             }
         }
@@ -519,30 +468,20 @@ impl MissionProtocol {
         reply: &mut dyn FnMut(MavMessage),
     ) {
         if mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
-            reply(ack(
-                from,
-                MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                mission_type,
-                0,
-            ));
+            reply(unsupported(from, mission_type));
             return;
         }
         match store.get(seq) {
             Some(item) => {
-                let current = seq == self.current_hint;
+                let (item, current) = (&item.uploaded, seq == self.current_hint);
+                let (sys, comp) = (from.system_id, from.component_id);
                 reply(if int {
-                    MavMessage::MISSION_ITEM_INT(item.to_item_int(
-                        seq,
-                        from.system_id,
-                        from.component_id,
-                        current,
+                    MavMessage::MISSION_ITEM_INT(mission_item::to_item_int(
+                        item, seq, sys, comp, current,
                     ))
                 } else {
-                    MavMessage::MISSION_ITEM(item.to_item_float(
-                        seq,
-                        from.system_id,
-                        from.component_id,
-                        current,
+                    MavMessage::MISSION_ITEM(mission_item::to_item_float(
+                        item, seq, sys, comp, current,
                     ))
                 });
             }
@@ -586,12 +525,7 @@ impl MissionProtocol {
                     0,
                 ));
             }
-            _ => reply(ack(
-                from,
-                MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                mission_type,
-                0,
-            )),
+            _ => reply(unsupported(from, mission_type)),
         }
     }
 
@@ -613,322 +547,15 @@ impl Default for MissionProtocol {
     }
 }
 
-/// Store, executor and protocol together: what the link layer owns for missions.
-///
-/// Per received message call [`Self::handle`]; per step [`Self::poll`], and in Mission mode
-/// [`Self::update`]; drain [`Self::take_event`] and pass each event to [`Self::report`] (or
-/// build your own messages). Stream [`Self::mission_current`] (MISSION_CURRENT) at ~1 Hz.
-#[derive(Clone)]
-pub struct MissionService {
-    store: MissionStore,
-    executor: MissionExecutor,
-    protocol: MissionProtocol,
-    limits: MissionLimits,
-}
-
-impl MissionService {
-    /// No mission, default limits and timing.
-    pub const fn new() -> Self {
-        Self {
-            store: MissionStore::new(),
-            executor: MissionExecutor::new(),
-            protocol: MissionProtocol::new(),
-            limits: MissionLimits::DEFAULT,
-        }
-    }
-
-    /// Set the limits (from the parameter table); bad values fall back to defaults.
-    pub fn set_limits(&mut self, limits: MissionLimits) {
-        self.limits = limits.sanitized();
-        self.executor.apply_limits(&self.limits);
-    }
-
-    /// The limits in force.
-    pub fn limits(&self) -> &MissionLimits {
-        &self.limits
-    }
-
-    /// Change the upload retry / timeout times.
-    pub fn set_timing(&mut self, timing: ProtocolTiming) {
-        self.protocol.set_timing(timing);
-    }
-
-    /// The active mission.
-    pub fn store(&self) -> &MissionStore {
-        &self.store
-    }
-
-    /// The sequencer (read-only: state, current item, last reached).
-    pub fn executor(&self) -> &MissionExecutor {
-        &self.executor
-    }
-
-    /// The protocol (read-only: upload in progress).
-    pub fn protocol(&self) -> &MissionProtocol {
-        &self.protocol
-    }
-
-    /// Replace the mission directly (host preload, tests): validated whole, refused missions
-    /// change nothing.
-    pub fn load(
-        &mut self,
-        items: &[MissionItem],
-        start_seq: u16,
-        home: &GeoOrigin,
-    ) -> Result<(), Refusal> {
-        self.store.load(items, start_seq, &self.limits, home)?;
-        self.executor.sync(&self.store);
-        self.protocol.note_current(self.executor.current_seq());
-        Ok(())
-    }
-
-    /// Handle one received message (see [`MissionProtocol::handle`]); true if it was a mission
-    /// message. MISSION_SET_CURRENT is applied to the executor and answered with MISSION_CURRENT.
-    pub fn handle(
-        &mut self,
-        now_us: u64,
-        header: &MavHeader,
-        msg: &MavMessage,
-        home: &GeoOrigin,
-        reply: &mut dyn FnMut(MavMessage),
-    ) -> bool {
-        let handled = self.protocol.handle(
-            now_us,
-            header,
-            msg,
-            &mut self.store,
-            &self.limits,
-            home,
-            reply,
-        );
-        while let Some(e) = self.protocol.take_event() {
-            match e {
-                ProtocolEvent::Replaced | ProtocolEvent::Cleared => self.executor.sync(&self.store),
-                ProtocolEvent::SetCurrent(seq) => {
-                    if self.executor.set_current(&self.store, seq) {
-                        reply(MavMessage::MISSION_CURRENT(self.mission_current()));
-                    }
-                }
-            }
-        }
-        self.protocol.note_current(self.executor.current_seq());
-        handled
-    }
-
-    /// Upload retries and timeouts.
-    pub fn poll(&mut self, now_us: u64, reply: &mut dyn FnMut(MavMessage)) {
-        self.protocol.poll(now_us, reply);
-    }
-
-    /// MAV_CMD_DO_SET_MISSION_CURRENT: `seq` None keeps the current item; `reset` zeroes the
-    /// DO_JUMP counters and makes a complete mission startable. Broadcasts MISSION_CURRENT;
-    /// false (send MAV_RESULT_DENIED) when `seq` is out of range.
-    pub fn set_current(
-        &mut self,
-        seq: Option<u16>,
-        reset: bool,
-        reply: &mut dyn FnMut(MavMessage),
-    ) -> bool {
-        let seq = seq.unwrap_or(self.executor.current_seq());
-        if !self.executor.set_current(&self.store, seq) {
-            return false;
-        }
-        if reset {
-            self.executor.reset_jump_counters();
-        }
-        self.protocol.note_current(seq);
-        reply(MavMessage::MISSION_CURRENT(self.mission_current()));
-        true
-    }
-
-    /// Start or resume at `from_seq` (MISSION_START, mode change to Mission); false if there
-    /// is no mission or `from_seq` is out of range.
-    pub fn start(&mut self, now_us: u64, from_seq: u16) -> bool {
-        let ok = self.executor.start(now_us, &self.store, from_seq);
-        self.protocol.note_current(self.executor.current_seq());
-        ok
-    }
-
-    /// Pause (mode left Mission); [`Self::start`] with the current item resumes.
-    pub fn pause(&mut self) {
-        self.executor.pause();
-    }
-
-    /// One sequencer step (see [`MissionExecutor::update`]): positions in local ENU from the
-    /// origin `home`, RTL items returning to `home_enu_m`.
-    pub fn update(
-        &mut self,
-        now_us: u64,
-        position_enu_m: [f32; 3],
-        home: &GeoOrigin,
-        home_enu_m: [f32; 3],
-    ) -> NavCommand {
-        let cmd = self
-            .executor
-            .update(now_us, position_enu_m, &self.store, home, home_enu_m);
-        self.protocol.note_current(self.executor.current_seq());
-        cmd
-    }
-
-    /// The vehicle landed on the surface during a Land / RTL item (see
-    /// [`MissionExecutor::landed`]); call it before disarming so the item counts as reached.
-    pub fn landed(&mut self) -> bool {
-        let done = self.executor.landed(&self.store);
-        self.protocol.note_current(self.executor.current_seq());
-        done
-    }
-
-    /// Next executor event.
-    pub fn take_event(&mut self) -> Option<MissionEvent> {
-        self.executor.take_event()
-    }
-
-    /// The messages an event stands for: MISSION_ITEM_REACHED, MISSION_CURRENT, or STATUSTEXT.
-    pub fn report(&self, event: &MissionEvent, reply: &mut dyn FnMut(MavMessage)) {
-        match *event {
-            MissionEvent::ItemReached(seq) => {
-                reply(MavMessage::MISSION_ITEM_REACHED(
-                    MISSION_ITEM_REACHED_DATA { seq },
-                ));
-            }
-            MissionEvent::CurrentChanged(_) => {
-                reply(MavMessage::MISSION_CURRENT(self.mission_current()))
-            }
-            MissionEvent::Complete => {
-                reply(MavMessage::MISSION_CURRENT(self.mission_current()));
-                reply(statustext(
-                    MavSeverity::MAV_SEVERITY_INFO,
-                    crate::text!("Mission complete"),
-                ));
-            }
-            MissionEvent::Skipped { seq, command } => reply(statustext(
-                MavSeverity::MAV_SEVERITY_WARNING,
-                crate::text!("Mission item {} skipped: {:?}", seq, command),
-            )),
-        }
-    }
-
-    /// MISSION_CURRENT as it should be streamed now.
-    pub fn mission_current(&self) -> MISSION_CURRENT_DATA {
-        mission_current(&self.store, &self.executor)
-    }
-}
-
-impl Default for MissionService {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-/// MISSION_CURRENT of a store and its executor (total = UINT16_MAX without a mission, as PX4).
-pub fn mission_current(store: &MissionStore, executor: &MissionExecutor) -> MISSION_CURRENT_DATA {
-    MISSION_CURRENT_DATA {
-        seq: executor.current_seq(),
-        total: if store.is_empty() {
-            u16::MAX
-        } else {
-            store.len()
-        },
-        mission_state: executor.state().mission_state(),
-        mission_id: store.opaque_id(),
-        ..Default::default()
-    }
-}
-
-fn ack(
-    to: Partner,
-    result: MavMissionResult,
-    mission_type: MavMissionType,
-    opaque_id: u32,
-) -> MavMessage {
-    MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-        target_system: to.system_id,
-        target_component: to.component_id,
-        mavtype: result,
-        mission_type,
-        opaque_id,
-    })
-}
-
-fn request_int(to: Partner, seq: u16) -> MavMessage {
-    MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
-        seq,
-        target_system: to.system_id,
-        target_component: to.component_id,
-        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-    })
-}
-
-fn statustext(severity: MavSeverity, text: Text) -> MavMessage {
-    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-        severity,
-        text: text.to_field().into(),
-        ..Default::default()
-    })
-}
-
-/// The STATUSTEXT explaining a refusal, with the numbers when it is a depth or altitude limit
-/// (at most 50 characters).
-fn refusal_text(
-    seq: u16,
-    result: MavMissionResult,
-    item: Option<&MissionItem>,
-    limits: &MissionLimits,
-    home: &GeoOrigin,
-) -> Text {
-    if result == MavMissionResult::MAV_MISSION_INVALID_PARAM7 {
-        if let Some(up) = item.and_then(|it| it.up_m(home)) {
-            if up < -limits.max_depth_m {
-                return crate::text!(
-                    "Mission refused: item {} depth {:.1} > {:.1} m",
-                    seq,
-                    -up,
-                    limits.max_depth_m
-                );
-            }
-            if up > limits.ceiling_m {
-                return crate::text!(
-                    "Mission refused: item {} alt {:.1} > {:.1} m",
-                    seq,
-                    up,
-                    limits.ceiling_m
-                );
-            }
-        }
-    }
-    crate::text!("Mission refused: item {} {}", seq, result_name(result))
-}
-
-/// Short name of a refusal for STATUSTEXT.
-fn result_name(r: MavMissionResult) -> &'static str {
-    use MavMissionResult as R;
-    match r {
-        R::MAV_MISSION_ACCEPTED => "accepted",
-        R::MAV_MISSION_ERROR => "error",
-        R::MAV_MISSION_UNSUPPORTED_FRAME => "unsupported frame",
-        R::MAV_MISSION_UNSUPPORTED => "unsupported",
-        R::MAV_MISSION_NO_SPACE => "too many items",
-        R::MAV_MISSION_INVALID => "invalid",
-        R::MAV_MISSION_INVALID_PARAM1 => "bad param1",
-        R::MAV_MISSION_INVALID_PARAM2 => "bad param2",
-        R::MAV_MISSION_INVALID_PARAM3 => "bad param3",
-        R::MAV_MISSION_INVALID_PARAM4 => "bad param4",
-        R::MAV_MISSION_INVALID_PARAM5_X => "x/lat out of range",
-        R::MAV_MISSION_INVALID_PARAM6_Y => "y/lon out of range",
-        R::MAV_MISSION_INVALID_PARAM7 => "bad altitude",
-        R::MAV_MISSION_INVALID_SEQUENCE => "bad sequence",
-        R::MAV_MISSION_DENIED => "denied",
-        R::MAV_MISSION_OPERATION_CANCELLED => "cancelled",
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::ExecState;
+    use crate::link::mission_item::{command_item, to_item_float, to_item_int, waypoint_relative};
+    use crate::mission::{ExecState, MissionService, NavCommand, StoredItem};
     use mavlink::dialects::common::{
-        MavCmd, MavFrame, MISSION_CLEAR_ALL_DATA, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
-        MISSION_REQUEST_DATA, MISSION_REQUEST_LIST_DATA, MISSION_SET_CURRENT_DATA,
+        MavCmd, MavFrame, MissionState, MISSION_ACK_DATA, MISSION_CLEAR_ALL_DATA,
+        MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA, MISSION_REQUEST_DATA, MISSION_REQUEST_INT_DATA,
+        MISSION_REQUEST_LIST_DATA, MISSION_SET_CURRENT_DATA,
     };
     use mavlink::{MavlinkReader, MavlinkVersion};
     use std::vec::Vec;
@@ -953,6 +580,7 @@ mod tests {
         component_id: 1,
         sequence: 0,
     };
+    const MISSION: MavMissionType = MavMissionType::MAV_MISSION_TYPE_MISSION;
 
     /// Through real MAVLink 2 bytes and back, as the link layer would see it.
     fn over_wire(header: MavHeader, msg: &MavMessage) -> MavMessage {
@@ -994,6 +622,22 @@ mod tests {
             out.iter().map(|m| over_wire(VEHICLE, m)).collect()
         }
 
+        /// Deliver `msg` from `from`; the MISSION_ACK it was answered with (result, mission
+        /// type, opaque id).
+        fn acked(
+            &mut self,
+            from: MavHeader,
+            msg: MavMessage,
+        ) -> (MavMissionResult, MavMissionType, u32) {
+            let r = self.send(from, msg);
+            ack_of(&r).unwrap_or_else(|| panic!("no MISSION_ACK in {r:?}"))
+        }
+
+        /// The result of [`Self::acked`].
+        fn ack_result(&mut self, from: MavHeader, msg: MavMessage) -> MavMissionResult {
+            self.acked(from, msg).0
+        }
+
         fn poll_at(&mut self, now_us: u64) -> Vec<MavMessage> {
             self.now_us = now_us;
             let mut out = Vec::new();
@@ -1001,13 +645,19 @@ mod tests {
             out
         }
 
+        /// The stored items as uploaded.
         fn items(&self) -> Vec<MissionItem> {
-            self.svc.store().items().to_vec()
+            self.svc
+                .store()
+                .items()
+                .iter()
+                .map(|i| i.uploaded)
+                .collect()
         }
     }
 
     fn item_msg(seq: u16, it: &MissionItem) -> MavMessage {
-        MavMessage::MISSION_ITEM_INT(it.to_item_int(seq, 1, 1, seq == 0))
+        MavMessage::MISSION_ITEM_INT(to_item_int(it, seq, 1, 1, seq == 0))
     }
 
     fn count_msg(count: u16, mission_type: MavMissionType) -> MavMessage {
@@ -1020,14 +670,61 @@ mod tests {
         })
     }
 
+    fn request_list_msg(mission_type: MavMissionType) -> MavMessage {
+        MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type,
+        })
+    }
+
+    fn request_int_msg(seq: u16) -> MavMessage {
+        MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MISSION,
+        })
+    }
+
+    fn clear_all_msg(mission_type: MavMissionType) -> MavMessage {
+        MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type,
+        })
+    }
+
+    fn set_current_msg(seq: u16) -> MavMessage {
+        MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+            seq,
+            target_system: 1,
+            target_component: 1,
+        })
+    }
+
+    /// The MISSION_ACK a ground station sends (closing a download, or cancelling).
+    fn gcs_ack_msg(result: MavMissionResult) -> MavMessage {
+        MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: 1,
+            target_component: 1,
+            mavtype: result,
+            ..Default::default()
+        })
+    }
+
     fn wp(dn_m: f32, de_m: f32, up_m: f32) -> MissionItem {
         let (lat, lon, _) = HOME.to_global([de_m, dn_m, 0.0]);
         MissionItem {
             param1: 0.5,
             param2: 1.0,
             param4: f32::NAN,
-            ..MissionItem::waypoint_relative(lat, lon, up_m)
+            ..waypoint_relative(lat, lon, up_m)
         }
+    }
+
+    fn lat_deg(it: &MissionItem) -> f64 {
+        it.x as f64 / crate::link::mission_item::DEG_E7
     }
 
     /// A MAVSDK-shaped cross-surface mission: waypoints, a speed change (NaN z), 3-5 m deep
@@ -1037,13 +734,13 @@ mod tests {
             wp(0.0, 0.0, 3.0),
             MissionItem {
                 z: f32::NAN,
-                ..MissionItem::command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, 1.0, -1.0, 0.0])
+                ..command_item(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, 1.0, -1.0, 0.0])
             },
             wp(5.0, 0.0, -3.0),
             wp(10.0, 0.0, -5.0),
             wp(10.0, 5.0, -4.0),
             wp(0.0, 5.0, 2.0),
-            MissionItem::command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [f32::NAN; 4]),
+            command_item(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [f32::NAN; 4]),
         ]
     }
 
@@ -1063,14 +760,27 @@ mod tests {
 
     /// Upload as MAVSDK does: COUNT, then answer every request; returns the final replies.
     fn upload(v: &mut Vehicle, from: MavHeader, items: &[MissionItem]) -> Vec<MavMessage> {
-        let mut replies = v.send(
-            from,
-            count_msg(items.len() as u16, MavMissionType::MAV_MISSION_TYPE_MISSION),
-        );
+        let replies = v.send(from, count_msg(items.len() as u16, MISSION));
+        answer_requests(v, from, items, replies)
+    }
+
+    /// Answer every MISSION_REQUEST_INT in `replies` (and those that follow) with its item.
+    fn answer_requests(
+        v: &mut Vehicle,
+        from: MavHeader,
+        items: &[MissionItem],
+        mut replies: Vec<MavMessage>,
+    ) -> Vec<MavMessage> {
         while let Some(seq) = requested(&replies) {
             replies = v.send(from, item_msg(seq, &items[seq as usize]));
         }
         replies
+    }
+
+    /// Send item `from` of `items` and then every item requested after it.
+    fn upload_rest(v: &mut Vehicle, items: &[MissionItem], from: u16) -> Vec<MavMessage> {
+        let r = v.send(GCS, item_msg(from, &items[from as usize]));
+        answer_requests(v, GCS, items, r)
     }
 
     /// A vehicle already holding the dive mission.
@@ -1104,7 +814,7 @@ mod tests {
         let (mut v, items, id) = vehicle_with_mission();
         let r = upload(&mut v, GCS, bad);
         let (res, ty, _) = ack_of(&r).expect("an ACK");
-        assert_eq!(ty, MavMissionType::MAV_MISSION_TYPE_MISSION);
+        assert_eq!(ty, MISSION);
         let text = r
             .iter()
             .find_map(|m| match m {
@@ -1124,20 +834,20 @@ mod tests {
         refused_with_text(bad).0
     }
 
+    /// The dive mission with one edit.
+    fn dive_mission_with(edit: impl FnOnce(&mut Vec<MissionItem>)) -> Vec<MissionItem> {
+        let mut items = dive_mission();
+        edit(&mut items);
+        items
+    }
+
     #[test]
     fn test_idle_upload_then_download_round_trip() {
         let (mut v, items, id) = vehicle_with_mission();
         assert_ne!(id, 0);
         assert_eq!(v.svc.executor().state(), ExecState::NotStarted);
         // Download as MAVSDK does: REQUEST_LIST, COUNT, REQUEST_INT each, final ACK.
-        let r = v.send(
-            GCS,
-            MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
-                target_system: 1,
-                target_component: 1,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-            }),
-        );
+        let r = v.send(GCS, request_list_msg(MISSION));
         let MavMessage::MISSION_COUNT(c) = &r[0] else {
             panic!("{r:?}")
         };
@@ -1146,19 +856,11 @@ mod tests {
             (7, id, 255, 190)
         );
         for seq in 0..c.count {
-            let r = v.send(
-                GCS,
-                MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
-                    seq,
-                    target_system: 1,
-                    target_component: 1,
-                    mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-                }),
-            );
+            let r = v.send(GCS, request_int_msg(seq));
             let MavMessage::MISSION_ITEM_INT(got) = &r[0] else {
                 panic!("{r:?}")
             };
-            let sent = items[seq as usize].to_item_int(seq, 255, 190, seq == 0);
+            let sent = to_item_int(&items[seq as usize], seq, 255, 190, seq == 0);
             // Bit-exact, NaN fields included.
             assert_eq!(
                 (
@@ -1192,15 +894,7 @@ mod tests {
                 assert_eq!(a.to_bits(), b.to_bits(), "seq {seq}");
             }
         }
-        let r = v.send(
-            GCS,
-            MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-                target_system: 1,
-                target_component: 1,
-                mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
-                ..Default::default()
-            }),
-        );
+        let r = v.send(GCS, gcs_ack_msg(MavMissionResult::MAV_MISSION_ACCEPTED));
         assert!(r.is_empty());
     }
 
@@ -1219,11 +913,11 @@ mod tests {
         let MavMessage::MISSION_ITEM(f) = &r[0] else {
             panic!("{r:?}")
         };
-        assert!((f.x as f64 - items[2].lat_deg()).abs() < 1e-5);
+        assert!((f.x as f64 - lat_deg(&items[2])).abs() < 1e-5);
         // Upload the same mission with float MISSION_ITEMs (pymavlink's waypoint_* helpers).
-        let mut r = v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        let mut r = v.send(GCS, count_msg(2, MISSION));
         while let Some(seq) = requested(&r) {
-            let it = items[seq as usize + 2].to_item_float(seq, 1, 1, false);
+            let it = to_item_float(&items[seq as usize + 2], seq, 1, 1, false);
             r = v.send(
                 GCS,
                 MavMessage::MISSION_ITEM(MISSION_ITEM_DATA {
@@ -1238,13 +932,12 @@ mod tests {
         );
         assert_eq!(v.items().len(), 2);
         // f32 degrees carry ~1 m at this latitude: why MISSION_ITEM is deprecated.
-        assert!((v.items()[0].lat_deg() - items[2].lat_deg()).abs() < 1e-5);
+        assert!((lat_deg(&v.items()[0]) - lat_deg(&items[2])).abs() < 1e-5);
     }
 
     #[test]
     fn test_receiving_too_deep_refused_param7_old_kept() {
-        let mut bad = dive_mission();
-        bad[3] = wp(10.0, 0.0, -6.5);
+        let bad = dive_mission_with(|m| m[3] = wp(10.0, 0.0, -6.5));
         let (res, text) = refused_with_text(&bad);
         assert_eq!(res, MavMissionResult::MAV_MISSION_INVALID_PARAM7);
         assert_eq!(text, "Mission refused: item 3 depth 6.5 > 6.0 m");
@@ -1252,8 +945,7 @@ mod tests {
 
     #[test]
     fn test_receiving_above_ceiling_refused_param7_old_kept() {
-        let mut bad = dive_mission();
-        bad[5] = wp(0.0, 0.0, 31.0);
+        let bad = dive_mission_with(|m| m[5] = wp(0.0, 0.0, 31.0));
         let (res, text) = refused_with_text(&bad);
         assert_eq!(res, MavMissionResult::MAV_MISSION_INVALID_PARAM7);
         assert_eq!(text, "Mission refused: item 5 alt 31.0 > 30.0 m");
@@ -1261,8 +953,7 @@ mod tests {
 
     #[test]
     fn test_receiving_latitude_out_of_range_refused_param5_old_kept() {
-        let mut bad = dive_mission();
-        bad[2].x = 950_000_000;
+        let bad = dive_mission_with(|m| m[2].x = 950_000_000);
         assert_eq!(
             refused(&bad),
             MavMissionResult::MAV_MISSION_INVALID_PARAM5_X
@@ -1271,8 +962,7 @@ mod tests {
 
     #[test]
     fn test_receiving_longitude_out_of_range_refused_param6_old_kept() {
-        let mut bad = dive_mission();
-        bad[4].y = 1_850_000_000;
+        let bad = dive_mission_with(|m| m[4].y = 1_850_000_000);
         assert_eq!(
             refused(&bad),
             MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y
@@ -1281,8 +971,7 @@ mod tests {
 
     #[test]
     fn test_receiving_unsupported_frame_refused_old_kept() {
-        let mut bad = dive_mission();
-        bad[2].frame = MavFrame::MAV_FRAME_BODY_FRD;
+        let bad = dive_mission_with(|m| m[2].frame = MavFrame::MAV_FRAME_BODY_FRD);
         assert_eq!(
             refused(&bad),
             MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME
@@ -1291,23 +980,16 @@ mod tests {
 
     #[test]
     fn test_receiving_bad_jump_target_refused_param1_old_kept() {
-        let mut bad = dive_mission();
-        bad.push(MissionItem::command(
-            MavCmd::MAV_CMD_DO_JUMP,
-            [42.0, 1.0, 0.0, 0.0],
-        ));
+        let jump = command_item(MavCmd::MAV_CMD_DO_JUMP, [42.0, 1.0, 0.0, 0.0]);
+        let bad = dive_mission_with(|m| m.push(jump));
         assert_eq!(refused(&bad), MavMissionResult::MAV_MISSION_INVALID_PARAM1);
     }
 
     #[test]
     fn test_idle_count_beyond_limit_refused_no_space_old_kept() {
         let (mut v, items, id) = vehicle_with_mission();
-        let r = v.send(
-            GCS,
-            count_msg(257, MavMissionType::MAV_MISSION_TYPE_MISSION),
-        );
         assert_eq!(
-            ack_of(&r).unwrap().0,
+            v.ack_result(GCS, count_msg(257, MISSION)),
             MavMissionResult::MAV_MISSION_NO_SPACE
         );
         assert_old_kept(&v, &items, id);
@@ -1316,38 +998,43 @@ mod tests {
             max_items: 5,
             ..*v.svc.limits()
         });
-        let r = v.send(GCS, count_msg(6, MavMissionType::MAV_MISSION_TYPE_MISSION));
         assert_eq!(
-            ack_of(&r).unwrap().0,
+            v.ack_result(GCS, count_msg(6, MISSION)),
             MavMissionResult::MAV_MISSION_NO_SPACE
         );
         assert_old_kept(&v, &items, id);
     }
 
+    /// Over the stored dive mission, announce `count` items and send items `seqs` (contents
+    /// from the dive mission); the result the last one is acknowledged with, once the old
+    /// mission is checked to be kept.
+    fn upload_in_order(count: u16, seqs: &[u16]) -> MavMissionResult {
+        let (mut v, items, id) = vehicle_with_mission();
+        let r = v.send(GCS, count_msg(count, MISSION));
+        assert_eq!(requested(&r), Some(0));
+        let (last, before) = seqs.split_last().expect("an item to send");
+        for &seq in before {
+            v.send(GCS, item_msg(seq, &items[seq as usize]));
+        }
+        let result = v.ack_result(GCS, item_msg(*last, &items[*last as usize]));
+        assert_old_kept(&v, &items, id);
+        result
+    }
+
     #[test]
     fn test_receiving_item_beyond_count_refused_invalid_sequence_old_kept() {
-        let (mut v, items, id) = vehicle_with_mission();
-        let r = v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
-        assert_eq!(requested(&r), Some(0));
-        v.send(GCS, item_msg(0, &items[0]));
-        let r = v.send(GCS, item_msg(5, &items[2]));
         assert_eq!(
-            ack_of(&r).unwrap().0,
+            upload_in_order(2, &[0, 5]),
             MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
         );
-        assert_old_kept(&v, &items, id);
     }
 
     #[test]
     fn test_receiving_item_out_of_order_refused_invalid_sequence_old_kept() {
-        let (mut v, items, id) = vehicle_with_mission();
-        v.send(GCS, count_msg(3, MavMissionType::MAV_MISSION_TYPE_MISSION));
-        let r = v.send(GCS, item_msg(1, &items[1]));
         assert_eq!(
-            ack_of(&r).unwrap().0,
+            upload_in_order(3, &[1]),
             MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
         );
-        assert_old_kept(&v, &items, id);
     }
 
     #[test]
@@ -1357,44 +1044,21 @@ mod tests {
             MavMissionType::MAV_MISSION_TYPE_FENCE,
             MavMissionType::MAV_MISSION_TYPE_RALLY,
         ] {
-            let r = v.send(GCS, count_msg(3, ty));
-            assert_eq!(
-                ack_of(&r).unwrap(),
-                (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
-            );
-            let r = v.send(
-                GCS,
-                MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
-                    target_system: 1,
-                    target_component: 1,
-                    mission_type: ty,
-                }),
-            );
-            assert_eq!(
-                ack_of(&r).unwrap(),
-                (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
-            );
-            let r = v.send(
-                GCS,
-                MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
-                    target_system: 1,
-                    target_component: 1,
-                    mission_type: ty,
-                }),
-            );
-            assert_eq!(
-                ack_of(&r).unwrap(),
-                (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
-            );
             let fence_item = MISSION_ITEM_INT_DATA {
                 mission_type: ty,
-                ..items[0].to_item_int(0, 1, 1, false)
+                ..to_item_int(&items[0], 0, 1, 1, false)
             };
-            let r = v.send(GCS, MavMessage::MISSION_ITEM_INT(fence_item));
-            assert_eq!(
-                ack_of(&r).unwrap(),
-                (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
-            );
+            for msg in [
+                count_msg(3, ty),
+                request_list_msg(ty),
+                clear_all_msg(ty),
+                MavMessage::MISSION_ITEM_INT(fence_item),
+            ] {
+                assert_eq!(
+                    v.acked(GCS, msg),
+                    (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
+                );
+            }
         }
         assert_old_kept(&v, &items, id);
     }
@@ -1402,7 +1066,7 @@ mod tests {
     #[test]
     fn test_receiving_timeout_cancels_old_kept() {
         let (mut v, items, id) = vehicle_with_mission();
-        let r = v.send(GCS, count_msg(3, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        let r = v.send(GCS, count_msg(3, MISSION));
         assert_eq!(requested(&r), Some(0));
         let t0 = v.now_us;
         v.send(GCS, item_msg(0, &items[0]));
@@ -1426,21 +1090,18 @@ mod tests {
     #[test]
     fn test_receiving_gcs_cancel_old_kept() {
         let (mut v, items, id) = vehicle_with_mission();
-        v.send(GCS, count_msg(3, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        v.send(GCS, count_msg(3, MISSION));
         v.send(GCS, item_msg(0, &items[0]));
         v.send(
             GCS,
-            MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-                target_system: 1,
-                target_component: 1,
-                mavtype: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
-                ..Default::default()
-            }),
+            gcs_ack_msg(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED),
         );
         assert_old_kept(&v, &items, id);
         // A late item after the cancel gets an error, and changes nothing.
-        let r = v.send(GCS, item_msg(1, &items[1]));
-        assert_eq!(ack_of(&r).unwrap().0, MavMissionResult::MAV_MISSION_ERROR);
+        assert_eq!(
+            v.ack_result(GCS, item_msg(1, &items[1])),
+            MavMissionResult::MAV_MISSION_ERROR
+        );
         assert_old_kept(&v, &items, id);
     }
 
@@ -1448,10 +1109,7 @@ mod tests {
     fn test_receiving_duplicate_item_ignored_and_upload_completes() {
         let mut v = Vehicle::new();
         let items = dive_mission();
-        v.send(
-            GCS,
-            count_msg(items.len() as u16, MavMissionType::MAV_MISSION_TYPE_MISSION),
-        );
+        v.send(GCS, count_msg(items.len() as u16, MISSION));
         let r = v.send(GCS, item_msg(0, &items[0]));
         assert_eq!(requested(&r), Some(1));
         assert!(
@@ -1466,26 +1124,13 @@ mod tests {
         assert_eq!(v.items().len(), items.len());
     }
 
-    fn upload_rest(v: &mut Vehicle, items: &[MissionItem], from: u16) -> Vec<MavMessage> {
-        let mut r = v.send(GCS, item_msg(from, &items[from as usize]));
-        while let Some(seq) = requested(&r) {
-            r = v.send(GCS, item_msg(seq, &items[seq as usize]));
-        }
-        r
-    }
-
     #[test]
     fn test_idle_repeated_last_item_reacked() {
         let (mut v, items, id) = vehicle_with_mission();
         let last = items.len() as u16 - 1;
-        let r = v.send(GCS, item_msg(last, &items[last as usize]));
         assert_eq!(
-            ack_of(&r).unwrap(),
-            (
-                MavMissionResult::MAV_MISSION_ACCEPTED,
-                MavMissionType::MAV_MISSION_TYPE_MISSION,
-                id
-            )
+            v.acked(GCS, item_msg(last, &items[last as usize])),
+            (MavMissionResult::MAV_MISSION_ACCEPTED, MISSION, id)
         );
         assert_old_kept(&v, &items, id);
     }
@@ -1493,21 +1138,13 @@ mod tests {
     #[test]
     fn test_receiving_count_from_other_client_denied() {
         let (mut v, items, _) = vehicle_with_mission();
-        v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
-        let r = v.send(
-            OTHER,
-            count_msg(4, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        v.send(GCS, count_msg(2, MISSION));
+        assert_eq!(
+            v.ack_result(OTHER, count_msg(4, MISSION)),
+            MavMissionResult::MAV_MISSION_DENIED
         );
-        assert_eq!(ack_of(&r).unwrap().0, MavMissionResult::MAV_MISSION_DENIED);
         // The first client's upload is unaffected, and the other may download meanwhile.
-        let r = v.send(
-            OTHER,
-            MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
-                target_system: 1,
-                target_component: 1,
-                ..Default::default()
-            }),
-        );
+        let r = v.send(OTHER, request_list_msg(MISSION));
         assert!(matches!(&r[0], MavMessage::MISSION_COUNT(c) if c.count == 7));
         let r = upload_rest(&mut v, &items[..2], 0);
         assert_eq!(
@@ -1520,8 +1157,8 @@ mod tests {
     #[test]
     fn test_receiving_repeated_count_resends_first_request() {
         let mut v = Vehicle::new();
-        v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
-        let r = v.send(GCS, count_msg(2, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        v.send(GCS, count_msg(2, MISSION));
+        let r = v.send(GCS, count_msg(2, MISSION));
         assert_eq!(requested(&r), Some(0));
         let items = dive_mission();
         let r = upload_rest(&mut v, &items[..2], 0);
@@ -1534,16 +1171,8 @@ mod tests {
     #[test]
     fn test_idle_clear_all_and_empty_upload_clear() {
         let (mut v, items, _) = vehicle_with_mission();
-        let r = v.send(
-            GCS,
-            MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
-                target_system: 1,
-                target_component: 1,
-                ..Default::default()
-            }),
-        );
         assert_eq!(
-            ack_of(&r).unwrap().0,
+            v.ack_result(GCS, clear_all_msg(MISSION)),
             MavMissionResult::MAV_MISSION_ACCEPTED
         );
         assert!(v.items().is_empty());
@@ -1551,9 +1180,8 @@ mod tests {
         assert_eq!(v.svc.mission_current().total, u16::MAX);
         upload(&mut v, GCS, &items);
         assert_eq!(v.items().len(), items.len());
-        let r = v.send(GCS, count_msg(0, MavMissionType::MAV_MISSION_TYPE_MISSION));
         assert_eq!(
-            ack_of(&r).unwrap().0,
+            v.ack_result(GCS, count_msg(0, MISSION)),
             MavMissionResult::MAV_MISSION_ACCEPTED
         );
         assert!(v.items().is_empty());
@@ -1562,17 +1190,8 @@ mod tests {
     #[test]
     fn test_idle_request_beyond_count_invalid_sequence() {
         let (mut v, _, _) = vehicle_with_mission();
-        let r = v.send(
-            GCS,
-            MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
-                seq: 7,
-                target_system: 1,
-                target_component: 1,
-                ..Default::default()
-            }),
-        );
         assert_eq!(
-            ack_of(&r).unwrap().0,
+            v.ack_result(GCS, request_int_msg(7)),
             MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
         );
     }
@@ -1580,47 +1199,20 @@ mod tests {
     #[test]
     fn test_idle_set_current_answers_mission_current_or_statustext() {
         let (mut v, _, id) = vehicle_with_mission();
-        let r = v.send(
-            GCS,
-            MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
-                seq: 3,
-                target_system: 1,
-                target_component: 1,
-            }),
-        );
+        let r = v.send(GCS, set_current_msg(3));
         let MavMessage::MISSION_CURRENT(c) = &r[0] else {
             panic!("{r:?}")
         };
         assert_eq!(
             (c.seq, c.total, c.mission_id, c.mission_state),
-            (
-                3,
-                7,
-                id,
-                mavlink::dialects::common::MissionState::MISSION_STATE_NOT_STARTED
-            )
+            (3, 7, id, MissionState::MISSION_STATE_NOT_STARTED)
         );
         assert_eq!(v.svc.executor().current_seq(), 3);
-        let r = v.send(
-            GCS,
-            MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
-                seq: 9,
-                target_system: 1,
-                target_component: 1,
-            }),
-        );
+        let r = v.send(GCS, set_current_msg(9));
         assert!(matches!(&r[0], MavMessage::STATUSTEXT(_)), "{r:?}");
         assert_eq!(v.svc.executor().current_seq(), 3);
         // Downloads flag the current item.
-        let r = v.send(
-            GCS,
-            MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
-                seq: 3,
-                target_system: 1,
-                target_component: 1,
-                ..Default::default()
-            }),
-        );
+        let r = v.send(GCS, request_int_msg(3));
         assert!(matches!(&r[0], MavMessage::MISSION_ITEM_INT(i) if i.current == 1));
         // DO_SET_MISSION_CURRENT through the service.
         let mut out = Vec::new();
@@ -1639,27 +1231,27 @@ mod tests {
     #[test]
     fn test_active_events_become_reached_current_and_statustext() {
         let mut v = Vehicle::new();
-        let items = [
+        let items: Vec<StoredItem> = [
             wp(0.0, 0.0, 0.0),
-            MissionItem::command(
+            command_item(
                 MavCmd::MAV_CMD_IMAGE_START_CAPTURE,
                 [0.0, 0.0, 1.0, f32::NAN],
             ),
-        ];
-        assert_eq!(v.svc.load(&items, 0, &HOME), Ok(()));
+        ]
+        .iter()
+        .map(|it| mission_item::stored(it, &HOME))
+        .collect();
+        assert_eq!(v.svc.load(&items, 0), Ok(()));
         assert!(v.svc.start(0, 0));
         assert_eq!(
-            v.svc.update(0, [0.0; 3], &HOME, [0.0; 3]),
+            v.svc.update(0, [0.0; 3], [0.0; 3]),
             NavCommand::Goto {
                 position_enu_m: [0.0, 0.0, 0.0],
                 speed_m_s: None,
                 yaw_rad: None
             }
         );
-        assert_eq!(
-            v.svc.update(600_000, [0.0; 3], &HOME, [0.0; 3]),
-            NavCommand::Done
-        );
+        assert_eq!(v.svc.update(600_000, [0.0; 3], [0.0; 3]), NavCommand::Done);
         let mut out = Vec::new();
         while let Some(e) = v.svc.take_event() {
             v.svc.report(&e, &mut |m| out.push(m));
@@ -1687,10 +1279,7 @@ mod tests {
             .unwrap();
         assert_eq!(
             (last_current.seq, last_current.mission_state),
-            (
-                1,
-                mavlink::dialects::common::MissionState::MISSION_STATE_COMPLETE
-            )
+            (1, MissionState::MISSION_STATE_COMPLETE)
         );
     }
 
@@ -1726,17 +1315,13 @@ mod tests {
                 ..Default::default()
             }),
         );
-        v.send(
-            GCS,
-            count_msg(u16::MAX, MavMissionType::MAV_MISSION_TYPE_MISSION),
-        );
-        v.send(GCS, count_msg(1, MavMissionType::MAV_MISSION_TYPE_MISSION));
-        let r = v.send(
-            GCS,
-            MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA { seq: 0, ..extreme }),
-        );
+        v.send(GCS, count_msg(u16::MAX, MISSION));
+        v.send(GCS, count_msg(1, MISSION));
         assert_eq!(
-            ack_of(&r).unwrap().0,
+            v.ack_result(
+                GCS,
+                MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA { seq: 0, ..extreme })
+            ),
             MavMissionResult::MAV_MISSION_INVALID_PARAM1
         );
         assert_old_kept(&v, &items, id);

@@ -1,9 +1,9 @@
 //! Telemetry contents: every streamed or requested message built from one plain-data
 //! [`Snapshot`] of the vehicle. All ENU/FLU -> NED/FRD and local -> lat/lon conversions go
-//! through [`crate::link::frames`]; nothing else here knows a frame convention.
+//! through [`crate::frames`]; nothing else here knows a frame convention.
 
 use crate::feedback::{Actuators, Feedback};
-use crate::link::frames::{self, GeoOrigin};
+use crate::frames::{self, GeoOrigin};
 use crate::link::streams::id;
 use mavlink::dialects::common::*;
 

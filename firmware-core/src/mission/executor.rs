@@ -1,12 +1,12 @@
 //! The mission sequencer: walks the stored items one at a time and turns the current one into
 //! a [`NavCommand`] for the flight controller, advancing only once the vehicle has really done
 //! it (inside the acceptance sphere, hold time counted after arrival, settled on the surface
-//! after a landing). No clock: time and position are passed in.
+//! after a landing). No clock: time and position are passed in; items are read decoded (local
+//! ENU, ENU headings).
 
-use super::item::MissionItem;
+use super::item::NavItem;
 use super::store::{MissionStore, MAX_ITEMS};
 use super::MissionLimits;
-use crate::link::frames::{yaw_ned_to_enu, GeoOrigin};
 use core::fmt;
 use mavlink::dialects::common::{MavCmd, MissionState};
 
@@ -275,11 +275,11 @@ impl MissionExecutor {
         match store.get(self.current) {
             Some(item)
                 if matches!(
-                    item.command,
+                    item.nav.command,
                     MavCmd::MAV_CMD_NAV_LAND | MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH
                 ) =>
             {
-                let item = *item;
+                let item = item.nav;
                 self.advance(store, &item);
                 true
             }
@@ -304,14 +304,13 @@ impl MissionExecutor {
     }
 
     /// One sequencer step at `now_us` with the vehicle at `position_enu_m` (local ENU from the
-    /// origin `home` the items' coordinates are converted with [m]); `home_enu_m` is where an
-    /// RTL item returns to (the current home, which DO_SET_HOME may have moved off the origin).
+    /// origin [m], as the items' positions); `home_enu_m` is where an RTL item returns to (the
+    /// current home, which DO_SET_HOME may have moved off the origin).
     pub fn update(
         &mut self,
         now_us: u64,
         position_enu_m: [f32; 3],
         store: &MissionStore,
-        home: &GeoOrigin,
         home_enu_m: [f32; 3],
     ) -> NavCommand {
         self.sync(store);
@@ -322,13 +321,13 @@ impl MissionExecutor {
         }
         for _ in 0..MAX_STEPS_PER_UPDATE {
             let item = match store.get(self.current) {
-                Some(item) => *item,
+                Some(item) => item.nav,
                 None => {
                     self.finish();
                     return NavCommand::Done;
                 }
             };
-            match self.step(now_us, position_enu_m, &item, home, home_enu_m) {
+            match self.step(now_us, position_enu_m, &item, home_enu_m) {
                 Step::Fly(cmd) => return cmd,
                 Step::Jump(target) => {
                     self.current = target;
@@ -350,23 +349,16 @@ impl MissionExecutor {
     }
 
     /// Work on `item` (the current one).
-    fn step(
-        &mut self,
-        now_us: u64,
-        pos: [f32; 3],
-        item: &MissionItem,
-        home: &GeoOrigin,
-        home_enu_m: [f32; 3],
-    ) -> Step {
+    fn step(&mut self, now_us: u64, pos: [f32; 3], item: &NavItem, home_enu_m: [f32; 3]) -> Step {
         let seq = self.current;
         match item.command {
             MavCmd::MAV_CMD_NAV_WAYPOINT | MavCmd::MAV_CMD_NAV_LOITER_TIME => {
                 let is_wp = item.command == MavCmd::MAV_CMD_NAV_WAYPOINT;
                 if self.phase == Phase::Begin {
                     let target = if item.horizontal_unset() && !is_wp {
-                        item.up_m(home).map(|up| [pos[0], pos[1], up])
+                        item.up_m().map(|up| [pos[0], pos[1], up])
                     } else {
-                        item.position_enu_m(home)
+                        item.position_enu_m()
                     };
                     match target {
                         Some(target) => self.phase = Phase::Travel { target },
@@ -378,11 +370,7 @@ impl MissionExecutor {
                 } else {
                     self.acceptance_radius_m
                 };
-                let yaw = if is_wp && item.param4.is_finite() {
-                    Some(yaw_ned_to_enu(item.param4.to_radians()))
-                } else {
-                    None
-                };
+                let yaw = if is_wp { item.yaw_rad } else { None };
                 if let Phase::Travel { target } = self.phase {
                     if distance_sq(pos, target) <= radius * radius {
                         // Hold time counts from arrival (param1 [s]; NaN: none).
@@ -404,7 +392,7 @@ impl MissionExecutor {
             }
             MavCmd::MAV_CMD_NAV_TAKEOFF => {
                 if self.phase == Phase::Begin {
-                    match item.up_m(home) {
+                    match item.up_m() {
                         Some(altitude_m) if altitude_m.is_finite() => {
                             self.phase = Phase::Climb { altitude_m }
                         }
@@ -424,7 +412,7 @@ impl MissionExecutor {
             }
             MavCmd::MAV_CMD_NAV_LAND => {
                 if self.phase == Phase::Begin {
-                    self.phase = match item.horizontal_enu_m(home) {
+                    self.phase = match item.horizontal_enu_m() {
                         Some(h) if !item.horizontal_unset() => Phase::LandApproach {
                             target: [h[0], h[1], pos[2]],
                         },
@@ -531,7 +519,7 @@ impl MissionExecutor {
 
     /// Report the current item done and move on; false when the run stops here (complete, or
     /// paused by autocontinue = 0).
-    fn advance(&mut self, store: &MissionStore, item: &MissionItem) -> bool {
+    fn advance(&mut self, store: &MissionStore, item: &NavItem) -> bool {
         let seq = self.current;
         self.last_reached = Some(seq);
         self.push_event(MissionEvent::ItemReached(seq));
@@ -543,7 +531,7 @@ impl MissionExecutor {
         self.current = next;
         self.phase = Phase::Begin;
         self.push_event(MissionEvent::CurrentChanged(next));
-        if item.autocontinue == 0 {
+        if !item.autocontinue {
             self.state = ExecState::Paused;
             return false;
         }
@@ -621,43 +609,32 @@ fn settled(since_us: Option<u64>, now_us: u64, holds: bool) -> Option<u64> {
 }
 
 #[cfg(test)]
-#[allow(deprecated)] // the *_INT frames QGroundControl and MAVSDK send
 mod tests {
     use super::*;
-    use mavlink::dialects::common::MavFrame;
+    use crate::mission::item::test_items::{at, command, here, stored_all, waypoint};
     use std::vec::Vec;
 
-    const HOME: GeoOrigin = GeoOrigin {
-        lat_deg: 38.867,
-        lon_deg: 121.531,
-        alt_amsl_m: 0.0,
-    };
     /// Home where it booted: the origin.
     const HOME_ENU: [f32; 3] = [0.0; 3];
     const STEP_US: u64 = 100_000;
 
-    /// A waypoint in LOCAL_ENU [m] with hold time [s] and acceptance radius [m] (0: default).
-    fn wp(e: f32, n: f32, up: f32, hold_s: f32, radius_m: f32) -> MissionItem {
-        MissionItem {
-            command: MavCmd::MAV_CMD_NAV_WAYPOINT,
-            frame: MavFrame::MAV_FRAME_LOCAL_ENU,
+    /// A waypoint at local ENU [m] with hold time [s] and acceptance radius [m] (0: default).
+    fn wp(e: f32, n: f32, up: f32, hold_s: f32, radius_m: f32) -> NavItem {
+        NavItem {
             param1: hold_s,
             param2: radius_m,
-            param4: f32::NAN,
-            x: (e * 1e4) as i32,
-            y: (n * 1e4) as i32,
-            z: up,
-            ..MissionItem::EMPTY
+            ..waypoint(e, n, up)
         }
     }
 
-    fn store(items: &[MissionItem]) -> MissionStore {
+    fn store(items: &[NavItem]) -> MissionStore {
         let mut s = MissionStore::new();
-        s.load(items, 0, &MissionLimits::default(), &HOME).unwrap();
+        s.load(&stored_all(items), 0, &MissionLimits::default())
+            .unwrap();
         s
     }
 
-    fn active(items: &[MissionItem]) -> (MissionExecutor, MissionStore) {
+    fn active(items: &[NavItem]) -> (MissionExecutor, MissionStore) {
         let s = store(items);
         let mut x = MissionExecutor::new();
         assert!(x.start(0, &s, 0));
@@ -679,7 +656,7 @@ mod tests {
     ) -> Vec<MissionEvent> {
         let mut events = Vec::new();
         for _ in 0..steps {
-            let target = match x.update(*t, *pos, s, &HOME, HOME_ENU) {
+            let target = match x.update(*t, *pos, s, HOME_ENU) {
                 NavCommand::Goto { position_enu_m, .. } => Some(position_enu_m),
                 NavCommand::Takeoff { altitude_m } => Some([pos[0], pos[1], altitude_m]),
                 NavCommand::Land => Some([pos[0], pos[1], 0.0]),
@@ -718,7 +695,7 @@ mod tests {
     fn test_no_mission_update_is_done_and_start_refused() {
         let s = MissionStore::new();
         let mut x = MissionExecutor::new();
-        assert_eq!(x.update(0, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Done);
+        assert_eq!(x.update(0, [0.0; 3], &s, HOME_ENU), NavCommand::Done);
         assert!(!x.start(0, &s, 0));
         assert_eq!(x.state(), ExecState::NoMission);
         assert_eq!(
@@ -731,7 +708,7 @@ mod tests {
     fn test_not_started_update_holds_and_start_out_of_range_refused() {
         let s = store(&[wp(1.0, 0.0, 1.0, 0.0, 0.0)]);
         let mut x = MissionExecutor::new();
-        assert_eq!(x.update(0, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Hold);
+        assert_eq!(x.update(0, [0.0; 3], &s, HOME_ENU), NavCommand::Hold);
         assert_eq!(x.state(), ExecState::NotStarted);
         assert!(!x.start(0, &s, 1));
         assert_eq!(x.state(), ExecState::NotStarted);
@@ -743,7 +720,7 @@ mod tests {
         let (mut x, s) = active(&[wp(10.0, 0.0, -4.0, 0.0, 0.5), wp(0.0, 0.0, 1.0, 0.0, 0.5)]);
         // WHEN the vehicle is right above it, on the surface (horizontally there, 4 m off)
         for k in 0..50 {
-            let cmd = x.update(k * STEP_US, [10.0, 0.0, 0.0], &s, &HOME, HOME_ENU);
+            let cmd = x.update(k * STEP_US, [10.0, 0.0, 0.0], &s, HOME_ENU);
             // THEN it keeps being sent there: acceptance is 3D
             assert_eq!(
                 cmd,
@@ -757,7 +734,7 @@ mod tests {
         assert_eq!(x.current_seq(), 0);
         assert!(reached(&drain(&mut x)).is_empty());
         // WHEN it gets within the radius, THEN the item is reached
-        x.update(6_000_000, [10.0, 0.0, -3.6], &s, &HOME, HOME_ENU);
+        x.update(6_000_000, [10.0, 0.0, -3.6], &s, HOME_ENU);
         assert_eq!(reached(&drain(&mut x)), [0]);
         assert_eq!(x.current_seq(), 1);
     }
@@ -767,15 +744,15 @@ mod tests {
         let (mut x, s) = active(&[wp(5.0, 0.0, 2.0, 3.0, 0.0), wp(0.0, 0.0, 2.0, 0.0, 0.0)]);
         // Far away for 10 s: the hold time must not run while travelling.
         for k in 0..100 {
-            x.update(k * STEP_US, [0.0, 0.0, 2.0], &s, &HOME, HOME_ENU);
+            x.update(k * STEP_US, [0.0, 0.0, 2.0], &s, HOME_ENU);
         }
         assert_eq!(x.current_seq(), 0);
         // Arrive at t = 10 s (default radius 0.5 m): still held until t = 13 s.
         let t0 = 10_000_000;
-        x.update(t0, [5.2, 0.0, 2.0], &s, &HOME, HOME_ENU);
-        x.update(t0 + 2_900_000, [5.2, 0.0, 2.0], &s, &HOME, HOME_ENU);
+        x.update(t0, [5.2, 0.0, 2.0], &s, HOME_ENU);
+        x.update(t0 + 2_900_000, [5.2, 0.0, 2.0], &s, HOME_ENU);
         assert_eq!(x.current_seq(), 0);
-        let cmd = x.update(t0 + 3_000_000, [5.2, 0.0, 2.0], &s, &HOME, HOME_ENU);
+        let cmd = x.update(t0 + 3_000_000, [5.2, 0.0, 2.0], &s, HOME_ENU);
         assert_eq!(x.current_seq(), 1);
         assert!(matches!(
             cmd,
@@ -792,7 +769,7 @@ mod tests {
         let items = [
             wp(2.0, 0.0, 1.0, 0.0, 0.0),
             wp(0.0, 2.0, 1.0, 0.0, 0.0),
-            MissionItem::command(MavCmd::MAV_CMD_DO_JUMP, [0.0, 2.0, 0.0, 0.0]),
+            command(MavCmd::MAV_CMD_DO_JUMP, 0.0, 2.0),
             wp(0.0, 0.0, 1.0, 0.0, 0.0),
         ];
         let (mut x, s) = active(&items);
@@ -812,13 +789,13 @@ mod tests {
     fn test_active_endless_do_jump_loop_stays_bounded() {
         // A DO-only loop never takes time; each update must still return.
         let items = [
-            MissionItem::command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, 2.0, -1.0, 0.0]),
-            MissionItem::command(MavCmd::MAV_CMD_DO_JUMP, [0.0, -1.0, 0.0, 0.0]),
+            command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, 1.0, 2.0),
+            command(MavCmd::MAV_CMD_DO_JUMP, 0.0, -1.0),
         ];
         let (mut x, s) = active(&items);
         for k in 0..100 {
             assert_eq!(
-                x.update(k * STEP_US, [0.0; 3], &s, &HOME, HOME_ENU),
+                x.update(k * STEP_US, [0.0; 3], &s, HOME_ENU),
                 NavCommand::Hold
             );
         }
@@ -829,10 +806,7 @@ mod tests {
     fn test_active_unsupported_item_skipped_with_event() {
         let items = [
             wp(1.0, 0.0, 1.0, 0.0, 0.0),
-            MissionItem::command(
-                MavCmd::MAV_CMD_IMAGE_START_CAPTURE,
-                [0.0, 0.0, 1.0, f32::NAN],
-            ),
+            command(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 0.0),
             wp(0.0, 0.0, 1.0, 0.0, 0.0),
         ];
         let (mut x, s) = active(&items);
@@ -847,22 +821,19 @@ mod tests {
     }
 
     #[test]
-    fn test_active_change_speed_reaches_goto_and_yaw_converted() {
+    fn test_active_change_speed_reaches_goto_with_yaw() {
         let mut w = wp(3.0, 0.0, 1.0, 0.0, 0.0);
-        w.param4 = 90.0; // MAVLink heading east
-        let items = [
-            MissionItem::command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, 1.5, -1.0, 0.0]),
-            w,
-        ];
+        w.yaw_rad = Some(0.25);
+        let items = [command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, 1.0, 1.5), w];
         let (mut x, s) = active(&items);
-        match x.update(0, [0.0; 3], &s, &HOME, HOME_ENU) {
+        match x.update(0, [0.0; 3], &s, HOME_ENU) {
             NavCommand::Goto {
                 speed_m_s,
                 yaw_rad: Some(yaw),
                 ..
             } => {
                 assert_eq!(speed_m_s, Some(1.5));
-                assert!(libm::fabsf(yaw) < 1e-6, "east is ENU yaw 0, got {yaw}");
+                assert_eq!(yaw, 0.25);
             }
             other => panic!("{other:?}"),
         }
@@ -871,39 +842,25 @@ mod tests {
 
     #[test]
     fn test_active_takeoff_then_land_waits_for_surface() {
-        let takeoff = MissionItem {
-            command: MavCmd::MAV_CMD_NAV_TAKEOFF,
-            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-            z: 3.0,
-            ..MissionItem::EMPTY
-        };
-        let land = MissionItem::command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 4]);
+        let takeoff = here(MavCmd::MAV_CMD_NAV_TAKEOFF, 3.0);
+        let land = command(MavCmd::MAV_CMD_NAV_LAND, 0.0, 0.0);
         let (mut x, s) = active(&[takeoff, land]);
         assert_eq!(
-            x.update(0, [0.0; 3], &s, &HOME, HOME_ENU),
+            x.update(0, [0.0; 3], &s, HOME_ENU),
             NavCommand::Takeoff { altitude_m: 3.0 }
         );
-        assert_eq!(
-            x.update(1, [0.0, 0.0, 2.6], &s, &HOME, HOME_ENU),
-            NavCommand::Land
-        );
+        assert_eq!(x.update(1, [0.0, 0.0, 2.6], &s, HOME_ENU), NavCommand::Land);
         // On the surface, but only just: the landing completes after the settle time.
         assert_eq!(
-            x.update(10, [0.0, 0.0, 0.1], &s, &HOME, HOME_ENU),
+            x.update(10, [0.0, 0.0, 0.1], &s, HOME_ENU),
             NavCommand::Land
         );
         assert_eq!(
-            x.update(
-                10 + SURFACE_SETTLE_US - 1,
-                [0.0, 0.0, 0.0],
-                &s,
-                &HOME,
-                HOME_ENU
-            ),
+            x.update(10 + SURFACE_SETTLE_US - 1, [0.0, 0.0, 0.0], &s, HOME_ENU),
             NavCommand::Land
         );
         assert_eq!(
-            x.update(10 + SURFACE_SETTLE_US, [0.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
+            x.update(10 + SURFACE_SETTLE_US, [0.0, 0.0, 0.0], &s, HOME_ENU),
             NavCommand::Done
         );
         assert_eq!(reached(&drain(&mut x)), [0, 1]);
@@ -911,14 +868,11 @@ mod tests {
 
     #[test]
     fn test_active_land_landed_notice_finishes_item() {
-        let land = MissionItem::command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 4]);
+        let land = command(MavCmd::MAV_CMD_NAV_LAND, 0.0, 0.0);
         let (mut x, s) = active(&[wp(0.0, 0.0, 2.0, 0.0, 0.0), land]);
         // Not on a Land item yet: nothing happens.
         assert!(!x.landed(&s));
-        assert_eq!(
-            x.update(0, [0.0, 0.0, 2.0], &s, &HOME, HOME_ENU),
-            NavCommand::Land
-        );
+        assert_eq!(x.update(0, [0.0, 0.0, 2.0], &s, HOME_ENU), NavCommand::Land);
         // The controller landed and disarms before the settle time: the item still completes.
         assert!(x.landed(&s));
         assert_eq!(x.state(), ExecState::Complete);
@@ -928,88 +882,80 @@ mod tests {
 
     #[test]
     fn test_active_land_with_position_flies_there_first() {
-        let land = MissionItem {
-            command: MavCmd::MAV_CMD_NAV_LAND,
-            frame: MavFrame::MAV_FRAME_LOCAL_ENU,
-            x: 40_000,
-            ..MissionItem::EMPTY
-        };
+        let land = at(MavCmd::MAV_CMD_NAV_LAND, [4.0, 0.0, 0.0]);
         let (mut x, s) = active(&[land]);
         assert_eq!(
-            x.update(0, [0.0, 0.0, 2.0], &s, &HOME, HOME_ENU),
+            x.update(0, [0.0, 0.0, 2.0], &s, HOME_ENU),
             NavCommand::Goto {
                 position_enu_m: [4.0, 0.0, 2.0],
                 speed_m_s: None,
                 yaw_rad: None
             }
         );
-        assert_eq!(
-            x.update(1, [4.0, 0.1, 2.0], &s, &HOME, HOME_ENU),
-            NavCommand::Land
-        );
+        assert_eq!(x.update(1, [4.0, 0.1, 2.0], &s, HOME_ENU), NavCommand::Land);
     }
 
     #[test]
     fn test_active_rtl_completes_at_home_on_surface() {
-        let rtl = MissionItem::command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [f32::NAN; 4]);
+        let rtl = command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, f32::NAN, f32::NAN);
         let (mut x, s) = active(&[rtl]);
         assert_eq!(
-            x.update(0, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
+            x.update(0, [5.0, 0.0, 0.0], &s, HOME_ENU),
             NavCommand::ReturnToLaunch
         );
         assert_eq!(
-            x.update(SURFACE_SETTLE_US * 3, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
+            x.update(SURFACE_SETTLE_US * 3, [5.0, 0.0, 0.0], &s, HOME_ENU),
             NavCommand::ReturnToLaunch
         );
         let t = SURFACE_SETTLE_US * 4;
         assert_eq!(
-            x.update(t, [0.1, 0.0, -0.1], &s, &HOME, HOME_ENU),
+            x.update(t, [0.1, 0.0, -0.1], &s, HOME_ENU),
             NavCommand::ReturnToLaunch
         );
         assert_eq!(
-            x.update(t + SURFACE_SETTLE_US, [0.1, 0.0, -0.1], &s, &HOME, HOME_ENU),
+            x.update(t + SURFACE_SETTLE_US, [0.1, 0.0, -0.1], &s, HOME_ENU),
             NavCommand::Done
         );
     }
 
     #[test]
     fn test_active_rtl_completes_at_a_moved_home_not_the_origin() {
-        let rtl = MissionItem::command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [f32::NAN; 4]);
+        let rtl = command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, f32::NAN, f32::NAN);
         let (mut x, s) = active(&[rtl]);
         let home = [20.0, -10.0, 0.0];
         // Settled at the origin (the boot home): not done, home has moved.
         for k in 0..4 {
             assert_eq!(
-                x.update(k * SURFACE_SETTLE_US, [0.0, 0.0, 0.0], &s, &HOME, home),
+                x.update(k * SURFACE_SETTLE_US, [0.0, 0.0, 0.0], &s, home),
                 NavCommand::ReturnToLaunch
             );
         }
         let t = SURFACE_SETTLE_US * 5;
         assert_eq!(
-            x.update(t, [19.9, -10.1, -0.1], &s, &HOME, home),
+            x.update(t, [19.9, -10.1, -0.1], &s, home),
             NavCommand::ReturnToLaunch
         );
         assert_eq!(
-            x.update(t + SURFACE_SETTLE_US, [19.9, -10.1, -0.1], &s, &HOME, home),
+            x.update(t + SURFACE_SETTLE_US, [19.9, -10.1, -0.1], &s, home),
             NavCommand::Done
         );
     }
 
     #[test]
     fn test_active_delay_holds_for_its_time() {
-        let delay = MissionItem::command(MavCmd::MAV_CMD_NAV_DELAY, [2.0, -1.0, -1.0, -1.0]);
+        let delay = command(MavCmd::MAV_CMD_NAV_DELAY, 2.0, -1.0);
         let (mut x, s) = active(&[delay, wp(0.0, 0.0, 0.0, 0.0, 0.0)]);
         assert_eq!(
-            x.update(1_000_000, [0.0; 3], &s, &HOME, HOME_ENU),
+            x.update(1_000_000, [0.0; 3], &s, HOME_ENU),
             NavCommand::Hold
         );
         assert_eq!(
-            x.update(2_900_000, [0.0; 3], &s, &HOME, HOME_ENU),
+            x.update(2_900_000, [0.0; 3], &s, HOME_ENU),
             NavCommand::Hold
         );
         // Reached at 3 s; the zero-hold waypoint at the vehicle's position follows at once.
         assert_eq!(
-            x.update(3_000_000, [0.0; 3], &s, &HOME, HOME_ENU),
+            x.update(3_000_000, [0.0; 3], &s, HOME_ENU),
             NavCommand::Done
         );
         assert_eq!(reached(&drain(&mut x)), [0, 1]);
@@ -1017,15 +963,12 @@ mod tests {
 
     #[test]
     fn test_active_loiter_time_here_when_position_unset() {
-        let loiter = MissionItem {
-            command: MavCmd::MAV_CMD_NAV_LOITER_TIME,
-            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        let loiter = NavItem {
             param1: 1.0,
-            z: -2.0,
-            ..MissionItem::EMPTY
+            ..here(MavCmd::MAV_CMD_NAV_LOITER_TIME, -2.0)
         };
         let (mut x, s) = active(&[loiter]);
-        let cmd = x.update(0, [7.0, 8.0, 0.0], &s, &HOME, HOME_ENU);
+        let cmd = x.update(0, [7.0, 8.0, 0.0], &s, HOME_ENU);
         assert_eq!(
             cmd,
             NavCommand::Goto {
@@ -1034,13 +977,10 @@ mod tests {
                 yaw_rad: None
             }
         );
-        x.update(100, [7.0, 8.0, -2.0], &s, &HOME, HOME_ENU);
+        x.update(100, [7.0, 8.0, -2.0], &s, HOME_ENU);
+        assert_eq!(x.update(100 + 999_999, [7.0, 8.0, -2.0], &s, HOME_ENU), cmd);
         assert_eq!(
-            x.update(100 + 999_999, [7.0, 8.0, -2.0], &s, &HOME, HOME_ENU),
-            cmd
-        );
-        assert_eq!(
-            x.update(100 + 1_000_000, [7.0, 8.0, -2.0], &s, &HOME, HOME_ENU),
+            x.update(100 + 1_000_000, [7.0, 8.0, -2.0], &s, HOME_ENU),
             NavCommand::Done
         );
     }
@@ -1048,13 +988,13 @@ mod tests {
     #[test]
     fn test_active_autocontinue_zero_pauses_after_item() {
         let mut first = wp(0.0, 0.0, 0.0, 0.0, 0.0);
-        first.autocontinue = 0;
+        first.autocontinue = false;
         let (mut x, s) = active(&[first, wp(1.0, 0.0, 0.0, 0.0, 0.0)]);
-        assert_eq!(x.update(0, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Hold);
+        assert_eq!(x.update(0, [0.0; 3], &s, HOME_ENU), NavCommand::Hold);
         assert_eq!((x.state(), x.current_seq()), (ExecState::Paused, 1));
         assert!(x.start(1, &s, x.current_seq()));
         assert!(matches!(
-            x.update(2, [0.0; 3], &s, &HOME, HOME_ENU),
+            x.update(2, [0.0; 3], &s, HOME_ENU),
             NavCommand::Goto { .. }
         ));
     }
@@ -1062,10 +1002,10 @@ mod tests {
     #[test]
     fn test_paused_start_resumes_same_item_and_restarts_hold() {
         let (mut x, s) = active(&[wp(0.0, 0.0, 0.0, 5.0, 0.0), wp(1.0, 0.0, 0.0, 0.0, 0.0)]);
-        x.update(0, [0.0; 3], &s, &HOME, HOME_ENU); // arrived, holding until 5 s
+        x.update(0, [0.0; 3], &s, HOME_ENU); // arrived, holding until 5 s
         x.pause();
         assert_eq!(
-            x.update(6_000_000, [0.0; 3], &s, &HOME, HOME_ENU),
+            x.update(6_000_000, [0.0; 3], &s, HOME_ENU),
             NavCommand::Hold
         );
         assert_eq!(
@@ -1073,48 +1013,41 @@ mod tests {
             MissionState::MISSION_STATE_PAUSED
         );
         assert!(x.start(6_000_000, &s, x.current_seq()));
-        x.update(6_000_000, [0.0; 3], &s, &HOME, HOME_ENU);
-        x.update(10_000_000, [0.0; 3], &s, &HOME, HOME_ENU);
+        x.update(6_000_000, [0.0; 3], &s, HOME_ENU);
+        x.update(10_000_000, [0.0; 3], &s, HOME_ENU);
         assert_eq!(x.current_seq(), 0, "hold restarted at resume");
-        x.update(11_000_000, [0.0; 3], &s, &HOME, HOME_ENU);
+        x.update(11_000_000, [0.0; 3], &s, HOME_ENU);
         assert_eq!(x.current_seq(), 1);
     }
 
     #[test]
     fn test_active_mission_replaced_starts_over() {
         let (mut x, mut s) = active(&[wp(5.0, 0.0, 0.0, 0.0, 0.0), wp(6.0, 0.0, 0.0, 0.0, 0.0)]);
-        x.update(0, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU);
+        x.update(0, [5.0, 0.0, 0.0], &s, HOME_ENU);
         assert_eq!(x.current_seq(), 1);
         s.load(
-            &[wp(9.0, 0.0, 0.0, 0.0, 0.0)],
+            &stored_all(&[wp(9.0, 0.0, 0.0, 0.0, 0.0)]),
             0,
             &MissionLimits::default(),
-            &HOME,
         )
         .unwrap();
-        assert_eq!(
-            x.update(1, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
-            NavCommand::Hold
-        );
+        assert_eq!(x.update(1, [5.0, 0.0, 0.0], &s, HOME_ENU), NavCommand::Hold);
         assert_eq!((x.state(), x.current_seq()), (ExecState::NotStarted, 0));
         s.clear();
-        assert_eq!(
-            x.update(2, [5.0, 0.0, 0.0], &s, &HOME, HOME_ENU),
-            NavCommand::Done
-        );
+        assert_eq!(x.update(2, [5.0, 0.0, 0.0], &s, HOME_ENU), NavCommand::Done);
         assert_eq!(x.state(), ExecState::NoMission);
     }
 
     #[test]
     fn test_complete_set_current_makes_it_startable() {
         let (mut x, s) = active(&[wp(0.0, 0.0, 0.0, 0.0, 0.0), wp(0.0, 0.0, 0.0, 0.0, 0.0)]);
-        assert_eq!(x.update(0, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Done);
+        assert_eq!(x.update(0, [0.0; 3], &s, HOME_ENU), NavCommand::Done);
         assert_eq!((x.state(), x.current_seq()), (ExecState::Complete, 1));
         assert!(!x.set_current(&s, 2));
         assert!(x.set_current(&s, 1));
         assert_eq!(x.state(), ExecState::NotStarted);
         assert!(x.start(1, &s, x.current_seq()));
-        assert_eq!(x.update(1, [0.0; 3], &s, &HOME, HOME_ENU), NavCommand::Done);
+        assert_eq!(x.update(1, [0.0; 3], &s, HOME_ENU), NavCommand::Done);
     }
 
     #[test]
@@ -1122,7 +1055,7 @@ mod tests {
         let (mut x, s) = active(&[wp(0.0, 0.0, 0.0, 0.0, 0.0)]);
         for k in 0..10 {
             assert!(matches!(
-                x.update(k, [f32::NAN; 3], &s, &HOME, HOME_ENU),
+                x.update(k, [f32::NAN; 3], &s, HOME_ENU),
                 NavCommand::Goto { .. }
             ));
         }

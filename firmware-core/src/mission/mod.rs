@@ -1,22 +1,27 @@
-//! Missions: fixed-capacity storage, whole-mission validation, and the sequencer.
+//! Missions: fixed-capacity storage, whole-mission validation, the sequencer, and the service
+//! the autopilot drives. Everything here is in the firmware's frame: local ENU metres from the
+//! origin, heights above the home water surface, ENU headings.
 //!
-//! - [`item`]: one stored item, exactly as MISSION_ITEM_INT carried it, decoded to local ENU
-//!   on demand (through [`crate::link::frames`]).
+//! - [`item`]: one item as uploaded ([`MissionItem`], for downloads) and as flown ([`NavItem`],
+//!   decoded once at upload by the link layer, `crate::link::mission_item`).
 //! - [`store`]: the active mission and the staging buffer ([`MAX_ITEMS`] items each).
 //! - [`validate`]: the checks a mission passes before it may replace the stored one.
 //! - [`executor`]: walks the items and produces a [`NavCommand`] for the flight controller.
+//! - [`service`]: [`MissionService`], store + executor + the link's mission protocol
+//!   (`crate::link::mission_protocol`), what the autopilot calls.
 //!
-//! The MAVLink mission protocol that fills the store lives in
-//! `crate::link::mission_protocol`. Item 0 is an ordinary item (PX4 semantics, which MAVSDK
-//! and QGroundControl use for a non-ArduPilot autopilot): home is not stored in the mission.
+//! Item 0 is an ordinary item (PX4 semantics, which MAVSDK and QGroundControl use for a
+//! non-ArduPilot autopilot): home is not stored in the mission.
 
 pub mod executor;
 pub mod item;
+pub mod service;
 pub mod store;
 pub mod validate;
 
 pub use executor::{ExecState, MissionEvent, MissionExecutor, NavCommand};
-pub use item::{FrameKind, MissionItem};
+pub use item::{BadCoordinate, Location, MissionItem, NavItem, Place, StoredItem};
+pub use service::MissionService;
 pub use store::{MissionBuffer, MissionStore, MAX_ITEMS};
 pub use validate::Refusal;
 

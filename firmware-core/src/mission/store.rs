@@ -1,10 +1,10 @@
 //! Fixed-capacity mission storage: the active mission, and the buffer an upload is staged in
-//! until it has been validated whole.
+//! until it has been validated whole. Each item is kept as uploaded and as decoded
+//! ([`StoredItem`]).
 
-use super::item::MissionItem;
+use super::item::{MissionItem, StoredItem};
 use super::validate::{validate_mission, Refusal};
 use super::MissionLimits;
-use crate::link::frames::GeoOrigin;
 
 /// Storage capacity in items (compile-time; the MissionLimits item limit may only lower it).
 pub const MAX_ITEMS: usize = 256;
@@ -12,7 +12,7 @@ pub const MAX_ITEMS: usize = 256;
 /// A fixed array of up to [`MAX_ITEMS`] items, used for the active mission and for staging.
 #[derive(Clone)]
 pub struct MissionBuffer {
-    items: [MissionItem; MAX_ITEMS],
+    items: [StoredItem; MAX_ITEMS],
     len: u16,
 }
 
@@ -20,7 +20,7 @@ impl MissionBuffer {
     /// An empty buffer.
     pub const fn new() -> Self {
         Self {
-            items: [MissionItem::EMPTY; MAX_ITEMS],
+            items: [StoredItem::EMPTY; MAX_ITEMS],
             len: 0,
         }
     }
@@ -31,7 +31,7 @@ impl MissionBuffer {
     }
 
     /// Append an item; false (and nothing stored) when full.
-    pub fn push(&mut self, item: MissionItem) -> bool {
+    pub fn push(&mut self, item: StoredItem) -> bool {
         match self.items.get_mut(self.len as usize) {
             Some(slot) => {
                 *slot = item;
@@ -53,12 +53,12 @@ impl MissionBuffer {
     }
 
     /// The items, in sequence order.
-    pub fn items(&self) -> &[MissionItem] {
+    pub fn items(&self) -> &[StoredItem] {
         &self.items[..self.len as usize]
     }
 
     /// Item `seq`, if present.
-    pub fn get(&self, seq: u16) -> Option<&MissionItem> {
+    pub fn get(&self, seq: u16) -> Option<&StoredItem> {
         self.items().get(seq as usize)
     }
 }
@@ -102,12 +102,12 @@ impl MissionStore {
     }
 
     /// The items, in sequence order.
-    pub fn items(&self) -> &[MissionItem] {
+    pub fn items(&self) -> &[StoredItem] {
         self.buf.items()
     }
 
     /// Item `seq`, if present.
-    pub fn get(&self, seq: u16) -> Option<&MissionItem> {
+    pub fn get(&self, seq: u16) -> Option<&StoredItem> {
         self.buf.get(seq)
     }
 
@@ -131,12 +131,11 @@ impl MissionStore {
     /// (`start_seq` clamped into range). On refusal the stored mission is unchanged.
     pub fn load(
         &mut self,
-        items: &[MissionItem],
+        items: &[StoredItem],
         start_seq: u16,
         limits: &MissionLimits,
-        home: &GeoOrigin,
     ) -> Result<(), Refusal> {
-        validate_mission(items, limits, home)?;
+        validate_mission(items.iter().map(|i| &i.nav), limits)?;
         // validate_mission refused anything above MAX_ITEMS, so every push fits.
         self.buf.clear();
         for item in items {
@@ -170,7 +169,7 @@ impl MissionStore {
         self.opaque_id = if self.buf.is_empty() {
             0
         } else {
-            checksum(self.buf.items()).max(1)
+            checksum(self.buf.items().iter().map(|i| &i.uploaded)).max(1)
         };
         self.generation = self.generation.wrapping_add(1);
     }
@@ -182,8 +181,8 @@ impl Default for MissionStore {
     }
 }
 
-/// FNV-1a (32 bit) over every stored field: cheap, and changes with any edit of the plan.
-fn checksum(items: &[MissionItem]) -> u32 {
+/// FNV-1a (32 bit) over every uploaded field: cheap, and changes with any edit of the plan.
+fn checksum<'a>(items: impl Iterator<Item = &'a MissionItem>) -> u32 {
     let mut h: u32 = 0x811c_9dc5;
     let mut eat = |word: u32| {
         for b in word.to_le_bytes() {
@@ -209,20 +208,15 @@ fn checksum(items: &[MissionItem]) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    const HOME: GeoOrigin = GeoOrigin {
-        lat_deg: 38.867,
-        lon_deg: 121.531,
-        alt_amsl_m: 0.0,
-    };
+    use crate::mission::item::test_items::{stored, stored_all, waypoint};
 
     #[test]
     fn test_empty_load_replaces_and_bumps_generation() {
         let mut s = MissionStore::new();
         assert!(s.is_empty());
         assert_eq!(s.opaque_id(), 0);
-        let items = [MissionItem::waypoint_relative(HOME.lat_deg, HOME.lon_deg, -2.0); 3];
-        assert_eq!(s.load(&items, 1, &MissionLimits::default(), &HOME), Ok(()));
+        let items = [stored(waypoint(0.0, 0.0, -2.0)); 3];
+        assert_eq!(s.load(&items, 1, &MissionLimits::default()), Ok(()));
         assert_eq!((s.len(), s.start_seq(), s.generation()), (3, 1, 1));
         assert_ne!(s.opaque_id(), 0);
         s.clear();
@@ -232,38 +226,40 @@ mod tests {
     #[test]
     fn test_loaded_refusal_keeps_old_mission() {
         let mut s = MissionStore::new();
-        let good = [MissionItem::waypoint_relative(HOME.lat_deg, HOME.lon_deg, -2.0); 2];
-        s.load(&good, 0, &MissionLimits::default(), &HOME).unwrap();
+        let good = stored_all(&[waypoint(0.0, 0.0, -2.0); 2]);
+        s.load(&good, 0, &MissionLimits::default()).unwrap();
         let (id, gen) = (s.opaque_id(), s.generation());
-        let deep = [MissionItem::waypoint_relative(
-            HOME.lat_deg,
-            HOME.lon_deg,
-            -500.0,
-        )];
-        assert!(s.load(&deep, 0, &MissionLimits::default(), &HOME).is_err());
+        let deep = [stored(waypoint(0.0, 0.0, -500.0))];
+        assert!(s.load(&deep, 0, &MissionLimits::default()).is_err());
         assert_eq!((s.len(), s.opaque_id(), s.generation()), (2, id, gen));
-        assert_eq!(s.items(), &good);
+        assert_eq!(s.items(), &good[..]);
     }
 
     #[test]
     fn test_buffer_full_push_refused() {
         let mut b = MissionBuffer::new();
         for _ in 0..MAX_ITEMS {
-            assert!(b.push(MissionItem::EMPTY));
+            assert!(b.push(StoredItem::EMPTY));
         }
-        assert!(!b.push(MissionItem::EMPTY));
+        assert!(!b.push(StoredItem::EMPTY));
         assert_eq!(b.len() as usize, MAX_ITEMS);
         assert!(b.get(MAX_ITEMS as u16).is_none());
     }
 
     #[test]
     fn test_checksum_changes_with_any_field() {
-        let a = [MissionItem::waypoint_relative(
-            HOME.lat_deg,
-            HOME.lon_deg,
-            -2.0,
-        )];
-        let b = [MissionItem { z: -2.5, ..a[0] }];
-        assert_ne!(checksum(&a), checksum(&b));
+        let a = MissionItem {
+            x: 388_670_000,
+            y: 1_215_310_000,
+            z: -2.0,
+            ..MissionItem::EMPTY
+        };
+        let b = MissionItem { z: -2.5, ..a };
+        assert_ne!(checksum([a].iter()), checksum([b].iter()));
+        let c = MissionItem {
+            autocontinue: 0,
+            ..a
+        };
+        assert_ne!(checksum([a].iter()), checksum([c].iter()));
     }
 }

@@ -1,9 +1,9 @@
 //! Whole-mission validation: every check a mission must pass before it may replace the stored
-//! one, each failure named by the MAV_MISSION_RESULT the ground station gets back.
+//! one, each failure named by the MAV_MISSION_RESULT the ground station gets back. It reads the
+//! decoded items (local ENU, heights above the surface), never MAVLink coordinates.
 
-use super::item::{FrameKind, MissionItem};
+use super::item::{BadCoordinate, NavItem, Place};
 use super::MissionLimits;
-use crate::link::frames::GeoOrigin;
 use mavlink::dialects::common::{MavCmd, MavMissionResult};
 
 /// Why a mission was refused: the first offending item and the MISSION_ACK result.
@@ -26,18 +26,16 @@ pub fn validate_count(count: u16, limits: &MissionLimits) -> Result<(), MavMissi
 
 /// Check one item at position `seq` of a mission of `count` items.
 pub fn validate_item(
-    item: &MissionItem,
+    item: &NavItem,
     seq: u16,
     count: u16,
     limits: &MissionLimits,
-    home: &GeoOrigin,
 ) -> Result<(), MavMissionResult> {
     use MavMissionResult as R;
     if seq >= count {
         return Err(R::MAV_MISSION_INVALID_SEQUENCE);
     }
-    let kind = FrameKind::of(item.frame);
-    if kind == FrameKind::Unsupported {
+    if item.place == Place::UnsupportedFrame {
         return Err(R::MAV_MISSION_UNSUPPORTED_FRAME);
     }
     match item.command {
@@ -48,24 +46,24 @@ pub fn validate_item(
             }
             // LOITER_TIME at x = y = 0 loiters where the vehicle is (PX4's convention).
             let unset_ok = item.command == MavCmd::MAV_CMD_NAV_LOITER_TIME;
-            check_position(item, kind, unset_ok, limits, home)?;
-            check_altitude(item, limits, home)
+            check_position(item, unset_ok, limits)?;
+            check_altitude(item, limits)
         }
         MavCmd::MAV_CMD_NAV_TAKEOFF => {
-            check_position(item, kind, true, limits, home)?;
-            check_altitude(item, limits, home)?;
+            check_position(item, true, limits)?;
+            check_altitude(item, limits)?;
             // A takeoff must climb out of the water into the air.
-            match item.up_m(home) {
+            match item.up_m() {
                 Some(up) if up > 0.0 => Ok(()),
                 _ => Err(R::MAV_MISSION_INVALID_PARAM7),
             }
         }
         MavCmd::MAV_CMD_NAV_LAND => {
             // Lands on the surface: z is ignored, a position is optional.
-            if kind == FrameKind::Mission {
+            if item.place == Place::NoPosition {
                 Ok(())
             } else {
-                check_position(item, kind, true, limits, home)
+                check_position(item, true, limits)
             }
         }
         MavCmd::MAV_CMD_NAV_DELAY => {
@@ -103,11 +101,12 @@ pub fn validate_item(
 }
 
 /// Check a whole mission: every item, in order; the first failure is reported.
-pub fn validate_mission(
-    items: &[MissionItem],
-    limits: &MissionLimits,
-    home: &GeoOrigin,
-) -> Result<(), Refusal> {
+pub fn validate_mission<'a, I>(items: I, limits: &MissionLimits) -> Result<(), Refusal>
+where
+    I: IntoIterator<Item = &'a NavItem>,
+    I::IntoIter: ExactSizeIterator,
+{
+    let items = items.into_iter();
     let count = match u16::try_from(items.len()) {
         Ok(c) => c,
         Err(_) => {
@@ -118,8 +117,8 @@ pub fn validate_mission(
         }
     };
     validate_count(count, limits).map_err(|result| Refusal { seq: 0, result })?;
-    for (seq, item) in (0u16..).zip(items.iter()) {
-        validate_item(item, seq, count, limits, home).map_err(|result| Refusal { seq, result })?;
+    for (seq, item) in (0u16..).zip(items) {
+        validate_item(item, seq, count, limits).map_err(|result| Refusal { seq, result })?;
     }
     Ok(())
 }
@@ -127,36 +126,31 @@ pub fn validate_mission(
 /// Latitude / longitude within range and the point within `max_distance_m` of home.
 /// `unset_ok`: x = y = 0 in a global frame means "here" (TAKEOFF, LAND, LOITER_TIME).
 fn check_position(
-    item: &MissionItem,
-    kind: FrameKind,
+    item: &NavItem,
     unset_ok: bool,
     limits: &MissionLimits,
-    home: &GeoOrigin,
 ) -> Result<(), MavMissionResult> {
     use MavMissionResult as R;
-    if kind == FrameKind::Mission {
+    let loc = match &item.place {
+        Place::At(loc) => loc,
         // A position command without a position is ambiguous (MAVLink mission protocol).
-        return Err(R::MAV_MISSION_UNSUPPORTED_FRAME);
-    }
-    if unset_ok && item.horizontal_unset() {
+        Place::NoPosition | Place::UnsupportedFrame => {
+            return Err(R::MAV_MISSION_UNSUPPORTED_FRAME)
+        }
+    };
+    if unset_ok && loc.horizontal_unset {
         return Ok(());
     }
-    if kind.is_global() {
-        if !(-90.0..=90.0).contains(&item.lat_deg()) {
-            return Err(R::MAV_MISSION_INVALID_PARAM5_X);
-        }
-        if !(-180.0..=180.0).contains(&item.lon_deg()) {
-            return Err(R::MAV_MISSION_INVALID_PARAM6_Y);
-        }
-    }
-    let h = match item.horizontal_enu_m(home) {
-        Some(h) => h,
-        None => return Err(R::MAV_MISSION_UNSUPPORTED_FRAME),
+    let h = match loc.horizontal_enu_m {
+        Ok(h) => h,
+        Err(BadCoordinate::Latitude) => return Err(R::MAV_MISSION_INVALID_PARAM5_X),
+        Err(BadCoordinate::Longitude) => return Err(R::MAV_MISSION_INVALID_PARAM6_Y),
     };
-    // x is north for global and NED frames, east for ENU.
-    let (along_x, along_y) = match kind {
-        FrameKind::LocalEnu => (h[0], h[1]),
-        _ => (h[1], h[0]),
+    // The distance refused along x is named PARAM5_X, along y PARAM6_Y.
+    let (along_x, along_y) = if loc.x_is_east {
+        (h[0], h[1])
+    } else {
+        (h[1], h[0])
     };
     let max = limits.max_distance_m;
     if !at_most(libm::fabsf(along_x), max) {
@@ -174,28 +168,18 @@ fn at_most(v: f32, max: f32) -> bool {
 }
 
 /// z finite, no deeper than the depth limit and no higher than the ceiling.
-fn check_altitude(
-    item: &MissionItem,
-    limits: &MissionLimits,
-    home: &GeoOrigin,
-) -> Result<(), MavMissionResult> {
-    match item.up_m(home) {
+fn check_altitude(item: &NavItem, limits: &MissionLimits) -> Result<(), MavMissionResult> {
+    match item.up_m() {
         Some(up) if up >= -limits.max_depth_m && up <= limits.ceiling_m => Ok(()),
         _ => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7),
     }
 }
 
 #[cfg(test)]
-#[allow(deprecated)] // the *_INT frames QGroundControl and MAVSDK send
 mod tests {
     use super::*;
-    use mavlink::dialects::common::MavFrame;
-
-    const HOME: GeoOrigin = GeoOrigin {
-        lat_deg: 38.867,
-        lon_deg: 121.531,
-        alt_amsl_m: 0.0,
-    };
+    use crate::mission::item::test_items::{at, command, here, waypoint};
+    use crate::mission::item::Location;
 
     fn limits() -> MissionLimits {
         MissionLimits {
@@ -205,83 +189,59 @@ mod tests {
         }
     }
 
-    fn wp(dn_m: f64, de_m: f64, up_m: f32) -> MissionItem {
-        let (lat, lon, _) = HOME.to_global([de_m as f32, dn_m as f32, 0.0]);
-        MissionItem::waypoint_relative(lat, lon, up_m)
+    /// A waypoint `dn_m` north and `de_m` east of home, `up_m` above the surface.
+    fn wp(dn_m: f32, de_m: f32, up_m: f32) -> NavItem {
+        waypoint(de_m, dn_m, up_m)
     }
 
-    fn check(item: MissionItem) -> Result<(), MavMissionResult> {
-        validate_item(&item, 0, 1, &limits(), &HOME)
+    fn check(item: NavItem) -> Result<(), MavMissionResult> {
+        validate_item(&item, 0, 1, &limits())
+    }
+
+    fn with_location(item: NavItem, f: impl FnOnce(&mut Location)) -> NavItem {
+        let mut item = item;
+        if let Place::At(l) = &mut item.place {
+            f(l);
+        }
+        item
     }
 
     #[test]
     fn test_waypoints_inside_limits_pass() {
         let items = [wp(0.0, 0.0, 5.0), wp(10.0, 5.0, -6.0), wp(-3.0, 2.0, 30.0)];
-        assert_eq!(validate_mission(&items, &limits(), &HOME), Ok(()));
+        assert_eq!(validate_mission(&items, &limits()), Ok(()));
     }
 
     #[test]
     fn test_depth_and_ceiling_refused_as_param7() {
+        for up in [-6.5, 31.0, f32::NAN] {
+            assert_eq!(
+                check(wp(0.0, 0.0, up)),
+                Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7),
+                "{up}"
+            );
+        }
+        assert_eq!(check(wp(0.0, 0.0, -6.0)), Ok(()));
+        // Without a position there is no altitude either.
         assert_eq!(
-            check(wp(0.0, 0.0, -6.5)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7)
-        );
-        assert_eq!(
-            check(wp(0.0, 0.0, 31.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7)
-        );
-        assert_eq!(
-            check(wp(0.0, 0.0, f32::NAN)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7)
-        );
-        // AMSL frame: the surface is at home altitude.
-        let home2 = GeoOrigin {
-            alt_amsl_m: 100.0,
-            ..HOME
-        };
-        let deep = MissionItem {
-            frame: MavFrame::MAV_FRAME_GLOBAL_INT,
-            z: 93.0,
-            ..wp(0.0, 0.0, 0.0)
-        };
-        assert_eq!(
-            validate_item(&deep, 0, 1, &limits(), &home2),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7)
-        );
-        let ok = MissionItem { z: 95.0, ..deep };
-        assert_eq!(validate_item(&ok, 0, 1, &limits(), &home2), Ok(()));
-        // LOCAL_NED: z down, 7 m down is too deep.
-        let ned = MissionItem {
-            frame: MavFrame::MAV_FRAME_LOCAL_NED,
-            x: 0,
-            y: 0,
-            z: 7.0,
-            ..deep
-        };
-        assert_eq!(
-            check(ned),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7)
+            check(command(MavCmd::MAV_CMD_NAV_LOITER_TIME, 1.0, 0.0)),
+            Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)
         );
     }
 
     #[test]
     fn test_coordinates_out_of_range_refused_as_param5_param6() {
-        let w = wp(0.0, 0.0, 1.0);
+        let bad = |c| with_location(wp(0.0, 0.0, 1.0), |l| l.horizontal_enu_m = Err(c));
         assert_eq!(
-            check(MissionItem {
-                x: 910_000_000,
-                ..w
-            }),
+            check(bad(BadCoordinate::Latitude)),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
         );
         assert_eq!(
-            check(MissionItem {
-                y: -1_810_000_000,
-                ..w
-            }),
+            check(bad(BadCoordinate::Longitude)),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
         );
-        // In range but far from home: beyond max_distance_m.
+        // In range but far from home: beyond max_distance_m, named by the field that
+        // carried it (x is north, except in LOCAL_ENU).
         assert_eq!(
             check(wp(5_000.0, 0.0, 1.0)),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
@@ -290,82 +250,78 @@ mod tests {
             check(wp(0.0, 5_000.0, 1.0)),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
         );
+        let east_in_x = |item| with_location(item, |l| l.x_is_east = true);
+        assert_eq!(
+            check(east_in_x(wp(0.0, 5_000.0, 1.0))),
+            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
+        );
+        assert_eq!(
+            check(east_in_x(wp(5_000.0, 0.0, 1.0))),
+            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
+        );
+        // Each axis inside, the diagonal beyond.
+        assert_eq!(
+            check(wp(800.0, 800.0, 1.0)),
+            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
+        );
         // A waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
         assert_eq!(
-            check(MissionItem { x: 0, y: 0, ..w }),
+            check(here(MavCmd::MAV_CMD_NAV_WAYPOINT, 1.0)),
+            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
+        );
+        assert_eq!(check(here(MavCmd::MAV_CMD_NAV_LOITER_TIME, 1.0)), Ok(()));
+    }
+
+    #[test]
+    fn test_frames_refused_or_accepted() {
+        let unsupported = NavItem {
+            place: Place::UnsupportedFrame,
+            ..wp(0.0, 0.0, 1.0)
+        };
+        assert_eq!(
+            check(unsupported),
+            Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)
+        );
+        // Whatever the command.
+        assert_eq!(
+            check(NavItem {
+                place: Place::UnsupportedFrame,
+                ..command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, 1.0, 2.0)
+            }),
+            Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)
+        );
+        // A waypoint in the MISSION frame has no position.
+        assert_eq!(
+            check(command(MavCmd::MAV_CMD_NAV_WAYPOINT, 0.0, 0.0)),
+            Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)
+        );
+        // DO items without position, as MAVSDK sends DO_CHANGE_SPEED (NaN z).
+        assert_eq!(
+            check(command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, 1.0, 2.0)),
+            Ok(())
+        );
+        // RTL with NaN params, as MAVSDK appends it.
+        let rtl = command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, f32::NAN, f32::NAN);
+        assert_eq!(check(rtl), Ok(()));
+        // A landing needs no position, may have one, and "here" is fine.
+        let land = MavCmd::MAV_CMD_NAV_LAND;
+        assert_eq!(check(command(land, 0.0, 0.0)), Ok(()));
+        assert_eq!(check(at(land, [4.0, 0.0, 0.0])), Ok(()));
+        assert_eq!(check(here(land, 0.0)), Ok(()));
+        assert_eq!(
+            check(at(land, [0.0, 5_000.0, 0.0])),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
         );
     }
 
     #[test]
-    fn test_frames_refused_or_accepted() {
-        let w = wp(0.0, 0.0, 1.0);
-        for f in [
-            MavFrame::MAV_FRAME_BODY_FRD,
-            MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-            MavFrame::MAV_FRAME_LOCAL_OFFSET_NED,
-        ] {
-            assert_eq!(
-                check(MissionItem { frame: f, ..w }),
-                Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)
-            );
-        }
-        // A waypoint in the MISSION frame has no position.
-        assert_eq!(
-            check(MissionItem {
-                frame: MavFrame::MAV_FRAME_MISSION,
-                ..w
-            }),
-            Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)
-        );
-        for f in [
-            MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
-            MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-        ] {
-            assert_eq!(check(MissionItem { frame: f, ..w }), Ok(()));
-        }
-        let local = MissionItem {
-            x: 10_000,
-            y: -20_000,
-            z: -2.0,
-            ..w
-        };
-        assert_eq!(
-            check(MissionItem {
-                frame: MavFrame::MAV_FRAME_LOCAL_ENU,
-                ..local
-            }),
-            Ok(())
-        );
-        assert_eq!(
-            check(MissionItem {
-                frame: MavFrame::MAV_FRAME_LOCAL_NED,
-                z: 2.0,
-                ..local
-            }),
-            Ok(())
-        );
-        // DO items in MISSION frame with NaN z, as MAVSDK sends DO_CHANGE_SPEED.
-        let speed = MissionItem {
-            z: f32::NAN,
-            ..MissionItem::command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, 2.0, -1.0, 0.0])
-        };
-        assert_eq!(check(speed), Ok(()));
-        // RTL with NaN params, as MAVSDK appends it.
-        let rtl = MissionItem::command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [f32::NAN; 4]);
-        assert_eq!(check(rtl), Ok(()));
-    }
-
-    #[test]
     fn test_command_params_checked() {
-        let jump = |target: f32, repeat: f32| {
-            MissionItem::command(MavCmd::MAV_CMD_DO_JUMP, [target, repeat, 0.0, 0.0])
-        };
+        let jump = |target: f32, repeat: f32| command(MavCmd::MAV_CMD_DO_JUMP, target, repeat);
         let items = [wp(0.0, 0.0, 1.0), jump(0.0, 2.0)];
-        assert_eq!(validate_mission(&items, &limits(), &HOME), Ok(()));
+        assert_eq!(validate_mission(&items, &limits()), Ok(()));
         let bad_target = [wp(0.0, 0.0, 1.0), jump(2.0, 2.0)];
         assert_eq!(
-            validate_mission(&bad_target, &limits(), &HOME),
+            validate_mission(&bad_target, &limits()),
             Err(Refusal {
                 seq: 1,
                 result: MavMissionResult::MAV_MISSION_INVALID_PARAM1
@@ -373,51 +329,38 @@ mod tests {
         );
         let bad_repeat = [wp(0.0, 0.0, 1.0), jump(0.0, -3.0)];
         assert_eq!(
-            validate_mission(&bad_repeat, &limits(), &HOME),
+            validate_mission(&bad_repeat, &limits()),
             Err(Refusal {
                 seq: 1,
                 result: MavMissionResult::MAV_MISSION_INVALID_PARAM2
             })
         );
         assert_eq!(
-            check(MissionItem {
+            check(NavItem {
                 param1: -1.0,
                 ..wp(0.0, 0.0, 1.0)
             }),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM1)
         );
-        let takeoff_under = MissionItem {
-            command: MavCmd::MAV_CMD_NAV_TAKEOFF,
-            x: 0,
-            y: 0,
-            z: -1.0,
-            ..wp(0.0, 0.0, 0.0)
-        };
+        let takeoff_under = here(MavCmd::MAV_CMD_NAV_TAKEOFF, -1.0);
         assert_eq!(
             check(takeoff_under),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7)
         );
-        let takeoff = MissionItem {
-            z: 3.0,
-            ..takeoff_under
-        };
+        let takeoff = here(MavCmd::MAV_CMD_NAV_TAKEOFF, 3.0);
         assert_eq!(check(takeoff), Ok(()));
-        let speed = MissionItem::command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, -5.0, -1.0, 0.0]);
+        let speed = command(MavCmd::MAV_CMD_DO_CHANGE_SPEED, 1.0, -5.0);
         assert_eq!(
             check(speed),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM2)
         );
-        let delay =
-            MissionItem::command(MavCmd::MAV_CMD_NAV_DELAY, [f32::INFINITY, -1.0, -1.0, -1.0]);
+        let delay = command(MavCmd::MAV_CMD_NAV_DELAY, f32::INFINITY, -1.0);
         assert_eq!(
             check(delay),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM1)
         );
         // Unknown-to-the-executor commands are stored, not refused.
-        let photo = MissionItem::command(
-            MavCmd::MAV_CMD_IMAGE_START_CAPTURE,
-            [0.0, 0.0, 1.0, f32::NAN],
-        );
+        let photo = command(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 0.0);
         assert_eq!(check(photo), Ok(()));
     }
 
@@ -434,7 +377,7 @@ mod tests {
         );
         let items = [wp(0.0, 0.0, 1.0); 4];
         assert_eq!(
-            validate_mission(&items, &l, &HOME),
+            validate_mission(&items, &l),
             Err(Refusal {
                 seq: 0,
                 result: MavMissionResult::MAV_MISSION_NO_SPACE

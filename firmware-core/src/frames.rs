@@ -1,8 +1,12 @@
-//! The one place where the paper's frames meet MAVLink's: ENU <-> NED (inertial), FLU <-> FRD
-//! (body), and local ENU metres <-> WGS-84 latitude/longitude around home.
+//! The frames and their conversions: ENU <-> NED (inertial), FLU <-> FRD (body), the paper's
+//! Euler angles <-> MAVLink's, quaternions, and local ENU metres <-> WGS-84 latitude/longitude
+//! around the origin ([`GeoOrigin`], a local tangent plane).
 //!
 //! Inside the firmware everything is ENU / body-FLU (z up, the paper's convention); every MAVLink
-//! message is NED / body-FRD. Nothing else in the crate converts.
+//! message is NED / body-FRD. In the firmware only the MAVLink boundary (`link/`) calls these
+//! conversions: it decodes what comes in into the firmware's own types and encodes what goes
+//! out. This module knows nothing of MAVLink (the host uses it too, e.g. for the feedback
+//! quaternion).
 
 use libm::{atan2f, cos, cosf, sinf};
 

@@ -1,0 +1,270 @@
+//! Offboard setpoints' wire side: SET_POSITION_TARGET_LOCAL_NED and
+//! SET_POSITION_TARGET_GLOBAL_INT read into one [`Setpoint`] in local ENU from the origin
+//! (position, velocity feed-forward, ENU yaw), each part present only when the type mask uses it
+//! and its fields are finite. Offset and body frames are resolved against the vehicle's position
+//! and heading at arrival. Accelerations, forces and yaw rates are ignored.
+
+// The *_INT and plain global frames are deprecated in MAVLink but still sent; they must be
+// understood.
+#![allow(deprecated)]
+
+use crate::frames::{self, GeoOrigin};
+use crate::link::text::Text;
+use crate::text;
+use mavlink::dialects::common::{
+    MavFrame, PositionTargetTypemask, SET_POSITION_TARGET_GLOBAL_INT_DATA,
+    SET_POSITION_TARGET_LOCAL_NED_DATA,
+};
+
+type Mask = PositionTargetTypemask;
+
+/// An offboard setpoint, local ENU.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setpoint {
+    /// Target position from the origin [m].
+    pub position_enu_m: Option<[f32; 3]>,
+    /// Velocity [m/s].
+    pub velocity_enu_m_s: Option<[f32; 3]>,
+    /// Heading (paper ENU yaw, from east counter-clockwise) [rad].
+    pub yaw_rad: Option<f32>,
+}
+
+/// How a setpoint's fields are to be read (still in the message's frame).
+struct Fields {
+    pos: Option<[f32; 3]>,
+    vel: Option<[f32; 3]>,
+    yaw_ned: Option<f32>,
+}
+
+fn fields(mask: Mask, pos: [f32; 3], vel: [f32; 3], yaw: f32) -> Fields {
+    let pos_ignored = mask.intersects(
+        Mask::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_Z_IGNORE,
+    );
+    let vel_ignored = mask.intersects(
+        Mask::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_VZ_IGNORE,
+    );
+    let finite = |v: &[f32; 3]| v.iter().all(|c| c.is_finite());
+    Fields {
+        pos: (!pos_ignored && finite(&pos)).then_some(pos),
+        vel: (!vel_ignored && finite(&vel)).then_some(vel),
+        yaw_ned: (!mask.contains(Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE) && yaw.is_finite())
+            .then_some(yaw),
+    }
+}
+
+/// Rotate a (north, east) pair by the vehicle heading (body-yaw frames) [rad, NED].
+fn rotate_ne(v: [f32; 3], heading_rad: f32) -> [f32; 3] {
+    let (s, c) = (libm::sinf(heading_rad), libm::cosf(heading_rad));
+    [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+}
+
+/// SET_POSITION_TARGET_LOCAL_NED, with the vehicle at `position_enu_m` and attitude
+/// `euler_rad` (paper Euler angles) for the offset and body frames. Err: the warning to send
+/// (frame not supported).
+pub fn from_local_ned(
+    sp: &SET_POSITION_TARGET_LOCAL_NED_DATA,
+    position_enu_m: [f32; 3],
+    euler_rad: [f32; 3],
+) -> Result<Setpoint, Text> {
+    let f = fields(
+        sp.type_mask,
+        [sp.x, sp.y, sp.z],
+        [sp.vx, sp.vy, sp.vz],
+        sp.yaw,
+    );
+    let pos_ned_now = frames::enu_to_ned(position_enu_m);
+    let heading = frames::euler_enu_flu_to_ned_frd(euler_rad)[2];
+    let plus_now = |d: [f32; 3]| {
+        [
+            pos_ned_now[0] + d[0],
+            pos_ned_now[1] + d[1],
+            pos_ned_now[2] + d[2],
+        ]
+    };
+    let (pos_ned, vel_ned) = match sp.coordinate_frame {
+        MavFrame::MAV_FRAME_LOCAL_NED => (f.pos, f.vel),
+        MavFrame::MAV_FRAME_LOCAL_OFFSET_NED => (f.pos.map(plus_now), f.vel),
+        MavFrame::MAV_FRAME_BODY_NED
+        | MavFrame::MAV_FRAME_BODY_FRD
+        | MavFrame::MAV_FRAME_BODY_OFFSET_NED => (
+            f.pos.map(|p| plus_now(rotate_ne(p, heading))),
+            f.vel.map(|v| rotate_ne(v, heading)),
+        ),
+        other => return Err(text!("Offboard: frame {:?} unsupported", other)),
+    };
+    Ok(Setpoint {
+        position_enu_m: pos_ned.map(frames::ned_to_enu),
+        velocity_enu_m_s: vel_ned.map(frames::ned_to_enu),
+        yaw_rad: f.yaw_ned.map(frames::yaw_ned_to_enu),
+    })
+}
+
+/// SET_POSITION_TARGET_GLOBAL_INT relative to `origin` (AMSL in the GLOBAL frames, above the
+/// home surface in the RELATIVE_ALT ones). Err: the warning to send (frame not supported,
+/// latitude/longitude out of range).
+pub fn from_global_int(
+    sp: &SET_POSITION_TARGET_GLOBAL_INT_DATA,
+    origin: &GeoOrigin,
+) -> Result<Setpoint, Text> {
+    let f = fields(
+        sp.type_mask,
+        [sp.lat_int as f32, sp.lon_int as f32, sp.alt],
+        [sp.vx, sp.vy, sp.vz],
+        sp.yaw,
+    );
+    let up_m = match sp.coordinate_frame {
+        MavFrame::MAV_FRAME_GLOBAL_INT | MavFrame::MAV_FRAME_GLOBAL => sp.alt - origin.alt_amsl_m,
+        MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT => {
+            sp.alt
+        }
+        other => return Err(text!("Offboard: frame {:?} unsupported", other)),
+    };
+    let position_enu_m = match f.pos {
+        Some(_) => {
+            let (lat, lon) = (sp.lat_int as f64 * 1e-7, sp.lon_int as f64 * 1e-7);
+            if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
+                return Err(text!(
+                    "Offboard: latitude/longitude {:.5}/{:.5} invalid",
+                    lat,
+                    lon
+                ));
+            }
+            let mut p = origin.to_local_enu(lat, lon, origin.alt_amsl_m);
+            p[2] = up_m;
+            Some(p)
+        }
+        None => None,
+    };
+    Ok(Setpoint {
+        position_enu_m,
+        velocity_enu_m_s: f.vel.map(frames::ned_to_enu),
+        yaw_rad: f.yaw_ned.map(frames::yaw_ned_to_enu),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ORIGIN: GeoOrigin = GeoOrigin {
+        lat_deg: 38.867,
+        lon_deg: 121.531,
+        alt_amsl_m: 2.0,
+    };
+
+    #[test]
+    fn test_typemask_position_only_and_velocity_only() {
+        let pos_only = Mask::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+        let f = fields(pos_only, [1.0, 2.0, -3.0], [9.0; 3], 0.5);
+        assert_eq!(f.pos, Some([1.0, 2.0, -3.0]));
+        assert_eq!(f.vel, None);
+        assert_eq!(f.yaw_ned, Some(0.5));
+        let vel_only = Mask::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_Z_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
+        let f = fields(vel_only, [f32::NAN; 3], [1.0, 0.0, 0.0], 0.5);
+        assert_eq!(f.pos, None);
+        assert_eq!(f.vel, Some([1.0, 0.0, 0.0]));
+        assert_eq!(f.yaw_ned, None);
+    }
+
+    #[test]
+    fn test_body_frame_rotates_by_heading() {
+        // Facing east (heading 90 deg), 1 m forward is 1 m east.
+        let r = rotate_ne([1.0, 0.0, 0.0], core::f32::consts::FRAC_PI_2);
+        assert!(r[0].abs() < 1e-6 && (r[1] - 1.0).abs() < 1e-6, "{r:?}");
+    }
+
+    fn local(frame: MavFrame, xyz: [f32; 3]) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
+        SET_POSITION_TARGET_LOCAL_NED_DATA {
+            x: xyz[0],
+            y: xyz[1],
+            z: xyz[2],
+            yaw: 0.0,
+            coordinate_frame: frame,
+            type_mask: Mask::POSITION_TARGET_TYPEMASK_VX_IGNORE
+                | Mask::POSITION_TARGET_TYPEMASK_VY_IGNORE
+                | Mask::POSITION_TARGET_TYPEMASK_VZ_IGNORE,
+            ..Default::default()
+        }
+    }
+
+    fn close(a: [f32; 3], b: [f32; 3]) -> bool {
+        (0..3).all(|i| (a[i] - b[i]).abs() < 1e-5)
+    }
+
+    #[test]
+    fn test_local_frames_decode_to_enu() {
+        let here = [1.0, 2.0, -3.0];
+        // Vehicle facing north (ENU yaw pi/2, MAVLink heading 0).
+        let north = [0.0, 0.0, core::f32::consts::FRAC_PI_2];
+        let ned = local(MavFrame::MAV_FRAME_LOCAL_NED, [10.0, 5.0, 2.0]);
+        let sp = from_local_ned(&ned, here, north).unwrap();
+        assert_eq!(sp.position_enu_m, Some([5.0, 10.0, -2.0]));
+        assert_eq!(sp.velocity_enu_m_s, None);
+        // MAVLink heading 0 (north) is ENU yaw pi/2.
+        let yaw = sp.yaw_rad.unwrap();
+        assert!((yaw - core::f32::consts::FRAC_PI_2).abs() < 1e-6, "{yaw}");
+        let offset = local(MavFrame::MAV_FRAME_LOCAL_OFFSET_NED, [1.0, 0.0, -1.0]);
+        let p = from_local_ned(&offset, here, north).unwrap().position_enu_m;
+        assert!(close(p.unwrap(), [1.0, 3.0, -2.0]), "{p:?}");
+        // Body frame facing east: 1 m forward is 1 m east of here.
+        let east = [0.0, 0.0, 0.0];
+        let body = local(MavFrame::MAV_FRAME_BODY_FRD, [1.0, 0.0, 0.0]);
+        let p = from_local_ned(&body, here, east).unwrap().position_enu_m;
+        assert!(close(p.unwrap(), [2.0, 2.0, -3.0]), "{p:?}");
+        let global = local(MavFrame::MAV_FRAME_GLOBAL_INT, [1.0, 0.0, 0.0]);
+        assert_eq!(
+            from_local_ned(&global, here, east).unwrap_err().as_str(),
+            "Offboard: frame MAV_FRAME_GLOBAL_INT unsupported"
+        );
+    }
+
+    #[test]
+    fn test_global_frames_decode_relative_to_origin() {
+        let sp = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            lat_int: libm::round(ORIGIN.lat_deg * 1e7) as i32,
+            lon_int: libm::round(ORIGIN.lon_deg * 1e7) as i32,
+            alt: 5.0,
+            vx: 1.0,
+            coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_INT,
+            type_mask: Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE,
+            ..Default::default()
+        };
+        let got = from_global_int(&sp, &ORIGIN).unwrap();
+        // 5 m AMSL with the surface at 2 m is 3 m up; vx north is ENU y.
+        assert!(
+            close(got.position_enu_m.unwrap(), [0.0, 0.0, 3.0]),
+            "{got:?}"
+        );
+        assert_eq!(got.velocity_enu_m_s, Some([0.0, 1.0, 0.0]));
+        assert_eq!(got.yaw_rad, None);
+        let rel = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            ..sp
+        };
+        let p = from_global_int(&rel, &ORIGIN).unwrap().position_enu_m;
+        assert_eq!(p.map(|p| p[2]), Some(5.0));
+        let bad = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            lat_int: 950_000_000,
+            ..sp
+        };
+        assert!(from_global_int(&bad, &ORIGIN).is_err());
+        let local = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+            ..sp
+        };
+        assert!(from_global_int(&local, &ORIGIN).is_err());
+    }
+}

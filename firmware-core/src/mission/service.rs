@@ -1,0 +1,196 @@
+//! The mission service: the store, the sequencer and the link's mission protocol together,
+//! what the autopilot calls. Per received message [`MissionService::handle`]; per step
+//! [`MissionService::poll`], and in Mission mode [`MissionService::update`]; drain
+//! [`MissionService::take_event`] and pass each event to [`MissionService::report`]. The
+//! protocol decodes uploaded items (relative to the origin it is handed) before they reach the
+//! store; everything here is local ENU.
+
+use super::executor::{MissionEvent, MissionExecutor, NavCommand};
+use super::item::StoredItem;
+use super::store::MissionStore;
+use super::validate::Refusal;
+use super::MissionLimits;
+use crate::frames::GeoOrigin;
+use crate::link::mission_messages;
+use crate::link::mission_protocol::{MissionProtocol, ProtocolEvent, ProtocolTiming};
+use mavlink::dialects::common::{MavMessage, MISSION_CURRENT_DATA};
+use mavlink::MavHeader;
+
+/// Store, executor and protocol together. Stream [`Self::mission_current`] (MISSION_CURRENT)
+/// at ~1 Hz.
+#[derive(Clone)]
+pub struct MissionService {
+    store: MissionStore,
+    executor: MissionExecutor,
+    protocol: MissionProtocol,
+    limits: MissionLimits,
+}
+
+impl MissionService {
+    /// No mission, default limits and timing.
+    pub const fn new() -> Self {
+        Self {
+            store: MissionStore::new(),
+            executor: MissionExecutor::new(),
+            protocol: MissionProtocol::new(),
+            limits: MissionLimits::DEFAULT,
+        }
+    }
+
+    /// Set the limits (from the parameter table); bad values fall back to defaults.
+    pub fn set_limits(&mut self, limits: MissionLimits) {
+        self.limits = limits.sanitized();
+        self.executor.apply_limits(&self.limits);
+    }
+
+    /// The limits in force.
+    pub fn limits(&self) -> &MissionLimits {
+        &self.limits
+    }
+
+    /// Change the upload retry / timeout times.
+    pub fn set_timing(&mut self, timing: ProtocolTiming) {
+        self.protocol.set_timing(timing);
+    }
+
+    /// The active mission.
+    pub fn store(&self) -> &MissionStore {
+        &self.store
+    }
+
+    /// The sequencer (read-only: state, current item, last reached).
+    pub fn executor(&self) -> &MissionExecutor {
+        &self.executor
+    }
+
+    /// The protocol (read-only: upload in progress).
+    pub fn protocol(&self) -> &MissionProtocol {
+        &self.protocol
+    }
+
+    /// Replace the mission directly (host preload, tests) with decoded items
+    /// (`crate::link::mission_item::stored`): validated whole, refused missions change nothing.
+    pub fn load(&mut self, items: &[StoredItem], start_seq: u16) -> Result<(), Refusal> {
+        self.store.load(items, start_seq, &self.limits)?;
+        self.executor.sync(&self.store);
+        self.protocol.note_current(self.executor.current_seq());
+        Ok(())
+    }
+
+    /// Handle one received message (see [`MissionProtocol::handle`]; uploaded items are decoded
+    /// relative to `home`, the local origin); true if it was a mission message.
+    /// MISSION_SET_CURRENT is applied to the executor and answered with MISSION_CURRENT.
+    pub fn handle(
+        &mut self,
+        now_us: u64,
+        header: &MavHeader,
+        msg: &MavMessage,
+        home: &GeoOrigin,
+        reply: &mut dyn FnMut(MavMessage),
+    ) -> bool {
+        let handled = self.protocol.handle(
+            now_us,
+            header,
+            msg,
+            &mut self.store,
+            &self.limits,
+            home,
+            reply,
+        );
+        while let Some(e) = self.protocol.take_event() {
+            match e {
+                ProtocolEvent::Replaced | ProtocolEvent::Cleared => self.executor.sync(&self.store),
+                ProtocolEvent::SetCurrent(seq) => {
+                    if self.executor.set_current(&self.store, seq) {
+                        reply(MavMessage::MISSION_CURRENT(self.mission_current()));
+                    }
+                }
+            }
+        }
+        self.protocol.note_current(self.executor.current_seq());
+        handled
+    }
+
+    /// Upload retries and timeouts.
+    pub fn poll(&mut self, now_us: u64, reply: &mut dyn FnMut(MavMessage)) {
+        self.protocol.poll(now_us, reply);
+    }
+
+    /// MAV_CMD_DO_SET_MISSION_CURRENT: `seq` None keeps the current item; `reset` zeroes the
+    /// DO_JUMP counters and makes a complete mission startable. Broadcasts MISSION_CURRENT;
+    /// false (send MAV_RESULT_DENIED) when `seq` is out of range.
+    pub fn set_current(
+        &mut self,
+        seq: Option<u16>,
+        reset: bool,
+        reply: &mut dyn FnMut(MavMessage),
+    ) -> bool {
+        let seq = seq.unwrap_or(self.executor.current_seq());
+        if !self.executor.set_current(&self.store, seq) {
+            return false;
+        }
+        if reset {
+            self.executor.reset_jump_counters();
+        }
+        self.protocol.note_current(seq);
+        reply(MavMessage::MISSION_CURRENT(self.mission_current()));
+        true
+    }
+
+    /// Start or resume at `from_seq` (MISSION_START, mode change to Mission); false if there
+    /// is no mission or `from_seq` is out of range.
+    pub fn start(&mut self, now_us: u64, from_seq: u16) -> bool {
+        let ok = self.executor.start(now_us, &self.store, from_seq);
+        self.protocol.note_current(self.executor.current_seq());
+        ok
+    }
+
+    /// Pause (mode left Mission); [`Self::start`] with the current item resumes.
+    pub fn pause(&mut self) {
+        self.executor.pause();
+    }
+
+    /// One sequencer step (see [`MissionExecutor::update`]): positions in local ENU from the
+    /// origin, RTL items returning to `home_enu_m`.
+    pub fn update(
+        &mut self,
+        now_us: u64,
+        position_enu_m: [f32; 3],
+        home_enu_m: [f32; 3],
+    ) -> NavCommand {
+        let cmd = self
+            .executor
+            .update(now_us, position_enu_m, &self.store, home_enu_m);
+        self.protocol.note_current(self.executor.current_seq());
+        cmd
+    }
+
+    /// The vehicle landed on the surface during a Land / RTL item (see
+    /// [`MissionExecutor::landed`]); call it before disarming so the item counts as reached.
+    pub fn landed(&mut self) -> bool {
+        let done = self.executor.landed(&self.store);
+        self.protocol.note_current(self.executor.current_seq());
+        done
+    }
+
+    /// Next executor event.
+    pub fn take_event(&mut self) -> Option<MissionEvent> {
+        self.executor.take_event()
+    }
+
+    /// The messages an event stands for: MISSION_ITEM_REACHED, MISSION_CURRENT, or STATUSTEXT.
+    pub fn report(&self, event: &MissionEvent, reply: &mut dyn FnMut(MavMessage)) {
+        mission_messages::report(event, self.mission_current(), reply);
+    }
+
+    /// MISSION_CURRENT as it should be streamed now.
+    pub fn mission_current(&self) -> MISSION_CURRENT_DATA {
+        mission_messages::mission_current(&self.store, &self.executor)
+    }
+}
+
+impl Default for MissionService {
+    fn default() -> Self {
+        Self::new()
+    }
+}
