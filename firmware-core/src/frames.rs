@@ -94,6 +94,16 @@ impl GeoOrigin {
     }
 }
 
+/// The origin the crate's tests use, its water surface at `alt_amsl_m`.
+#[cfg(test)]
+pub(crate) const fn test_origin(alt_amsl_m: f32) -> GeoOrigin {
+    GeoOrigin {
+        lat_deg: 38.867,
+        lon_deg: 121.531,
+        alt_amsl_m,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,11 +140,7 @@ mod tests {
 
     #[test]
     fn geodetic_round_trip() {
-        let home = GeoOrigin {
-            lat_deg: 38.867,
-            lon_deg: 121.531,
-            alt_amsl_m: 0.0,
-        };
+        let home = test_origin(0.0);
         let p = [120.0, -45.0, -3.5];
         let (lat, lon, alt) = home.to_global(p);
         let back = home.to_local_enu(lat, lon, alt);

@@ -229,11 +229,7 @@ mod tests {
     use crate::link::wire::Frames;
     use mavlink::Message;
 
-    const ORIGIN: GeoOrigin = GeoOrigin {
-        lat_deg: 38.867,
-        lon_deg: 121.531,
-        alt_amsl_m: 2.0,
-    };
+    const ORIGIN: GeoOrigin = crate::frames::test_origin(2.0);
     const FROM: Sender = Sender {
         sysid: 255,
         compid: 190,

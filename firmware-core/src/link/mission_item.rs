@@ -272,11 +272,7 @@ mod tests {
     use crate::mission::validate::validate_item;
     use crate::mission::MissionLimits;
 
-    const HOME: GeoOrigin = GeoOrigin {
-        lat_deg: 38.867,
-        lon_deg: 121.531,
-        alt_amsl_m: 2.0,
-    };
+    const HOME: GeoOrigin = crate::frames::test_origin(2.0);
 
     #[test]
     fn test_item_int_round_trip_is_exact() {
@@ -416,10 +412,7 @@ mod tests {
         validate_item(&decode(&item, home), 0, 1, &limits)
     }
 
-    const SEA_LEVEL: GeoOrigin = GeoOrigin {
-        alt_amsl_m: 0.0,
-        ..HOME
-    };
+    const SEA_LEVEL: GeoOrigin = crate::frames::test_origin(0.0);
 
     fn check(item: MissionItem) -> Result<(), MavMissionResult> {
         check_at(item, &SEA_LEVEL)

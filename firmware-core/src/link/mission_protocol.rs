@@ -93,7 +93,8 @@ const EVENT_CAPACITY: usize = 4;
 #[derive(Clone)]
 pub struct MissionProtocol {
     upload: Option<Upload>,
-    staging: MissionBuffer,
+    /// The upload so far, as uploaded (decoded again to validate and commit it).
+    staging: MissionBuffer<MissionItem>,
     last_accepted: Option<Accepted>,
     timing: ProtocolTiming,
     current_hint: u16,
@@ -105,7 +106,7 @@ impl MissionProtocol {
     pub const fn new() -> Self {
         Self {
             upload: None,
-            staging: MissionBuffer::new(),
+            staging: MissionBuffer::new(MissionItem::EMPTY),
             last_accepted: None,
             timing: ProtocolTiming::DEFAULT,
             current_hint: 0,
@@ -391,14 +392,15 @@ impl MissionProtocol {
             return;
         }
         let item = match item {
-            Ok(item) => mission_item::stored(&item, home),
+            Ok(item) => item,
             Err(result) => {
                 self.fail(from, result, refusal_text(seq, result, None, limits), reply);
                 return;
             }
         };
-        if let Err(result) = validate_item(&item.nav, seq, up.count, limits) {
-            let text = refusal_text(seq, result, Some(&item.nav), limits);
+        let nav = mission_item::decode(&item, home);
+        if let Err(result) = validate_item(&nav, seq, up.count, limits) {
+            let text = refusal_text(seq, result, Some(&nav), limits);
             self.fail(from, result, text, reply);
             return;
         }
@@ -420,9 +422,14 @@ impl MissionProtocol {
         }
         // All items in: validate the mission whole, then swap it in.
         self.upload = None;
-        match validate_mission(self.staging.items().iter().map(|i| &i.nav), limits) {
+        let staged = self.staging.items().iter();
+        match validate_mission(
+            staged.clone().map(|i| mission_item::decode(i, home)),
+            limits,
+        ) {
             Ok(()) => {
-                store.commit(&self.staging, up.start_seq.unwrap_or(0));
+                let items = staged.map(|i| mission_item::stored(i, home));
+                store.commit(items, up.start_seq.unwrap_or(0));
                 self.last_accepted = Some(Accepted {
                     partner: from,
                     count: up.count,
@@ -437,7 +444,7 @@ impl MissionProtocol {
                 ));
             }
             Err(Refusal { seq, result }) => {
-                let item = self.staging.get(seq).map(|i| i.nav);
+                let item = self.staging.get(seq).map(|i| mission_item::decode(i, home));
                 let text = refusal_text(seq, result, item.as_ref(), limits);
                 self.fail(from, result, text, reply);
             }
@@ -560,11 +567,7 @@ mod tests {
     use mavlink::{MavlinkReader, MavlinkVersion};
     use std::vec::Vec;
 
-    const HOME: GeoOrigin = GeoOrigin {
-        lat_deg: 38.867,
-        lon_deg: 121.531,
-        alt_amsl_m: 0.0,
-    };
+    const HOME: GeoOrigin = crate::frames::test_origin(0.0);
     const GCS: MavHeader = MavHeader {
         system_id: 255,
         component_id: 190,

@@ -150,11 +150,7 @@ pub fn from_global_int(
 mod tests {
     use super::*;
 
-    const ORIGIN: GeoOrigin = GeoOrigin {
-        lat_deg: 38.867,
-        lon_deg: 121.531,
-        alt_amsl_m: 2.0,
-    };
+    const ORIGIN: GeoOrigin = frames::test_origin(2.0);
 
     #[test]
     fn test_typemask_position_only_and_velocity_only() {

@@ -1,6 +1,6 @@
-//! Fixed-capacity mission storage: the active mission, and the buffer an upload is staged in
-//! until it has been validated whole. Each item is kept as uploaded and as decoded
-//! ([`StoredItem`]).
+//! Fixed-capacity mission storage: the active mission, each item kept as uploaded and as
+//! decoded ([`StoredItem`]), and the buffer type an upload is staged in (as uploaded) until it
+//! has been validated whole.
 
 use super::item::{MissionItem, StoredItem};
 use super::validate::{validate_mission, Refusal};
@@ -11,16 +11,16 @@ pub const MAX_ITEMS: usize = 256;
 
 /// A fixed array of up to [`MAX_ITEMS`] items, used for the active mission and for staging.
 #[derive(Clone)]
-pub struct MissionBuffer {
-    items: [StoredItem; MAX_ITEMS],
+pub struct MissionBuffer<T> {
+    items: [T; MAX_ITEMS],
     len: u16,
 }
 
-impl MissionBuffer {
-    /// An empty buffer.
-    pub const fn new() -> Self {
+impl<T: Copy> MissionBuffer<T> {
+    /// An empty buffer, its slots filled with `empty`.
+    pub const fn new(empty: T) -> Self {
         Self {
-            items: [StoredItem::EMPTY; MAX_ITEMS],
+            items: [empty; MAX_ITEMS],
             len: 0,
         }
     }
@@ -31,7 +31,7 @@ impl MissionBuffer {
     }
 
     /// Append an item; false (and nothing stored) when full.
-    pub fn push(&mut self, item: StoredItem) -> bool {
+    pub fn push(&mut self, item: T) -> bool {
         match self.items.get_mut(self.len as usize) {
             Some(slot) => {
                 *slot = item;
@@ -53,19 +53,25 @@ impl MissionBuffer {
     }
 
     /// The items, in sequence order.
-    pub fn items(&self) -> &[StoredItem] {
+    pub fn items(&self) -> &[T] {
         &self.items[..self.len as usize]
     }
 
     /// Item `seq`, if present.
-    pub fn get(&self, seq: u16) -> Option<&StoredItem> {
+    pub fn get(&self, seq: u16) -> Option<&T> {
         self.items().get(seq as usize)
     }
 }
 
-impl Default for MissionBuffer {
+impl Default for MissionBuffer<StoredItem> {
     fn default() -> Self {
-        Self::new()
+        Self::new(StoredItem::EMPTY)
+    }
+}
+
+impl Default for MissionBuffer<MissionItem> {
+    fn default() -> Self {
+        Self::new(MissionItem::EMPTY)
     }
 }
 
@@ -74,7 +80,7 @@ impl Default for MissionBuffer {
 /// untouched.
 #[derive(Clone)]
 pub struct MissionStore {
-    buf: MissionBuffer,
+    buf: MissionBuffer<StoredItem>,
     start_seq: u16,
     opaque_id: u32,
     generation: u32,
@@ -84,7 +90,7 @@ impl MissionStore {
     /// An empty store.
     pub const fn new() -> Self {
         Self {
-            buf: MissionBuffer::new(),
+            buf: MissionBuffer::new(StoredItem::EMPTY),
             start_seq: 0,
             opaque_id: 0,
             generation: 0,
@@ -135,21 +141,17 @@ impl MissionStore {
         start_seq: u16,
         limits: &MissionLimits,
     ) -> Result<(), Refusal> {
-        validate_mission(items.iter().map(|i| &i.nav), limits)?;
-        // validate_mission refused anything above MAX_ITEMS, so every push fits.
-        self.buf.clear();
-        for item in items {
-            self.buf.push(*item);
-        }
-        self.committed(start_seq);
+        validate_mission(items.iter().map(|i| i.nav), limits)?;
+        self.commit(items.iter().copied(), start_seq);
         Ok(())
     }
 
-    /// Replace the mission with an already validated staging buffer.
-    pub(crate) fn commit(&mut self, staged: &MissionBuffer, start_seq: u16) {
+    /// Replace the mission with already validated items (at most [`MAX_ITEMS`]: the rest are
+    /// dropped).
+    pub(crate) fn commit(&mut self, items: impl IntoIterator<Item = StoredItem>, start_seq: u16) {
         self.buf.clear();
-        for item in staged.items() {
-            self.buf.push(*item);
+        for item in items {
+            self.buf.push(item);
         }
         self.committed(start_seq);
     }
@@ -237,7 +239,7 @@ mod tests {
 
     #[test]
     fn test_buffer_full_push_refused() {
-        let mut b = MissionBuffer::new();
+        let mut b = MissionBuffer::new(StoredItem::EMPTY);
         for _ in 0..MAX_ITEMS {
             assert!(b.push(StoredItem::EMPTY));
         }

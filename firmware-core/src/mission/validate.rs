@@ -101,9 +101,9 @@ pub fn validate_item(
 }
 
 /// Check a whole mission: every item, in order; the first failure is reported.
-pub fn validate_mission<'a, I>(items: I, limits: &MissionLimits) -> Result<(), Refusal>
+pub fn validate_mission<I>(items: I, limits: &MissionLimits) -> Result<(), Refusal>
 where
-    I: IntoIterator<Item = &'a NavItem>,
+    I: IntoIterator<Item = NavItem>,
     I::IntoIter: ExactSizeIterator,
 {
     let items = items.into_iter();
@@ -118,7 +118,7 @@ where
     };
     validate_count(count, limits).map_err(|result| Refusal { seq: 0, result })?;
     for (seq, item) in (0u16..).zip(items) {
-        validate_item(item, seq, count, limits).map_err(|result| Refusal { seq, result })?;
+        validate_item(&item, seq, count, limits).map_err(|result| Refusal { seq, result })?;
     }
     Ok(())
 }
@@ -209,7 +209,7 @@ mod tests {
     #[test]
     fn test_waypoints_inside_limits_pass() {
         let items = [wp(0.0, 0.0, 5.0), wp(10.0, 5.0, -6.0), wp(-3.0, 2.0, 30.0)];
-        assert_eq!(validate_mission(&items, &limits()), Ok(()));
+        assert_eq!(validate_mission(items, &limits()), Ok(()));
     }
 
     #[test]
@@ -318,10 +318,10 @@ mod tests {
     fn test_command_params_checked() {
         let jump = |target: f32, repeat: f32| command(MavCmd::MAV_CMD_DO_JUMP, target, repeat);
         let items = [wp(0.0, 0.0, 1.0), jump(0.0, 2.0)];
-        assert_eq!(validate_mission(&items, &limits()), Ok(()));
+        assert_eq!(validate_mission(items, &limits()), Ok(()));
         let bad_target = [wp(0.0, 0.0, 1.0), jump(2.0, 2.0)];
         assert_eq!(
-            validate_mission(&bad_target, &limits()),
+            validate_mission(bad_target, &limits()),
             Err(Refusal {
                 seq: 1,
                 result: MavMissionResult::MAV_MISSION_INVALID_PARAM1
@@ -329,7 +329,7 @@ mod tests {
         );
         let bad_repeat = [wp(0.0, 0.0, 1.0), jump(0.0, -3.0)];
         assert_eq!(
-            validate_mission(&bad_repeat, &limits()),
+            validate_mission(bad_repeat, &limits()),
             Err(Refusal {
                 seq: 1,
                 result: MavMissionResult::MAV_MISSION_INVALID_PARAM2
@@ -377,7 +377,7 @@ mod tests {
         );
         let items = [wp(0.0, 0.0, 1.0); 4];
         assert_eq!(
-            validate_mission(&items, &l),
+            validate_mission(items, &l),
             Err(Refusal {
                 seq: 0,
                 result: MavMissionResult::MAV_MISSION_NO_SPACE
