@@ -137,10 +137,10 @@ impl MissionProtocol {
     }
 
     /// Handle one received message from `header`'s sender; uploaded items are decoded relative
-    /// to `home` (the local origin). Replies go to `reply`, addressed to the sender. Returns
+    /// to `origin` (the boot home on the surface). Replies go to `reply`, addressed to the sender. Returns
     /// true if it was a mission-protocol message (handled or refused), false for anything else.
     /// Target ids are the caller's to check.
-    #[allow(clippy::too_many_arguments)] // store, limits, home stay the caller's; MissionService bundles them
+    #[allow(clippy::too_many_arguments)] // store, limits, origin stay the caller's; MissionService bundles them
     pub fn handle(
         &mut self,
         now_us: u64,
@@ -148,7 +148,7 @@ impl MissionProtocol {
         msg: &MavMessage,
         store: &mut MissionStore,
         limits: &MissionLimits,
-        home: &GeoOrigin,
+        origin: &GeoOrigin,
         reply: &mut dyn FnMut(MavMessage),
     ) -> bool {
         let from = Partner::of(header);
@@ -170,7 +170,7 @@ impl MissionProtocol {
                         Ok(mission_item::from_item_int(m)),
                         store,
                         limits,
-                        home,
+                        origin,
                         reply,
                     );
                 }
@@ -185,7 +185,7 @@ impl MissionProtocol {
                         mission_item::from_item_float(m),
                         store,
                         limits,
-                        home,
+                        origin,
                         reply,
                     );
                 }
@@ -350,7 +350,7 @@ impl MissionProtocol {
         item: Result<MissionItem, MavMissionResult>,
         store: &mut MissionStore,
         limits: &MissionLimits,
-        home: &GeoOrigin,
+        origin: &GeoOrigin,
         reply: &mut dyn FnMut(MavMessage),
     ) {
         let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
@@ -398,7 +398,7 @@ impl MissionProtocol {
                 return;
             }
         };
-        let nav = mission_item::decode(&item, home);
+        let nav = mission_item::decode(&item, origin);
         if let Err(result) = validate_item(&nav, seq, up.count, limits) {
             let text = refusal_text(seq, result, Some(&nav), limits);
             self.fail(from, result, text, reply);
@@ -424,11 +424,11 @@ impl MissionProtocol {
         self.upload = None;
         let staged = self.staging.items().iter();
         match validate_mission(
-            staged.clone().map(|i| mission_item::decode(i, home)),
+            staged.clone().map(|i| mission_item::decode(i, origin)),
             limits,
         ) {
             Ok(()) => {
-                let items = staged.map(|i| mission_item::stored(i, home));
+                let items = staged.map(|i| mission_item::stored(i, origin));
                 store.commit(items, up.start_seq.unwrap_or(0));
                 self.last_accepted = Some(Accepted {
                     partner: from,
@@ -444,7 +444,10 @@ impl MissionProtocol {
                 ));
             }
             Err(Refusal { seq, result }) => {
-                let item = self.staging.get(seq).map(|i| mission_item::decode(i, home));
+                let item = self
+                    .staging
+                    .get(seq)
+                    .map(|i| mission_item::decode(i, origin));
                 let text = refusal_text(seq, result, item.as_ref(), limits);
                 self.fail(from, result, text, reply);
             }

@@ -78,14 +78,14 @@ impl MissionService {
     }
 
     /// Handle one received message (see [`MissionProtocol::handle`]; uploaded items are decoded
-    /// relative to `home`, the local origin); true if it was a mission message.
+    /// relative to `origin`, the boot home on the surface); true if it was a mission message.
     /// MISSION_SET_CURRENT is applied to the executor and answered with MISSION_CURRENT.
     pub fn handle(
         &mut self,
         now_us: u64,
         header: &MavHeader,
         msg: &MavMessage,
-        home: &GeoOrigin,
+        origin: &GeoOrigin,
         reply: &mut dyn FnMut(MavMessage),
     ) -> bool {
         let handled = self.protocol.handle(
@@ -94,7 +94,7 @@ impl MissionService {
             msg,
             &mut self.store,
             &self.limits,
-            home,
+            origin,
             reply,
         );
         while let Some(e) = self.protocol.take_event() {
