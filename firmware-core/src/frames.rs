@@ -1,8 +1,12 @@
-//! The one place where the paper's frames meet MAVLink's: ENU <-> NED (inertial), FLU <-> FRD
-//! (body), and local ENU metres <-> WGS-84 latitude/longitude around home.
+//! The frames and their conversions: ENU <-> NED (inertial), FLU <-> FRD (body), the paper's
+//! Euler angles <-> MAVLink's, quaternions, and local ENU metres <-> WGS-84 latitude/longitude
+//! around the origin ([`GeoOrigin`], a local tangent plane).
 //!
 //! Inside the firmware everything is ENU / body-FLU (z up, the paper's convention); every MAVLink
-//! message is NED / body-FRD. Nothing else in the crate converts.
+//! message is NED / body-FRD. In the firmware only the MAVLink boundary (`link/`) calls these
+//! conversions: it decodes what comes in into the firmware's own types and encodes what goes
+//! out. This module knows nothing of MAVLink (the host uses it too, e.g. for the feedback
+//! quaternion).
 
 use libm::{atan2f, cos, cosf, sinf};
 
@@ -90,6 +94,16 @@ impl GeoOrigin {
     }
 }
 
+/// The origin the crate's tests use, its water surface at `alt_amsl_m`.
+#[cfg(test)]
+pub(crate) const fn test_origin(alt_amsl_m: f32) -> GeoOrigin {
+    GeoOrigin {
+        lat_deg: 38.867,
+        lon_deg: 121.531,
+        alt_amsl_m,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,11 +140,7 @@ mod tests {
 
     #[test]
     fn geodetic_round_trip() {
-        let home = GeoOrigin {
-            lat_deg: 38.867,
-            lon_deg: 121.531,
-            alt_amsl_m: 0.0,
-        };
+        let home = test_origin(0.0);
         let p = [120.0, -45.0, -3.5];
         let (lat, lon, alt) = home.to_global(p);
         let back = home.to_local_enu(lat, lon, alt);
