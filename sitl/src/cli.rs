@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::plant::VehicleParams;
+use crate::plant::{ParamSources, VehicleParams};
 
 /// Which vehicle parameters to load: a base TOML file, optional overlays, `--set key=value`.
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -23,6 +23,17 @@ impl ParamArgs {
     /// Load and validate the parameters these flags name.
     pub fn load(&self) -> Result<VehicleParams, crate::plant::ParamsError> {
         VehicleParams::load(self)
+    }
+}
+
+/// The flags as the plant's plain description of where parameters come from.
+impl From<&ParamArgs> for ParamSources {
+    fn from(a: &ParamArgs) -> ParamSources {
+        ParamSources {
+            base: a.params.clone(),
+            overlays: a.overlays.clone(),
+            sets: a.sets.clone(),
+        }
     }
 }
 

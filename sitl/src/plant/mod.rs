@@ -4,7 +4,8 @@
 //! drawn once per step), solve the motor lag and arm servo over the step, RK4 the rigid body,
 //! normalise, advance the clock.
 //!
-//! - [`params`]: `VehicleParams` from TOML, overlays, `--set`, validation.
+//! - [`params`]: `VehicleParams` from TOML, overlays, `section.key=value` sets ([`ParamSources`]),
+//!   validation.
 //! - [`coefficients`]: the derived constants of one parameter set.
 //! - [`medium`]: ks of eq. (20) and the air/water blend.
 //! - [`rotors`]: eqs. (2)-(4), thrust/torque reversal, gyroscopic moment, motor lag, arm servo.
@@ -27,7 +28,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 pub use coefficients::Coefficients;
 pub use dynamics::Loads;
 pub use environment::Environment;
-pub use params::{ParamsError, VehicleParams};
+pub use params::{ParamSources, ParamsError, VehicleParams};
 
 use dynamics::{Actuation, RigidBody, Surroundings};
 use environment::Turbulence;

@@ -6,6 +6,7 @@
 
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
+use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use serde::{Deserialize, Serialize};
@@ -149,6 +150,24 @@ pub struct VehicleParams {
     pub environment: Environment,
     /// `[integration]`.
     pub integration: IntegrationParams,
+}
+
+/// Where a parameter set comes from: a base file, overlays on top, then single settings. Plain
+/// data, so the plant needs no command line; `sitl::cli::ParamArgs` converts into it.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ParamSources {
+    /// Complete base file [default: the bundled `params/chen2019.toml`].
+    pub base: Option<PathBuf>,
+    /// Partial TOML files layered on top, in order.
+    pub overlays: Vec<PathBuf>,
+    /// `section.key=value` settings (value parsed as TOML), applied last, in order.
+    pub sets: Vec<String>,
+}
+
+impl From<&ParamSources> for ParamSources {
+    fn from(s: &ParamSources) -> ParamSources {
+        s.clone()
+    }
 }
 
 /// A parameter file, overlay or `--set` that cannot be used. Each names where and what.
@@ -439,19 +458,21 @@ impl VehicleParams {
         finish(table, &origins, base_origin)
     }
 
-    /// Load what the command line asks for: `--params` (default: the bundled file), then each
-    /// `--overlay` in order, then each `--set`. Nothing is returned unless all of it is valid.
-    pub fn load(args: &crate::cli::ParamArgs) -> Result<VehicleParams, ParamsError> {
-        let (base, base_origin) = match &args.params {
+    /// Load `sources`: the base file (default: the bundled one), then each overlay in order, then
+    /// each `section.key=value` setting. Nothing is returned unless all of it is valid. Takes
+    /// anything that converts into [`ParamSources`] (the CLI's `ParamArgs` does).
+    pub fn load(sources: impl Into<ParamSources>) -> Result<VehicleParams, ParamsError> {
+        let sources = sources.into();
+        let (base, base_origin) = match &sources.base {
             Some(path) => read_file(path)?,
             None => (BUNDLED_TOML.to_string(), BUNDLED_ORIGIN.to_string()),
         };
-        let overlays = args
+        let overlays = sources
             .overlays
             .iter()
             .map(|p| read_file(p))
             .collect::<Result<Vec<_>, _>>()?;
-        VehicleParams::with_layers(&base, &base_origin, &overlays, &args.sets)
+        VehicleParams::with_layers(&base, &base_origin, &overlays, &sources.sets)
     }
 
     /// The parameters as a complete TOML file (loads back to the same values).
