@@ -4,10 +4,13 @@
 //! `firmware_core::autopilot` -> actuator commands -> [`plant`].
 //!
 //! - [`plant`]: the vehicle's physics (`../shared/spec/model.md`), parameters from TOML, RK4.
-//! - [`cli`]: the parameter flags every subcommand shares (`--params`, `--overlay`, `--set`).
+//! - [`cli`]: the parameter flags every subcommand shares (`--params`, `--overlay`, `--set`),
+//!   turned into the plant's plain `ParamSources` (the plant does not know the command line).
 //! - [`replay`]: open-loop replay of logged rotor/arm commands (`sitl replay`).
 //! - [`bridge`]: plant state -> firmware feedback, firmware actuators -> plant input.
-//! - [`scenario`] and [`plot`]: the headless closed-loop runner of the paper's Section 5 cases.
+//! - [`scenario`]: the headless closed-loop runner of the paper's Section 5 cases (file format,
+//!   setpoint generator, fly loop, summary, command); [`plot`]: PNG plots of plain time series
+//!   (scenario calls plot, never the reverse).
 //! - [`sim`]: the lock-step loop and clock of the MAVLink vehicle (`sitl run`).
 //! - [`net`]: UDP endpoints with a peer table; [`tlog`]: the MAVLink telemetry log.
 pub mod bridge;

@@ -1,8 +1,10 @@
-//! PNG plots of a scenario run, the equivalents of the paper's Figs. 6-17: 3D path against the
+//! PNG plots of a closed-loop run, the equivalents of the paper's Figs. 6-17: 3D path against the
 //! ideal path (Figs. 6, 10, 14), 2D projections and positions, attitude (Figs. 7, 11, 15),
 //! U1-U4 (Figs. 8, 12, 16) and rotor speeds (Figs. 9, 13, 17), drawn with plotters' bitmap
-//! backend. Text uses the DejaVu Sans font bundled in `sitl/assets/` (registered with plotters'
-//! `ab_glyph` feature), so the plots render on a machine without system fonts.
+//! backend. The plots read plain [`Series`] (the scenario command builds them from its run), so
+//! this module knows nothing of scenarios. Text uses the DejaVu Sans font bundled in
+//! `sitl/assets/` (registered with plotters' `ab_glyph` feature), so the plots render on a
+//! machine without system fonts.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -12,7 +14,36 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle, RGBColor};
 
-use crate::scenario::{rpm, Run, Trajectory};
+use crate::sim::state_csv::rpm;
+
+/// What the plots draw: one entry per logged instant in each series, plus the reference path.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Series {
+    /// Run name: the titles' prefix and the files' (`NAME-path3d.png`, ...).
+    pub name: String,
+    /// Simulated time [s].
+    pub t_s: Vec<f64>,
+    /// Position [m], ENU.
+    pub position_enu_m: Vec<[f64; 3]>,
+    /// The firmware's target after its shaping for the mode [m], ENU.
+    pub target_enu_m: Vec<[f64; 3]>,
+    /// The ideal path drawn in grey beside the practical one [m], ENU (any number of points).
+    pub ideal_path_enu_m: Vec<[f64; 3]>,
+    /// Roll, pitch, yaw [rad].
+    pub euler_rad: Vec<[f64; 3]>,
+    /// Desired roll, pitch, yaw [rad].
+    pub attitude_sp_rad: Vec<[f64; 3]>,
+    /// U1..U4 [N, N m].
+    pub effort: Vec<[f64; 4]>,
+    /// Rotor speeds [rad/s].
+    pub rotor_omega_rad_s: Vec<[f64; 4]>,
+    /// Arm angle [rad].
+    pub arm_angle_rad: Vec<f64>,
+    /// Medium mode number (Figure 5: 0 AIR .. 7 SURFACE).
+    pub mode_number: Vec<u8>,
+    /// m g of the vehicle [N], drawn beside U1.
+    pub weight_n: f64,
+}
 
 /// DejaVu Sans (Bitstream Vera license, `sitl/assets/DejaVuSans-LICENSE.txt`).
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -167,36 +198,16 @@ fn xy_panel(
     Ok(())
 }
 
-/// The ideal path: the straight line for a step, the base trajectory for a sine, the waypoint
-/// polyline for legs.
-fn ideal_path(run: &Run) -> Vec<[f64; 3]> {
-    match &run.scenario.trajectory {
-        Trajectory::Step { target_enu_m, .. } => {
-            let o = run.start_enu_m;
-            (0..=50)
-                .map(|i| {
-                    let k = i as f64 / 50.0;
-                    [0, 1, 2].map(|j| o[j] + k * (target_enu_m[j] - o[j]))
-                })
-                .collect()
-        }
-        Trajectory::Sine { .. } => run.samples.iter().map(|s| s.ideal_enu_m).collect(),
-        Trajectory::Legs {
-            waypoints_enu_m, ..
-        } => waypoints_enu_m.clone(),
-    }
-}
-
-fn path3d(run: &Run, file: &Path) -> anyhow::Result<()> {
+fn path3d(run: &Series, file: &Path) -> anyhow::Result<()> {
     let root = BitMapBackend::new(file, (900, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let actual: Vec<[f64; 3]> = run.samples.iter().map(|s| s.position_enu_m).collect();
-    let ideal = ideal_path(run);
+    let actual = &run.position_enu_m;
+    let ideal = &run.ideal_path_enu_m;
     let r = |i: usize| range(actual.iter().chain(ideal.iter()).map(|p| p[i]));
     let (x, y, z) = (r(0), r(1), r(2));
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            format!("{}: 3D path (x east, y north, z up) [m]", run.scenario.name),
+            format!("{}: 3D path (x east, y north, z up) [m]", run.name),
             (FAMILY, 20),
         )
         .margin(20)
@@ -256,62 +267,56 @@ fn path3d(run: &Run, file: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn path2d(run: &Run, file: &Path) -> anyhow::Result<()> {
+fn path2d(run: &Series, file: &Path) -> anyhow::Result<()> {
     let root = BitMapBackend::new(file, (1000, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let panels = root.split_evenly((2, 2));
-    let a: Vec<[f64; 3]> = run.samples.iter().map(|s| s.position_enu_m).collect();
-    let i = ideal_path(run);
+    let a = &run.position_enu_m;
+    let i = &run.ideal_path_enu_m;
     let proj =
         |v: &[[f64; 3]], j: usize, k: usize| v.iter().map(|p| (p[j], p[k])).collect::<Vec<_>>();
     xy_panel(
         &panels[0],
         "top view",
         ("x [m]", "y [m]"),
-        &proj(&a, 0, 1),
-        &proj(&i, 0, 1),
+        &proj(a, 0, 1),
+        &proj(i, 0, 1),
     )?;
     xy_panel(
         &panels[1],
         "side view x-z",
         ("x [m]", "z [m]"),
-        &proj(&a, 0, 2),
-        &proj(&i, 0, 2),
+        &proj(a, 0, 2),
+        &proj(i, 0, 2),
     )?;
     xy_panel(
         &panels[2],
         "side view y-z",
         ("y [m]", "z [m]"),
-        &proj(&a, 1, 2),
-        &proj(&i, 1, 2),
+        &proj(a, 1, 2),
+        &proj(i, 1, 2),
     )?;
-    let t: Vec<f64> = run.samples.iter().map(|s| s.t_s).collect();
+    let t = &run.t_s;
     let lines: Vec<Line> = (0..3)
         .flat_map(|j| {
             let n = ["x", "y", "z"][j];
             [
                 Line {
                     name: n,
-                    values: run.samples.iter().map(|s| s.position_enu_m[j]).collect(),
+                    values: run.position_enu_m.iter().map(|p| p[j]).collect(),
                     color: C[j],
                     thin: false,
                 },
                 Line {
                     name: ["x target", "y target", "z target"][j],
-                    values: run.samples.iter().map(|s| s.target_enu_m[j]).collect(),
+                    values: run.target_enu_m.iter().map(|p| p[j]).collect(),
                     color: lighter(C[j]),
                     thin: true,
                 },
             ]
         })
         .collect();
-    time_panel(
-        &panels[3],
-        "position and firmware target",
-        "[m]",
-        &t,
-        &lines,
-    )?;
+    time_panel(&panels[3], "position and firmware target", "[m]", t, &lines)?;
     root.present().map_err(err)?;
     Ok(())
 }
@@ -322,31 +327,31 @@ fn lighter(c: RGBColor) -> RGBColor {
     RGBColor(f(c.0), f(c.1), f(c.2))
 }
 
-fn attitude(run: &Run, file: &Path) -> anyhow::Result<()> {
+fn attitude(run: &Series, file: &Path) -> anyhow::Result<()> {
     let root = BitMapBackend::new(file, (1000, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let panels = root.split_evenly((3, 1));
-    let t: Vec<f64> = run.samples.iter().map(|s| s.t_s).collect();
+    let t = &run.t_s;
     for (j, name) in ["roll", "pitch", "yaw"].iter().enumerate() {
         let lines = [
             Line {
                 name,
-                values: run.samples.iter().map(|s| s.euler_rad[j]).collect(),
+                values: run.euler_rad.iter().map(|e| e[j]).collect(),
                 color: C[j],
                 thin: false,
             },
             Line {
                 name: "desired",
-                values: run.samples.iter().map(|s| s.attitude_sp_rad[j]).collect(),
+                values: run.attitude_sp_rad.iter().map(|e| e[j]).collect(),
                 color: GREY,
                 thin: true,
             },
         ];
         time_panel(
             &panels[j],
-            &format!("{}: {name}", run.scenario.name),
+            &format!("{}: {name}", run.name),
             "[rad]",
-            &t,
+            t,
             &lines,
         )?;
     }
@@ -354,11 +359,11 @@ fn attitude(run: &Run, file: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn effort(run: &Run, file: &Path) -> anyhow::Result<()> {
+fn effort(run: &Series, file: &Path) -> anyhow::Result<()> {
     let root = BitMapBackend::new(file, (1000, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let panels = root.split_evenly((4, 1));
-    let t: Vec<f64> = run.samples.iter().map(|s| s.t_s).collect();
+    let t = &run.t_s;
     let names = [
         "U1 thrust",
         "U2 roll moment",
@@ -369,7 +374,7 @@ fn effort(run: &Run, file: &Path) -> anyhow::Result<()> {
     for j in 0..4 {
         let mut lines = vec![Line {
             name: names[j],
-            values: run.samples.iter().map(|s| s.effort[j]).collect(),
+            values: run.effort.iter().map(|u| u[j]).collect(),
             color: C[j],
             thin: false,
         }];
@@ -383,9 +388,9 @@ fn effort(run: &Run, file: &Path) -> anyhow::Result<()> {
         }
         time_panel(
             &panels[j],
-            &format!("{}: {}", run.scenario.name, names[j]),
+            &format!("{}: {}", run.name, names[j]),
             units[j],
-            &t,
+            t,
             &lines,
         )?;
     }
@@ -393,43 +398,36 @@ fn effort(run: &Run, file: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn rotors(run: &Run, file: &Path) -> anyhow::Result<()> {
+fn rotors(run: &Series, file: &Path) -> anyhow::Result<()> {
     let root = BitMapBackend::new(file, (1000, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (top, bottom) = root.split_vertically(600);
-    let t: Vec<f64> = run.samples.iter().map(|s| s.t_s).collect();
+    let t = &run.t_s;
     let lines: Vec<Line> = (0..4)
         .map(|j| Line {
             name: ["rotor 1", "rotor 2", "rotor 3", "rotor 4"][j],
-            values: run
-                .samples
-                .iter()
-                .map(|s| rpm(s.rotor_omega_rad_s[j]))
-                .collect(),
+            values: run.rotor_omega_rad_s.iter().map(|w| rpm(w[j])).collect(),
             color: C[j],
             thin: j > 0,
         })
         .collect();
     time_panel(
         &top,
-        &format!(
-            "{}: rotor speeds, rpm = Omega 60 / (2 pi)",
-            run.scenario.name
-        ),
+        &format!("{}: rotor speeds, rpm = Omega 60 / (2 pi)", run.name),
         "[rpm]",
-        &t,
+        t,
         &lines,
     )?;
     let arm = [
         Line {
             name: "arm angle [rad]",
-            values: run.samples.iter().map(|s| s.arm_angle_rad).collect(),
+            values: run.arm_angle_rad.clone(),
             color: C[0],
             thin: false,
         },
         Line {
             name: "mode number",
-            values: run.samples.iter().map(|s| s.mode.number() as f64).collect(),
+            values: run.mode_number.iter().map(|&m| f64::from(m)).collect(),
             color: C[1],
             thin: true,
         },
@@ -438,20 +436,20 @@ fn rotors(run: &Run, file: &Path) -> anyhow::Result<()> {
         &bottom,
         "arm angle and mode (0 AIR, 1-3 entry, 4 WATER, 5-6 exit, 7 SURFACE)",
         "",
-        &t,
+        t,
         &arm,
     )?;
     root.present().map_err(err)?;
     Ok(())
 }
 
-/// Draw every plot of `run` into `dir`; returns the files written.
-pub fn plot_run(run: &Run, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+/// Draw every plot of `run` into `dir` (`NAME-path3d.png`, ...); returns the files written.
+pub fn plot_all(run: &Series, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     ensure_font()?;
-    if run.samples.is_empty() {
+    if run.t_s.is_empty() {
         return Err(anyhow!("plot: the run recorded no samples"));
     }
-    type Plot = fn(&Run, &Path) -> anyhow::Result<()>;
+    type Plot = fn(&Series, &Path) -> anyhow::Result<()>;
     let plots: [(&str, Plot); 5] = [
         ("path3d", path3d),
         ("path2d", path2d),
@@ -461,7 +459,7 @@ pub fn plot_run(run: &Run, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     ];
     let mut files = Vec::new();
     for (name, f) in plots {
-        let file = dir.join(format!("{}-{name}.png", run.scenario.name));
+        let file = dir.join(format!("{}-{name}.png", run.name));
         f(run, &file)?;
         files.push(file);
     }

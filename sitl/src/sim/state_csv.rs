@@ -194,6 +194,12 @@ mod tests {
     use nalgebra::Vector3;
 
     #[test]
+    fn test_rpm_conversion() {
+        assert!((rpm(std::f64::consts::TAU) - 60.0).abs() < 1e-12);
+        assert!((rpm(890.117_918_517_108) - 8500.0).abs() < 1e-6);
+    }
+
+    #[test]
     fn test_rows_have_every_column_and_rpm() {
         let mut s = PlantState::at_rest(Vector3::new(1.0, 2.0, -0.05), [0.0, 0.0, 0.5]);
         s.rotor_omega_rad_s = [std::f64::consts::TAU * 100.0 / 60.0; 4];

@@ -1,0 +1,120 @@
+//! The `sitl scenario NAME|FILE [--out DIR] [--no-plots]` command: load the scenario and the
+//! vehicle parameters, fly it streaming `NAME.csv`, write `summary.txt` and the PNG plots.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+use super::file::Scenario;
+use super::fly::{run_to_csv, Run, RunOptions};
+use super::trajectory::Trajectory;
+use crate::plant::VehicleParams;
+use crate::plot;
+use crate::sim::state_csv::StateCsv;
+
+/// Arguments of `sitl scenario`.
+#[derive(clap::Args, Debug)]
+pub struct ScenarioArgs {
+    /// Scenario name (params/scenarios/NAME.toml, or a bundled one) or a path to a TOML file.
+    pub scenario: String,
+    /// Output directory (default: out/scenarios/NAME).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    pub no_plots: bool,
+    #[command(flatten)]
+    pub params: crate::cli::ParamArgs,
+}
+
+/// Run `sitl scenario`.
+pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let base = VehicleParams::load(&args.params)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out/scenarios").join(&scenario.name));
+    std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let csv = out.join(format!("{}.csv", scenario.name));
+    let file =
+        std::fs::File::create(&csv).with_context(|| format!("{}: cannot create", csv.display()))?;
+    let mut rows =
+        StateCsv::new(file).with_context(|| format!("{}: cannot write", csv.display()))?;
+    let wall = std::time::Instant::now();
+    let run = run_to_csv(
+        &scenario,
+        &base,
+        RunOptions {
+            record: true,
+            progress: true,
+        },
+        &mut rows,
+    )?;
+    let elapsed = wall.elapsed().as_secs_f64();
+    rows.into_inner()
+        .and_then(|f| f.sync_all())
+        .with_context(|| format!("{}: cannot write", csv.display()))?;
+    let mut text = format!(
+        "scenario            {} ({})\nsimulated           {:.1} s in {:.3} s wall ({:.0}x real time, with logging)\n",
+        scenario.name,
+        scenario.description,
+        scenario.duration_s,
+        elapsed,
+        scenario.duration_s / elapsed.max(1e-9)
+    );
+    text.push_str(&run.summary.text(run.weight_n));
+    text.push_str("events:\n");
+    for (t, e) in &run.events {
+        let _ = writeln!(text, "  {t:8.3} s  {e}");
+    }
+    std::fs::write(out.join("summary.txt"), &text)?;
+    print!("{text}");
+    println!("csv                 {}", csv.display());
+    if !args.no_plots {
+        for p in plot::plot_all(&plot_series(&run), &out)? {
+            println!("plot                {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// The run as the plots' plain series.
+pub fn plot_series(run: &Run) -> plot::Series {
+    let s = &run.samples;
+    plot::Series {
+        name: run.scenario.name.clone(),
+        t_s: s.iter().map(|x| x.t_s).collect(),
+        position_enu_m: s.iter().map(|x| x.position_enu_m).collect(),
+        target_enu_m: s.iter().map(|x| x.target_enu_m).collect(),
+        ideal_path_enu_m: ideal_path(run),
+        euler_rad: s.iter().map(|x| x.euler_rad).collect(),
+        attitude_sp_rad: s.iter().map(|x| x.attitude_sp_rad).collect(),
+        effort: s.iter().map(|x| x.effort).collect(),
+        rotor_omega_rad_s: s.iter().map(|x| x.rotor_omega_rad_s).collect(),
+        arm_angle_rad: s.iter().map(|x| x.arm_angle_rad).collect(),
+        mode_number: s.iter().map(|x| x.mode.number()).collect(),
+        weight_n: run.weight_n,
+    }
+}
+
+/// The ideal path: the straight line for a step, the base trajectory for a sine, the waypoint
+/// polyline for legs.
+fn ideal_path(run: &Run) -> Vec<[f64; 3]> {
+    match &run.scenario.trajectory {
+        Trajectory::Step { target_enu_m, .. } => {
+            let o = run.start_enu_m;
+            (0..=50)
+                .map(|i| {
+                    let k = i as f64 / 50.0;
+                    [0, 1, 2].map(|j| o[j] + k * (target_enu_m[j] - o[j]))
+                })
+                .collect()
+        }
+        Trajectory::Sine { .. } => run.samples.iter().map(|s| s.ideal_enu_m).collect(),
+        Trajectory::Legs {
+            waypoints_enu_m, ..
+        } => waypoints_enu_m.clone(),
+    }
+}

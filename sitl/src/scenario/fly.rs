@@ -1,0 +1,228 @@
+//! The fly loop: a scenario's trajectory through `firmware_core::flight::FlightController` against
+//! the plant, in lock-step and simulated time, as fast as the CPU goes. Optional sinks: the
+//! in-memory samples (for the summary and plots) and the state CSV ([`crate::sim::state_csv`]).
+
+use anyhow::Context;
+use firmware_core::flight::{FlightController, Setpoint};
+use firmware_core::params::ParamStore;
+
+use super::file::Scenario;
+use super::record::Sample;
+use super::summary::Summary;
+use crate::bridge;
+use crate::plant::{Plant, PlantState, VehicleParams};
+use crate::sim::state_csv::{FirmwareView, StateCsv};
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Logged samples at `log_rate_hz` (and at every mode change).
+    pub samples: Vec<Sample>,
+    /// Mode events as (t [s], text).
+    pub events: Vec<(f64, String)>,
+    /// Metrics.
+    pub summary: Summary,
+    /// m g of the vehicle [N].
+    pub weight_n: f64,
+    /// Start position [m].
+    pub start_enu_m: [f64; 3],
+}
+
+/// Options of [`run`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunOptions {
+    /// Keep samples (CSV, plots, metrics); off for the speed benchmark.
+    pub record: bool,
+    /// Show an indicatif progress bar (hidden when stderr is not a terminal).
+    pub progress: bool,
+}
+
+/// Fly the scenario against the plant with parameters `base` (plus the scenario's overlay).
+pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyhow::Result<Run> {
+    let (vehicle, firmware) = setup(scenario, base)?;
+    fly(
+        scenario,
+        &vehicle,
+        &firmware,
+        opts,
+        None::<&mut StateCsv<std::io::Sink>>,
+    )
+}
+
+/// [`run`], streaming a state CSV row to `csv` at every logged sample (`log_rate_hz` and every
+/// mode change).
+pub fn run_to_csv<W: std::io::Write>(
+    scenario: &Scenario,
+    base: &VehicleParams,
+    opts: RunOptions,
+    csv: &mut StateCsv<W>,
+) -> anyhow::Result<Run> {
+    let (vehicle, firmware) = setup(scenario, base)?;
+    fly(scenario, &vehicle, &firmware, opts, Some(csv))
+}
+
+/// The scenario's plant parameters (`base` with its `[plant]` overlay) and firmware parameters
+/// (defaults, the vehicle model, its `[params]`): the inputs of [`fly`].
+pub fn setup(
+    scenario: &Scenario,
+    base: &VehicleParams,
+) -> anyhow::Result<(VehicleParams, ParamStore)> {
+    let vehicle = scenario.vehicle(base)?;
+    let firmware = scenario.firmware_params(&vehicle)?;
+    Ok((vehicle, firmware))
+}
+
+/// The loop: fly `scenario`'s start state and trajectory with the plant parameters `vehicle` and
+/// the firmware parameters `firmware` (both as given: [`setup`] makes the scenario's own; a caller
+/// may change either first), in lock-step, in simulated time. A function of its inputs only: the
+/// same inputs give the same [`Run`] and the same CSV bytes. `csv`, if given, gets a state CSV row
+/// at every logged sample; `opts.record` keeps the samples (and so the summary's metrics).
+pub fn fly<W: std::io::Write>(
+    scenario: &Scenario,
+    vehicle: &VehicleParams,
+    firmware: &ParamStore,
+    opts: RunOptions,
+    mut csv: Option<&mut StateCsv<W>>,
+) -> anyhow::Result<Run> {
+    let mut fc = FlightController::new(firmware);
+    let init = scenario.start_state(vehicle);
+    let start = [
+        init.position_enu_m.x,
+        init.position_enu_m.y,
+        init.position_enu_m.z,
+    ];
+    let mut plant = Plant::new(vehicle.clone(), init);
+    let dt = vehicle.dt_s();
+    let eps = vehicle.medium.eps_m;
+    let steps = (scenario.duration_s / dt).round() as u64;
+    let ctrl_every = scenario
+        .control_rate_hz
+        .map(|hz| ((1.0 / hz) / dt).round().max(1.0) as u64)
+        .unwrap_or(1);
+    let log_every = ((1.0 / scenario.log_rate_hz) / dt).round().max(1.0) as u64;
+    let bar = progress_bar(opts.progress && steps > 20_000, steps);
+    let mut samples = Vec::with_capacity(if opts.record {
+        (steps / log_every + 64) as usize
+    } else {
+        0
+    });
+    let mut events = Vec::new();
+    let mut act = firmware_core::feedback::Actuators::idle(scenario.start_arm_angle_rad as f32);
+    let mut input = bridge::plant_input(&act);
+    let mut last_mode = fc.medium();
+    let mut sp = Setpoint {
+        position_enu_m: [0.0; 3],
+        velocity_enu_m_s: [0.0; 3],
+        yaw_rad: 0.0,
+    };
+    let mut ideal = [0.0f64; 3];
+    let log = opts.record || csv.is_some();
+    // Countdowns instead of n % k: a 64-bit division per step costs more than the rest of the loop.
+    let (mut ctrl_in, mut log_in, mut bar_in) = (0u64, 0u64, 0u64);
+    for n in 0..steps {
+        let s = plant.state();
+        if ctrl_in == 0 {
+            ctrl_in = ctrl_every;
+            let fb = bridge::feedback(s);
+            (sp, ideal) = scenario.trajectory.setpoint(s.t_s, s.position_enu_m.z, eps);
+            let now_us = (s.t_s * 1e6).round() as u64;
+            act = fc.step(now_us, &fb, &sp, scenario.armed);
+            input = bridge::plant_input(&act);
+            while let Some(e) = fc.take_event() {
+                events.push((s.t_s, e.to_string()));
+            }
+        }
+        ctrl_in -= 1;
+        let mode = fc.medium();
+        if log && (log_in == 0 || mode != last_mode) {
+            let sp_m = sp.position_enu_m.map(f64::from);
+            if opts.record {
+                samples.push(sample(s, &fc, &input, (sp_m, ideal)));
+            }
+            if let Some(csv) = csv.as_deref_mut() {
+                let st = fc.status();
+                let fw = FirmwareView {
+                    effort: Some(fc.last_effort()),
+                    setpoint: Some((sp.position_enu_m, sp.yaw_rad)),
+                    target_enu_m: Some(st.target_enu_m),
+                    attitude_sp_rad: Some(st.attitude_sp_rad),
+                    medium: Some((mode.name(), mode.number())),
+                    flight_mode: None,
+                    armed: Some(scenario.armed),
+                };
+                csv.write_row(s, &act, plant.medium_ks(), &fw, Some(ideal))
+                    .context("cannot write the state CSV")?;
+            }
+        }
+        log_in = if log_in == 0 {
+            log_every - 1
+        } else {
+            log_in - 1
+        };
+        last_mode = mode;
+        plant.step(&input);
+        if bar_in == 0 {
+            bar_in = 10_000;
+            bar.set_position(n);
+        }
+        bar_in -= 1;
+    }
+    bar.finish_and_clear();
+    let weight_n = vehicle.vehicle.mass_kg * vehicle.medium.gravity_m_s2;
+    let summary = Summary::compute(scenario, &samples, start, weight_n, eps);
+    Ok(Run {
+        scenario: scenario.clone(),
+        samples,
+        events,
+        summary,
+        weight_n,
+        start_enu_m: start,
+    })
+}
+
+fn progress_bar(show: bool, steps: u64) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(steps);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:40} {percent:>3}% simulated, {elapsed} elapsed",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+fn sample(
+    s: &PlantState,
+    fc: &FlightController,
+    input: &crate::plant::PlantInput,
+    sp: ([f64; 3], [f64; 3]),
+) -> Sample {
+    let st = fc.status();
+    let v = s.velocity_enu_m_s();
+    let e = fc.last_effort();
+    Sample {
+        t_s: s.t_s,
+        mode: fc.medium(),
+        position_enu_m: [s.position_enu_m.x, s.position_enu_m.y, s.position_enu_m.z],
+        velocity_enu_m_s: [v.x, v.y, v.z],
+        euler_rad: s.euler_rad(),
+        rates_body_rad_s: [
+            s.rates_body_rad_s.x,
+            s.rates_body_rad_s.y,
+            s.rates_body_rad_s.z,
+        ],
+        setpoint_enu_m: sp.0,
+        ideal_enu_m: sp.1,
+        target_enu_m: st.target_enu_m.map(f64::from),
+        attitude_sp_rad: st.attitude_sp_rad.map(f64::from),
+        effort: e.map(f64::from),
+        rotor_omega_rad_s: s.rotor_omega_rad_s,
+        arm_angle_rad: s.arm_angle_rad,
+        arm_cmd_rad: input.arm_angle_cmd_rad,
+        ks: f64::from(st.ks),
+    }
+}
