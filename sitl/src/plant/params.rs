@@ -658,6 +658,24 @@ mod tests {
     }
 
     #[test]
+    fn load_takes_plain_sources() {
+        let sources = ParamSources {
+            sets: vec!["vehicle.mass_kg=1.3".into()],
+            ..ParamSources::default()
+        };
+        assert_eq!(VehicleParams::load(&sources).unwrap().vehicle.mass_kg, 1.3);
+        let bad = ParamSources {
+            overlays: vec![PathBuf::from("/nonexistent/overlay.toml")],
+            ..ParamSources::default()
+        };
+        let e = VehicleParams::load(bad).unwrap_err().to_string();
+        assert!(
+            e.starts_with("/nonexistent/overlay.toml: cannot read"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn set_parses_nested_keys_and_toml_values() {
         let t = parse_set("environment.wind_enu_m_s=[1, 2.5, 0]").unwrap();
         let w = &t["environment"]["wind_enu_m_s"];
