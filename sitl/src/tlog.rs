@@ -3,18 +3,14 @@
 //! MAVLink frame's own length. `mavlogdump.py`, MAVProxy and QGroundControl read it.
 //!
 //! The host stamps each frame with `unix_time_at_boot_us + simulated time`, so a tlog of a run at
-//! `--speedup 20` reads as if it had been recorded in real time.
+//! `--speedup 20` reads as if it had been recorded in real time. Frames are found in datagrams and
+//! in logs by the firmware's own parser, `firmware_core::link::wire`.
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
-/// MAVLink 2 start-of-frame marker.
-const STX_V2: u8 = 0xFD;
-/// MAVLink 1 start-of-frame marker.
-const STX_V1: u8 = 0xFE;
-/// MAVLink 2 incompatibility flag: the frame carries a 13-byte signature.
-const IFLAG_SIGNED: u8 = 0x01;
+use firmware_core::link::wire::Frames;
 
 /// Appends timestamped frames to a tlog.
 pub struct TlogWriter<W: Write> {
@@ -62,39 +58,24 @@ impl<W: Write> TlogWriter<W> {
     }
 }
 
-/// Length of the MAVLink frame that starts at `bytes[0]`, from its header alone (no CRC check);
-/// `None` if `bytes` does not start with a marker or is shorter than the header says.
-pub fn frame_len(bytes: &[u8]) -> Option<usize> {
-    let len = match *bytes.first()? {
-        STX_V2 => {
-            let payload = *bytes.get(1)? as usize;
-            let signed = bytes.get(2)? & IFLAG_SIGNED != 0;
-            10 + payload + 2 + if signed { 13 } else { 0 }
+/// The CRC-valid frames of one received datagram, in order, as slices of it: exactly the frames
+/// the firmware's link layer reads from it ([`firmware_core::link::wire::Frames`], the one frame
+/// parser), so the log holds what the vehicle heard. Bytes that belong to no such frame (garbage,
+/// truncated or corrupt frames, unsupported flags) are skipped; what the firmware is handed is
+/// the datagram unchanged.
+pub fn frames(datagram: &[u8]) -> impl Iterator<Item = &[u8]> + '_ {
+    let mut walk = Frames::new(datagram);
+    std::iter::from_fn(move || loop {
+        let start = walk.offset();
+        if walk.next()?.is_ok() {
+            return Some(&datagram[start..walk.offset()]);
         }
-        STX_V1 => 6 + *bytes.get(1)? as usize + 2,
-        _ => return None,
-    };
-    (bytes.len() >= len).then_some(len)
+    })
 }
 
-/// The CRC-valid frames of the common dialect in one received datagram, in order, skipping any
-/// bytes that are not part of one. Used to log incoming traffic frame by frame (a datagram may
-/// hold several frames, or garbage); what the firmware is handed is the datagram unchanged.
+/// [`frames`], copied out: the frames of a datagram to log, in order.
 pub fn valid_frames(datagram: &[u8]) -> Vec<Vec<u8>> {
-    let mut reader = mavlink::MavlinkReader::new(datagram);
-    let mut frames = Vec::new();
-    // The reader resynchronises past garbage and bad CRCs; it ends with an EOF error.
-    while let Ok(raw) = reader.read_any_raw_message::<mavlink::dialects::common::MavMessage>() {
-        frames.push(raw_bytes(&raw).to_vec());
-    }
-    frames
-}
-
-fn raw_bytes(raw: &mavlink::MAVLinkMessageRaw) -> &[u8] {
-    match raw {
-        mavlink::MAVLinkMessageRaw::V1(m) => m.raw_bytes(),
-        mavlink::MAVLinkMessageRaw::V2(m) => m.raw_bytes(),
-    }
+    frames(datagram).map(<[u8]>::to_vec).collect()
 }
 
 /// One record of a tlog: its timestamp and frame bytes.
@@ -107,13 +88,16 @@ pub struct TlogRecord<'a> {
 }
 
 /// Iterate the records of a tlog held in memory; stops at the first record that is truncated or
-/// does not start with a MAVLink marker (a log cut short by a crash ends cleanly).
+/// whose bytes after the stamp are not a CRC-valid frame (a log cut short by a crash ends
+/// cleanly). Frames are read by [`firmware_core::link::wire::Frames`], as [`frames`] logs them.
 pub fn records(bytes: &[u8]) -> impl Iterator<Item = TlogRecord<'_>> {
     let mut rest = bytes;
     std::iter::from_fn(move || {
         let (stamp, tail) = rest.split_first_chunk::<8>()?;
-        let len = frame_len(tail)?;
-        let (frame, next) = tail.split_at(len);
+        let mut walk = Frames::new(tail);
+        // A record's frame starts right after its stamp: anything else is `Err` here.
+        walk.next()?.ok()?;
+        let (frame, next) = tail.split_at(walk.offset());
         rest = next;
         Some(TlogRecord {
             unix_time_us: u64::from_be_bytes(*stamp),
@@ -193,11 +177,35 @@ mod tests {
     }
 
     #[test]
-    fn test_frame_len_from_header() {
-        let f = heartbeat_frame(0);
-        assert_eq!(frame_len(&f), Some(f.len()));
-        assert_eq!(frame_len(&f[..f.len() - 1]), None);
-        assert_eq!(frame_len(&[0x42, 0, 0]), None);
-        assert_eq!(frame_len(&[]), None);
+    fn test_records_stop_at_a_corrupt_frame() {
+        let a = heartbeat_frame(1);
+        let mut bad = heartbeat_frame(2);
+        let last = bad.len() - 1;
+        bad[last] ^= 0xFF;
+        let mut w = TlogWriter::new(Vec::new());
+        w.write_frame(5, &a).unwrap();
+        w.write_frame(6, &bad).unwrap();
+        w.write_frame(7, &a).unwrap();
+        let bytes = w.into_inner().unwrap();
+        let recs: Vec<_> = records(&bytes).collect();
+        assert_eq!(recs.len(), 1);
+        assert_eq!(recs[0].frame, &a[..]);
+        assert_eq!(records(&[]).count(), 0);
+        assert_eq!(records(&[0u8; 8]).count(), 0);
+    }
+
+    #[test]
+    fn test_frames_are_slices_of_the_datagram() {
+        let a = heartbeat_frame(3);
+        let b = heartbeat_frame(4);
+        let mut datagram = vec![0x42, 0x42];
+        datagram.extend_from_slice(&a);
+        // A stray start byte whose length runs past the end hides nothing behind it: the walk
+        // resynchronises as the firmware's does.
+        datagram.extend_from_slice(&[0xFD, 0xFF, 0x00]);
+        datagram.extend_from_slice(&b);
+        let got: Vec<&[u8]> = frames(&datagram).collect();
+        assert_eq!(got, vec![&a[..], &b[..]]);
+        assert_eq!(valid_frames(&datagram), vec![a, b]);
     }
 }

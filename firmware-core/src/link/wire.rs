@@ -82,6 +82,13 @@ impl<'a> Frames<'a> {
         }
     }
 
+    /// Offset of the next byte to read. After an `Ok` frame it is where that frame ends, and the
+    /// frame began at the offset before that call: callers that need a frame's bytes (the host's
+    /// tlog) take `datagram[before..after]`.
+    pub fn offset(&self) -> usize {
+        self.pos
+    }
+
     fn try_frame(&self, start: usize) -> Result<(RawFrame<'a>, usize), WireError> {
         let buf = self.buf;
         let stx = buf[start];
