@@ -153,7 +153,8 @@ pub struct VehicleParams {
 }
 
 /// Where a parameter set comes from: a base file, overlays on top, then single settings. Plain
-/// data, so the plant needs no command line; `sitl::cli::ParamArgs` converts into it.
+/// data, so the plant needs no command line; the flags `--params`, `--overlay`, `--set` convert
+/// into it.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ParamSources {
     /// Complete base file [default: the bundled `params/chen2019.toml`].
@@ -460,7 +461,7 @@ impl VehicleParams {
 
     /// Load `sources`: the base file (default: the bundled one), then each overlay in order, then
     /// each `section.key=value` setting. Nothing is returned unless all of it is valid. Takes
-    /// anything that converts into [`ParamSources`] (the CLI's `ParamArgs` does).
+    /// anything that converts into [`ParamSources`] (the command-line flags do).
     pub fn load(sources: impl Into<ParamSources>) -> Result<VehicleParams, ParamsError> {
         let sources = sources.into();
         let (base, base_origin) = match &sources.base {
