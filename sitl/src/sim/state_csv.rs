@@ -16,11 +16,12 @@ use std::io::{self, BufWriter, Write};
 pub struct FirmwareView {
     /// Control efforts U1..U4 (thrust [N], roll, pitch, yaw moments [N m]).
     pub effort: Option<[f32; 4]>,
-    /// Position setpoint ENU [m] and yaw [rad], if the firmware has one.
+    /// The setpoint handed to the flight controller (navigator or scenario): position ENU [m]
+    /// and commanded yaw [rad], if there is one (`sp_x_m` .. `sp_z_m`, `sp_yaw_rad`).
     pub setpoint: Option<([f32; 3], f32)>,
-    /// Position target after the controller's shaping for the medium mode, ENU [m].
+    /// Position target after the controller's shaping for the medium mode, ENU [m] (`tgt_*`).
     pub target_enu_m: Option<[f32; 3]>,
-    /// Desired roll, pitch, yaw [rad].
+    /// The attitude controller's setpoint: roll, pitch, yaw [rad] (`att_sp_*`).
     pub attitude_sp_rad: Option<[f32; 3]>,
     /// Medium mode (Figure 5) name and number (`mode`, `mode_num`).
     pub medium: Option<(&'static str, u8)>,
@@ -81,9 +82,9 @@ const COLUMNS: &[&str] = &[
     "tgt_x_m",
     "tgt_y_m",
     "tgt_z_m",
-    "roll_sp_rad",
-    "pitch_sp_rad",
-    "yaw_sp_rad",
+    "att_sp_roll_rad",
+    "att_sp_pitch_rad",
+    "att_sp_yaw_rad",
     "mode",
     "mode_num",
     "flight_mode",
@@ -266,7 +267,7 @@ mod tests {
         assert_eq!(cols(&["ideal_x_m", "ideal_y_m", "ideal_z_m"]), "7 8 9");
         assert_eq!(cols(&["tgt_x_m", "tgt_y_m", "tgt_z_m"]), "4 5 6");
         assert_eq!(
-            cols(&["roll_sp_rad", "pitch_sp_rad", "yaw_sp_rad"]),
+            cols(&["att_sp_roll_rad", "att_sp_pitch_rad", "att_sp_yaw_rad"]),
             "0.5 -0.5 0.125"
         );
         assert_eq!(
