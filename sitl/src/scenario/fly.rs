@@ -226,3 +226,52 @@ fn sample(
         ks: f64::from(st.ks),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fly_is_a_function_of_its_inputs_with_optional_sinks() {
+        let sc = Scenario::bundled("air-step").unwrap();
+        let base = VehicleParams::chen2019();
+        let opts = RunOptions {
+            record: true,
+            progress: false,
+        };
+        let (vehicle, firmware) = setup(&sc, &base).unwrap();
+        let a = fly(
+            &sc,
+            &vehicle,
+            &firmware,
+            opts,
+            None::<&mut StateCsv<std::io::Sink>>,
+        )
+        .unwrap();
+        assert_eq!(a.samples, run(&sc, &base, opts).unwrap().samples);
+        // Changed plant parameters (what a dispersed run passes) change the flight; the CSV sink
+        // gets a row per recorded sample.
+        let mut heavier = vehicle.clone();
+        heavier.vehicle.mass_kg *= 1.1;
+        let mut csv = StateCsv::new(Vec::new()).unwrap();
+        let b = fly(&sc, &heavier, &firmware, opts, Some(&mut csv)).unwrap();
+        assert_ne!(a.samples, b.samples);
+        assert_eq!(csv.rows() as usize, b.samples.len());
+        assert!((b.weight_n - 1.1 * a.weight_n).abs() < 1e-9);
+        // Without recording nor CSV nothing is kept, and the summary has no samples to read.
+        let quiet = RunOptions {
+            record: false,
+            progress: false,
+        };
+        let c = fly(
+            &sc,
+            &vehicle,
+            &firmware,
+            quiet,
+            None::<&mut StateCsv<std::io::Sink>>,
+        )
+        .unwrap();
+        assert!(c.samples.is_empty());
+        assert_eq!(c.summary, Summary::default());
+    }
+}
