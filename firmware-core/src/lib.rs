@@ -10,6 +10,8 @@
 //! - [`control`]: sliding-mode altitude, position and attitude laws (eqs. 23-28).
 //! - [`mixer`]: inverse of K with saturation priority and the arm-flip sign.
 //! - [`modes`]: the Figure 5 medium state machine (air, critical adjustment, water).
+//! - [`crossing`]: the surface-crossing rule (approach on the own side at eps + margin, cross
+//!   within `MOD_XY_RAD`, stopped over the point), used by [`flight`] and the navigator.
 //! - [`flight`]: one control step: setpoint + feedback -> modes -> SMC -> mixer -> actuators.
 //! - [`params`]: the one parameter table (name, type, default, range, unit, doc).
 //! - [`mission`]: fixed-capacity mission storage, whole-mission validation, the sequencer, all in
@@ -25,6 +27,7 @@ extern crate std;
 
 pub mod autopilot;
 pub mod control;
+pub mod crossing;
 pub mod feedback;
 pub mod flight;
 pub mod frames;

@@ -5,13 +5,14 @@
 //! speed along the straight line to the goal (position plus velocity feed-forward), so
 //! DO_CHANGE_SPEED and the NAV_*_SPD parameters mean what they say, and that slows down at
 //! [`NAV_DECEL_M_S2`] over the end of the leg to arrive at zero speed. A leg whose goal is on the
-//! other side of the surface is flown the way the flight controller crosses: the target first
-//! travels on the vehicle's side to above (or below) the goal, then the goal itself is handed to
+//! other side of the surface is flown the way the flight controller crosses (one rule for both,
+//! [`crate::crossing`]): the target first travels on the vehicle's side, outside the layer, to
+//! above (or below) the goal, then, within half the crossing radius, the goal itself is handed to
 //! the controller, which slows, flips the arms and moves vertically through the layer; once the
 //! vehicle is out on the goal's side the moving target resumes from where the vehicle is.
 
 use crate::feedback::Feedback;
-use crate::flight::{FlightConfig, MediumMode, Setpoint};
+use crate::flight::{MediumMode, Setpoint};
 use crate::params::nav::NavConfig;
 use libm::{fabsf, sqrtf};
 
@@ -37,26 +38,9 @@ pub const NAV_DECEL_M_S2: [f32; 2] = [0.5, 0.25];
 /// would move it by less than f32 resolves at mission distances).
 const ARRIVE_SNAP_M: f32 = 1e-3;
 
-/// How the flight controller crosses the surface (from its configuration).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Crossing {
-    /// Transition layer half-thickness eps [m].
-    pub eps_m: f32,
-    /// Margin past the layer the controller aims for when crossing [m].
-    pub margin_m: f32,
-    /// Horizontal distance to the target within which the controller crosses [m].
-    pub cross_radius_m: f32,
-}
-
-impl From<&FlightConfig> for Crossing {
-    fn from(c: &FlightConfig) -> Self {
-        Self {
-            eps_m: c.modes.eps_m,
-            margin_m: c.layer_margin_m,
-            cross_radius_m: c.cross_radius_m,
-        }
-    }
-}
+/// How the flight controller crosses the surface (its configuration's [`Crossing`] rule, which
+/// this navigator plans around).
+pub use crate::crossing::Crossing;
 
 /// Phase of a return to launch.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -431,21 +415,14 @@ impl Navigator {
         let veh_water = water_side(medium);
         let mut target = goal;
         if veh_water != goal_water {
-            let near = hdist(pos, goal) <= 0.5 * crossing.cross_radius_m;
-            if fabsf(h) <= crossing.eps_m || near {
+            if crossing.hands_over(h, hdist(pos, goal)) {
                 // In the layer, or above/below the goal: the controller crosses from here.
                 self.sp_m = None;
                 return (direct(goal), true);
             }
-            // Travel on the vehicle's side to above (below) the goal first.
-            let beyond = crossing.eps_m + crossing.margin_m;
+            // Travel on the vehicle's side, outside the layer, to above (below) the goal first.
             let z = self.sp_m.map(|s| s[2]).unwrap_or(h);
-            let z = if veh_water {
-                z.min(-beyond)
-            } else {
-                z.max(beyond)
-            };
-            target = [goal[0], goal[1], z];
+            target = [goal[0], goal[1], crossing.keep_outside(z, veh_water)];
         }
         let side_water = target[2] < 0.0;
         let mut sp = clamp_to_side(self.sp_m.unwrap_or(pos), side_water);
@@ -524,7 +501,7 @@ mod tests {
 
     /// How the controller of the default parameter table crosses.
     fn table_crossing() -> Crossing {
-        Crossing::from(&FlightConfig::from_params(&crate::params::ParamStore::new()))
+        Crossing::from_params(&crate::params::ParamStore::new())
     }
 
     fn fb_at(p: [f32; 3]) -> Feedback {
@@ -793,6 +770,42 @@ mod tests {
             (out.setpoint.position_enu_m[2] - -0.51).abs() < 0.01,
             "{out:?}"
         );
+    }
+
+    #[test]
+    fn test_goto_across_the_surface_hands_over_within_half_the_crossing_radius() {
+        let cr = table_crossing();
+        let cfg = NavConfig::default();
+        let mut nav = Navigator::new();
+        let mut now_us = 0;
+        let mut step = |nav: &mut Navigator, goal: [f32; 3], pos: [f32; 3], medium| {
+            nav.set_task(Task::Goto {
+                target_enu_m: goal,
+                yaw_rad: 0.0,
+                speed_m_s: None,
+            });
+            now_us += DT_US;
+            nav.update(now_us, &fb_at(pos), medium, &cfg, &cr, [0.0; 3])
+                .setpoint
+                .position_enu_m
+        };
+        // GIVEN a goal under water, the vehicle 1 m up in air
+        let goal = [10.0, 0.0, -3.0];
+        let at = |d: f32, h: f32| [goal[0] - d * cr.cross_radius_m, 0.0, h];
+        // WHEN 0.6 MOD_XY_RAD away THEN the moving target stays outside the layer on the air
+        // side, where the controller does not take it for an approach
+        let sp = step(&mut nav, goal, at(0.6, 1.0), MediumMode::Air);
+        assert!(sp[2] >= cr.edge_m() && !cr.leads_into_layer(1.0, sp[2], false));
+        // WHEN within half the radius THEN the controller gets the goal itself
+        assert_eq!(step(&mut nav, goal, at(0.5, 1.0), MediumMode::Air), goal);
+        // WHEN in the layer, however far THEN the goal too (the controller's layer hold)
+        assert_eq!(step(&mut nav, goal, at(5.0, 0.1), MediumMode::Air), goal);
+        // and under water toward a goal above, mirrored
+        let goal = [0.0, 10.0, 2.0];
+        let at = |d: f32| [0.0, goal[1] - d * cr.cross_radius_m, -1.0];
+        let sp = step(&mut nav, goal, at(0.6), MediumMode::Water);
+        assert!(sp[2] <= -cr.edge_m() && !cr.leads_into_layer(-1.0, sp[2], true));
+        assert_eq!(step(&mut nav, goal, at(0.5), MediumMode::Water), goal);
     }
 
     #[test]

@@ -1,0 +1,582 @@
+//! The flight controller and its step: feedback and setpoint in, rotor and arm commands out,
+//! through the Figure 5 modes, the setpoint shaped for the mode, the medium's gain set and model
+//! terms, the sliding-mode laws and the mixer.
+
+use libm::{cosf, sqrtf, tanf};
+
+use super::kinematics::{euler_rates_sc, rotation_body_to_enu, AttitudeTrig};
+use super::model::{
+    drag_enu, drag_enu_z, known_moments, medium_ks, speed_limit_xy_m_s, MediumTerms,
+};
+use super::shape::Shaper;
+use super::{FlightConfig, GainSet, Setpoint};
+use crate::control::altitude::{AltitudeControl, AltitudeModel};
+use crate::control::attitude::AttitudeControl;
+use crate::control::position::{PositionControl, ThrustContext, Tracking};
+use crate::feedback::{Actuators, Feedback};
+use crate::mixer::{effort_from_wrench, Mixer};
+use crate::modes::{MediumMode, ModeEvent, ModeInputs, ModeMachine};
+use crate::params::ParamStore;
+
+/// Index of the air and water gain sets, and of the laws kept per set.
+const AIR: usize = 0;
+const WATER: usize = 1;
+
+/// The gain set (and model side) `mode` flies with: water with the arms flipped and pushing
+/// (ENTRY_DIVE, WATER), air otherwise.
+fn gain_set_index(mode: MediumMode) -> usize {
+    if mode.is_water_side() {
+        WATER
+    } else {
+        AIR
+    }
+}
+
+/// Per-gain-set constants derived from the parameters once per [`FlightController::apply_params`]
+/// (not per step).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Derived {
+    /// Horizontal surface slope k1/k2 of the x/y law [1/s].
+    slope_xy_1_s: f32,
+    /// 1 / (k1/k2) of the altitude surface [s].
+    z_surface_time_s: f32,
+    /// delta / (lambda k2) of the altitude law [s/kg]: times m_k, 1 / eta_z.
+    z_switch_time_s_kg: f32,
+    /// Horizontal force the thrust gives at the tilt limit in steady motion [N]:
+    /// tan(max tilt) times m g in air, times rho_w g V - m g with the arms flipped.
+    force_xy_max_n: f32,
+}
+
+impl Derived {
+    fn new(g: &GainSet, vertical_force_n: f32) -> Self {
+        let (a, p) = (&g.altitude, &g.position);
+        Self {
+            slope_xy_1_s: p.k1 / p.k2,
+            z_surface_time_s: a.k2 / a.k1,
+            z_switch_time_s_kg: a.delta_m_s / (a.lambda_n * a.k2),
+            force_xy_max_n: tanf(g.max_tilt_rad.min(1.4)) * vertical_force_n,
+        }
+    }
+}
+
+/// The tracking errors the laws get, limited so the closed loop stays within the speed limits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LimitedErrors {
+    /// Position error x, y, z [m] (z scaled to arrive with x/y).
+    err_m: [f32; 3],
+    /// Its rate against the feed-forward [m/s].
+    err_rate_m_s: [f32; 3],
+    /// Horizontal speed limit in the direction of travel [m/s].
+    max_speed_xy_m_s: f32,
+    /// Limit of the x/y law's position-error speed [m/s] (x/y arrive when z does).
+    max_err_speed_xy_m_s: f32,
+}
+
+/// What the last step did, for logs, plots and telemetry.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlightStatus {
+    /// ks of eq. (20) at the measured altitude.
+    pub ks: f32,
+    /// The position target after shaping for the mode (layer hold, crossing approach) [m].
+    pub target_enu_m: [f32; 3],
+    /// Desired roll, pitch, yaw [rad].
+    pub attitude_sp_rad: [f32; 3],
+    /// Force along the body z axis asked of the rotors [N] (negative with the arms flipped).
+    pub thrust_body_z_n: f32,
+    /// Body moments asked of the rotors [N m].
+    pub moment_n_m: [f32; 3],
+    /// The mixer hit a limit.
+    pub saturated: bool,
+    /// The rotors were allowed to run (armed, mode drives rotors, arms in place).
+    pub motors_on: bool,
+    /// The feedback was usable (all finite).
+    pub feedback_valid: bool,
+}
+
+/// The flight controller: modes, sliding-mode laws and mixer.
+#[derive(Clone, Debug)]
+pub struct FlightController {
+    cfg: FlightConfig,
+    modes: ModeMachine,
+    altitude: [AltitudeControl; 2],
+    position: [PositionControl; 2],
+    attitude: [AttitudeControl; 2],
+    mixer: Mixer,
+    derived: [Derived; 2],
+    last_us: Option<u64>,
+    last_setpoint: Option<Setpoint>,
+    shaper: Shaper,
+    effort: [f32; 4],
+    status: FlightStatus,
+}
+
+impl FlightController {
+    /// A controller configured from `params`; the mode follows the arms at the first step.
+    pub fn new(params: &ParamStore) -> Self {
+        let cfg = FlightConfig::from_params(params);
+        let mut fc = Self {
+            cfg,
+            modes: ModeMachine::new(cfg.modes),
+            altitude: [AltitudeControl::default(); 2],
+            position: [PositionControl::default(); 2],
+            attitude: [AttitudeControl::default(); 2],
+            mixer: Mixer::default(),
+            derived: [Derived::default(); 2],
+            last_us: None,
+            last_setpoint: None,
+            shaper: Shaper::default(),
+            effort: [0.0; 4],
+            status: FlightStatus::default(),
+        };
+        fc.configure(cfg);
+        fc
+    }
+
+    /// Re-read the parameters (gains changed in flight take effect at the next step). Values the
+    /// laws refuse leave the previous gains in place; the mode is kept.
+    pub fn apply_params(&mut self, params: &ParamStore) {
+        self.configure(FlightConfig::from_params(params));
+    }
+
+    fn configure(&mut self, cfg: FlightConfig) {
+        for (i, g) in [cfg.air, cfg.water].iter().enumerate() {
+            // The table's ranges keep every gain positive, so these succeed; if not, old gains stay.
+            let _ = self.altitude[i].set_gains(&g.altitude);
+            let _ = self.position[i].set_gains(&g.position);
+            let _ = self.position[i].set_max_tilt(g.max_tilt_rad);
+            let _ = self.attitude[i].set_gains(&g.roll_pitch, &g.yaw);
+        }
+        if let Some(m) = Mixer::new(cfg.arm_length_m, cfg.omega_max_rad_s) {
+            self.mixer = m;
+        }
+        self.modes.set_config(cfg.modes);
+        self.cfg = cfg;
+        self.derived = [
+            Derived::new(&cfg.air, cfg.vehicle.steady_vertical_force_n(false)),
+            Derived::new(&cfg.water, cfg.vehicle.steady_vertical_force_n(true)),
+        ];
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &FlightConfig {
+        &self.cfg
+    }
+
+    /// Current medium mode (Figure 5).
+    pub fn medium(&self) -> MediumMode {
+        self.modes.state()
+    }
+
+    /// Next mode event (transitions, refusals), oldest first, for STATUSTEXT.
+    pub fn take_event(&mut self) -> Option<ModeEvent> {
+        self.modes.take_event()
+    }
+
+    /// U1..U4 the last rotor commands produce (eq. 4 forward, current medium) [N, N m x3].
+    /// U1 is the thrust magnitude along the rotor axis; zero while the motors idle.
+    pub fn last_effort(&self) -> [f32; 4] {
+        self.effort
+    }
+
+    /// Details of the last step.
+    pub fn status(&self) -> &FlightStatus {
+        &self.status
+    }
+
+    /// Forget the control laws' state and the layer hold (the mode is kept).
+    pub fn reset(&mut self) {
+        for i in 0..2 {
+            self.altitude[i].reset();
+            self.position[i].reset();
+            self.attitude[i].reset();
+        }
+        self.shaper.reset();
+        self.effort = [0.0; 4];
+    }
+
+    fn idle(&mut self, feedback_valid: bool) -> Actuators {
+        self.effort = [0.0; 4];
+        self.status.motors_on = false;
+        self.status.saturated = false;
+        self.status.feedback_valid = feedback_valid;
+        self.status.thrust_body_z_n = 0.0;
+        self.status.moment_n_m = [0.0; 3];
+        Actuators::idle(self.modes.arm_command_rad())
+    }
+
+    /// The time since the last step [s] (0 at the first, at most 0.5); time never runs back.
+    fn advance_clock(&mut self, now_us: u64) -> f32 {
+        let dt_s = match self.last_us {
+            Some(t) if now_us > t => ((now_us - t) as f32 * 1e-6).min(0.5),
+            _ => 0.0,
+        };
+        if self.last_us.is_none_or(|t| now_us >= t) {
+            self.last_us = Some(now_us);
+        }
+        dt_s
+    }
+
+    /// `sp` if finite, else the last good one (or holding the current position).
+    fn usable_setpoint(&mut self, sp: &Setpoint, fb: &Feedback) -> Setpoint {
+        if sp.is_finite() {
+            self.last_setpoint = Some(*sp);
+            *sp
+        } else {
+            match self.last_setpoint {
+                Some(s) => s,
+                None => {
+                    let s = Setpoint::hold(fb.position_enu_m);
+                    self.last_setpoint = Some(s);
+                    s
+                }
+            }
+        }
+    }
+
+    /// Step the Figure 5 mode machine on the measured state and the target's altitude.
+    fn update_mode(&mut self, dt_s: f32, fb: &Feedback, sp: &Setpoint, armed: bool) -> MediumMode {
+        let [roll, pitch, _] = fb.euler_rad;
+        let [p, q, _] = fb.rates_body_rad_s;
+        let rotor_max = fb
+            .rotor_omega_rad_s
+            .iter()
+            .fold(0.0f32, |a, w| a.max(w.abs()));
+        self.modes.update(&ModeInputs {
+            dt_s,
+            armed,
+            altitude_m: fb.position_enu_m[2],
+            tilt_rad: roll.abs().max(pitch.abs()),
+            rate_rad_s: p.abs().max(q.abs()),
+            rotor_max_rad_s: rotor_max,
+            arm_angle_rad: fb.arm_angle_rad,
+            target_altitude_m: sp.position_enu_m[2],
+        });
+        self.modes.state()
+    }
+
+    /// The errors toward `target` (with feed-forward `vff`) for gain set `gi`, limited so the
+    /// closed loop stays within the speed limits (`LIM_V*`; `MOD_LYR_VZ` vertically in the
+    /// critical modes) and x/y and z arrive together.
+    #[allow(clippy::too_many_arguments)]
+    fn limited_errors(
+        &self,
+        gi: usize,
+        critical: bool,
+        fb: &Feedback,
+        target: [f32; 3],
+        vff: [f32; 3],
+        terms: &MediumTerms,
+        trig: &AttitudeTrig,
+    ) -> LimitedErrors {
+        let cfg = &self.cfg;
+        let gains = if gi == WATER { &cfg.water } else { &cfg.air };
+        let der = self.derived[gi];
+        let [x, y, h] = fb.position_enu_m;
+        let v = fb.velocity_enu_m_s;
+        let (v_up, v_dn) = if critical {
+            (cfg.layer_speed_m_s, cfg.layer_speed_m_s)
+        } else {
+            (gains.max_speed_up_m_s, gains.max_speed_down_m_s)
+        };
+        // z: on the limited error the altitude law settles at speed |e_z| / ez_reach (surface
+        // slope k1/k2 in series with the switching term's eta_z = lambda k2 / (m delta)).
+        let ez_reach = der.z_surface_time_s + der.z_switch_time_s_kg * terms.mass_kg[2];
+        // x/y: the velocity command is slope e, limited to the horizontal speed limit.
+        let slope_xy = der.slope_xy_1_s;
+        let e_full = [x - target[0], y - target[1], h - target[2]];
+        let dir = [vff[0] - slope_xy * e_full[0], vff[1] - slope_xy * e_full[1]];
+        let v_xy = speed_limit_xy_m_s(
+            dir,
+            trig.sin_yaw,
+            trig.cos_yaw,
+            der.force_xy_max_n,
+            terms.drag_coeff,
+            cfg.vehicle.area_m2,
+            gains.max_speed_xy_m_s,
+        );
+        let v_z = if e_full[2] > 0.0 { v_dn } else { v_up };
+        // Time to go at the limits. z's error is scaled so that z arrives when x/y do, and the
+        // x/y law's position-error speed is limited so that x/y arrive when z does: the commanded
+        // velocity keeps pointing at the target (errors are never enlarged).
+        let exy = sqrtf(e_full[0] * e_full[0] + e_full[1] * e_full[1]);
+        let t_go = (exy / v_xy).max(e_full[2].abs() / v_z);
+        let k_z = if t_go > ez_reach {
+            ez_reach / t_go
+        } else {
+            1.0
+        };
+        LimitedErrors {
+            err_m: [e_full[0], e_full[1], e_full[2] * k_z],
+            err_rate_m_s: [v[0] - vff[0], v[1] - vff[1], v[2] - vff[2]],
+            max_speed_xy_m_s: v_xy,
+            max_err_speed_xy_m_s: if t_go > 0.0 { exy / t_go } else { v_xy },
+        }
+    }
+
+    /// One control step at `now_us` [us]: feedback and setpoint in, rotor and arm commands out.
+    /// Non-finite feedback idles the motors (arms held); a non-finite setpoint is ignored in
+    /// favour of the last good one (or holding the current position).
+    pub fn step(&mut self, now_us: u64, fb: &Feedback, sp: &Setpoint, armed: bool) -> Actuators {
+        let dt_s = self.advance_clock(now_us);
+        if !feedback_is_finite(fb) {
+            return self.idle(false);
+        }
+        let sp = self.usable_setpoint(sp, fb);
+        let mode = self.update_mode(dt_s, fb, &sp, armed);
+        let ks = medium_ks(fb.position_enu_m[2], self.cfg.modes.eps_m);
+        self.status.ks = ks;
+        self.status.feedback_valid = true;
+
+        // --- setpoint shaping for the mode: layer hold, crossing approach ---
+        let (target, vff) = self.shaper.shape(&self.cfg.crossing, mode, fb, &sp);
+        let yaw_sp = sp.yaw_rad;
+        self.status.target_enu_m = target;
+
+        if !armed || !self.modes.motors_allowed(fb.arm_angle_rad) {
+            self.status.attitude_sp_rad = [0.0, 0.0, yaw_sp];
+            return self.idle(true);
+        }
+
+        // --- compound multi-model: gain set by arm configuration, model terms blended by ks ---
+        let gi = gain_set_index(mode);
+        let thrust_sign = if gi == WATER { -1.0 } else { 1.0 };
+        let veh = &self.cfg.vehicle;
+        let terms = MediumTerms::at(veh, ks);
+        let v = fb.velocity_enu_m_s;
+        // The trigonometry of the attitude, once, from the quaternion (no libm calls).
+        let rot = rotation_body_to_enu(fb.attitude_q);
+        let trig = AttitudeTrig::new(&rot, fb.euler_rad);
+        // Water drag as the plant has it (spec: body frame, per axis), turned into ENU.
+        let (drag_coeff, area) = (terms.drag_coeff, veh.area_m2);
+        let drag_z_n = drag_enu_z(&rot, v, drag_coeff, area);
+
+        // --- errors, limited so the closed loop stays within the speed limits ---
+        let lim = self.limited_errors(gi, mode.is_critical(), fb, target, vff, &terms, &trig);
+        let (e, e_dot) = (lim.err_m, lim.err_rate_m_s);
+
+        // --- altitude SMC, eqs. (23)-(26) ---
+        let accel_z =
+            (terms.buoyancy_n - veh.mass_kg * veh.gravity_m_s2 + drag_z_n) / terms.mass_kg[2];
+        let alt = self.altitude[gi].update(
+            e[2],
+            e_dot[2],
+            0.0,
+            &AltitudeModel {
+                tilt_cos: trig.tilt_cos,
+                mass_kg: terms.mass_kg[2],
+                accel_m_s2: accel_z,
+            },
+        );
+        // --- x/y -> desired roll/pitch ---
+        // Drag is fed forward at the commanded horizontal velocity (see PositionControl::update_with)
+        let vz = v[2];
+        let pos = self.position[gi].update_with(
+            &Tracking {
+                err_m: [e[0], e[1]],
+                err_rate_m_s: [e_dot[0], e_dot[1]],
+                ff_velocity_m_s: [vff[0], vff[1]],
+                ff_accel_m_s2: [0.0, 0.0],
+                max_speed_m_s: lim.max_speed_xy_m_s,
+                max_err_speed_m_s: lim.max_err_speed_xy_m_s,
+            },
+            &ThrustContext {
+                vertical_force_n: alt.vertical_force_n,
+                mass_kg: [terms.mass_kg[0], terms.mass_kg[1]],
+                known_force_n: [0.0, 0.0], // the drag comes from the closure below
+                sin_yaw: trig.sin_yaw,
+                cos_yaw: trig.cos_yaw,
+                thrust_sign,
+            },
+            |vc| {
+                let d = drag_enu(&rot, [vc[0], vc[1], vz], drag_coeff, area);
+                [d[0], d[1]]
+            },
+        );
+        let att_sp = [pos.roll_rad, pos.pitch_rad, yaw_sp];
+        self.status.attitude_sp_rad = att_sp;
+
+        // --- attitude SMC, eq. (28) ---
+        let j_k = terms.inertia_kg_m2;
+        let _ = self.attitude[gi].set_inertia(j_k);
+        let euler_rates = euler_rates_sc(&trig, fb.rates_body_rad_s);
+        let [roll, pitch, yaw] = fb.euler_rad;
+        let err = [roll - att_sp[0], pitch - att_sp[1], yaw - att_sp[2]];
+        let cos_arm = cosf(fb.arm_angle_rad);
+        let known = known_moments(fb, &rot, cos_arm, veh, terms.buoyancy_n, j_k);
+        let att = self.attitude[gi].update(err, euler_rates, known);
+
+        // --- mixer: inverse of eq. (4), arm-flip sign, medium coefficients, saturation priority ---
+        let Some(effort) = effort_from_wrench(alt.thrust_n, att.moment_n_m, cos_arm) else {
+            return self.idle(true);
+        };
+        let mix = self.mixer.mix(effort, &terms.rotors);
+        if !(alt.valid && pos.valid && att.valid && mix.valid) {
+            return self.idle(true);
+        }
+        self.effort = mix.effort;
+        self.status.thrust_body_z_n = alt.thrust_n;
+        self.status.moment_n_m = att.moment_n_m;
+        self.status.saturated = mix.saturated;
+        self.status.motors_on = true;
+        Actuators {
+            rotor_omega_cmd_rad_s: mix.omega_rad_s,
+            arm_angle_cmd_rad: self.modes.arm_command_rad(),
+        }
+    }
+}
+
+fn feedback_is_finite(fb: &Feedback) -> bool {
+    // 0 x is 0 for every finite x and NaN for NaN and +-inf: one sum checks them all.
+    let mut z = fb.arm_angle_rad * 0.0;
+    for a in [
+        fb.position_enu_m,
+        fb.velocity_enu_m_s,
+        fb.euler_rad,
+        fb.rates_body_rad_s,
+    ] {
+        z += a[0] * 0.0 + a[1] * 0.0 + a[2] * 0.0;
+    }
+    for a in [fb.attitude_q, fb.rotor_omega_rad_s] {
+        z += a[0] * 0.0 + a[1] * 0.0 + a[2] * 0.0 + a[3] * 0.0;
+    }
+    z == 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::flight::fb_at;
+    use crate::params::Param;
+    use core::f32::consts::PI;
+
+    fn params() -> ParamStore {
+        ParamStore::new()
+    }
+
+    #[test]
+    fn test_defaults_read_every_parameter() {
+        // GIVEN the default table WHEN the controller reads it THEN the gains match the rows.
+        let fc = FlightController::new(&params());
+        assert_eq!(fc.config().vehicle.mass_kg, 1.2);
+        assert_eq!(
+            fc.config().air.altitude.k1,
+            Param::SMC_AZ_K1.default_value()
+        );
+        assert_eq!(
+            fc.config().water.yaw.lambda_n_m,
+            Param::SMC_WYW_LAM.default_value()
+        );
+        assert_eq!(fc.medium(), MediumMode::Air);
+    }
+
+    #[test]
+    fn test_air_hover_on_target_gives_weight() {
+        // At the target, level, still, in air: U1 = m g = 11.772 N, all rotors at 202.4 rad/s.
+        let mut fc = FlightController::new(&params());
+        let fb = fb_at([5.0, 5.0, 5.0], 0.0);
+        let out = fc.step(0, &fb, &Setpoint::hold([5.0, 5.0, 5.0]), true);
+        for w in out.rotor_omega_cmd_rad_s {
+            assert!((w - 202.44).abs() < 0.1, "{out:?}");
+        }
+        assert!((fc.last_effort()[0] - 11.772).abs() < 0.01);
+        assert_eq!(out.arm_angle_cmd_rad, 0.0);
+    }
+
+    #[test]
+    fn test_water_hover_pushes_down_with_reversed_thrust() {
+        // Deep, arms at pi: buoyancy excess 1000*9.81*2e-3 - 11.772 = 7.848 N must be pushed down:
+        // U1 = 7.848 N along -z_b -> Omega = sqrt(7.848 / (4 * 7.9044e-6)) = 498.2 rad/s.
+        let mut fc = FlightController::new(&params());
+        let fb = fb_at([-1.0, -1.0, -1.0], PI);
+        let out = fc.step(0, &fb, &Setpoint::hold([-1.0, -1.0, -1.0]), true);
+        assert_eq!(fc.medium(), MediumMode::Water);
+        for w in out.rotor_omega_cmd_rad_s {
+            assert!((w - 498.2).abs() < 0.5, "{out:?}");
+        }
+        assert!((fc.last_effort()[0] - 7.848).abs() < 0.01);
+        assert_eq!(out.arm_angle_cmd_rad, PI);
+    }
+
+    #[test]
+    fn test_disarmed_and_nan_feedback_idle_the_motors() {
+        let mut fc = FlightController::new(&params());
+        let fb = fb_at([0.0, 0.0, 2.0], 0.0);
+        let out = fc.step(0, &fb, &Setpoint::hold([0.0, 0.0, 2.0]), false);
+        assert_eq!(out.rotor_omega_cmd_rad_s, [0.0; 4]);
+        let mut bad = fb;
+        bad.velocity_enu_m_s[1] = f32::NAN;
+        let out = fc.step(1000, &bad, &Setpoint::hold([0.0, 0.0, 2.0]), true);
+        assert_eq!(out, Actuators::idle(0.0));
+        assert!(!fc.status().feedback_valid);
+        assert_eq!(fc.last_effort(), [0.0; 4]);
+    }
+
+    #[test]
+    fn test_nan_setpoint_keeps_the_last_good_one() {
+        let mut fc = FlightController::new(&params());
+        let fb = fb_at([0.0, 0.0, 2.0], 0.0);
+        let good = fc.step(0, &fb, &Setpoint::hold([0.0, 0.0, 2.0]), true);
+        let nan = Setpoint::hold([f32::NAN, 0.0, 2.0]);
+        let out = fc.step(1000, &fb, &nan, true);
+        assert_eq!(out, good);
+        assert!(out.rotor_omega_cmd_rad_s.iter().all(|w| w.is_finite()));
+    }
+
+    #[test]
+    fn test_far_target_limits_tilt_and_speed() {
+        // A target 1 km away: desired tilt within LIM_TILT_A, no rotor over the limit.
+        let mut fc = FlightController::new(&params());
+        let fb = fb_at([0.0, 0.0, 5.0], 0.0);
+        let out = fc.step(0, &fb, &Setpoint::hold([1000.0, -800.0, 5.0]), true);
+        let [r, p, _] = fc.status().attitude_sp_rad;
+        let lim = Param::LIM_TILT_A.default_value();
+        assert!(r.abs() <= lim + 1e-4 && p.abs() <= lim + 1e-4, "{r} {p}");
+        assert!(r != 0.0 && p != 0.0);
+        for w in out.rotor_omega_cmd_rad_s {
+            assert!(w.is_finite() && w <= 890.2);
+        }
+    }
+
+    #[test]
+    fn test_apply_params_changes_gains_in_flight() {
+        let mut p = params();
+        let mut fc = FlightController::new(&p);
+        let fb = fb_at([0.0, 0.0, 4.0], 0.0);
+        let sp = Setpoint::hold([0.0, 0.0, 5.0]);
+        let before = fc.step(0, &fb, &sp, true);
+        p.set(Param::SMC_AZ_LAM, 12.0).unwrap();
+        fc.apply_params(&p);
+        let after = fc.step(1000, &fb, &sp, true);
+        assert!(after.rotor_omega_cmd_rad_s[0] > before.rotor_omega_cmd_rad_s[0]);
+    }
+
+    #[test]
+    fn test_far_water_target_asks_for_the_speed_limit_not_the_tilt_limit() {
+        // GIVEN deep, level, yaw 90 deg (north), moving north at LIM_VXY_W, target 20 m north
+        // THEN the controller asks for the drag at 0.6 m/s, not more: pitch ~ -atan(1.70 / 7.85)
+        // (far from LIM_TILT_W), and the velocity command is at the limit.
+        let p = params();
+        let mut fc = FlightController::new(&p);
+        let h = core::f32::consts::FRAC_PI_4;
+        let mut fb = fb_at([0.0, 0.0, -3.0], PI);
+        fb.attitude_q = [libm::cosf(h), 0.0, 0.0, libm::sinf(h)];
+        fb.euler_rad = [0.0, 0.0, 2.0 * h];
+        fb.velocity_enu_m_s = [0.0, p.get(Param::LIM_VXY_W), 0.0];
+        let sp = Setpoint {
+            yaw_rad: 2.0 * h,
+            ..Setpoint::hold([0.0, 20.0, -3.0])
+        };
+        fc.step(0, &fb, &sp, true);
+        let [r, pitch, _] = fc.status().attitude_sp_rad;
+        let drag = 450.0 * 1.05e-2 * 0.36;
+        let want = -libm::atanf(drag / 7.848);
+        assert!(
+            (pitch - want).abs() < 0.01 && r.abs() < 1e-3,
+            "{pitch} vs {want}"
+        );
+        // and twice the limit (e.g. a fast moving target ran ahead): it brakes
+        fb.velocity_enu_m_s[1] = 1.2;
+        fc.step(1000, &fb, &sp, true);
+        assert!(fc.status().attitude_sp_rad[1] > 0.0, "{:?}", fc.status());
+    }
+}
