@@ -7,8 +7,10 @@
 // GET_HOME_POSITION, *_INT frames); they must be understood.
 #![allow(deprecated)]
 
-use super::faults::Injected;
+use super::faults::{self, Injected};
 use super::flight_mode::FlightMode;
+use super::guidance::check_target;
+use super::mode_arming::{prearm_check, Change};
 use super::navigator::Task;
 use super::{Autopilot, ARM_FORCE_MAGIC};
 use crate::link::command::{AltitudeRef, CommandRequest};
@@ -88,7 +90,7 @@ impl Autopilot {
             C::MAV_CMD_NAV_TAKEOFF => self.cmd_takeoff(req),
             C::MAV_CMD_NAV_LAND => self.cmd_land(req),
             C::MAV_CMD_NAV_RETURN_TO_LAUNCH => {
-                self.set_mode(FlightMode::Rtl, "commanded");
+                self.change(Change::Mode(FlightMode::Rtl, "commanded"));
                 Outcome::accepted()
             }
             C::MAV_CMD_MISSION_START => self.cmd_mission_start(req),
@@ -106,11 +108,16 @@ impl Autopilot {
             C::MAV_CMD_DO_SET_HOME => self.cmd_set_home(req),
             C::MAV_CMD_DO_REPOSITION => self.cmd_reposition(req),
             C::MAV_CMD_DO_CHANGE_SPEED => self.cmd_change_speed(req),
-            C::MAV_CMD_INJECT_FAILURE => match self.inject_failure(req) {
-                Injected::Done => Outcome::accepted(),
-                Injected::Unsupported => Outcome::unsupported(),
-                Injected::Denied(why) => Outcome::denied(why),
-            },
+            C::MAV_CMD_INJECT_FAILURE => {
+                match faults::inject_failure(&mut self.settings, req, &mut self.tx) {
+                    Injected::Done => {
+                        self.link.sync_blackout(self.settings.store(), &mut self.tx);
+                        Outcome::accepted()
+                    }
+                    Injected::Unsupported => Outcome::unsupported(),
+                    Injected::Denied(why) => Outcome::denied(why),
+                }
+            }
             _ => Outcome::unsupported(),
         }
     }
@@ -119,25 +126,28 @@ impl Autopilot {
         let force = req.param(2) == Some(ARM_FORCE_MAGIC);
         match req.param(1) {
             Some(1.0) => {
-                if self.armed {
+                if self.modes.armed() {
                     return Outcome::accepted();
                 }
                 if !force {
-                    if let Err(why) = self.prearm_check() {
+                    let battery = self.battery_state();
+                    if let Err(why) =
+                        prearm_check(self.vehicle.fb.as_ref(), self.settings.nav(), &battery)
+                    {
                         return Outcome::denied(text!("Arming denied: {}", why.as_str()));
                     }
                 }
-                self.arm();
+                self.change(Change::Arm);
                 Outcome::accepted()
             }
             Some(0.0) => {
-                if !self.armed {
+                if !self.modes.armed() {
                     return Outcome::accepted();
                 }
-                if self.motors_on && !self.at_surface() && !force {
+                if self.guidance.motors_on() && !self.situation().at_surface() && !force {
                     return Outcome::denied(Text::of("Disarm denied: in flight (land, or force)"));
                 }
-                self.disarm(if force { "forced" } else { "commanded" });
+                self.change(Change::Disarm(if force { "forced" } else { "commanded" }));
                 Outcome::accepted()
             }
             _ => Outcome::denied(Text::of("ARM_DISARM: param1 must be 0 or 1")),
@@ -150,11 +160,11 @@ impl Autopilot {
         let Some(mode) = FlightMode::from_command(p2, p3) else {
             return Outcome::denied(text!("Mode {}/{} not supported", p2, p3));
         };
-        if mode == FlightMode::Mission && self.mission.store().is_empty() {
+        if mode == FlightMode::Mission && self.mission.service().store().is_empty() {
             return Outcome::denied(Text::of("Mission mode denied: no mission"));
         }
-        if mode != self.mode {
-            self.set_mode(mode, "commanded");
+        if mode != self.modes.mode() {
+            self.change(Change::Mode(mode, "commanded"));
         }
         Outcome::accepted()
     }
@@ -163,22 +173,23 @@ impl Autopilot {
         // Param 7: above the surface, unless the frame says AMSL.
         let alt = req
             .altitude_up_m(&self.origin, AltitudeRef::Relative)
-            .unwrap_or(self.nav_cfg.takeoff_alt_m);
+            .unwrap_or(self.settings.nav().takeoff_alt_m);
         if alt <= 0.0 {
             return Outcome::denied(text!(
                 "Takeoff denied: altitude {:.1} m not above surface",
                 alt
             ));
         }
-        if alt > self.nav_cfg.ceiling_m {
+        let ceiling_m = self.settings.nav().ceiling_m;
+        if alt > ceiling_m {
             return Outcome::denied(text!(
                 "Takeoff denied: {:.1} m above MIS_CEILING {:.1}",
                 alt,
-                self.nav_cfg.ceiling_m
+                ceiling_m
             ));
         }
-        self.pending_takeoff_alt_m = Some(alt);
-        self.set_mode(FlightMode::Takeoff, "commanded");
+        self.guidance.request_takeoff_alt(alt);
+        self.change(Change::Mode(FlightMode::Takeoff, "commanded"));
         Outcome::accepted()
     }
 
@@ -191,43 +202,12 @@ impl Autopilot {
     ) -> Result<[f32; 3], Text> {
         let h = horizontal?;
         let p = [h[0], h[1], z_up_m];
-        self.check_target(p)?;
+        check_target(p, self.settings.nav())?;
         Ok(p)
     }
 
-    /// Whether a target respects MIS_MAX_DEPTH, MIS_CEILING and MIS_MAX_DIST.
-    pub(super) fn check_target(&self, p: [f32; 3]) -> Result<(), Text> {
-        if !p.iter().all(|v| v.is_finite()) {
-            return Err(Text::of("target not finite"));
-        }
-        let c = &self.nav_cfg;
-        if -p[2] > c.max_depth_m {
-            return Err(text!(
-                "depth {:.1} m beyond MIS_MAX_DEPTH {:.1}",
-                -p[2],
-                c.max_depth_m
-            ));
-        }
-        if p[2] > c.ceiling_m {
-            return Err(text!(
-                "altitude {:.1} m above MIS_CEILING {:.1}",
-                p[2],
-                c.ceiling_m
-            ));
-        }
-        let d = libm::sqrtf(p[0] * p[0] + p[1] * p[1]);
-        if d > c.max_distance_m {
-            return Err(text!(
-                "{:.0} m from origin, beyond MIS_MAX_DIST {:.0}",
-                d,
-                c.max_distance_m
-            ));
-        }
-        Ok(())
-    }
-
     fn cmd_land(&mut self, req: &CommandRequest) -> Outcome {
-        let fb = self.feedback();
+        let fb = self.vehicle.feedback();
         let xy = match req.horizontal_enu_m(&self.origin) {
             Some(h) => match self.command_location(h, 0.0) {
                 Ok(p) => [p[0], p[1]],
@@ -235,9 +215,9 @@ impl Autopilot {
             },
             None => [fb.position_enu_m[0], fb.position_enu_m[1]],
         };
-        self.set_mode(FlightMode::Land, "commanded");
-        if self.armed {
-            self.navigator.set_task(Task::Land {
+        self.change(Change::Mode(FlightMode::Land, "commanded"));
+        if self.modes.armed() {
+            self.guidance.set_task(Task::Land {
                 xy,
                 yaw_rad: fb.euler_rad[2],
             });
@@ -246,7 +226,7 @@ impl Autopilot {
     }
 
     fn cmd_mission_start(&mut self, req: &CommandRequest) -> Outcome {
-        let len = self.mission.store().len();
+        let len = self.mission.service().store().len();
         if len == 0 {
             return Outcome::denied(Text::of("Mission start denied: no mission"));
         }
@@ -264,22 +244,20 @@ impl Autopilot {
             },
         };
         if let Some(seq) = from {
-            let tx = &mut self.tx;
-            self.mission
-                .set_current(Some(seq), false, &mut |m| tx.send(&m));
+            self.mission.set_current(Some(seq), false, &mut self.tx);
         }
-        if self.mode == FlightMode::Mission {
+        if self.modes.mode() == FlightMode::Mission {
             // Restart at the requested item.
-            let seq = from.unwrap_or(self.mission.executor().current_seq());
-            self.mission.start(self.now_us, seq);
+            let seq = from.unwrap_or(self.mission.service().executor().current_seq());
+            self.mission.restart_at(self.vehicle.now_us, seq);
         } else {
-            self.set_mode(FlightMode::Mission, "mission start");
+            self.change(Change::Mode(FlightMode::Mission, "mission start"));
         }
         Outcome::accepted()
     }
 
     fn cmd_set_mission_current(&mut self, req: &CommandRequest) -> Outcome {
-        let len = self.mission.store().len();
+        let len = self.mission.service().store().len();
         let seq = match req.param(1) {
             None => None,
             Some(-1.0) => None,
@@ -289,8 +267,7 @@ impl Autopilot {
             },
         };
         let reset = req.param(2) == Some(1.0);
-        let tx = &mut self.tx;
-        if self.mission.set_current(seq, reset, &mut |m| tx.send(&m)) {
+        if self.mission.set_current(seq, reset, &mut self.tx) {
             Outcome::accepted()
         } else {
             Outcome::denied(Text::of("Set mission current denied: no mission"))
@@ -300,19 +277,19 @@ impl Autopilot {
     fn cmd_pause_continue(&mut self, req: &CommandRequest) -> Outcome {
         match req.param(1) {
             Some(0.0) => {
-                if self.mode == FlightMode::Mission {
-                    self.set_mode(FlightMode::Hold, "mission paused");
+                if self.modes.mode() == FlightMode::Mission {
+                    self.change(Change::Mode(FlightMode::Hold, "mission paused"));
                 }
                 Outcome::accepted()
             }
             Some(1.0) => {
-                let ex = self.mission.executor().state();
+                let ex = self.mission.service().executor().state();
                 if matches!(
                     ex,
                     ExecState::Paused | ExecState::Active | ExecState::NotStarted
                 ) {
-                    if self.mode != FlightMode::Mission {
-                        self.set_mode(FlightMode::Mission, "mission continued");
+                    if self.modes.mode() != FlightMode::Mission {
+                        self.change(Change::Mode(FlightMode::Mission, "mission continued"));
                     }
                     Outcome::accepted()
                 } else {
@@ -328,7 +305,10 @@ impl Autopilot {
             return Outcome::denied(Text::of("SET_MESSAGE_INTERVAL: param1 not a message id"));
         };
         let interval = req.params[1];
-        match self.streams.set_interval(self.now_us, msg_id, interval) {
+        match self
+            .telemetry
+            .set_interval(self.vehicle.now_us, msg_id, interval)
+        {
             Ok(()) => Outcome::accepted(),
             Err(IntervalError::UnknownMessage) => Outcome::unsupported(),
             Err(IntervalError::BadInterval) => {
@@ -341,15 +321,7 @@ impl Autopilot {
         let Some(msg_id) = whole(req.param(1), 0.0, 65_535.0) else {
             return Outcome::denied(Text::of("GET_MESSAGE_INTERVAL: param1 not a message id"));
         };
-        let interval_us = if msg_id == 0 {
-            super::HEARTBEAT_INTERVAL_US as i32
-        } else {
-            match self.streams.interval_us(msg_id) {
-                Some(0) => -1,
-                Some(i) => i as i32,
-                None => 0,
-            }
-        };
+        let interval_us = self.telemetry.message_interval_us(msg_id);
         Outcome::with(Some(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
             interval_us,
             message_id: msg_id as u16,
@@ -375,7 +347,7 @@ impl Autopilot {
 
     fn cmd_set_home(&mut self, req: &CommandRequest) -> Outcome {
         let home = if req.param(1) == Some(1.0) {
-            let Some(fb) = self.fb else {
+            let Some(fb) = self.vehicle.fb else {
                 return Outcome::denied(Text::of("Set home denied: no position yet"));
             };
             let p = fb.position_enu_m;
@@ -389,12 +361,12 @@ impl Autopilot {
                 Err(why) => return Outcome::denied(text!("Set home denied: {}", why.as_str())),
             }
         };
-        self.set_home(home);
+        self.guidance.set_home(home, &mut self.tx);
         Outcome::with(self.build_message(streams::id::HOME_POSITION))
     }
 
     fn cmd_reposition(&mut self, req: &CommandRequest) -> Outcome {
-        if !self.armed {
+        if !self.modes.armed() {
             return Outcome::denied(Text::of("Reposition denied: not armed"));
         }
         let Some(h) = req.horizontal_enu_m(&self.origin) else {
@@ -403,21 +375,23 @@ impl Autopilot {
         // Param 7: AMSL, unless the frame says relative.
         let z = req
             .altitude_up_m(&self.origin, AltitudeRef::Amsl)
-            .unwrap_or_else(|| self.feedback().altitude_m());
+            .unwrap_or_else(|| self.vehicle.feedback().altitude_m());
         let target = match self.command_location(h, z) {
             Ok(p) => p,
             Err(why) => return Outcome::denied(text!("Reposition denied: {}", why.as_str())),
         };
         // Param 4: yaw [rad].
-        let yaw = req.yaw_enu_rad(4).unwrap_or_else(|| self.yaw_now());
-        self.set_mode(FlightMode::Hold, "reposition");
-        self.navigator.set_task(Task::Goto {
+        let yaw = req
+            .yaw_enu_rad(4)
+            .unwrap_or_else(|| self.vehicle.feedback().euler_rad[2]);
+        self.change(Change::Mode(FlightMode::Hold, "reposition"));
+        self.guidance.set_task(Task::Goto {
             target_enu_m: target,
             yaw_rad: yaw,
             speed_m_s: req
                 .param(1)
                 .filter(|s| *s > 0.0)
-                .or(self.speed_override_m_s),
+                .or(self.guidance.speed_override_m_s()),
         });
         Outcome::accepted()
     }
@@ -431,13 +405,11 @@ impl Autopilot {
             None => Outcome::accepted(),
             Some(-1.0) => Outcome::accepted(),
             Some(-2.0) => {
-                self.speed_override_m_s = None;
-                self.apply_speed_override();
+                self.guidance.set_speed_override(None);
                 Outcome::accepted()
             }
             Some(s) if s > 0.0 && s <= MAX_SPEED_M_S => {
-                self.speed_override_m_s = Some(s);
-                self.apply_speed_override();
+                self.guidance.set_speed_override(Some(s));
                 Outcome::accepted()
             }
             Some(s) => Outcome::denied(text!(
@@ -445,22 +417,6 @@ impl Autopilot {
                 s,
                 MAX_SPEED_M_S
             )),
-        }
-    }
-
-    /// A speed change applies to the leg being flown at once.
-    fn apply_speed_override(&mut self) {
-        if let Task::Goto {
-            target_enu_m,
-            yaw_rad,
-            ..
-        } = self.navigator.task()
-        {
-            self.navigator.update_task(Task::Goto {
-                target_enu_m,
-                yaw_rad,
-                speed_m_s: self.speed_override_m_s,
-            });
         }
     }
 }

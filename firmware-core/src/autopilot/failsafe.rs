@@ -1,73 +1,134 @@
 //! Failsafes, the firmware's answers to what it can observe itself: ground-station link loss
 //! and offboard setpoint loss (the action a parameter chooses), a surface crossing that keeps
 //! failing (a flip not completing in time), and a loss of attitude control (what a failed motor
-//! looks like from inside). Documented in docs/mavlink.md, "Failsafes".
+//! looks like from inside). Each says why in a STATUSTEXT and returns the [`Change`] it asks
+//! for; the aggregate hands it to the mode funnel. Documented in docs/mavlink.md, "Failsafes".
 
 use super::flight_mode::FlightMode;
-use super::Autopilot;
+use super::mode_arming::Change;
+use crate::feedback::Feedback;
 use crate::flight::{MediumMode, ModeEvent};
+use crate::link::outbox::Outbox;
 use crate::modes::Cause;
-use crate::params::nav::FailsafeAction;
+use crate::params::nav::{FailsafeAction, NavConfig};
 use crate::text;
-use mavlink::dialects::common::*;
+use mavlink::dialects::common::MavSeverity;
 
-impl Autopilot {
-    /// Ground-station link loss (once per loss, armed) and offboard setpoint loss (armed in
-    /// Offboard), both on link time; called every step.
-    pub(super) fn check_failsafes(&mut self) {
-        let now = self.now_us;
-        let link_now = self.link_us(now);
-        // Ground-station link loss.
-        let timeout_us = (self.nav_cfg.link_loss_timeout_s as f64 * 1e6) as u64;
-        let lost = self.peers.all_lost(link_now, timeout_us);
-        if lost && !self.link_lost {
-            self.link_lost = true;
-            if self.armed {
-                let action = self.nav_cfg.link_loss_action;
-                self.tx.statustext(
-                    MavSeverity::MAV_SEVERITY_CRITICAL,
-                    text!("Link lost: failsafe {}", action_name(action)),
-                );
-                self.apply_failsafe(action, "link lost");
-            }
-        }
-        // Offboard setpoint loss.
-        if self.mode == FlightMode::Offboard && self.armed {
-            let since = self
-                .offboard
-                .last_setpoint_us
-                .unwrap_or(self.offboard.entered_us);
-            let timeout_us = (self.nav_cfg.offboard_timeout_s as f64 * 1e6) as u64;
-            if link_now.saturating_sub(since) > timeout_us {
-                let action = self.nav_cfg.offboard_loss_action;
-                self.tx.statustext(
-                    MavSeverity::MAV_SEVERITY_WARNING,
-                    text!("Offboard setpoints lost: {}", action_name(action)),
-                );
-                self.apply_failsafe(action, "offboard setpoints lost");
-            }
+/// What the failsafes remember between steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Failsafes {
+    /// Crossings failed in a row (the flight controller fell back to SURFACE on a timeout).
+    cross_failures: u8,
+    /// Since when roll or pitch is beyond FS_ATT_MAX with the motors running [us].
+    tilted_since_us: Option<u64>,
+}
+
+impl Failsafes {
+    /// Nothing failed.
+    pub(super) const fn new() -> Self {
+        Self {
+            cross_failures: 0,
+            tilted_since_us: None,
         }
     }
 
-    /// Switch to the mode a failsafe action names (nothing for `None` or when already there).
-    pub(super) fn apply_failsafe(&mut self, action: FailsafeAction, why: &str) {
-        let mode = match action {
-            FailsafeAction::None => return,
-            FailsafeAction::Hold => FlightMode::Hold,
-            FailsafeAction::Rtl => FlightMode::Rtl,
-            FailsafeAction::SurfaceAndDisarm => FlightMode::Land,
-        };
-        if self.mode != mode {
-            self.set_mode(mode, why);
-        }
+    /// A new mode started a new task: its crossings count afresh.
+    pub(super) fn on_new_mode(&mut self) {
+        self.cross_failures = 0;
     }
 
-    /// The firmware's answer to a crossing that failed (a flip, deceleration, dive or climb that
-    /// did not complete in time: the flight controller fell back to SURFACE, motors idle, arms
-    /// back). The controller retries by itself after MOD_RETRY_S; at the NAV_CROSS_TRIES-th
-    /// failure in a row the autopilot gives the crossing up: HOLD, floating at the surface with
-    /// the motors off (no further attempt until a new mode or target is commanded).
-    pub(super) fn on_medium_event(&mut self, e: &ModeEvent) {
+    /// The ground stations were just lost (once per loss): armed, FS_LINK_ACT (STATUSTEXT
+    /// CRITICAL).
+    pub(super) fn on_link_lost(
+        mode: FlightMode,
+        armed: bool,
+        cfg: &NavConfig,
+        tx: &mut Outbox,
+    ) -> Option<Change> {
+        if !armed {
+            return None;
+        }
+        let action = cfg.link_loss_action;
+        tx.statustext(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            text!("Link lost: failsafe {}", action_name(action)),
+        );
+        action_change(action, mode, "link lost")
+    }
+
+    /// Armed in OFFBOARD with no setpoint since `fed_since_us` (link time) for longer than
+    /// FS_OFFB_TIMEOUT: FS_OFFB_ACT (STATUSTEXT WARNING, every step while it lasts).
+    pub(super) fn check_offboard(
+        mode: FlightMode,
+        armed: bool,
+        link_now: u64,
+        fed_since_us: u64,
+        cfg: &NavConfig,
+        tx: &mut Outbox,
+    ) -> Option<Change> {
+        if mode != FlightMode::Offboard || !armed {
+            return None;
+        }
+        let timeout_us = (cfg.offboard_timeout_s as f64 * 1e6) as u64;
+        if link_now.saturating_sub(fed_since_us) <= timeout_us {
+            return None;
+        }
+        let action = cfg.offboard_loss_action;
+        tx.statustext(
+            MavSeverity::MAV_SEVERITY_WARNING,
+            text!("Offboard setpoints lost: {}", action_name(action)),
+        );
+        action_change(action, mode, "offboard setpoints lost")
+    }
+
+    /// Loss of attitude control (roll or pitch beyond FS_ATT_MAX for FS_ATT_TIME with the
+    /// motors running), which is how a failed motor shows from inside: disarm, so the motors
+    /// stop and the vehicle floats (it is buoyant; in the air it falls into the water rather
+    /// than fly away). STATUSTEXT EMERGENCY.
+    pub(super) fn check_loss_of_control(
+        &mut self,
+        now_us: u64,
+        fb: Option<&Feedback>,
+        motors_on: bool,
+        armed: bool,
+        cfg: &NavConfig,
+        tx: &mut Outbox,
+    ) -> Option<Change> {
+        let fb = fb?;
+        let tilt = libm::fabsf(fb.euler_rad[0]).max(libm::fabsf(fb.euler_rad[1]));
+        let tilted = motors_on && tilt.is_finite() && tilt > cfg.loc_tilt_rad;
+        if !tilted {
+            self.tilted_since_us = None;
+            return None;
+        }
+        let since = *self.tilted_since_us.get_or_insert(now_us);
+        if now_us.saturating_sub(since) as f32 * 1e-6 >= cfg.loc_time_s && armed {
+            tx.statustext(
+                MavSeverity::MAV_SEVERITY_EMERGENCY,
+                text!(
+                    "Loss of control (tilt {:.0} deg): motors stopped",
+                    tilt.to_degrees()
+                ),
+            );
+            self.tilted_since_us = None;
+            return Some(Change::Disarm("loss of control"));
+        }
+        None
+    }
+
+    /// A medium event of the flight controller. A crossing that failed (a flip, deceleration,
+    /// dive or climb that did not complete in time: the controller fell back to SURFACE, motors
+    /// idle, arms back) is retried by the controller after MOD_RETRY_S; at the NAV_CROSS_TRIES-th
+    /// failure in a row (armed) the crossing is given up: HOLD, re-entered even when already in
+    /// it, which floats the vehicle at the surface with the motors off (no further attempt until
+    /// a new mode or target is commanded). A completed crossing resets the count.
+    pub(super) fn on_medium_event(
+        &mut self,
+        e: &ModeEvent,
+        armed: bool,
+        cfg: &NavConfig,
+        tx: &mut Outbox,
+    ) -> Option<Change> {
         match *e {
             ModeEvent::Changed {
                 to: MediumMode::Surface,
@@ -75,15 +136,13 @@ impl Autopilot {
                 ..
             } => {
                 self.cross_failures = self.cross_failures.saturating_add(1);
-                if self.armed && self.cross_failures >= self.nav_cfg.cross_tries {
-                    self.tx.statustext(
+                if armed && self.cross_failures >= cfg.cross_tries {
+                    tx.statustext(
                         MavSeverity::MAV_SEVERITY_CRITICAL,
                         text!("Crossing failed {} times: holding", self.cross_failures),
                     );
-                    // Also when already in HOLD (a hold entered mid-crossing keeps the
-                    // crossing's side): re-entering it floats the vehicle.
-                    self.set_mode(FlightMode::Hold, "crossing abandoned");
                     self.cross_failures = 0;
+                    return Some(Change::Mode(FlightMode::Hold, "crossing abandoned"));
                 }
             }
             ModeEvent::Changed {
@@ -98,33 +157,19 @@ impl Autopilot {
             } => self.cross_failures = 0,
             _ => {}
         }
+        None
     }
+}
 
-    /// Loss of attitude control (roll or pitch beyond FS_ATT_MAX for FS_ATT_TIME with the
-    /// motors running), which is how a failed motor shows from inside: stop the motors and float
-    /// (the vehicle is buoyant; in the air it falls into the water rather than fly away).
-    pub(super) fn check_loss_of_control(&mut self) {
-        let Some(fb) = self.fb else { return };
-        let tilt = libm::fabsf(fb.euler_rad[0]).max(libm::fabsf(fb.euler_rad[1]));
-        let tilted = self.motors_on && tilt.is_finite() && tilt > self.nav_cfg.loc_tilt_rad;
-        if !tilted {
-            self.tilted_since_us = None;
-            return;
-        }
-        let since = *self.tilted_since_us.get_or_insert(self.now_us);
-        if self.now_us.saturating_sub(since) as f32 * 1e-6 >= self.nav_cfg.loc_time_s && self.armed
-        {
-            self.tx.statustext(
-                MavSeverity::MAV_SEVERITY_EMERGENCY,
-                text!(
-                    "Loss of control (tilt {:.0} deg): motors stopped",
-                    tilt.to_degrees()
-                ),
-            );
-            self.disarm("loss of control");
-            self.tilted_since_us = None;
-        }
-    }
+/// The mode change a failsafe action asks for (none for `None`, or when already there).
+fn action_change(action: FailsafeAction, mode: FlightMode, why: &'static str) -> Option<Change> {
+    let to = match action {
+        FailsafeAction::None => return None,
+        FailsafeAction::Hold => FlightMode::Hold,
+        FailsafeAction::Rtl => FlightMode::Rtl,
+        FailsafeAction::SurfaceAndDisarm => FlightMode::Land,
+    };
+    (to != mode).then_some(Change::Mode(to, why))
 }
 
 fn action_name(a: FailsafeAction) -> &'static str {
@@ -133,5 +178,172 @@ fn action_name(a: FailsafeAction) -> &'static str {
         FailsafeAction::Hold => "HOLD",
         FailsafeAction::Rtl => "RTL",
         FailsafeAction::SurfaceAndDisarm => "surface and disarm",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{Param, ParamStore};
+
+    fn cfg() -> NavConfig {
+        NavConfig::from_params(&ParamStore::new())
+    }
+
+    fn tilted(roll_rad: f32) -> Feedback {
+        Feedback {
+            euler_rad: [roll_rad, 0.0, 0.0],
+            ..Feedback::at_rest()
+        }
+    }
+
+    fn flip_timeout() -> ModeEvent {
+        ModeEvent::Changed {
+            from: MediumMode::EntryFlip,
+            to: MediumMode::Surface,
+            cause: Cause::Timeout,
+        }
+    }
+
+    #[test]
+    fn test_armed_hold_link_lost_asks_for_the_link_action() {
+        // GIVEN armed in HOLD with FS_LINK_ACT RTL (default)
+        let mut tx = Outbox::new(1, 1);
+        // WHEN the link is lost
+        let c = Failsafes::on_link_lost(FlightMode::Hold, true, &cfg(), &mut tx);
+        // THEN RTL is asked for, and said
+        assert_eq!(c, Some(Change::Mode(FlightMode::Rtl, "link lost")));
+        assert_eq!(tx.drain_texts(), ["Link lost: failsafe RTL"]);
+        // AND already in RTL: said, but no change
+        let c = Failsafes::on_link_lost(FlightMode::Rtl, true, &cfg(), &mut tx);
+        assert_eq!(c, None);
+        assert_eq!(tx.drain_texts().len(), 1);
+    }
+
+    #[test]
+    fn test_disarmed_link_lost_does_nothing() {
+        let mut tx = Outbox::new(1, 1);
+        assert_eq!(
+            Failsafes::on_link_lost(FlightMode::Hold, false, &cfg(), &mut tx),
+            None
+        );
+        assert!(tx.is_empty());
+    }
+
+    #[test]
+    fn test_armed_offboard_setpoints_stale_past_timeout_asks_for_hold() {
+        // GIVEN armed in OFFBOARD, fed at 0, FS_OFFB_TIMEOUT 1 s, FS_OFFB_ACT HOLD (defaults)
+        let mut tx = Outbox::new(1, 1);
+        let c = cfg();
+        let check = |now, tx: &mut Outbox| {
+            Failsafes::check_offboard(FlightMode::Offboard, true, now, 0, &c, tx)
+        };
+        // WHEN the timeout is reached: THEN nothing yet
+        assert_eq!(check(1_000_000, &mut tx), None);
+        // WHEN it is passed: THEN HOLD
+        assert_eq!(
+            check(1_000_001, &mut tx),
+            Some(Change::Mode(FlightMode::Hold, "offboard setpoints lost"))
+        );
+        assert_eq!(tx.drain_texts(), ["Offboard setpoints lost: HOLD"]);
+        // AND in another mode nothing watches the setpoints
+        assert_eq!(
+            Failsafes::check_offboard(FlightMode::Hold, true, 9_000_000, 0, &c, &mut tx),
+            None
+        );
+    }
+
+    #[test]
+    fn test_motors_on_tilted_for_fs_att_time_asks_to_disarm() {
+        // GIVEN armed, motors on, rolled beyond FS_ATT_MAX
+        let c = cfg();
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        let fb = tilted(c.loc_tilt_rad + 0.2);
+        let t_us = (c.loc_time_s * 1e6) as u64;
+        // WHEN it lasts less than FS_ATT_TIME: THEN tolerated
+        assert_eq!(
+            f.check_loss_of_control(1_000, Some(&fb), true, true, &c, &mut tx),
+            None
+        );
+        assert_eq!(
+            f.check_loss_of_control(t_us, Some(&fb), true, true, &c, &mut tx),
+            None
+        );
+        // WHEN it reaches FS_ATT_TIME: THEN disarm, said EMERGENCY
+        assert_eq!(
+            f.check_loss_of_control(1_000 + t_us, Some(&fb), true, true, &c, &mut tx),
+            Some(Change::Disarm("loss of control"))
+        );
+        assert!(tx.drain_texts()[0].starts_with("Loss of control (tilt"));
+    }
+
+    #[test]
+    fn test_tilted_brief_excursion_or_motors_off_restarts_the_timer() {
+        let c = cfg();
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        let fb = tilted(c.loc_tilt_rad + 0.2);
+        let level = tilted(0.0);
+        let t_us = (c.loc_time_s * 1e6) as u64;
+        // GIVEN tilted since 0, level again before FS_ATT_TIME
+        f.check_loss_of_control(0, Some(&fb), true, true, &c, &mut tx);
+        f.check_loss_of_control(t_us / 2, Some(&level), true, true, &c, &mut tx);
+        // WHEN tilted again up to FS_ATT_TIME after the start
+        // THEN no disarm: the timer restarted
+        f.check_loss_of_control(t_us / 2 + 1, Some(&fb), true, true, &c, &mut tx);
+        assert_eq!(
+            f.check_loss_of_control(t_us, Some(&fb), true, true, &c, &mut tx),
+            None
+        );
+        // AND with the motors off nothing is a loss of control
+        assert_eq!(
+            f.check_loss_of_control(10 * t_us, Some(&fb), false, true, &c, &mut tx),
+            None
+        );
+        assert!(tx.is_empty());
+    }
+
+    #[test]
+    fn test_armed_crossing_failing_nav_cross_tries_times_asks_for_hold() {
+        // GIVEN armed, NAV_CROSS_TRIES 3
+        let mut store = ParamStore::new();
+        store.set(Param::NAV_CROSS_TRIES, 3.0).unwrap();
+        let c = NavConfig::from_params(&store);
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        // WHEN a flip times out twice: THEN retried by the controller, nothing asked
+        assert_eq!(f.on_medium_event(&flip_timeout(), true, &c, &mut tx), None);
+        assert_eq!(f.on_medium_event(&flip_timeout(), true, &c, &mut tx), None);
+        // WHEN the third one does: THEN HOLD (floating), said, and the count starts over
+        assert_eq!(
+            f.on_medium_event(&flip_timeout(), true, &c, &mut tx),
+            Some(Change::Mode(FlightMode::Hold, "crossing abandoned"))
+        );
+        assert_eq!(tx.drain_texts(), ["Crossing failed 3 times: holding"]);
+        assert_eq!(f, Failsafes::new());
+    }
+
+    #[test]
+    fn test_failed_crossing_then_success_or_new_mode_count_restarts() {
+        let mut store = ParamStore::new();
+        store.set(Param::NAV_CROSS_TRIES, 2.0).unwrap();
+        let c = NavConfig::from_params(&store);
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        // GIVEN one failure, then a completed dive
+        f.on_medium_event(&flip_timeout(), true, &c, &mut tx);
+        let dive_done = ModeEvent::Changed {
+            from: MediumMode::EntryDive,
+            to: MediumMode::Water,
+            cause: Cause::BelowLayer,
+        };
+        f.on_medium_event(&dive_done, true, &c, &mut tx);
+        // WHEN one more fails: THEN it is the first of a new run
+        assert_eq!(f.on_medium_event(&flip_timeout(), true, &c, &mut tx), None);
+        // GIVEN a new mode: THEN the count restarts too
+        f.on_new_mode();
+        assert_eq!(f.on_medium_event(&flip_timeout(), true, &c, &mut tx), None);
+        assert!(tx.is_empty());
     }
 }

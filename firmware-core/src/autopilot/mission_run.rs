@@ -1,102 +1,334 @@
-//! The mission glue: in Mission mode the mission service's sequencer says what to do now
-//! ([`NavCommand`]), which becomes a navigator task; its events become MISSION_ITEM_REACHED,
-//! MISSION_CURRENT and STATUSTEXT, and its completion ends the mode (disarm at the surface,
-//! finish a final landing or return in its own mode, or hold).
+//! The mission run: the glue around the [`MissionService`]. In Mission mode its sequencer says
+//! what to do now ([`NavCommand`]), which becomes a navigator task ([`MissionRun::update`]);
+//! its events become MISSION_ITEM_REACHED, MISSION_CURRENT and STATUSTEXT, and its completion
+//! ends the mode ([`MissionRun::on_event`]: disarm at the surface, finish a final landing or
+//! return in its own mode, or hold). After completion the last MISSION_ITEM_REACHED is repeated
+//! with MISSION_CURRENT ([`MissionRun::reached_repeat`]).
 
 use super::flight_mode::FlightMode;
+use super::guidance::Situation;
+use super::mode_arming::Change;
 use super::navigator::Task;
-use super::Autopilot;
-use crate::feedback::Feedback;
-use crate::mission::{MissionEvent, NavCommand};
+use crate::frames::GeoOrigin;
+use crate::link::mission_protocol::ProtocolTiming;
+use crate::link::outbox::Outbox;
+use crate::mission::{ExecState, MissionEvent, MissionLimits, MissionService, NavCommand};
+use crate::params::nav::NavConfig;
+use mavlink::dialects::common::MavMessage;
+use mavlink::MavHeader;
 
-impl Autopilot {
-    pub(super) fn run_mission(&mut self, fb: &Feedback) {
-        let cmd = self
-            .mission
-            .update(self.now_us, fb.position_enu_m, self.home_enu_m);
-        let yaw_now = fb.euler_rad[2];
-        let current_yaw = match self.navigator.task() {
-            Task::Goto { yaw_rad, .. } => yaw_rad,
-            _ => yaw_now,
+/// Times the last MISSION_ITEM_REACHED is repeated (with MISSION_CURRENT, 1 Hz) after a
+/// mission completes: MAVSDK decides "finished" from it, and a datagram can be lost.
+const REACHED_REPEATS: u8 = 10;
+
+/// What the navigator is told.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum NavUpdate {
+    /// Start a new task.
+    Set(Task),
+    /// Move the target of the task in progress.
+    Update(Task),
+}
+
+/// The mission service and the run's own bookkeeping.
+#[derive(Clone)]
+pub(super) struct MissionRun {
+    service: MissionService,
+    /// A hold was started for the sequencer's current Hold / Done (started once, not every step).
+    holding: bool,
+    /// MISSION_ITEM_REACHED repeats sent since the mission completed.
+    reached_repeats: u8,
+}
+
+impl MissionRun {
+    /// No mission.
+    pub(super) const fn new() -> Self {
+        Self {
+            service: MissionService::new(),
+            holding: false,
+            reached_repeats: 0,
+        }
+    }
+
+    /// The service (store, executor, protocol), read-only.
+    pub(super) fn service(&self) -> &MissionService {
+        &self.service
+    }
+
+    /// New limits from the parameter table (and the protocol's timing).
+    pub(super) fn set_limits(&mut self, limits: MissionLimits) {
+        self.service.set_limits(limits);
+        self.service.set_timing(ProtocolTiming::DEFAULT);
+    }
+
+    /// A mission-protocol message at link time `link_now`; replies go out through `tx`.
+    pub(super) fn handle(
+        &mut self,
+        link_now: u64,
+        header: &MavHeader,
+        msg: &MavMessage,
+        origin: &GeoOrigin,
+        tx: &mut Outbox,
+    ) {
+        self.service
+            .handle(link_now, header, msg, origin, &mut |m| tx.send(&m));
+    }
+
+    /// Upload retries and timeouts at link time `link_now`.
+    pub(super) fn poll(&mut self, link_now: u64, tx: &mut Outbox) {
+        self.service.poll(link_now, &mut |m| tx.send(&m));
+    }
+
+    /// DO_SET_MISSION_CURRENT / MISSION_START's item (see [`MissionService::set_current`]).
+    pub(super) fn set_current(&mut self, seq: Option<u16>, reset: bool, tx: &mut Outbox) -> bool {
+        self.service.set_current(seq, reset, &mut |m| tx.send(&m))
+    }
+
+    /// Restart at item `seq` (MISSION_START while in Mission mode).
+    pub(super) fn restart_at(&mut self, now_us: u64, seq: u16) {
+        self.service.start(now_us, seq);
+    }
+
+    /// Mission mode entered (armed): resume at the current item, or from the first when the
+    /// mission was complete.
+    pub(super) fn enter(&mut self, now_us: u64) {
+        let ex = self.service.executor();
+        let from = match ex.state() {
+            ExecState::Complete => 0,
+            _ => ex.current_seq(),
         };
-        let task = self.navigator.task();
+        self.service.start(now_us, from);
+    }
+
+    /// A mode's task started: the next Hold / Done starts its own hold.
+    pub(super) fn forget_hold(&mut self) {
+        self.holding = false;
+    }
+
+    /// Mission mode left: pause (entering it again resumes).
+    pub(super) fn pause(&mut self) {
+        self.service.pause();
+    }
+
+    /// One sequencer step in Mission mode (armed) at `now_us`, with the vehicle's situation
+    /// `sit` and the navigator's `task`: what the navigator is told, if anything.
+    pub(super) fn update(
+        &mut self,
+        now_us: u64,
+        sit: &Situation,
+        task: Task,
+        cfg: &NavConfig,
+    ) -> Option<NavUpdate> {
+        let fb = sit.feedback();
+        let cmd = self
+            .service
+            .update(now_us, fb.position_enu_m, sit.home_enu_m);
+        let yaw_now = fb.euler_rad[2];
+        let p = fb.position_enu_m;
+        let xy = [p[0], p[1]];
+        if !matches!(cmd, NavCommand::Hold | NavCommand::Done) {
+            self.holding = false;
+        }
         match cmd {
             NavCommand::Goto {
                 position_enu_m,
                 speed_m_s,
                 yaw_rad,
             } => {
-                self.mission_hold = None;
-                self.navigator.update_task(Task::Goto {
+                let current_yaw = match task {
+                    Task::Goto { yaw_rad, .. } => yaw_rad,
+                    _ => yaw_now,
+                };
+                Some(NavUpdate::Update(Task::Goto {
                     target_enu_m: position_enu_m,
                     yaw_rad: yaw_rad.unwrap_or(current_yaw),
-                    speed_m_s: speed_m_s.or(self.speed_override_m_s),
-                });
+                    speed_m_s: speed_m_s.or(sit.speed_m_s),
+                }))
             }
             NavCommand::Takeoff { altitude_m } => {
-                self.mission_hold = None;
-                if !matches!(task, Task::Takeoff { altitude_m: a, .. } if a == altitude_m) {
-                    let p = fb.position_enu_m;
-                    self.navigator.set_task(Task::Takeoff {
-                        xy: [p[0], p[1]],
-                        altitude_m,
-                        yaw_rad: yaw_now,
-                    });
-                }
+                let same = matches!(task, Task::Takeoff { altitude_m: a, .. } if a == altitude_m);
+                (!same).then_some(NavUpdate::Set(Task::Takeoff {
+                    xy,
+                    altitude_m,
+                    yaw_rad: yaw_now,
+                }))
             }
             NavCommand::Land => {
-                self.mission_hold = None;
-                if !matches!(task, Task::Land { .. }) {
-                    let p = fb.position_enu_m;
-                    self.navigator.set_task(Task::Land {
-                        xy: [p[0], p[1]],
-                        yaw_rad: yaw_now,
-                    });
-                }
+                (!matches!(task, Task::Land { .. })).then_some(NavUpdate::Set(Task::Land {
+                    xy,
+                    yaw_rad: yaw_now,
+                }))
             }
             NavCommand::ReturnToLaunch => {
-                self.mission_hold = None;
-                if !matches!(task, Task::Rtl { .. }) {
-                    let t = self.rtl_task();
-                    self.navigator.set_task(t);
-                }
+                (!matches!(task, Task::Rtl { .. })).then(|| NavUpdate::Set(sit.rtl_task(cfg)))
             }
-            // The last item done: a landing or return in progress finishes (see
-            // drain_mission_events), anything else holds.
-            NavCommand::Done if matches!(task, Task::Land { .. } | Task::Rtl { .. }) => {}
+            // The last item done: a landing or return in progress finishes (see on_event),
+            // anything else holds.
+            NavCommand::Done if matches!(task, Task::Land { .. } | Task::Rtl { .. }) => None,
             NavCommand::Hold | NavCommand::Done => {
-                if self.mission_hold.is_none() {
-                    let t = self.hold_here();
-                    self.mission_hold = Some(match t {
-                        Task::Goto { target_enu_m, .. } => target_enu_m,
-                        _ => fb.position_enu_m,
-                    });
-                    self.navigator.set_task(t);
+                if self.holding {
+                    return None;
                 }
+                self.holding = true;
+                Some(NavUpdate::Set(sit.hold_here()))
             }
         }
     }
 
-    pub(super) fn drain_mission_events(&mut self) {
-        while let Some(e) = self.mission.take_event() {
-            let tx = &mut self.tx;
-            self.mission.report(&e, &mut |m| tx.send(&m));
-            if e == MissionEvent::Complete && self.mode == FlightMode::Mission {
-                self.reached_repeats = 0;
-                if self.armed && self.at_surface() {
-                    self.disarm("mission complete, on the surface");
-                } else {
-                    // A final landing or return still settling goes on in its own mode, which
-                    // disarms at the surface; anything else holds where it ended.
-                    match self.navigator.task() {
-                        Task::Land { .. } => self
-                            .switch_mode_keep_task(FlightMode::Land, "mission complete, landing"),
-                        Task::Rtl { .. } => self
-                            .switch_mode_keep_task(FlightMode::Rtl, "mission complete, returning"),
-                        _ => self.set_mode(FlightMode::Hold, "mission complete"),
-                    }
-                }
-            }
+    /// Next sequencer event.
+    pub(super) fn take_event(&mut self) -> Option<MissionEvent> {
+        self.service.take_event()
+    }
+
+    /// Report a sequencer event (MISSION_ITEM_REACHED, MISSION_CURRENT, STATUSTEXT) and, when
+    /// it completes the mission flown in `mode`, the change that ends it: disarm at the surface;
+    /// a final landing or return (the navigator's `task`) goes on in LAND or RTL, which disarm
+    /// at the surface; anything else holds where it ended.
+    pub(super) fn on_event(
+        &mut self,
+        e: &MissionEvent,
+        mode: FlightMode,
+        sit: &Situation,
+        task: Task,
+        tx: &mut Outbox,
+    ) -> Option<Change> {
+        self.service.report(e, &mut |m| tx.send(&m));
+        if *e != MissionEvent::Complete || mode != FlightMode::Mission {
+            return None;
         }
+        self.reached_repeats = 0;
+        if sit.armed && sit.at_surface() {
+            return Some(Change::Disarm("mission complete, on the surface"));
+        }
+        Some(match task {
+            Task::Land { .. } => {
+                Change::ModeKeepTask(FlightMode::Land, "mission complete, landing")
+            }
+            Task::Rtl { .. } => {
+                Change::ModeKeepTask(FlightMode::Rtl, "mission complete, returning")
+            }
+            _ => Change::Mode(FlightMode::Hold, "mission complete"),
+        })
+    }
+
+    /// With MISSION_CURRENT after completion: the item to repeat MISSION_ITEM_REACHED for, the
+    /// first [`REACHED_REPEATS`] times.
+    pub(super) fn reached_repeat(&mut self) -> Option<u16> {
+        let ex = self.service.executor();
+        if ex.state() != ExecState::Complete || self.reached_repeats >= REACHED_REPEATS {
+            return None;
+        }
+        self.reached_repeats += 1;
+        ex.last_reached()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::feedback::Feedback;
+    use crate::flight::MediumMode;
+    use crate::mission::item::test_items::{stored_all, waypoint};
+    use crate::params::ParamStore;
+
+    fn hovering_at(p: [f32; 3]) -> Situation {
+        Situation {
+            fb: Some(Feedback {
+                position_enu_m: p,
+                ..Feedback::at_rest()
+            }),
+            medium: MediumMode::Air,
+            armed: true,
+            motors_on: true,
+            home_enu_m: [0.0; 3],
+            speed_m_s: None,
+        }
+    }
+
+    /// Two waypoints 2 m up, loaded and started.
+    fn running() -> MissionRun {
+        let mut run = MissionRun::new();
+        let items = stored_all(&[waypoint(0.0, 0.0, 2.0), waypoint(4.0, 0.0, 2.0)]);
+        run.service.load(&items, 0).unwrap();
+        run.enter(0);
+        run
+    }
+
+    #[test]
+    fn test_running_first_waypoint_update_moves_the_target() {
+        // GIVEN a started mission, hovering at the first waypoint's start
+        let mut run = running();
+        let c = NavConfig::from_params(&ParamStore::new());
+        // WHEN the sequencer steps
+        let u = run.update(10_000, &hovering_at([0.0, 0.0, 2.0]), Task::Idle, &c);
+        // THEN the navigator flies to an item of the mission
+        assert!(
+            matches!(u, Some(NavUpdate::Update(Task::Goto { target_enu_m, .. })) if target_enu_m[2] == 2.0),
+            "{u:?}"
+        );
+    }
+
+    #[test]
+    fn test_paused_update_holds_once() {
+        // GIVEN a paused mission
+        let mut run = running();
+        run.pause();
+        let c = NavConfig::from_params(&ParamStore::new());
+        let sit = hovering_at([1.0, 0.0, 2.0]);
+        // WHEN the sequencer steps twice
+        let first = run.update(10_000, &sit, Task::Idle, &c);
+        let second = run.update(20_000, &sit, Task::Idle, &c);
+        // THEN the hold starts once, where the vehicle is
+        assert_eq!(first, Some(NavUpdate::Set(sit.hold_here())));
+        assert_eq!(second, None);
+        // AND a new mode's task makes the next hold start again
+        run.forget_hold();
+        assert!(run.update(30_000, &sit, Task::Idle, &c).is_some());
+    }
+
+    #[test]
+    fn test_mission_mode_complete_event_ends_the_mode() {
+        let mut run = running();
+        let mut tx = Outbox::new(1, 1);
+        let air = hovering_at([4.0, 0.0, 2.0]);
+        let done = MissionEvent::Complete;
+        // GIVEN in the air holding: THEN HOLD
+        assert_eq!(
+            run.on_event(&done, FlightMode::Mission, &air, Task::Idle, &mut tx),
+            Some(Change::Mode(FlightMode::Hold, "mission complete"))
+        );
+        // GIVEN a final landing in progress: THEN it goes on in LAND
+        let land = Task::Land {
+            xy: [4.0, 0.0],
+            yaw_rad: 0.0,
+        };
+        assert_eq!(
+            run.on_event(&done, FlightMode::Mission, &air, land, &mut tx),
+            Some(Change::ModeKeepTask(
+                FlightMode::Land,
+                "mission complete, landing"
+            ))
+        );
+        // GIVEN at the surface: THEN disarm
+        let floating = hovering_at([4.0, 0.0, -0.05]);
+        assert_eq!(
+            run.on_event(&done, FlightMode::Mission, &floating, land, &mut tx),
+            Some(Change::Disarm("mission complete, on the surface"))
+        );
+        // GIVEN another mode: THEN reported only
+        assert_eq!(
+            run.on_event(&done, FlightMode::Hold, &air, Task::Idle, &mut tx),
+            None
+        );
+        assert!(tx
+            .drain_texts()
+            .iter()
+            .all(|t| t.as_str() == "Mission complete"));
+    }
+
+    #[test]
+    fn test_not_complete_reached_repeat_is_none() {
+        let mut run = running();
+        assert_eq!(run.reached_repeat(), None);
     }
 }

@@ -1,61 +1,79 @@
 //! The aggregate the host drives, as a flight controller's main loop would: one control step per
 //! call, MAVLink datagrams in, MAVLink frames out. No clock and no I/O: time is passed in.
 //!
-//! Per [`Autopilot::step`]: battery model, failsafes (link loss, offboard setpoint loss, loss of
-//! control), the mission sequencer in Mission mode, the navigator (mode -> setpoint), the flight
-//! controller (setpoint -> actuators), medium-change STATUSTEXTs, telemetry streams. Per
-//! [`Autopilot::handle_datagram`]: frames checked and dispatched to the microservices
-//! (commands, parameters, missions, offboard, TIMESYNC/PING); replies are queued for
-//! [`Autopilot::poll_transmit`].
+//! [`Autopilot`] composes parts that own their state and logic, each in its own file:
 //!
-//! This file holds the state and the step; each job has its own submodule:
-//! [`flight_mode`] (modes and their PX4 encoding), [`navigator`] (tasks -> setpoints),
-//! [`battery`] (the battery model), `receive` (datagrams in, dispatch), `tx` (frames out),
-//! `commands` (the command microservice), `parameters` (the parameter microservice and the
-//! store), `offboard` (SET_POSITION_TARGET_*), `arming` (pre-arm checks, arm, disarm),
-//! `mode_switch` (mode changes and their tasks), `home` (home and RTL), `mission_run` (the
-//! mission sequencer in Mission mode), `failsafe` (the firmware's answers to link loss, failed
-//! crossings, loss of control), `faults` (SIM_* fault injection), `status` (telemetry glue),
-//! `link_clock` (link time).
+//! - `link_health` (with `link_clock`, the one owner of link time): ground-station liveness,
+//!   the injected blackout's timing, the receive counters;
+//! - `mode_arming`: the flight mode and the armed state, the pre-arm checks, and the state
+//!   machine of every change; `mode_switch` holds the one funnel, `Autopilot::change`, that
+//!   applies a change to the other parts (STATUSTEXT, HEARTBEAT at once, the mission paused on
+//!   leaving Mission, the mode's task) and the task each mode starts with;
+//! - `failsafe`: link loss, offboard setpoint loss, loss of control, failed crossings; each asks
+//!   the funnel for a change and never sets a mode itself;
+//! - `mission_run`: the sequencer glue around the [`MissionService`];
+//! - `guidance`: the [`navigator`] and what it is told (home, speed override, takeoff
+//!   altitude), the tasks a situation calls for, the target limits;
+//! - `offboard`: SET_POSITION_TARGET_* into tasks, and the stream's timing;
+//! - `telemetry`: the HEARTBEAT and stream schedule, the state the telemetry builders read,
+//!   the STATUSTEXT of medium changes;
+//! - `parameters`: the store, what is derived from it, the PARAM microservice;
+//! - [`battery`], [`flight_mode`] (modes and their PX4 encoding), the flight controller
+//!   ([`crate::flight`]).
+//!
+//! Every outgoing frame goes through one [`Outbox`], which the parts receive as an argument.
+//! Glue that reads several parts: `receive` (datagrams in, frame checks, dispatch), `commands`
+//! (the command microservice), `faults` (SIM_* fault injection).
+//!
+//! [`Autopilot::step`] is the recipe: sense (time, feedback, battery model), link health,
+//! failsafes, the mission sequencer in Mission mode, the navigator (task -> setpoint), the
+//! flight controller (setpoint -> actuators) and its medium events, the mission's events and
+//! transfers, telemetry. [`Autopilot::handle_datagram`] dispatches; replies wait in the outbox
+//! for [`Autopilot::poll_transmit`].
 
 // Ground stations still send the legacy commands, frames and messages (SET_MODE, PING,
 // GET_HOME_POSITION, *_INT frames); they must be understood.
 #![allow(deprecated)]
 
-mod arming;
 pub mod battery;
 mod commands;
 mod failsafe;
 mod faults;
 pub mod flight_mode;
-mod home;
+mod guidance;
 mod link_clock;
+mod link_health;
 mod mission_run;
+mod mode_arming;
 mod mode_switch;
 pub mod navigator;
 mod offboard;
 mod parameters;
 mod receive;
-mod status;
+mod telemetry;
 #[cfg(test)]
 mod tests;
-mod tx;
 
-pub use status::medium_event_text;
+pub use telemetry::medium_event_text;
 
 use crate::feedback::{Actuators, Feedback};
 use crate::flight::{FlightController, MediumMode, Setpoint};
 use crate::frames::GeoOrigin;
-use crate::link::param_protocol::ParamList;
-use crate::link::peers::PeerTable;
-use crate::link::streams::StreamScheduler;
+use crate::link::outbox::Outbox;
+use crate::link::telemetry::BatteryState;
 use crate::mission::MissionService;
-use crate::params::nav::NavConfig;
-use crate::params::ParamStore;
+use crate::params::Param;
 use battery::Battery;
+use failsafe::Failsafes;
 use flight_mode::FlightMode;
-use navigator::{Activity, Crossing, Navigator, Task};
-use tx::Tx;
+use guidance::{Guidance, Situation};
+use link_health::LinkHealth;
+use mission_run::{MissionRun, NavUpdate};
+use mode_arming::ModeArming;
+use navigator::{Crossing, Task};
+use offboard::Offboard;
+use parameters::Settings;
+use telemetry::Telemetry;
 
 /// MAV_COMP_ID_AUTOPILOT1: the only component id this autopilot uses.
 pub const COMPONENT_ID: u8 = 1;
@@ -63,8 +81,6 @@ pub const COMPONENT_ID: u8 = 1;
 pub const HEARTBEAT_INTERVAL_US: u64 = 1_000_000;
 /// force value of MAV_CMD_COMPONENT_ARM_DISARM param2 that skips the checks.
 pub const ARM_FORCE_MAGIC: f32 = 21196.0;
-/// Times the last MISSION_ITEM_REACHED is repeated (1 Hz) after a mission completes.
-const REACHED_REPEATS: u8 = 10;
 
 /// Where the vehicle boots: system id and the home position on the water surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -134,62 +150,68 @@ pub struct AutopilotStatus {
     pub link_lost: bool,
 }
 
-/// Offboard control bookkeeping (link time).
-#[derive(Clone, Copy, Debug, Default)]
-struct OffboardState {
-    /// Link time of the last SET_POSITION_TARGET_* [us].
-    last_setpoint_us: Option<u64>,
-    /// Link time Offboard mode was entered [us].
-    entered_us: u64,
-    /// The last target received, to apply on entering Offboard.
-    last_task: Option<Task>,
+/// What the last step saw and commanded.
+#[derive(Clone, Copy, Debug)]
+struct VehicleState {
+    /// Simulated time of the last step or datagram [us].
+    now_us: u64,
+    /// The last feedback (None before the first step).
+    fb: Option<Feedback>,
+    /// The battery model.
+    battery: Battery,
+    /// The last actuator commands.
+    actuators: Actuators,
+}
+
+impl VehicleState {
+    /// Time and feedback of a step; the battery drained by the last step's commands.
+    fn sense(&mut self, now_us: u64, fb: &Feedback) {
+        self.now_us = now_us;
+        self.fb = Some(*fb);
+        self.battery
+            .update(now_us, &self.actuators.rotor_omega_cmd_rad_s);
+    }
+
+    /// The last feedback (at rest before the first step).
+    fn feedback(&self) -> Feedback {
+        self.fb.unwrap_or(Feedback::at_rest())
+    }
 }
 
 /// The autopilot.
 pub struct Autopilot {
+    /// Identity and home at boot.
     boot: BootConfig,
+    /// The local frame's origin: the boot home on the surface (never moves).
     origin: GeoOrigin,
-    params: ParamStore,
-    params_dirty: bool,
-    nav_cfg: NavConfig,
-    rx_received: u32,
-    rx_dropped: u32,
-    tx: Tx,
-    param_list: ParamList,
-    streams: StreamScheduler,
-    peers: PeerTable,
+    /// Parameters and what is derived from them.
+    settings: Settings,
+    /// Link clock, liveness, blackout, receive counters.
+    link: LinkHealth,
+    /// The one way out.
+    tx: Outbox,
+    /// Flight mode and armed state.
+    modes: ModeArming,
+    /// Failed crossings, the tilt timer.
+    failsafes: Failsafes,
+    /// The offboard setpoint stream.
+    offboard: Offboard,
+    /// The mission service and its run.
+    mission: MissionRun,
+    /// The navigator and its inputs.
+    guidance: Guidance,
+    /// The flight controller (setpoint -> actuators).
     fc: FlightController,
-    navigator: Navigator,
-    mission: MissionService,
-    battery: Battery,
-    now_us: u64,
-    fb: Option<Feedback>,
-    armed: bool,
-    mode: FlightMode,
-    home_enu_m: [f32; 3],
-    actuators: Actuators,
-    motors_on: bool,
-    activity: Activity,
-    link_lost: bool,
-    offboard: OffboardState,
-    speed_override_m_s: Option<f32>,
-    next_heartbeat_us: u64,
-    mission_hold: Option<[f32; 3]>,
-    pending_takeoff_alt_m: Option<f32>,
-    speedup: f32,
-    link_clock_us: f64,
-    link_last_sim_us: u64,
-    blackout: faults::Blackout,
-    cross_failures: u8,
-    tilted_since_us: Option<u64>,
-    reached_repeats: u8,
+    /// HEARTBEAT and stream schedule.
+    telemetry: Telemetry,
+    /// Time, feedback, battery, actuators.
+    vehicle: VehicleState,
 }
 
 impl Autopilot {
     /// A disarmed autopilot in Hold with every parameter at its default.
     pub fn new(boot: BootConfig) -> Self {
-        let params = ParamStore::new();
-        let nav_cfg = NavConfig::from_params(&params);
+        let settings = Settings::new();
         let mut ap = Self {
             boot,
             origin: GeoOrigin {
@@ -197,44 +219,22 @@ impl Autopilot {
                 lon_deg: boot.home_lon_deg,
                 alt_amsl_m: boot.home_alt_amsl_m,
             },
-            fc: FlightController::new(&params),
-            params,
-            params_dirty: false,
-            nav_cfg,
-            rx_received: 0,
-            rx_dropped: 0,
-            tx: Tx::new(boot.system_id),
-            param_list: ParamList::default(),
-            streams: StreamScheduler::new(),
-            peers: PeerTable::default(),
-            navigator: Navigator::new(),
-            mission: MissionService::new(),
-            battery: Battery::new(),
-            now_us: 0,
-            fb: None,
-            armed: false,
-            mode: FlightMode::Hold,
-            home_enu_m: [0.0; 3],
-            actuators: Actuators::idle(0.0),
-            motors_on: false,
-            activity: Activity::OnSurface,
-            link_lost: false,
-            offboard: OffboardState::default(),
-            speed_override_m_s: None,
-            next_heartbeat_us: 0,
-            mission_hold: None,
-            pending_takeoff_alt_m: None,
-            speedup: if boot.speedup.is_finite() && boot.speedup > 0.0 {
-                boot.speedup
-            } else {
-                1.0
+            fc: FlightController::new(settings.store()),
+            settings,
+            link: LinkHealth::new(boot.speedup),
+            tx: Outbox::new(boot.system_id, COMPONENT_ID),
+            modes: ModeArming::new(),
+            failsafes: Failsafes::new(),
+            offboard: Offboard::new(),
+            mission: MissionRun::new(),
+            guidance: Guidance::new(),
+            telemetry: Telemetry::new(),
+            vehicle: VehicleState {
+                now_us: 0,
+                fb: None,
+                battery: Battery::new(),
+                actuators: Actuators::idle(0.0),
             },
-            link_clock_us: 0.0,
-            link_last_sim_us: 0,
-            blackout: faults::Blackout::default(),
-            cross_failures: 0,
-            tilted_since_us: None,
-            reached_repeats: 0,
         };
         ap.params_changed();
         ap
@@ -247,68 +247,159 @@ impl Autopilot {
 
     /// One control step at time `now_us` (simulated microseconds since boot).
     pub fn step(&mut self, now_us: u64, fb: &Feedback) -> Actuators {
-        self.now_us = now_us;
-        self.fb = Some(*fb);
-        self.battery
-            .update(now_us, &self.actuators.rotor_omega_cmd_rad_s);
-        let link_now = self.link_us(now_us);
-        self.poll_blackout(link_now);
-        self.check_failsafes();
-        self.check_loss_of_control();
-        if self.mode == FlightMode::Mission && self.armed {
-            self.run_mission(fb);
+        self.vehicle.sense(now_us, fb);
+        let link_now = self.link.advance(now_us);
+        if self.link.poll_blackout(link_now, &mut self.tx) {
+            let _ = self.settings.set(Param::SIM_LINK_OUT, 0.0);
         }
-        if !self.armed {
-            self.navigator.set_task(Task::Idle);
+        self.run_failsafes(link_now);
+        if self.modes.flying(FlightMode::Mission) {
+            self.run_mission();
         }
-        let crossing = self.crossing();
-        let out = self.navigator.update(
+        if !self.modes.armed() {
+            self.guidance.set_task(Task::Idle);
+        }
+        self.fly(now_us, fb);
+        self.end_mission_events();
+        self.mission.poll(link_now, &mut self.tx);
+        self.emit_telemetry(now_us);
+        self.vehicle.actuators
+    }
+
+    /// Link loss, offboard setpoint loss, loss of control, each through the funnel.
+    fn run_failsafes(&mut self, link_now: u64) {
+        let cfg = self.settings.nav();
+        if self.link.poll_loss(link_now, cfg.link_loss_timeout_s) {
+            let c =
+                Failsafes::on_link_lost(self.modes.mode(), self.modes.armed(), cfg, &mut self.tx);
+            if let Some(c) = c {
+                self.change(c);
+            }
+        }
+        let c = Failsafes::check_offboard(
+            self.modes.mode(),
+            self.modes.armed(),
+            link_now,
+            self.offboard.fed_since_us(),
+            self.settings.nav(),
+            &mut self.tx,
+        );
+        if let Some(c) = c {
+            self.change(c);
+        }
+        let c = self.failsafes.check_loss_of_control(
+            self.vehicle.now_us,
+            self.vehicle.fb.as_ref(),
+            self.guidance.motors_on(),
+            self.modes.armed(),
+            self.settings.nav(),
+            &mut self.tx,
+        );
+        if let Some(c) = c {
+            self.change(c);
+        }
+    }
+
+    /// The mission sequencer's step (armed in Mission mode), into the navigator.
+    fn run_mission(&mut self) {
+        let sit = self.situation();
+        let update = self.mission.update(
+            self.vehicle.now_us,
+            &sit,
+            self.guidance.task(),
+            self.settings.nav(),
+        );
+        match update {
+            Some(NavUpdate::Set(t)) => self.guidance.set_task(t),
+            Some(NavUpdate::Update(t)) => self.guidance.update_task(t),
+            None => {}
+        }
+    }
+
+    /// The navigator (task -> setpoint; its events may end the mode), then the flight
+    /// controller (setpoint -> actuators) and its medium events (STATUSTEXT, failed crossings).
+    fn fly(&mut self, now_us: u64, fb: &Feedback) {
+        let crossing = Crossing::from(self.fc.config());
+        let (setpoint, event) = self.guidance.step(
             now_us,
             fb,
             self.fc.medium(),
-            &self.nav_cfg,
+            self.settings.nav(),
             &crossing,
-            self.home_enu_m,
+            self.modes.armed(),
         );
-        self.motors_on = self.armed && out.motors;
-        self.activity = if self.armed {
-            out.activity
-        } else {
-            Activity::OnSurface
-        };
-        if let Some(e) = out.event {
+        if let Some(e) = event {
             self.on_nav_event(e);
         }
-        self.actuators = self.fc.step(now_us, fb, &out.setpoint, self.motors_on);
+        self.vehicle.actuators = self
+            .fc
+            .step(now_us, fb, &setpoint, self.guidance.motors_on());
         while let Some(e) = self.fc.take_event() {
-            self.report_medium_event(&e);
+            telemetry::say_medium_event(&e, &mut self.tx);
+            let c = self.failsafes.on_medium_event(
+                &e,
+                self.modes.armed(),
+                self.settings.nav(),
+                &mut self.tx,
+            );
+            if let Some(c) = c {
+                self.change(c);
+            }
         }
-        self.drain_mission_events();
-        let tx = &mut self.tx;
-        self.mission.poll(link_now, &mut |m| tx.send(&m));
-        self.emit_streams(now_us);
-        self.actuators
+    }
+
+    /// The mission's events: reported, and a completed mission ends the mode.
+    fn end_mission_events(&mut self) {
+        while let Some(e) = self.mission.take_event() {
+            let sit = self.situation();
+            let c = self.mission.on_event(
+                &e,
+                self.modes.mode(),
+                &sit,
+                self.guidance.task(),
+                &mut self.tx,
+            );
+            if let Some(c) = c {
+                self.change(c);
+            }
+        }
+    }
+
+    /// Next outgoing MAVLink frame, written into `out` (at least 280 bytes); returns its length.
+    /// The host sends every frame to every known peer. A requested parameter list is paced out
+    /// behind the queue.
+    pub fn poll_transmit(&mut self, out: &mut [u8]) -> Option<usize> {
+        let settings = &mut self.settings;
+        self.tx.poll(out, &mut || settings.next_listed())
+    }
+
+    /// Change the ratio of simulated to wall-clock time (the host may pass the measured ratio
+    /// when it runs as fast as it can). Non-finite or non-positive values are ignored.
+    pub fn set_speedup(&mut self, speedup: f32) {
+        self.link.set_speedup(self.vehicle.now_us, speedup);
     }
 
     /// Link-layer counters.
     pub fn link_stats(&self) -> LinkStats {
+        let (frames_received, frames_dropped) = self.link.rx_counts();
+        let (frames_sent, frames_not_sent) = self.tx.counts();
         LinkStats {
-            frames_received: self.rx_received,
-            frames_dropped: self.rx_dropped,
-            frames_sent: self.tx.counts().0,
-            frames_not_sent: self.tx.counts().1,
+            frames_received,
+            frames_dropped,
+            frames_sent,
+            frames_not_sent,
         }
     }
 
     /// Flight mode, armed state, medium and setpoint, for the host's logs.
     pub fn status(&self) -> AutopilotStatus {
         AutopilotStatus {
-            mode: self.mode,
-            armed: self.armed,
-            motors_on: self.motors_on,
+            mode: self.modes.mode(),
+            armed: self.modes.armed(),
+            motors_on: self.guidance.motors_on(),
             medium: self.fc.medium(),
-            setpoint: self.navigator.last_setpoint(),
-            link_lost: self.link_lost,
+            setpoint: self.guidance.last_setpoint(),
+            link_lost: self.link.is_lost(),
         }
     }
 
@@ -319,31 +410,35 @@ impl Autopilot {
 
     /// The mission service (store, executor state).
     pub fn mission(&self) -> &MissionService {
-        &self.mission
+        self.mission.service()
     }
 
     /// Flight mode.
     pub fn flight_mode(&self) -> FlightMode {
-        self.mode
+        self.modes.mode()
     }
 
     /// Armed.
     pub fn is_armed(&self) -> bool {
-        self.armed
+        self.modes.armed()
     }
 
-    /// How the flight controller crosses the surface, for the navigator.
-    fn crossing(&self) -> Crossing {
-        Crossing::from(self.fc.config())
+    /// Home, local ENU [m].
+    pub fn home_enu_m(&self) -> [f32; 3] {
+        self.guidance.home_enu_m()
     }
 
-    /// The last feedback (at rest before the first step).
-    pub(super) fn feedback(&self) -> Feedback {
-        self.fb.unwrap_or(Feedback::at_rest())
+    /// Where the vehicle is and how it flies, for the task builders.
+    fn situation(&self) -> Situation {
+        self.guidance
+            .situation(self.vehicle.fb, self.fc.medium(), self.modes.armed())
     }
 
-    /// Heading now, paper ENU convention [rad].
-    pub(super) fn yaw_now(&self) -> f32 {
-        self.feedback().euler_rad[2]
+    /// The battery model's state for the configured pack.
+    fn battery_state(&self) -> BatteryState {
+        let cfg = self.settings.nav();
+        self.vehicle
+            .battery
+            .state(cfg.battery_capacity_mah, cfg.battery_cells)
     }
 }

@@ -1,136 +1,85 @@
-//! Flight-mode changes: the one funnel every mode change goes through (STATUSTEXT, HEARTBEAT at
-//! once, the mission paused on leaving Mission), the navigator task each mode starts with, and
-//! the navigator's events that end a mode (takeoff done, landed).
+//! The one mode funnel, [`Autopilot::change`]: every mode change, arming and disarming (commands,
+//! failsafes, the mission's end, the navigator's events) goes through it. It applies the change
+//! to the mode-and-arming state (which says it in a STATUSTEXT), pauses the mission on leaving
+//! Mission, starts, keeps or stops the navigator's task, and sends a HEARTBEAT at once. Also
+//! here: the task each mode starts with, and the navigator's events that end a mode (takeoff
+//! done, landed).
 
 use super::flight_mode::FlightMode;
-use super::navigator::{clamp_to_side, NavEvent, Task};
+use super::mode_arming::{Change, TaskAction};
+use super::navigator::{NavEvent, Task};
 use super::Autopilot;
-use crate::flight::MediumMode;
-use crate::text;
-use mavlink::dialects::common::*;
 
 impl Autopilot {
-    /// The one mode funnel: switches, reports, and starts the mode's task.
-    pub(super) fn set_mode(&mut self, mode: FlightMode, why: &str) {
-        let prev = self.mode;
-        if prev == FlightMode::Mission && mode != FlightMode::Mission {
+    /// The one mode funnel.
+    pub(super) fn change(&mut self, change: Change) {
+        let t = self.modes.apply(change, &mut self.tx);
+        if t.left_mission() {
             self.mission.pause();
         }
-        self.mode = mode;
-        if prev != mode {
-            self.cross_failures = 0;
-            self.tx.statustext(
-                MavSeverity::MAV_SEVERITY_INFO,
-                text!("Mode {}: {}", mode, why),
-            );
+        if t.new_task_in_new_mode() {
+            self.failsafes.on_new_mode();
         }
-        self.enter_mode(mode);
-        self.send_heartbeat_now();
-    }
-
-    /// Change the mode but keep the navigator's task (a mission's last landing continues).
-    pub(super) fn switch_mode_keep_task(&mut self, mode: FlightMode, why: &str) {
-        if self.mode == FlightMode::Mission && mode != FlightMode::Mission {
-            self.mission.pause();
+        if t.armed_now {
+            self.fc.reset();
         }
-        if self.mode != mode {
-            self.mode = mode;
-            self.tx.statustext(
-                MavSeverity::MAV_SEVERITY_INFO,
-                text!("Mode {}: {}", mode, why),
-            );
+        match t.task {
+            TaskAction::Start => self.start_task(t.to),
+            TaskAction::Keep => {}
+            TaskAction::Stop => self.guidance.stop(),
         }
-        self.send_heartbeat_now();
+        self.telemetry.heartbeat_now(self.vehicle.now_us);
     }
 
     /// Start the navigator task of `mode` (nothing moves while disarmed).
-    pub(super) fn enter_mode(&mut self, mode: FlightMode) {
-        self.mission_hold = None;
+    fn start_task(&mut self, mode: FlightMode) {
+        self.mission.forget_hold();
         if mode == FlightMode::Offboard {
-            let now = self.now_us;
-            self.offboard.entered_us = self.link_us(now);
-            self.offboard.last_setpoint_us = None;
+            self.offboard.enter(self.link.now_us());
         }
-        if !self.armed {
-            self.navigator.set_task(Task::Idle);
+        if !self.modes.armed() {
+            self.guidance.set_task(Task::Idle);
             return;
         }
-        let fb = self.feedback();
+        let sit = self.situation();
+        let fb = sit.feedback();
         let pos = fb.position_enu_m;
         let yaw = fb.euler_rad[2];
         let task = match mode {
-            FlightMode::Hold => self.hold_here(),
+            // Offboard holds until the next setpoint arrives.
+            FlightMode::Hold | FlightMode::Offboard => sit.hold_here(),
             FlightMode::Mission => {
-                let ex = self.mission.executor();
-                let from = match ex.state() {
-                    crate::mission::ExecState::Complete => 0,
-                    _ => ex.current_seq(),
-                };
-                self.mission.start(self.now_us, from);
-                self.hold_here()
+                self.mission.enter(self.vehicle.now_us);
+                sit.hold_here()
             }
-            FlightMode::Rtl => self.rtl_task(),
+            FlightMode::Rtl => sit.rtl_task(self.settings.nav()),
             FlightMode::Land => Task::Land {
                 xy: [pos[0], pos[1]],
                 yaw_rad: yaw,
             },
             FlightMode::Takeoff => Task::Takeoff {
                 xy: [pos[0], pos[1]],
-                altitude_m: self
-                    .pending_takeoff_alt_m
-                    .take()
-                    .unwrap_or(self.nav_cfg.takeoff_alt_m),
+                altitude_m: self.guidance.take_takeoff_alt(self.settings.nav()),
                 yaw_rad: yaw,
             },
-            FlightMode::Offboard => match self.offboard.last_task {
-                Some(t) if self.offboard.last_setpoint_us.is_some() => t,
-                _ => self.hold_here(),
-            },
         };
-        self.navigator.set_task(task);
+        self.guidance.set_task(task);
     }
 
-    /// Hold where the vehicle is: idle if it floats at the surface with the motors off (stopped,
-    /// or idled by the SURFACE fallback of a failed crossing, which leaves it floating in the
-    /// layer), otherwise hover (or hold depth) on the side of the surface it is on.
-    pub(super) fn hold_here(&self) -> Task {
-        let fb = self.feedback();
-        let floating =
-            self.fc.medium() == MediumMode::Surface || (!self.motors_on && self.at_surface());
-        if !self.armed || floating {
-            return Task::Idle;
-        }
-        Task::Goto {
-            target_enu_m: clamp_to_side(fb.position_enu_m, self.bound_for_water()),
-            yaw_rad: fb.euler_rad[2],
-            speed_m_s: self.speed_override_m_s,
-        }
-    }
-
-    /// The side of the surface a hold keeps: where the vehicle is, or, mid-crossing, where the
-    /// crossing is going (so a hold never turns a half-done flip around).
-    pub(super) fn bound_for_water(&self) -> bool {
-        use MediumMode as M;
-        match self.fc.medium() {
-            M::Water | M::EntryFlip | M::EntryDive => true,
-            M::Air | M::EntryDecel | M::ExitFlip | M::ExitAccel => false,
-            // (hold_here floats instead; kept for completeness)
-            M::Surface => self.feedback().arm_angle_rad > core::f32::consts::FRAC_PI_2,
-        }
-    }
-
+    /// A navigator event in the current mode: a takeoff done holds at its altitude, a landing
+    /// or return settled at the surface disarms.
     pub(super) fn on_nav_event(&mut self, e: NavEvent) {
-        match (self.mode, e) {
+        match (self.modes.mode(), e) {
             (FlightMode::Takeoff, NavEvent::TakeoffDone) => {
-                let task = self.navigator.task();
-                self.set_mode(FlightMode::Hold, "takeoff complete");
+                let task = self.guidance.task();
+                self.change(Change::Mode(FlightMode::Hold, "takeoff complete"));
                 if let Task::Takeoff {
                     xy,
                     altitude_m,
                     yaw_rad,
                 } = task
                 {
-                    self.navigator.set_task(Task::Goto {
+                    self.guidance.set_task(Task::Goto {
                         target_enu_m: [xy[0], xy[1], altitude_m],
                         yaw_rad,
                         speed_m_s: None,
@@ -138,7 +87,7 @@ impl Autopilot {
                 }
             }
             (FlightMode::Land | FlightMode::Rtl, NavEvent::AtSurface) => {
-                self.disarm("landed on the surface");
+                self.change(Change::Disarm("landed on the surface"));
             }
             _ => {}
         }

@@ -1,75 +1,198 @@
 //! Offboard setpoints: SET_POSITION_TARGET_LOCAL_NED and SET_POSITION_TARGET_GLOBAL_INT, decoded
 //! into local ENU by [`crate::link::setpoint`], become a navigator [`Task`] (position target with
-//! optional velocity feed-forward, or a pure velocity). They are followed in Offboard mode; the
-//! latest one is remembered so switching to Offboard uses it at once.
+//! optional velocity feed-forward, or a pure velocity), checked against the limits. They are
+//! followed in Offboard mode; entering it holds until the next setpoint, and how long the stream
+//! has been silent is what the offboard failsafe watches.
 
-use super::flight_mode::FlightMode;
+use super::guidance::check_target;
 use super::navigator::Task;
-use super::Autopilot;
-use crate::link::setpoint::{self, Setpoint};
+use crate::link::outbox::Outbox;
+use crate::link::setpoint::Setpoint;
 use crate::link::text::Text;
+use crate::params::nav::NavConfig;
 use crate::text;
-use mavlink::dialects::common::*;
+use mavlink::dialects::common::MavSeverity;
 
-impl Autopilot {
-    pub(super) fn on_local_setpoint(
-        &mut self,
-        link_now: u64,
-        sp: &SET_POSITION_TARGET_LOCAL_NED_DATA,
-    ) {
-        let fb = self.feedback();
-        let decoded = setpoint::from_local_ned(sp, fb.position_enu_m, fb.euler_rad);
-        self.on_setpoint(link_now, decoded);
-    }
+/// The setpoint stream's timing (link time).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Offboard {
+    /// Link time of the last accepted SET_POSITION_TARGET_* since entering Offboard [us].
+    last_setpoint_us: Option<u64>,
+    /// Link time Offboard mode was entered [us].
+    entered_us: u64,
+}
 
-    pub(super) fn on_global_setpoint(
-        &mut self,
-        link_now: u64,
-        sp: &SET_POSITION_TARGET_GLOBAL_INT_DATA,
-    ) {
-        let decoded = setpoint::from_global_int(sp, &self.origin);
-        self.on_setpoint(link_now, decoded);
-    }
-
-    fn on_setpoint(&mut self, link_now: u64, decoded: Result<Setpoint, Text>) {
-        match decoded {
-            Ok(sp) => self.apply_setpoint(link_now, &sp),
-            Err(why) => self.tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why),
+impl Offboard {
+    /// No setpoint yet.
+    pub(super) const fn new() -> Self {
+        Self {
+            last_setpoint_us: None,
+            entered_us: 0,
         }
     }
 
-    /// Check a setpoint against the limits, remember it, and follow it in Offboard mode.
-    fn apply_setpoint(&mut self, link_now: u64, sp: &Setpoint) {
-        let yaw_rad = match (sp.yaw_rad, self.navigator.task()) {
+    /// Offboard mode entered at link time `link_now`: the setpoint timeout counts from now.
+    pub(super) fn enter(&mut self, link_now: u64) {
+        self.entered_us = link_now;
+        self.last_setpoint_us = None;
+    }
+
+    /// Link time the stream was last fed: the last setpoint, or entering the mode [us].
+    pub(super) fn fed_since_us(&self) -> u64 {
+        self.last_setpoint_us.unwrap_or(self.entered_us)
+    }
+
+    /// A decoded setpoint at link time `link_now` (or why it could not be decoded: a
+    /// STATUSTEXT WARNING): the task it asks for, once checked against the limits. Yaw not
+    /// given keeps the yaw of the `current` task (or `yaw_now`); a position target flies at
+    /// `speed_m_s` (DO_CHANGE_SPEED) if set.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn accept(
+        &mut self,
+        link_now: u64,
+        decoded: Result<Setpoint, Text>,
+        current: Task,
+        yaw_now: f32,
+        speed_m_s: Option<f32>,
+        cfg: &NavConfig,
+        tx: &mut Outbox,
+    ) -> Option<Task> {
+        let sp = match decoded {
+            Ok(sp) => sp,
+            Err(why) => {
+                tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+                return None;
+            }
+        };
+        let yaw_rad = match (sp.yaw_rad, current) {
             (Some(y), _) => y,
             (None, Task::Goto { yaw_rad, .. }) | (None, Task::Velocity { yaw_rad, .. }) => yaw_rad,
-            (None, _) => self.yaw_now(),
+            (None, _) => yaw_now,
         };
         let task = match (sp.position_enu_m, sp.velocity_enu_m_s) {
             (Some(p), _) => {
-                if let Err(why) = self.check_target(p) {
-                    self.tx.statustext(
+                if let Err(why) = check_target(p, cfg) {
+                    tx.statustext(
                         MavSeverity::MAV_SEVERITY_WARNING,
                         text!("Offboard target refused: {}", why.as_str()),
                     );
-                    return;
+                    return None;
                 }
                 Task::Goto {
                     target_enu_m: p,
                     yaw_rad,
-                    speed_m_s: self.speed_override_m_s,
+                    speed_m_s,
                 }
             }
             (None, Some(v)) => Task::Velocity {
                 velocity_enu_m_s: v,
                 yaw_rad,
             },
-            (None, None) => return,
+            (None, None) => return None,
         };
-        self.offboard.last_setpoint_us = Some(link_now);
-        self.offboard.last_task = Some(task);
-        if self.mode == FlightMode::Offboard && self.armed {
-            self.navigator.update_task(task);
-        }
+        self.last_setpoint_us = Some(link_now);
+        Some(task)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::ParamStore;
+
+    fn cfg() -> NavConfig {
+        NavConfig::from_params(&ParamStore::new())
+    }
+
+    fn position(p: [f32; 3]) -> Result<Setpoint, Text> {
+        Ok(Setpoint {
+            position_enu_m: Some(p),
+            velocity_enu_m_s: None,
+            yaw_rad: None,
+        })
+    }
+
+    #[test]
+    fn test_entered_position_setpoint_becomes_goto_and_feeds_the_stream() {
+        // GIVEN Offboard entered at 5 s
+        let mut o = Offboard::new();
+        let mut tx = Outbox::new(1, 1);
+        o.enter(5_000_000);
+        assert_eq!(o.fed_since_us(), 5_000_000);
+        // WHEN a position target without yaw arrives at 6 s while a Goto faces 1 rad
+        let current = Task::Goto {
+            target_enu_m: [0.0; 3],
+            yaw_rad: 1.0,
+            speed_m_s: None,
+        };
+        let t = o.accept(
+            6_000_000,
+            position([1.0, 2.0, 3.0]),
+            current,
+            0.0,
+            Some(2.0),
+            &cfg(),
+            &mut tx,
+        );
+        // THEN it is a Goto there, at the override speed, keeping the yaw; the stream is fed
+        assert_eq!(
+            t,
+            Some(Task::Goto {
+                target_enu_m: [1.0, 2.0, 3.0],
+                yaw_rad: 1.0,
+                speed_m_s: Some(2.0)
+            })
+        );
+        assert_eq!(o.fed_since_us(), 6_000_000);
+        assert!(tx.is_empty());
+    }
+
+    #[test]
+    fn test_entered_target_beyond_depth_limit_refused_and_not_fed() {
+        // GIVEN Offboard entered at 0
+        let mut o = Offboard::new();
+        let mut tx = Outbox::new(1, 1);
+        // WHEN a target 50 m deep arrives
+        let t = o.accept(
+            1_000,
+            position([0.0, 0.0, -50.0]),
+            Task::Idle,
+            0.5,
+            None,
+            &cfg(),
+            &mut tx,
+        );
+        // THEN refused with a reason, and the stream still counts as silent
+        assert_eq!(t, None);
+        assert_eq!(o.fed_since_us(), 0);
+        assert!(tx.drain_texts()[0].starts_with("Offboard target refused: depth 50.0 m"));
+    }
+
+    #[test]
+    fn test_entered_velocity_or_undecodable_setpoint() {
+        let mut o = Offboard::new();
+        let mut tx = Outbox::new(1, 1);
+        // WHEN a velocity-only setpoint with no yaw arrives while idle
+        let v = Ok(Setpoint {
+            position_enu_m: None,
+            velocity_enu_m_s: Some([0.5, 0.0, 0.0]),
+            yaw_rad: None,
+        });
+        // THEN it is a velocity task facing where the vehicle faces
+        assert_eq!(
+            o.accept(1, v, Task::Idle, 0.25, None, &cfg(), &mut tx),
+            Some(Task::Velocity {
+                velocity_enu_m_s: [0.5, 0.0, 0.0],
+                yaw_rad: 0.25
+            })
+        );
+        // WHEN one could not be decoded: THEN its reason is said and nothing follows
+        let bad = Err(Text::of("frame not supported"));
+        assert_eq!(
+            o.accept(2, bad, Task::Idle, 0.0, None, &cfg(), &mut tx),
+            None
+        );
+        assert_eq!(tx.drain_texts(), ["frame not supported"]);
+        assert_eq!(o.fed_since_us(), 1);
     }
 }

@@ -1,62 +1,97 @@
-//! Parameters: the host's interface to the store (defaults, persisted values), the
-//! PARAM_REQUEST_READ / PARAM_SET microservice (PARAM_REQUEST_LIST is paced out by
-//! [`crate::link::param_protocol::ParamList`] in `poll_transmit`), and applying a changed store
-//! to every part that reads it.
+//! Parameters: the store with what is read from it ([`Settings`]: the navigation config, the
+//! dirty flag the host persists by, the paced PARAM_REQUEST_LIST), the PARAM_REQUEST_READ /
+//! PARAM_SET microservice, and the host's interface (defaults, persisted values). A changed
+//! store is handed to every part that reads it by `Autopilot::params_changed`.
 
 use super::Autopilot;
-use crate::link::mission_protocol::ProtocolTiming;
-use crate::link::param_protocol::{self, SetOutcome};
+use crate::link::outbox::Outbox;
+use crate::link::param_protocol::{self, ParamList, SetOutcome};
 use crate::mission::{MissionLimits, MAX_ITEMS};
 use crate::params::nav::NavConfig;
 use crate::params::{Group, Param, ParamError, ParamStore};
 use crate::text;
 use mavlink::dialects::common::*;
 
-impl Autopilot {
-    /// Set a parameter (used by the host to load defaults from `params/` and the persisted
-    /// store). Refused values leave the old value in place. Does not mark the store dirty.
-    pub fn set_param(&mut self, p: Param, value: f32) -> Result<(), ParamError> {
-        self.params.set(p, value)?;
-        self.params_changed();
-        Ok(())
+/// The parameter store and what is derived from it.
+#[derive(Clone, Debug)]
+pub(super) struct Settings {
+    store: ParamStore,
+    nav: NavConfig,
+    /// A ground station changed a parameter the host should persist.
+    dirty: bool,
+    /// PARAM_REQUEST_LIST in progress.
+    list: ParamList,
+}
+
+impl Settings {
+    /// Every parameter at its default.
+    pub(super) fn new() -> Self {
+        let store = ParamStore::new();
+        Self {
+            nav: NavConfig::from_params(&store),
+            store,
+            dirty: false,
+            list: ParamList::default(),
+        }
     }
 
-    /// Current parameter values.
-    pub fn params(&self) -> &ParamStore {
-        &self.params
+    /// The store.
+    pub(super) fn store(&self) -> &ParamStore {
+        &self.store
     }
 
-    /// True once after a ground station changed a parameter, so the host can persist the store.
-    pub fn take_params_dirty(&mut self) -> bool {
-        core::mem::replace(&mut self.params_dirty, false)
+    /// Set a parameter without the derived values (call [`Self::refresh`] after a change
+    /// that may concern them).
+    pub(super) fn set(&mut self, p: Param, value: f32) -> Result<(), ParamError> {
+        self.store.set(p, value)
     }
 
-    /// Hand a changed store to everything that reads it (navigation, flight controller, mission
-    /// limits, the blackout fault).
-    pub(super) fn params_changed(&mut self) {
-        self.nav_cfg = NavConfig::from_params(&self.params);
-        self.fc.apply_params(&self.params);
-        self.mission.set_limits(MissionLimits {
-            max_items: self.nav_cfg.max_mission_items.min(MAX_ITEMS as u16),
-            max_depth_m: self.nav_cfg.max_depth_m,
-            ceiling_m: self.nav_cfg.ceiling_m,
-            max_distance_m: self.nav_cfg.max_distance_m,
-            acceptance_radius_m: self.nav_cfg.acceptance_radius_m,
-        });
-        self.mission.set_timing(ProtocolTiming::DEFAULT);
-        self.sync_blackout();
+    /// Navigation, failsafe and mission-limit settings.
+    pub(super) fn nav(&self) -> &NavConfig {
+        &self.nav
+    }
+
+    /// Re-read the derived values after a change.
+    pub(super) fn refresh(&mut self) {
+        self.nav = NavConfig::from_params(&self.store);
+    }
+
+    /// The mission limits of the nav group.
+    pub(super) fn mission_limits(&self) -> MissionLimits {
+        MissionLimits {
+            max_items: self.nav.max_mission_items.min(MAX_ITEMS as u16),
+            max_depth_m: self.nav.max_depth_m,
+            ceiling_m: self.nav.ceiling_m,
+            max_distance_m: self.nav.max_distance_m,
+            acceptance_radius_m: self.nav.acceptance_radius_m,
+        }
+    }
+
+    /// True once after a ground station changed a parameter.
+    pub(super) fn take_dirty(&mut self) -> bool {
+        core::mem::replace(&mut self.dirty, false)
+    }
+
+    /// PARAM_REQUEST_LIST: start pacing every PARAM_VALUE out behind the queue.
+    pub(super) fn start_list(&mut self) {
+        self.list.start();
+    }
+
+    /// The next PARAM_VALUE of a list in progress.
+    pub(super) fn next_listed(&mut self) -> Option<MavMessage> {
+        self.list.next(&self.store)
     }
 
     /// PARAM_REQUEST_READ: by index, or by name with index -1.
-    pub(super) fn on_param_request_read(&mut self, r: &PARAM_REQUEST_READ_DATA) {
+    pub(super) fn on_request_read(&self, r: &PARAM_REQUEST_READ_DATA, tx: &mut Outbox) {
         let p = if r.param_index >= 0 {
             Param::from_index(r.param_index as usize)
         } else {
             r.param_id.to_str().ok().and_then(Param::from_name)
         };
         match p {
-            Some(p) => self.tx.send(&param_protocol::param_value(&self.params, p)),
-            None => self.tx.statustext(
+            Some(p) => tx.send(&param_protocol::param_value(&self.store, p)),
+            None => tx.statustext(
                 MavSeverity::MAV_SEVERITY_WARNING,
                 text!(
                     "PARAM_REQUEST_READ: no parameter {} / {}",
@@ -67,25 +102,123 @@ impl Autopilot {
         }
     }
 
-    /// PARAM_SET: the new value echoed, or the old one and a STATUSTEXT saying why not.
-    pub(super) fn on_param_set(&mut self, p: &PARAM_SET_DATA) {
+    /// PARAM_SET: the new value echoed, or the old one and a STATUSTEXT saying why not. True
+    /// when the store changed (the caller applies it).
+    pub(super) fn on_set(&mut self, p: &PARAM_SET_DATA, tx: &mut Outbox) -> bool {
         let name = p.param_id.to_str().unwrap_or("");
-        match param_protocol::handle_set(&mut self.params, name, p.param_value, p.param_type) {
+        match param_protocol::handle_set(&mut self.store, name, p.param_value, p.param_type) {
             SetOutcome::Changed(param, m) => {
-                self.tx.send(&m);
+                tx.send(&m);
                 // SIM_* describe the simulated world, not the vehicle: not persisted.
                 if param.group() != Group::Sim {
-                    self.params_dirty = true;
+                    self.dirty = true;
                 }
-                self.params_changed();
+                true
             }
             SetOutcome::Refused(m, why) => {
-                self.tx.send(&m);
-                self.tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+                tx.send(&m);
+                tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+                false
             }
             SetOutcome::Unknown(why) => {
-                self.tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+                tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+                false
             }
         }
+    }
+}
+
+impl Autopilot {
+    /// Set a parameter (used by the host to load defaults from `params/` and the persisted
+    /// store). Refused values leave the old value in place. Does not mark the store dirty.
+    pub fn set_param(&mut self, p: Param, value: f32) -> Result<(), ParamError> {
+        self.settings.set(p, value)?;
+        self.params_changed();
+        Ok(())
+    }
+
+    /// Current parameter values.
+    pub fn params(&self) -> &ParamStore {
+        self.settings.store()
+    }
+
+    /// True once after a ground station changed a parameter, so the host can persist the store.
+    pub fn take_params_dirty(&mut self) -> bool {
+        self.settings.take_dirty()
+    }
+
+    /// Hand a changed store to everything that reads it (navigation, flight controller, mission
+    /// limits, the blackout fault).
+    pub(super) fn params_changed(&mut self) {
+        self.settings.refresh();
+        self.fc.apply_params(self.settings.store());
+        self.mission.set_limits(self.settings.mission_limits());
+        self.link.sync_blackout(self.settings.store(), &mut self.tx);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn param_set(name: &str, value: f32) -> PARAM_SET_DATA {
+        let mut id = [0u8; 16];
+        id[..name.len()].copy_from_slice(name.as_bytes());
+        PARAM_SET_DATA {
+            param_value: value,
+            target_system: 1,
+            target_component: 1,
+            param_id: id.into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }
+    }
+
+    #[test]
+    fn test_defaults_param_set_in_range_echoes_marks_dirty_and_refreshes() {
+        // GIVEN defaults
+        let mut s = Settings::new();
+        let mut tx = Outbox::new(1, 1);
+        // WHEN NAV_RTL_ALT is set to 12
+        assert!(s.on_set(&param_set("NAV_RTL_ALT", 12.0), &mut tx));
+        // THEN the value is echoed, the store is dirty once, and refresh reads it
+        assert!(matches!(
+            tx.drain_messages()[..],
+            [MavMessage::PARAM_VALUE(ref v)] if v.param_value == 12.0
+        ));
+        assert!(s.take_dirty() && !s.take_dirty());
+        s.refresh();
+        assert_eq!(s.nav().rtl_alt_m, 12.0);
+    }
+
+    #[test]
+    fn test_defaults_param_set_out_of_range_or_sim_changes_nothing_persisted() {
+        let mut s = Settings::new();
+        let mut tx = Outbox::new(1, 1);
+        // WHEN a value out of range is set: THEN refused, old value echoed, a reason said
+        assert!(!s.on_set(&param_set("NAV_RTL_ALT", -5.0), &mut tx));
+        let out = tx.drain_messages();
+        assert_eq!(out.len(), 2, "{out:?}");
+        assert!(!s.take_dirty());
+        // WHEN a SIM_* parameter is set: THEN changed but not to be persisted
+        assert!(s.on_set(&param_set("SIM_LINK_LOSS", 5.0), &mut tx));
+        assert!(!s.take_dirty());
+    }
+
+    #[test]
+    fn test_defaults_param_request_read_unknown_name_says_so() {
+        let s = Settings::new();
+        let mut tx = Outbox::new(1, 1);
+        let mut id = [0u8; 16];
+        id[..4].copy_from_slice(b"NOPE");
+        s.on_request_read(
+            &PARAM_REQUEST_READ_DATA {
+                param_index: -1,
+                target_system: 1,
+                target_component: 1,
+                param_id: id.into(),
+            },
+            &mut tx,
+        );
+        assert!(tx.drain_texts()[0].starts_with("PARAM_REQUEST_READ: no parameter NOPE"));
     }
 }

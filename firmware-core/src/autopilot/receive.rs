@@ -1,14 +1,18 @@
-//! The receive side: a datagram split into frames, each checked (length, CRC, known id, addressed
-//! to us) and dispatched to its microservice (commands, parameters, missions, offboard,
-//! TIMESYNC/PING, ground-station HEARTBEATs for link-loss detection). What fails a check is
-//! dropped and counted in [`super::LinkStats`]; nothing else changes.
+//! The receive side, in three stages: the wire view (a datagram split into frames whose length
+//! and CRC check out, [`Frames`]), the frame checks (a known id, addressed to us, not our own
+//! frame looped back; a check on who sent it, such as a signature, belongs here too), and
+//! dispatch to the microservices (commands, parameters, missions, offboard setpoints,
+//! TIMESYNC/PING, ground-station HEARTBEATs for link health). What fails a check is dropped and
+//! counted in [`super::LinkStats`]; nothing else changes.
 
 // Ground stations still send the legacy commands, frames and messages (SET_MODE, PING,
 // GET_HOME_POSITION, *_INT frames); they must be understood.
 #![allow(deprecated)]
 
+use super::flight_mode::FlightMode;
 use super::{Autopilot, COMPONENT_ID};
-use crate::link::command::{CommandRequest, RawCommand, Sender};
+use crate::link::command::{self, CommandRequest, RawCommand, Sender};
+use crate::link::setpoint::{self, Setpoint};
 use crate::link::text::Text;
 use crate::link::wire::{Frames, RawFrame};
 use crate::text;
@@ -20,8 +24,8 @@ impl Autopilot {
     /// `peer` (an index into the host's peer table, used for link-loss detection). Malformed
     /// frames are dropped and counted in [`LinkStats`].
     pub fn handle_datagram(&mut self, now_us: u64, peer: u8, bytes: &[u8]) {
-        self.now_us = self.now_us.max(now_us);
-        self.advance_link_clock(now_us);
+        self.vehicle.now_us = self.vehicle.now_us.max(now_us);
+        self.link.advance(now_us);
         let mut in_bad_run = false;
         for item in Frames::new(bytes) {
             match item {
@@ -31,7 +35,7 @@ impl Autopilot {
                 }
                 Err(_) => {
                     if !in_bad_run {
-                        self.rx_dropped = self.rx_dropped.wrapping_add(1);
+                        self.link.count_dropped();
                     }
                     in_bad_run = true;
                 }
@@ -39,45 +43,23 @@ impl Autopilot {
         }
     }
 
+    /// The checks a frame passes before dispatch: a message of the dialect (commands it lacks
+    /// are still answered), addressed to us, not our own frame looped back.
     fn handle_frame(&mut self, now_us: u64, peer: u8, frame: &RawFrame<'_>) {
         let from = Sender {
             sysid: frame.sysid,
             compid: frame.compid,
             peer,
         };
-        let msg = match frame.parse() {
-            Ok(m) => m,
-            Err(_) => {
-                // A command id (or frame) the dialect lacks: still answered, if for us.
-                if let Some(raw) = RawCommand::from_frame(frame) {
-                    if self.is_for_us(Some(raw.target_system), Some(raw.target_component)) {
-                        self.rx_received = self.rx_received.wrapping_add(1);
-                        let result = if raw.is_known() {
-                            MavResult::MAV_RESULT_DENIED
-                        } else {
-                            MavResult::MAV_RESULT_UNSUPPORTED
-                        };
-                        if raw.is_known() {
-                            self.tx.statustext(
-                                MavSeverity::MAV_SEVERITY_WARNING,
-                                text!("Command {}: invalid frame", raw.command),
-                            );
-                        }
-                        let h = self.tx.header();
-                        self.tx
-                            .push(crate::link::command::raw_ack(h, raw.command, result, from));
-                        return;
-                    }
-                }
-                self.rx_dropped = self.rx_dropped.wrapping_add(1);
-                return;
-            }
+        let Ok(msg) = frame.parse() else {
+            self.answer_unparsed(frame, from);
+            return;
         };
         if !self.is_for_us(msg.target_system_id(), msg.target_component_id()) {
-            self.rx_dropped = self.rx_dropped.wrapping_add(1);
+            self.link.count_dropped();
             return;
         }
-        self.rx_received = self.rx_received.wrapping_add(1);
+        self.link.count_received();
         if frame.sysid == self.boot.system_id && frame.compid == COMPONENT_ID {
             return; // our own frame looped back
         }
@@ -89,25 +71,44 @@ impl Autopilot {
         self.handle_message(now_us, from, &header, &msg);
     }
 
+    /// A frame the dialect cannot parse: a COMMAND_LONG / COMMAND_INT for us (a command id the
+    /// dialect lacks, or a known one with a bad field) still gets its COMMAND_ACK; anything else
+    /// is dropped.
+    fn answer_unparsed(&mut self, frame: &RawFrame<'_>, from: Sender) {
+        let Some(raw) = RawCommand::from_frame(frame)
+            .filter(|raw| self.is_for_us(Some(raw.target_system), Some(raw.target_component)))
+        else {
+            self.link.count_dropped();
+            return;
+        };
+        self.link.count_received();
+        let result = if raw.is_known() {
+            self.tx.statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                text!("Command {}: invalid frame", raw.command),
+            );
+            MavResult::MAV_RESULT_DENIED
+        } else {
+            MavResult::MAV_RESULT_UNSUPPORTED
+        };
+        let h = self.tx.header();
+        self.tx.push(command::raw_ack(h, raw.command, result, from));
+    }
+
     fn is_for_us(&self, target_system: Option<u8>, target_component: Option<u8>) -> bool {
         let sys_ok = target_system.is_none_or(|t| t == 0 || t == self.boot.system_id);
         let comp_ok = target_component.is_none_or(|c| c == 0 || c == COMPONENT_ID);
         sys_ok && comp_ok
     }
 
+    /// Dispatch to the microservice of the message.
     fn handle_message(&mut self, now_us: u64, from: Sender, header: &MavHeader, msg: &MavMessage) {
-        let link_now = self.link_us(now_us);
+        let link_now = self.link.advance(now_us);
         match msg {
             MavMessage::HEARTBEAT(hb) => {
                 if hb.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID {
-                    self.peers.heartbeat(from.peer, link_now);
-                    if self.link_lost {
-                        self.link_lost = false;
-                        self.tx.statustext(
-                            MavSeverity::MAV_SEVERITY_NOTICE,
-                            Text::of("Link regained"),
-                        );
-                    }
+                    self.link
+                        .on_gcs_heartbeat(from.peer, link_now, &mut self.tx);
                 }
             }
             MavMessage::COMMAND_LONG(c) => {
@@ -136,15 +137,26 @@ impl Autopilot {
                 };
                 self.handle_command(&req);
             }
-            MavMessage::PARAM_REQUEST_LIST(_) => self.param_list.start(),
-            MavMessage::PARAM_REQUEST_READ(r) => self.on_param_request_read(r),
-            MavMessage::PARAM_SET(p) => self.on_param_set(p),
-            MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => self.on_local_setpoint(link_now, sp),
-            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(sp) => self.on_global_setpoint(link_now, sp),
+            MavMessage::PARAM_REQUEST_LIST(_) => self.settings.start_list(),
+            MavMessage::PARAM_REQUEST_READ(r) => self.settings.on_request_read(r, &mut self.tx),
+            MavMessage::PARAM_SET(p) => {
+                if self.settings.on_set(p, &mut self.tx) {
+                    self.params_changed();
+                }
+            }
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
+                let fb = self.vehicle.feedback();
+                let decoded = setpoint::from_local_ned(sp, fb.position_enu_m, fb.euler_rad);
+                self.on_setpoint(link_now, decoded);
+            }
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(sp) => {
+                let decoded = setpoint::from_global_int(sp, &self.origin);
+                self.on_setpoint(link_now, decoded);
+            }
             MavMessage::TIMESYNC(t) => {
                 if t.tc1 == 0 {
                     self.tx.send(&MavMessage::TIMESYNC(TIMESYNC_DATA {
-                        tc1: (self.now_us as i64).saturating_mul(1000),
+                        tc1: (self.vehicle.now_us as i64).saturating_mul(1000),
                         ts1: t.ts1,
                         target_system: from.sysid,
                         target_component: from.compid,
@@ -162,9 +174,28 @@ impl Autopilot {
                 }
             }
             _ => {
-                let tx = &mut self.tx;
                 self.mission
-                    .handle(link_now, header, msg, &self.origin, &mut |m| tx.send(&m));
+                    .handle(link_now, header, msg, &self.origin, &mut self.tx);
+            }
+        }
+    }
+
+    /// An offboard setpoint (or why it could not be decoded): remembered, and followed when
+    /// armed in Offboard.
+    fn on_setpoint(&mut self, link_now: u64, decoded: Result<Setpoint, Text>) {
+        let yaw_now = self.vehicle.feedback().euler_rad[2];
+        let task = self.offboard.accept(
+            link_now,
+            decoded,
+            self.guidance.task(),
+            yaw_now,
+            self.guidance.speed_override_m_s(),
+            self.settings.nav(),
+            &mut self.tx,
+        );
+        if let Some(task) = task {
+            if self.modes.flying(FlightMode::Offboard) {
+                self.guidance.update_task(task);
             }
         }
     }

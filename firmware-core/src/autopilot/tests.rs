@@ -57,7 +57,7 @@ impl Gcs {
     }
 
     fn command(&mut self, ap: &mut Autopilot, cmd: MavCmd, p: [f32; 7]) -> Vec<MavMessage> {
-        let now = ap.now_us;
+        let now = ap.vehicle.now_us;
         self.send(
             ap,
             now,
@@ -126,7 +126,7 @@ fn run(ap: &mut Autopilot, fb: &Feedback, seconds: f32) -> Vec<MavMessage> {
     let mut out = Vec::new();
     let n = (seconds * 1e6 / STEP_US as f32) as u64;
     for _ in 0..n {
-        let t = ap.now_us + STEP_US;
+        let t = ap.vehicle.now_us + STEP_US;
         ap.step(t, fb);
         out.extend(drain(ap));
     }
@@ -483,7 +483,7 @@ fn test_any_unknown_command_unsupported() {
     );
     d[10 + len..12 + len].copy_from_slice(&crc.to_le_bytes());
     let before = ap.link_stats();
-    ap.handle_datagram(ap.now_us, 0, &d);
+    ap.handle_datagram(ap.vehicle.now_us, 0, &d);
     let mut buf = [0u8; 280];
     let n = ap.poll_transmit(&mut buf).unwrap();
     let f = wire::Frames::new(&buf[..n]).next().unwrap().unwrap();
@@ -899,7 +899,7 @@ fn test_any_timesync_and_ping_answered() {
         }),
     );
     let out = drain(&mut ap);
-    assert!(out.iter().any(|m| matches!(m, MavMessage::TIMESYNC(t) if t.ts1 == 123_456 && t.tc1 == ap.now_us as i64 * 1000 && t.target_system == GCS_SYS)));
+    assert!(out.iter().any(|m| matches!(m, MavMessage::TIMESYNC(t) if t.ts1 == 123_456 && t.tc1 == ap.vehicle.now_us as i64 * 1000 && t.target_system == GCS_SYS)));
     assert!(out.iter().any(|m| matches!(m, MavMessage::PING(p) if p.seq == 7 && p.time_usec == 42 && p.target_system == GCS_SYS && p.target_component == GCS_COMP)));
 }
 
@@ -909,12 +909,12 @@ fn test_any_timesync_and_ping_answered() {
 fn test_armed_hover_link_loss_triggers_rtl() {
     let mut ap = armed_hover();
     let mut gcs = Gcs::new();
-    let t = ap.now_us;
+    let t = ap.vehicle.now_us;
     gcs.heartbeat(&mut ap, t);
     // FS_LINK_TIMEOUT is 10 s; heartbeats every second keep the link.
     for _ in 0..12 {
         run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
-        let t = ap.now_us;
+        let t = ap.vehicle.now_us;
         gcs.heartbeat(&mut ap, t);
     }
     assert_eq!(ap.flight_mode(), FlightMode::Hold);
@@ -929,7 +929,7 @@ fn test_armed_hover_link_loss_triggers_rtl() {
         last_heartbeat(&out).system_status,
         MavState::MAV_STATE_CRITICAL
     );
-    let t = ap.now_us;
+    let t = ap.vehicle.now_us;
     gcs.heartbeat(&mut ap, t);
     assert!(texts(&drain(&mut ap)).iter().any(|t| t == "Link regained"));
 }
@@ -943,7 +943,7 @@ fn test_armed_hover_link_loss_timeout_scales_with_speedup() {
     run(&mut ap, &fb_at(HOVER, 0.0), 0.2);
     let mut gcs = Gcs::new();
     gcs.command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
-    let t = ap.now_us;
+    let t = ap.vehicle.now_us;
     gcs.heartbeat(&mut ap, t);
     // 20 s of simulated time is 1 s of wall-clock time for the ground station: link kept.
     run(&mut ap, &fb_at(HOVER, 0.0), 20.0);
@@ -992,7 +992,7 @@ fn test_armed_hover_offboard_follows_then_times_out_to_hold() {
     assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
     // North 4 m, east 0, up 2.5 m (NED z = -2.5): ENU (0, 4, 2.5), approached at cruise speed.
     for _ in 0..20 {
-        let t = ap.now_us;
+        let t = ap.vehicle.now_us;
         gcs.send(&mut ap, t, &local_setpoint([4.0, 0.0, -2.5]));
         run(&mut ap, &fb_at(HOVER, 0.0), 0.1);
     }
@@ -1023,7 +1023,7 @@ fn test_armed_hover_offboard_target_below_surface_reports_entry() {
     // 2 m under water straight below; the vehicle is already low, inside the layer.
     let mut out = Vec::new();
     for _ in 0..10 {
-        let t = ap.now_us;
+        let t = ap.vehicle.now_us;
         gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 2.0]));
         out.extend(run(&mut ap, &fb_at([0.0, 0.0, 0.2], 0.0), 0.1));
     }
@@ -1042,7 +1042,7 @@ fn test_armed_hover_offboard_target_beyond_depth_limit_refused() {
     let mut ap = armed_hover();
     let mut gcs = Gcs::new();
     gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 6.0, 0.0]));
-    let t = ap.now_us;
+    let t = ap.vehicle.now_us;
     gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 50.0]));
     let out = drain(&mut ap);
     assert!(
@@ -1068,7 +1068,7 @@ fn upload(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(f64, f64, f32)]) {
 fn upload_items(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(MavCmd, f64, f64, f32)]) {
     gcs.send(
         ap,
-        ap.now_us,
+        ap.vehicle.now_us,
         &MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
             count: items.len() as u16,
             target_system: 1,
@@ -1086,7 +1086,7 @@ fn upload_items(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(MavCmd, f64, f64, f
         );
         gcs.send(
             ap,
-            ap.now_us,
+            ap.vehicle.now_us,
             &MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
                 seq: seq as u16,
                 command,
@@ -1308,7 +1308,7 @@ fn run_behind_link(
     let mut dark = ap.sim_settings().link_blackout;
     let n = (seconds * 1e6 / STEP_US as f32) as u64;
     for k in 0..n {
-        let t = ap.now_us + STEP_US;
+        let t = ap.vehicle.now_us + STEP_US;
         ap.step(t, fb);
         let sent = drain(ap);
         if !dark {
@@ -1325,7 +1325,7 @@ fn run_behind_link(
 fn test_armed_hover_link_blackout_over_notice_gets_out_after_the_blackout() {
     let mut ap = armed_hover();
     let mut gcs = Gcs::new();
-    let now = ap.now_us;
+    let now = ap.vehicle.now_us;
     gcs.send(
         &mut ap,
         now,
@@ -1394,7 +1394,7 @@ fn test_armed_hover_crossing_that_keeps_failing_is_abandoned() {
     fb.rotor_omega_rad_s = [300.0; 4];
     let mut out = Vec::new();
     for _ in 0..80 {
-        let t = ap.now_us;
+        let t = ap.vehicle.now_us;
         gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 2.0]));
         out.extend(run(&mut ap, &fb, 0.5));
         if ap.flight_mode() == FlightMode::Hold {
@@ -1443,7 +1443,7 @@ fn test_armed_on_surface_stuck_arms_flip_abandoned_then_floats_motors_off() {
     let fb = fb_at(FLOAT, 0.0);
     let mut out = Vec::new();
     for _ in 0..80 {
-        let t = ap.now_us;
+        let t = ap.vehicle.now_us;
         gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 2.0]));
         out.extend(run(&mut ap, &fb, 0.5));
         if ap.flight_mode() == FlightMode::Hold {
@@ -1548,10 +1548,10 @@ fn test_any_random_payloads_of_handled_messages_never_panic() {
         };
         let frame = wire::encode_raw(h, id, &payload[..len.max(1)], MavMessage::extra_crc(id));
         let before = ap.link_stats().frames_received;
-        ap.handle_datagram(ap.now_us, (i % 3) as u8, frame.raw_bytes());
+        ap.handle_datagram(ap.vehicle.now_us, (i % 3) as u8, frame.raw_bytes());
         accepted += (ap.link_stats().frames_received - before) as usize;
         if i % 50 == 0 {
-            let t = ap.now_us + STEP_US;
+            let t = ap.vehicle.now_us + STEP_US;
             ap.step(t, &fb);
         }
         drain(&mut ap);

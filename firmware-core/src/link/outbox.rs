@@ -1,30 +1,27 @@
-//! The fixed-capacity queue of encoded outgoing frames (no heap): the autopilot pushes, the
-//! host drains one frame per `poll_transmit` call. When full, new frames are refused and counted
-//! so a slow host never makes the firmware block or allocate.
+//! The one way out: every outgoing message is encoded here (our system and component id, the next
+//! sequence number) into a fixed-capacity queue (no heap) that the host drains one frame per
+//! `poll_transmit` call. When full, new frames are refused and counted, so a slow host never makes
+//! the firmware block or allocate. The autopilot's parts receive it as `&mut Outbox`.
 
-use mavlink::MAVLinkV2MessageRaw;
+use super::text::Text;
+use super::wire;
+use mavlink::dialects::common::{MavMessage, MavSeverity, STATUSTEXT_DATA};
+use mavlink::{MAVLinkV2MessageRaw, MavHeader};
 
 /// Frames the queue holds; a burst of streams, acknowledgements and STATUSTEXTs in one step
 /// stays well below this.
 pub const CAPACITY: usize = 48;
 
 /// Ring buffer of encoded MAVLink 2 frames.
-pub struct Outbox {
+struct FrameQueue {
     frames: [MAVLinkV2MessageRaw; CAPACITY],
     head: usize,
     len: usize,
     overflowed: u32,
 }
 
-impl Default for Outbox {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl Outbox {
-    /// An empty queue.
-    pub const fn new() -> Self {
+impl FrameQueue {
+    const fn new() -> Self {
         Self {
             frames: [MAVLinkV2MessageRaw::new(); CAPACITY],
             head: 0,
@@ -34,7 +31,7 @@ impl Outbox {
     }
 
     /// Queue a frame; false (and counted) when full.
-    pub fn push(&mut self, frame: MAVLinkV2MessageRaw) -> bool {
+    fn push(&mut self, frame: MAVLinkV2MessageRaw) -> bool {
         if self.len == CAPACITY {
             self.overflowed = self.overflowed.saturating_add(1);
             return false;
@@ -46,7 +43,7 @@ impl Outbox {
     }
 
     /// Oldest frame, removed from the queue.
-    pub fn pop(&mut self) -> Option<MAVLinkV2MessageRaw> {
+    fn pop(&mut self) -> Option<MAVLinkV2MessageRaw> {
         if self.len == 0 {
             return None;
         }
@@ -55,31 +52,145 @@ impl Outbox {
         self.len -= 1;
         Some(frame)
     }
+}
+
+/// The transmit side: sequence numbers, encoding, the queue, the counters.
+pub struct Outbox {
+    queue: FrameQueue,
+    seq: u8,
+    system_id: u8,
+    component_id: u8,
+    sent: u32,
+    not_sent: u32,
+}
+
+impl Outbox {
+    /// An empty outbox sending as `system_id`/`component_id`, sequence numbers from 0.
+    pub const fn new(system_id: u8, component_id: u8) -> Self {
+        Self {
+            queue: FrameQueue::new(),
+            seq: 0,
+            system_id,
+            component_id,
+            sent: 0,
+            not_sent: 0,
+        }
+    }
+
+    /// Frames queued (or handed out), and frames that could not be: refused by the full queue
+    /// (counted by the queue and by the push that failed) or too long for the host's buffer.
+    pub fn counts(&self) -> (u32, u32) {
+        (self.sent, self.not_sent.wrapping_add(self.queue.overflowed))
+    }
 
     /// Frames waiting.
     pub fn len(&self) -> usize {
-        self.len
+        self.queue.len
     }
 
     /// True when nothing waits.
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.queue.len == 0
     }
 
-    /// Free slots.
-    pub fn free(&self) -> usize {
-        CAPACITY - self.len
+    /// The header of the next frame (takes its sequence number).
+    pub fn header(&mut self) -> MavHeader {
+        let h = MavHeader {
+            system_id: self.system_id as u32,
+            component_id: self.component_id,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        h
     }
 
-    /// Frames refused because the queue was full.
-    pub fn overflowed(&self) -> u32 {
-        self.overflowed
+    /// Encode and queue `msg`.
+    pub fn send(&mut self, msg: &MavMessage) {
+        let h = self.header();
+        self.push(wire::encode(h, msg));
+    }
+
+    /// Queue a frame already encoded with a header from [`Self::header`] (payloads the typed
+    /// dialect cannot express).
+    pub fn push(&mut self, frame: MAVLinkV2MessageRaw) {
+        if self.queue.push(frame) {
+            self.sent = self.sent.wrapping_add(1);
+        } else {
+            self.not_sent = self.not_sent.wrapping_add(1);
+        }
+    }
+
+    /// Queue a STATUSTEXT (one frame: texts are at most 50 characters).
+    pub fn statustext(&mut self, severity: MavSeverity, text: Text) {
+        self.send(&MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+            severity,
+            text: text.to_field().into(),
+            id: 0,
+            chunk_seq: 0,
+        }));
+    }
+
+    /// The next frame for the host, written into `out` (at least [`wire::MAX_FRAME_LEN`] bytes);
+    /// returns its length. Queued frames first; when none wait, `paced` may supply a message
+    /// sent behind the queue (a parameter list, one per call). A frame longer than `out` is
+    /// dropped and counted.
+    pub fn poll(
+        &mut self,
+        out: &mut [u8],
+        paced: &mut dyn FnMut() -> Option<MavMessage>,
+    ) -> Option<usize> {
+        loop {
+            let frame = match self.queue.pop() {
+                Some(f) => f,
+                None => {
+                    let msg = paced()?;
+                    let h = self.header();
+                    self.sent = self.sent.wrapping_add(1);
+                    wire::encode(h, &msg)
+                }
+            };
+            let bytes = frame.raw_bytes();
+            if out.len() < bytes.len() {
+                self.not_sent = self.not_sent.wrapping_add(1);
+                continue;
+            }
+            out[..bytes.len()].copy_from_slice(bytes);
+            return Some(bytes.len());
+        }
+    }
+
+    /// Every queued message, decoded (tests of the parts that send).
+    #[cfg(test)]
+    pub fn drain_messages(&mut self) -> std::vec::Vec<MavMessage> {
+        let mut out = std::vec::Vec::new();
+        let mut buf = [0u8; wire::MAX_FRAME_LEN];
+        while let Some(n) = self.poll(&mut buf, &mut || None) {
+            for f in wire::Frames::new(&buf[..n]).flatten() {
+                if let Ok(m) = f.parse() {
+                    out.push(m);
+                }
+            }
+        }
+        out
+    }
+
+    /// The texts of every queued STATUSTEXT, drained (tests of the parts that send).
+    #[cfg(test)]
+    pub fn drain_texts(&mut self) -> std::vec::Vec<std::string::String> {
+        self.drain_messages()
+            .into_iter()
+            .filter_map(|m| match m {
+                MavMessage::STATUSTEXT(t) => Some(t.text.to_str().unwrap_or("").into()),
+                _ => None,
+            })
+            .collect()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mavlink::dialects::common::{MavAutopilot, MavModeFlag, MavState, MavType, HEARTBEAT_DATA};
 
     fn frame(tag: u8) -> MAVLinkV2MessageRaw {
         let mut bytes = [0u8; mavlink::consts::MAX_FRAME_SIZE];
@@ -87,19 +198,90 @@ mod tests {
         MAVLinkV2MessageRaw::from_bytes_unparsed(bytes)
     }
 
+    fn heartbeat() -> MavMessage {
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 0,
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_GENERIC,
+            base_mode: MavModeFlag::empty(),
+            system_status: MavState::MAV_STATE_STANDBY,
+            mavlink_version: 3,
+        })
+    }
+
     #[test]
     fn test_full_queue_refuses_and_keeps_order() {
-        let mut q = Outbox::new();
+        let mut q = FrameQueue::new();
         for i in 0..CAPACITY {
             assert!(q.push(frame(i as u8)));
         }
         assert!(!q.push(frame(255)));
-        assert_eq!(q.overflowed(), 1);
+        assert_eq!(q.overflowed, 1);
         for i in 0..CAPACITY {
             assert_eq!(q.pop().unwrap().as_slice()[0], i as u8);
         }
         assert!(q.pop().is_none());
         assert!(q.push(frame(9)));
-        assert_eq!(q.len(), 1);
+        assert_eq!(q.len, 1);
+    }
+
+    #[test]
+    fn test_empty_outbox_send_numbers_frames_and_drains_in_order() {
+        // GIVEN an empty outbox of system 7
+        let mut tx = Outbox::new(7, 1);
+        // WHEN two messages are sent
+        tx.send(&heartbeat());
+        tx.statustext(MavSeverity::MAV_SEVERITY_INFO, Text::of("hello"));
+        // THEN they come out in order, numbered 0 and 1, as 7/1
+        let mut buf = [0u8; wire::MAX_FRAME_LEN];
+        let mut seen = std::vec::Vec::new();
+        while let Some(n) = tx.poll(&mut buf, &mut || None) {
+            let f = wire::Frames::new(&buf[..n]).next().unwrap().unwrap();
+            seen.push((f.sysid, f.compid, f.seq, f.msgid));
+        }
+        assert_eq!(seen, [(7, 1, 0, 0), (7, 1, 1, 253)]);
+        assert_eq!(tx.counts(), (2, 0));
+    }
+
+    #[test]
+    fn test_full_outbox_send_counts_not_sent_and_paced_waits_behind_the_queue() {
+        // GIVEN a full outbox
+        let mut tx = Outbox::new(1, 1);
+        for _ in 0..CAPACITY {
+            tx.send(&heartbeat());
+        }
+        // WHEN one more is sent
+        tx.send(&heartbeat());
+        // THEN it is refused and counted (by the push and by the queue)
+        assert_eq!(tx.counts(), (CAPACITY as u32, 2));
+        // AND a paced message only comes out once the queue is empty
+        let mut paced = 1;
+        let mut next = || {
+            (paced > 0).then(|| {
+                paced -= 1;
+                MavMessage::STATUSTEXT(STATUSTEXT_DATA::default())
+            })
+        };
+        let mut buf = [0u8; wire::MAX_FRAME_LEN];
+        let mut ids = std::vec::Vec::new();
+        while let Some(n) = tx.poll(&mut buf, &mut next) {
+            ids.push(wire::Frames::new(&buf[..n]).next().unwrap().unwrap().msgid);
+        }
+        assert_eq!(ids.len(), CAPACITY + 1);
+        assert!(ids[..CAPACITY].iter().all(|&id| id == 0));
+        assert_eq!(ids[CAPACITY], 253);
+    }
+
+    #[test]
+    fn test_small_host_buffer_poll_drops_and_counts() {
+        // GIVEN one queued frame
+        let mut tx = Outbox::new(1, 1);
+        tx.send(&heartbeat());
+        // WHEN the host offers a buffer too small for it
+        let mut buf = [0u8; 8];
+        // THEN nothing comes out and the frame counts as not sent
+        assert_eq!(tx.poll(&mut buf, &mut || None), None);
+        assert_eq!(tx.counts(), (1, 1));
+        assert!(tx.is_empty());
     }
 }
