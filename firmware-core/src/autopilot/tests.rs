@@ -6,14 +6,14 @@ use super::*;
 use crate::link::param_protocol;
 use crate::link::streams::STREAMS;
 use crate::link::telemetry;
-use crate::link::wire;
+use crate::link::wire::{self, gcs};
+use crate::mission::MissionItem;
 use crate::params::Param;
 use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
 use std::vec::Vec;
 
-const GCS_SYS: u8 = 255;
-const GCS_COMP: u8 = 190;
+const GCS_SYS: u8 = gcs::SYSTEM_ID;
 const STEP_US: u64 = 10_000;
 
 fn boot() -> BootConfig {
@@ -42,13 +42,9 @@ impl Gcs {
     }
 
     fn datagram(&mut self, msg: &MavMessage) -> Vec<u8> {
-        let h = MavHeader {
-            system_id: GCS_SYS as u32,
-            component_id: GCS_COMP,
-            sequence: self.seq,
-        };
+        let frame = gcs::frame(self.seq, msg);
         self.seq = self.seq.wrapping_add(1);
-        Vec::from(wire::encode(h, msg).raw_bytes())
+        Vec::from(frame.raw_bytes())
     }
 
     fn send(&mut self, ap: &mut Autopilot, now_us: u64, msg: &MavMessage) {
@@ -58,39 +54,12 @@ impl Gcs {
 
     fn command(&mut self, ap: &mut Autopilot, cmd: MavCmd, p: [f32; 7]) -> Vec<MavMessage> {
         let now = ap.vehicle.now_us;
-        self.send(
-            ap,
-            now,
-            &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-                param1: p[0],
-                param2: p[1],
-                param3: p[2],
-                param4: p[3],
-                param5: p[4],
-                param6: p[5],
-                param7: p[6],
-                command: cmd,
-                target_system: 1,
-                target_component: 1,
-                confirmation: 0,
-            }),
-        );
+        self.send(ap, now, &gcs::command_long(cmd, p, 1, 1));
         drain(ap)
     }
 
     fn heartbeat(&mut self, ap: &mut Autopilot, now_us: u64) {
-        self.send(
-            ap,
-            now_us,
-            &MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-                custom_mode: 0,
-                mavtype: MavType::MAV_TYPE_GCS,
-                autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-                base_mode: MavModeFlag::empty(),
-                system_status: MavState::MAV_STATE_ACTIVE,
-                mavlink_version: 3,
-            }),
-        );
+        self.send(ap, now_us, &gcs::heartbeat());
     }
 }
 
@@ -151,6 +120,13 @@ fn texts(msgs: &[MavMessage]) -> Vec<std::string::String> {
             _ => None,
         })
         .collect()
+}
+
+/// Asserts that some STATUSTEXT in `msgs` is `what` it should be (all texts shown if none is).
+#[track_caller]
+fn assert_said(msgs: &[MavMessage], what: impl Fn(&str) -> bool) {
+    let all = texts(msgs);
+    assert!(all.iter().any(|t| what(t)), "{all:?}");
 }
 
 fn last_heartbeat(msgs: &[MavMessage]) -> HEARTBEAT_DATA {
@@ -364,13 +340,7 @@ fn test_disarmed_tilted_arm_denied_then_forced() {
     let mut gcs = Gcs::new();
     let out = gcs.command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
     assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
-    assert!(
-        texts(&out)
-            .iter()
-            .any(|t| t.starts_with("Arming denied: tilt")),
-        "{:?}",
-        texts(&out)
-    );
+    assert_said(&out, |t| t.starts_with("Arming denied: tilt"));
     assert!(!ap.is_armed());
     let out = gcs.command(
         &mut ap,
@@ -427,13 +397,7 @@ fn test_disarmed_do_set_mode_px4_encoding() {
             p7(&[1.0, main as f32, sub as f32]),
         );
         assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED, "{mode}");
-        assert!(
-            texts(&out)
-                .iter()
-                .any(|t| t.starts_with(&std::format!("Mode {mode}"))),
-            "{:?}",
-            texts(&out)
-        );
+        assert_said(&out, |t| t.starts_with(&std::format!("Mode {mode}")));
         let out = run(&mut ap, &fb_at(FLOAT, 0.0), 1.0);
         assert_eq!(last_heartbeat(&out).custom_mode, mode.custom_mode());
     }
@@ -490,7 +454,7 @@ fn test_any_unknown_command_unsupported() {
     assert_eq!(f.msgid, 77);
     assert_eq!(u16::from_le_bytes([f.byte(0), f.byte(1)]), 65000);
     assert_eq!(f.byte(2), MavResult::MAV_RESULT_UNSUPPORTED as u8);
-    assert_eq!((f.byte(8), f.byte(9)), (GCS_SYS, GCS_COMP));
+    assert_eq!((f.byte(8), f.byte(9)), (GCS_SYS, gcs::COMPONENT_ID));
     assert_eq!(ap.link_stats().frames_dropped, before.frames_dropped);
 }
 
@@ -524,13 +488,7 @@ fn test_armed_on_surface_takeoff_climbs_then_holds() {
     // The vehicle reaches 4 m: Hold there.
     let out = run(&mut ap, &fb_at([0.0, 0.0, 4.0], 0.0), 0.5);
     assert_eq!(ap.flight_mode(), FlightMode::Hold);
-    assert!(
-        texts(&out)
-            .iter()
-            .any(|t| t == "Mode HOLD: takeoff complete"),
-        "{:?}",
-        texts(&out)
-    );
+    assert_said(&out, |t| t == "Mode HOLD: takeoff complete");
     assert_eq!(setpoint(&ap).position_enu_m, [0.0, 0.0, 4.0]);
 }
 
@@ -900,7 +858,7 @@ fn test_any_timesync_and_ping_answered() {
     );
     let out = drain(&mut ap);
     assert!(out.iter().any(|m| matches!(m, MavMessage::TIMESYNC(t) if t.ts1 == 123_456 && t.tc1 == ap.vehicle.now_us as i64 * 1000 && t.target_system == GCS_SYS)));
-    assert!(out.iter().any(|m| matches!(m, MavMessage::PING(p) if p.seq == 7 && p.time_usec == 42 && p.target_system == GCS_SYS && p.target_component == GCS_COMP)));
+    assert!(out.iter().any(|m| matches!(m, MavMessage::PING(p) if p.seq == 7 && p.time_usec == 42 && p.target_system == GCS_SYS && p.target_component == gcs::COMPONENT_ID)));
 }
 
 // ---------------------------------------------------------------- failsafes and offboard
@@ -1006,13 +964,7 @@ fn test_armed_hover_offboard_follows_then_times_out_to_hold() {
     // Setpoints stop: Hold after FS_OFFB_TIMEOUT (1 s).
     let out = run(&mut ap, &fb_at([0.0, 2.0, 2.5], 0.0), 1.5);
     assert_eq!(ap.flight_mode(), FlightMode::Hold);
-    assert!(
-        texts(&out)
-            .iter()
-            .any(|t| t.starts_with("Offboard setpoints lost")),
-        "{:?}",
-        texts(&out)
-    );
+    assert_said(&out, |t| t.starts_with("Offboard setpoints lost"));
 }
 
 #[test]
@@ -1027,13 +979,7 @@ fn test_armed_hover_offboard_target_below_surface_reports_entry() {
         gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 2.0]));
         out.extend(run(&mut ap, &fb_at([0.0, 0.0, 0.2], 0.0), 0.1));
     }
-    assert!(
-        texts(&out)
-            .iter()
-            .any(|t| t == "entering water: slowing rotors"),
-        "{:?}",
-        texts(&out)
-    );
+    assert_said(&out, |t| t == "entering water: slowing rotors");
     assert_eq!(ap.status().medium, MediumMode::EntryDecel);
 }
 
@@ -1045,13 +991,9 @@ fn test_armed_hover_offboard_target_beyond_depth_limit_refused() {
     let t = ap.vehicle.now_us;
     gcs.send(&mut ap, t, &local_setpoint([0.0, 0.0, 50.0]));
     let out = drain(&mut ap);
-    assert!(
-        texts(&out)
-            .iter()
-            .any(|t| t.starts_with("Offboard target refused: depth 50.0 m")),
-        "{:?}",
-        texts(&out)
-    );
+    assert_said(&out, |t| {
+        t.starts_with("Offboard target refused: depth 50.0 m")
+    });
 }
 
 // ---------------------------------------------------------------- missions
@@ -1375,13 +1317,7 @@ fn test_armed_hover_loss_of_control_stops_motors() {
     let out2 = run(&mut ap, &fb, 0.5);
     assert!(!ap.is_armed());
     let all: Vec<_> = out.into_iter().chain(out2).collect();
-    assert!(
-        texts(&all)
-            .iter()
-            .any(|t| t.starts_with("Loss of control (tilt 80 deg)")),
-        "{:?}",
-        texts(&all)
-    );
+    assert_said(&all, |t| t.starts_with("Loss of control (tilt 80 deg)"));
 }
 
 #[test]
@@ -1508,16 +1444,327 @@ fn test_any_time_jumps_never_panic() {
     }
 }
 
+/// A mission item as bits (NaN parameters compare equal to themselves).
+fn item_bits(m: &MissionItem) -> [u32; 10] {
+    [
+        m.command as u32,
+        m.frame as u32,
+        m.param1.to_bits(),
+        m.param2.to_bits(),
+        m.param3.to_bits(),
+        m.param4.to_bits(),
+        m.x as u32,
+        m.y as u32,
+        m.z.to_bits(),
+        m.autocontinue as u32,
+    ]
+}
+
+/// The stored mission as uploaded.
+fn stored_bits(ap: &Autopilot) -> Vec<[u32; 10]> {
+    ap.mission()
+        .store()
+        .items()
+        .iter()
+        .map(|i| item_bits(&i.uploaded))
+        .collect()
+}
+
+/// The mission as a ground station downloads it (MISSION_REQUEST_LIST, MISSION_REQUEST_INT for
+/// each item, MISSION_ACK).
+fn download(ap: &mut Autopilot, gcs: &mut Gcs) -> Vec<[u32; 10]> {
+    let now = ap.vehicle.now_us;
+    let (target_system, target_component) = (1, 1);
+    let mission_type = MavMissionType::MAV_MISSION_TYPE_MISSION;
+    gcs.send(
+        ap,
+        now,
+        &MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system,
+            target_component,
+            mission_type,
+        }),
+    );
+    let count = drain(ap)
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::MISSION_COUNT(c) => Some(c.count),
+            _ => None,
+        })
+        .expect("MISSION_COUNT");
+    let mut items = Vec::new();
+    for seq in 0..count {
+        gcs.send(
+            ap,
+            now,
+            &MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq,
+                target_system,
+                target_component,
+                mission_type,
+            }),
+        );
+        let item = drain(ap)
+            .iter()
+            .find_map(|m| match m {
+                MavMessage::MISSION_ITEM_INT(i) if i.seq == seq => {
+                    Some(crate::link::mission_item::from_item_int(i))
+                }
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("item {seq} of {count}"));
+        items.push(item_bits(&item));
+    }
+    gcs.send(
+        ap,
+        now,
+        &MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system,
+            target_component,
+            mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
+            mission_type,
+            opaque_id: 0,
+        }),
+    );
+    drain(ap);
+    items
+}
+
+/// One step of the medium machine (Figure 5) that may be seen between two observations:
+/// into a critical mode only from the one before it, into SURFACE only from a critical mode.
+fn medium_step_legal(from: MediumMode, to: MediumMode) -> bool {
+    use MediumMode as M;
+    from == to
+        || match to {
+            M::EntryDecel => from == M::Air,
+            M::EntryFlip => from == M::EntryDecel,
+            M::EntryDive => from == M::EntryFlip,
+            M::ExitFlip => from == M::Water,
+            M::ExitAccel => from == M::ExitFlip,
+            M::Surface => from.is_critical(),
+            M::Air | M::Water => true,
+        }
+}
+
+/// What the random-input test knows between two observations.
+struct Watch {
+    medium: MediumMode,
+    /// The mission last accepted (MISSION_ACK ACCEPTED), as uploaded.
+    accepted: Vec<[u32; 10]>,
+}
+
+impl Watch {
+    fn new(ap: &Autopilot) -> Self {
+        Self {
+            medium: ap.status().medium,
+            accepted: stored_bits(ap),
+        }
+    }
+
+    /// The autopilot's invariants after a datagram or a step (`out`: the frames it sent,
+    /// `act`: a step's actuator commands).
+    #[track_caller]
+    fn check(&mut self, ap: &Autopilot, out: &[MavMessage], act: Option<&Actuators>, at: &str) {
+        // Every parameter in its range.
+        for p in Param::ALL {
+            let v = ap.params().get(p);
+            assert!(p.def().accepts(v), "{at}: {p} = {v}");
+        }
+        // Outputs finite and within their limits.
+        if let Some(a) = act {
+            let omega_max = ap.params().get(Param::MOT_OMEGA_MAX);
+            for w in a.rotor_omega_cmd_rad_s {
+                assert!((0.0..=omega_max).contains(&w), "{at}: rotor {w}");
+            }
+            let arm = a.arm_angle_cmd_rad;
+            assert!(
+                (-1e-3..=core::f32::consts::PI + 1e-3).contains(&arm),
+                "{at}: arm {arm}"
+            );
+        }
+        let s = ap.status();
+        if let Some(sp) = s.setpoint {
+            let finite = sp
+                .position_enu_m
+                .iter()
+                .chain(sp.velocity_enu_m_s.iter())
+                .all(|v| v.is_finite())
+                && sp.yaw_rad.is_finite();
+            assert!(finite, "{at}: {sp:?}");
+        }
+        // The medium moves along the Figure 5 machine.
+        assert!(
+            medium_step_legal(self.medium, s.medium),
+            "{at}: {:?} -> {:?}",
+            self.medium,
+            s.medium
+        );
+        self.medium = s.medium;
+        // Motors only armed; disarmed, no task; armed, a task that fits the mode.
+        assert!(!s.motors_on || s.armed, "{at}: motors on disarmed");
+        let task = ap.guidance.task();
+        let fits = match (s.armed, s.mode) {
+            (false, _) => task == Task::Idle,
+            (true, FlightMode::Takeoff) => matches!(task, Task::Takeoff { .. }),
+            (true, FlightMode::Land) => matches!(task, Task::Land { .. }),
+            (true, FlightMode::Rtl) => matches!(task, Task::Rtl { .. }),
+            (true, FlightMode::Hold) => matches!(task, Task::Goto { .. } | Task::Idle),
+            (true, FlightMode::Offboard) => {
+                matches!(task, Task::Goto { .. } | Task::Velocity { .. } | Task::Idle)
+            }
+            (true, FlightMode::Mission) => true,
+        };
+        assert!(fits, "{at}: {} armed {} with {task:?}", s.mode, s.armed);
+        // A HEARTBEAT says the mode and armed state as they are.
+        if let Some(hb) = out.iter().rev().find_map(|m| match m {
+            MavMessage::HEARTBEAT(h) => Some(h),
+            _ => None,
+        }) {
+            assert_eq!(
+                FlightMode::from_custom_mode(hb.custom_mode),
+                Some(s.mode),
+                "{at}"
+            );
+            let armed = hb
+                .base_mode
+                .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+            assert_eq!(armed, s.armed, "{at}");
+        }
+        // The stored mission changes only with an accepted transfer.
+        let stored = stored_bits(ap);
+        if stored != self.accepted {
+            let acked = out.iter().any(|m| {
+                matches!(m, MavMessage::MISSION_ACK(a)
+                    if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED)
+            });
+            assert!(acked, "{at}: mission changed without MISSION_ACK ACCEPTED");
+            self.accepted = stored;
+        }
+    }
+}
+
+/// Parameters the random-input test sets (to edge values, refused or not).
+const RANDOM_PARAMS: [Param; 6] = [
+    Param::NAV_RTL_ALT,
+    Param::NAV_ACC_RAD,
+    Param::MIS_CEILING,
+    Param::FS_LINK_ACT,
+    Param::FS_OFFB_TIMEOUT,
+    Param::NAV_CROSS_TRIES,
+];
+
+/// A command or message a ground station might send, drawn from `r`: the commands that change
+/// mode, arming, targets and the mission, with parameters from a set of edge values; offboard
+/// setpoints; GCS HEARTBEATs.
+fn random_request(r: u64) -> MavMessage {
+    const VALUES: [f32; 16] = [
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        0.0,
+        1.0,
+        -1.0,
+        2.0,
+        3.0,
+        4.0,
+        5.0,
+        6.0,
+        ARM_FORCE_MAGIC,
+        0.5,
+        1e9,
+        -3.0,
+        38.867,
+    ];
+    const COMMANDS: [MavCmd; 11] = [
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        MavCmd::MAV_CMD_NAV_TAKEOFF,
+        MavCmd::MAV_CMD_NAV_LAND,
+        MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        MavCmd::MAV_CMD_MISSION_START,
+        MavCmd::MAV_CMD_DO_PAUSE_CONTINUE,
+        MavCmd::MAV_CMD_DO_REPOSITION,
+        MavCmd::MAV_CMD_DO_CHANGE_SPEED,
+        MavCmd::MAV_CMD_DO_SET_HOME,
+        MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT,
+    ];
+    let v = |k: u32| VALUES[((r >> (4 * k + 8)) % VALUES.len() as u64) as usize];
+    match r % 9 {
+        0 => gcs::heartbeat(),
+        8 => {
+            let p = RANDOM_PARAMS[((r >> 40) % RANDOM_PARAMS.len() as u64) as usize];
+            let kind = p.def().kind;
+            let mut id = [0u8; 16];
+            id[..p.name().len()].copy_from_slice(p.name().as_bytes());
+            MavMessage::PARAM_SET(PARAM_SET_DATA {
+                param_value: param_protocol::encode_value(kind, v(0)),
+                target_system: 1,
+                target_component: 1,
+                param_id: id.into(),
+                param_type: param_protocol::mav_type(kind),
+            })
+        }
+        1 => local_setpoint([v(0) % 8.0, v(1) % 8.0, v(2) % 8.0]),
+        2 => {
+            // A PX4 mode: main 4 sub 2..6, or main 6.
+            let (main, sub) = if r.is_multiple_of(3) {
+                (6.0, 0.0)
+            } else {
+                (4.0, 2.0 + ((r >> 8) % 5) as f32)
+            };
+            gcs::command_long(MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, main, sub]), 1, 1)
+        }
+        _ => {
+            let cmd = COMMANDS[((r >> 3) % COMMANDS.len() as u64) as usize];
+            let mut p = [v(0), v(1), v(2), v(3), v(4), v(5), v(6)];
+            if cmd == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM && r.is_multiple_of(3) {
+                // Arm or disarm, forced half the time.
+                p[0] = ((r >> 40) % 2) as f32;
+                p[1] = if (r >> 41).is_multiple_of(2) {
+                    ARM_FORCE_MAGIC
+                } else {
+                    0.0
+                };
+            }
+            gcs::command_long(cmd, p, 1, 1)
+        }
+    }
+}
+
+/// Feedback the random-input test moves the vehicle to: hovering, higher up and away, deep
+/// underwater (arms flipped), floating, in the layer, or tilted over.
+fn random_feedback(r: u64) -> Feedback {
+    let mut fb = match r % 6 {
+        0 => fb_at(HOVER, 0.0),
+        1 => fb_at([2.0, 1.0, 5.0], 0.0),
+        2 => fb_at(DEEP, core::f32::consts::PI),
+        3 => fb_at(FLOAT, 0.0),
+        4 => fb_at([0.0, 0.0, 0.2], 0.0),
+        _ => fb_at(HOVER, 0.0),
+    };
+    if r % 6 == 5 {
+        fb.euler_rad = [1.4, 0.0, 0.0];
+    }
+    fb
+}
+
 #[test]
-fn test_any_random_payloads_of_handled_messages_never_panic() {
-    // Valid frames (CRC right) of every message the autopilot handles, with random payloads:
-    // NaN/inf floats, out-of-range enums, random targets.
+fn test_any_random_payloads_of_handled_messages_keep_the_invariants() {
+    // Valid frames (CRC right) of every message the autopilot handles, with random payloads
+    // (NaN/inf floats, out-of-range enums, random targets), mixed with random commands and
+    // setpoints while the feedback jumps between air, water, surface and tilted. After every
+    // datagram and step the invariants of `Watch::check` hold; at checkpoints a downloaded
+    // mission is the one last accepted (and a known mission is uploaded again).
     let ids: [u32; 24] = [
         0, 4, 11, 20, 21, 22, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 84, 86, 111, 37, 38,
         243,
     ];
+    let known = [(38.86701, 121.53101, 3.0), (38.86702, 121.53101, -2.0)];
     let mut ap = armed_hover();
-    let fb = fb_at(HOVER, 0.0);
+    let mut gcs = Gcs::new();
+    upload(&mut ap, &mut gcs, &known);
+    let mut watch = Watch::new(&ap);
+    let mut fb = fb_at(HOVER, 0.0);
     let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
     let mut next = || {
         x ^= x << 13;
@@ -1526,6 +1773,8 @@ fn test_any_random_payloads_of_handled_messages_never_panic() {
         x
     };
     let mut accepted = 0;
+    let mut downloads = 0;
+    let mut seen = std::collections::BTreeSet::new();
     for i in 0..20_000u32 {
         let id = ids[(next() % ids.len() as u64) as usize];
         let len = (next() % 64) as usize;
@@ -1550,14 +1799,55 @@ fn test_any_random_payloads_of_handled_messages_never_panic() {
         let before = ap.link_stats().frames_received;
         ap.handle_datagram(ap.vehicle.now_us, (i % 3) as u8, frame.raw_bytes());
         accepted += (ap.link_stats().frames_received - before) as usize;
-        if i % 50 == 0 {
-            let t = ap.vehicle.now_us + STEP_US;
-            ap.step(t, &fb);
+        let out = drain(&mut ap);
+        watch.check(&ap, &out, None, &std::format!("datagram {i} (id {id})"));
+        if i % 4 == 0 {
+            let msg = random_request(next());
+            let now = ap.vehicle.now_us;
+            gcs.send(&mut ap, now, &msg);
+            let out = drain(&mut ap);
+            watch.check(&ap, &out, None, &std::format!("request {i}: {msg:?}"));
         }
-        drain(&mut ap);
+        if i % 300 == 0 {
+            fb = random_feedback(next());
+        }
+        if i % 10 == 0 {
+            let t = ap.vehicle.now_us + STEP_US;
+            let act = ap.step(t, &fb);
+            let out = drain(&mut ap);
+            watch.check(&ap, &out, Some(&act), &std::format!("step after {i}"));
+            let s = ap.status();
+            seen.insert((s.mode.name(), s.armed, s.medium.name()));
+        }
+        if i % 4000 == 3999 {
+            // Quiet for longer than any transfer's timeout, then download.
+            for k in 0..1500 {
+                let t = ap.vehicle.now_us + STEP_US;
+                let act = ap.step(t, &fb);
+                let out = drain(&mut ap);
+                watch.check(
+                    &ap,
+                    &out,
+                    Some(&act),
+                    &std::format!("quiet step {k} after {i}"),
+                );
+            }
+            assert_eq!(download(&mut ap, &mut gcs), watch.accepted, "after {i}");
+            // The known mission again, within the default limits.
+            for p in RANDOM_PARAMS {
+                ap.set_param(p, p.default_value()).unwrap();
+            }
+            upload(&mut ap, &mut gcs, &known);
+            watch.accepted = stored_bits(&ap);
+            assert_eq!(download(&mut ap, &mut gcs), watch.accepted, "after {i}");
+            downloads += 1;
+        }
     }
     assert!(
         accepted > 1000,
         "only {accepted} frames reached the handlers"
     );
+    assert_eq!(downloads, 5);
+    // The walk went through many states (modes armed and disarmed, both sides of the surface).
+    assert!(seen.len() > 15, "{seen:?}");
 }

@@ -4,6 +4,10 @@
 //! and yields each frame whose length and CRC check out ([`RawFrame`], a view into the datagram),
 //! or a [`WireError`] for what could not be read; it resynchronises on the next start byte, so a
 //! corrupt frame never hides a good one behind it. Nothing here panics on any input.
+//!
+//! [`encode_frame`] builds a whole frame from its parts, and [`gcs`] (host builds and tests) the
+//! messages a ground station sends: the shared frame helpers of the tests on both sides of the
+//! link (firmware-core's and the host's).
 
 use mavlink::dialects::common::MavMessage;
 use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message};
@@ -190,6 +194,19 @@ pub fn encode(header: MavHeader, msg: &MavMessage) -> MAVLinkV2MessageRaw {
     raw
 }
 
+/// Encode `msg` as a MAVLink 2 frame from `sysid`/`compid` with sequence number `seq` (tests,
+/// tools; the autopilot numbers its own frames in its outbox).
+pub fn encode_frame(msg: &MavMessage, sysid: u8, compid: u8, seq: u8) -> MAVLinkV2MessageRaw {
+    encode(
+        MavHeader {
+            system_id: sysid as u32,
+            component_id: compid,
+            sequence: seq,
+        },
+        msg,
+    )
+}
+
 /// Encode a MAVLink 2 frame from raw parts, for payloads the typed dialect cannot express (an
 /// acknowledgement of a command id the dialect does not know). `payload` longer than 255 bytes
 /// is cut; trailing zeros are removed as MAVLink 2 requires.
@@ -219,6 +236,62 @@ pub fn encode_raw(
     let crc = mavlink::calculate_crc(&bytes[1..10 + len], extra_crc);
     bytes[10 + len..12 + len].copy_from_slice(&crc.to_le_bytes());
     MAVLinkV2MessageRaw::from_bytes_unparsed(bytes)
+}
+
+/// Messages a ground station sends, for the tests of both crates (and host tools): a GCS
+/// HEARTBEAT and COMMAND_LONG, as sysid [`gcs::SYSTEM_ID`] / compid [`gcs::COMPONENT_ID`].
+#[cfg(any(test, feature = "std"))]
+pub mod gcs {
+    use mavlink::dialects::common::{
+        MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavState, MavType, COMMAND_LONG_DATA,
+        HEARTBEAT_DATA,
+    };
+
+    /// The system id ground stations use by convention.
+    pub const SYSTEM_ID: u8 = 255;
+    /// MAV_COMP_ID_MISSIONPLANNER, the component id of QGroundControl and pymavlink.
+    pub const COMPONENT_ID: u8 = 190;
+
+    /// A ground station's HEARTBEAT (MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID: what link health
+    /// counts as a ground station).
+    pub fn heartbeat() -> MavMessage {
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 0,
+            mavtype: MavType::MAV_TYPE_GCS,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+            base_mode: MavModeFlag::empty(),
+            system_status: MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        })
+    }
+
+    /// COMMAND_LONG `command` with params 1..7 `p`, to `target_system`/`target_component`.
+    pub fn command_long(
+        command: MavCmd,
+        p: [f32; 7],
+        target_system: u8,
+        target_component: u8,
+    ) -> MavMessage {
+        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command,
+            target_system,
+            target_component,
+            confirmation: 0,
+        })
+    }
+
+    /// A MAVLink 2 frame of `msg` from this ground station with sequence number `seq`
+    /// (`.raw_bytes()` is the datagram).
+    pub fn frame(seq: u8, msg: &MavMessage) -> mavlink::MAVLinkV2MessageRaw {
+        super::encode_frame(msg, SYSTEM_ID, COMPONENT_ID, seq)
+    }
 }
 
 #[cfg(test)]
@@ -297,22 +370,172 @@ mod tests {
         assert_eq!(f.parse().unwrap(), heartbeat());
     }
 
-    #[test]
-    fn test_datagram_random_bytes_never_panic() {
-        // A deterministic pseudo-random walk over many byte patterns, biased to start bytes.
-        let mut x: u32 = 0x1234_5678;
-        for _ in 0..2000 {
-            let mut buf = [0u8; 64];
-            for b in buf.iter_mut() {
-                x ^= x << 13;
-                x ^= x >> 17;
-                x ^= x << 5;
-                *b = if x.is_multiple_of(7) { STX_V2 } else { x as u8 };
+    /// xorshift64: a seeded, reproducible source of test bytes.
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+
+        fn below(&mut self, n: usize) -> usize {
+            (self.next() % n as u64) as usize
+        }
+
+        /// Random bytes, one in seven a MAVLink 2 start byte.
+        fn bytes(&mut self, n: usize) -> Vec<u8> {
+            (0..n)
+                .map(|_| match self.next() {
+                    x if x.is_multiple_of(7) => STX_V2,
+                    x => x as u8,
+                })
+                .collect()
+        }
+    }
+
+    /// Messages of the dialect the random frames are made of.
+    const IDS: [u32; 10] = [0, 1, 11, 20, 23, 39, 73, 76, 84, 253];
+
+    /// A canonical frame of a random message (random payload parsed, then encoded as MAVLink 2
+    /// or 1), or None when the payload is not a valid message.
+    fn random_frame(rng: &mut Rng, seq: u8) -> Option<Vec<u8>> {
+        let id = IDS[rng.below(IDS.len())];
+        let len = 1 + rng.below(60);
+        let payload = rng.bytes(len);
+        let msg = MavMessage::parse(MavlinkVersion::V2, id, &payload).ok()?;
+        let h = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: seq,
+        };
+        Some(if rng.below(4) == 0 {
+            let mut raw = mavlink::MAVLinkV1MessageRaw::new();
+            raw.serialize_message(h, &msg);
+            Vec::from(raw.raw_bytes())
+        } else {
+            Vec::from(encode(h, &msg).raw_bytes())
+        })
+    }
+
+    /// An independent check of a frame's bytes: start byte, length, CRC, and the view's fields.
+    fn check_frame(bytes: &[u8], f: &RawFrame<'_>) -> Result<(), std::string::String> {
+        let len = bytes[1] as usize;
+        let (header, msgid, seq, sys, comp, sig) = match bytes[0] {
+            STX_V2 => {
+                let sig = if bytes[2] & IFLAG_SIGNED != 0 { 13 } else { 0 };
+                let id = u32::from_le_bytes([bytes[7], bytes[8], bytes[9], 0]);
+                (10, id, bytes[4], bytes[5], bytes[6], sig)
             }
-            for f in Frames::new(&buf).flatten() {
-                let _ = f.parse();
+            STX_V1 => (6, bytes[5] as u32, bytes[2], bytes[3], bytes[4], 0),
+            b => return Err(std::format!("start byte {b:#x}")),
+        };
+        if bytes.len() != header + len + 2 + sig {
+            return Err(std::format!("{} bytes, length {len}", bytes.len()));
+        }
+        let crc = u16::from_le_bytes([bytes[header + len], bytes[header + len + 1]]);
+        if crc != mavlink::calculate_crc(&bytes[1..header + len], MavMessage::extra_crc(msgid)) {
+            return Err("CRC".into());
+        }
+        if (f.msgid, f.seq, f.sysid, f.compid) != (msgid, seq, sys, comp)
+            || f.payload != &bytes[header..header + len]
+        {
+            return Err(std::format!("view {f:?}"));
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn test_datagram_random_mix_every_frame_checks_out_and_every_byte_is_accounted() {
+        // Datagrams of random pieces: garbage biased to start bytes, canonical frames of random
+        // messages (MAVLink 2 and 1), and such frames corrupted (a flipped byte) or cut short.
+        let mut rng = Rng(0x1234_5678_9ABC_DEF1);
+        let (mut frames_seen, mut intact_put) = (0, 0);
+        for round in 0..3000 {
+            let mut dgram = Vec::new();
+            let mut intact: Vec<(usize, Vec<u8>)> = Vec::new();
+            for piece in 0..1 + rng.below(6) {
+                match rng.below(4) {
+                    0 => {
+                        let n = rng.below(40);
+                        dgram.extend(rng.bytes(n));
+                    }
+                    1 | 2 => {
+                        if let Some(mut f) = random_frame(&mut rng, (round + piece) as u8) {
+                            if rng.below(3) == 0 {
+                                let n = f.len();
+                                if rng.below(2) == 0 {
+                                    f[1 + rng.below(n - 1)] ^= 1 << rng.below(8);
+                                } else {
+                                    f.truncate(rng.below(n));
+                                }
+                            } else {
+                                intact.push((dgram.len(), f.clone()));
+                            }
+                            dgram.extend(f);
+                        }
+                    }
+                    _ => dgram.extend(rng.bytes(3)),
+                }
+            }
+            let mut walk = Frames::new(&dgram);
+            let mut at = 0;
+            let mut found = Vec::new();
+            while let Some(item) = walk.next() {
+                let end = walk.offset();
+                // Every item consumes bytes, right after the previous one.
+                assert!(end > at, "round {round}: no progress at {at}");
+                if let Ok(f) = item {
+                    let bytes = &dgram[at..end];
+                    check_frame(bytes, &f)
+                        .unwrap_or_else(|e| panic!("round {round}: frame at {at}: {e}"));
+                    // A parsed frame re-encodes to a frame that parses to the same message (its
+                    // encoding again the same bytes: NaN fields compare unequal).
+                    if let Ok(msg) = f.parse() {
+                        let h = MavHeader {
+                            system_id: f.sysid as u32,
+                            component_id: f.compid,
+                            sequence: f.seq,
+                        };
+                        let again = encode(h, &msg);
+                        let back = Frames::new(again.raw_bytes()).next().unwrap().unwrap();
+                        let back = encode(h, &back.parse().unwrap());
+                        assert_eq!(back.raw_bytes(), again.raw_bytes(), "round {round}");
+                    }
+                    found.push((at, Vec::from(bytes)));
+                    frames_seen += 1;
+                }
+                at = end;
+            }
+            // Frames and dropped bytes account for the whole datagram.
+            assert_eq!(at, dgram.len(), "round {round}");
+            // A corrupt frame or garbage never hides a good one behind it, and a canonical
+            // frame re-encoded from what it parses to is the same bytes.
+            for (offset, bytes) in &intact {
+                assert!(
+                    found.iter().any(|(o, b)| o == offset && b == bytes),
+                    "round {round}: frame at {offset} not found in {found:?}"
+                );
+                let f = Frames::new(bytes).next().unwrap().unwrap();
+                let h = MavHeader {
+                    system_id: f.sysid as u32,
+                    component_id: f.compid,
+                    sequence: f.seq,
+                };
+                let msg = f.parse().unwrap();
+                if f.version == MavlinkVersion::V2 {
+                    assert_eq!(encode(h, &msg).raw_bytes(), &bytes[..], "round {round}");
+                }
+                intact_put += 1;
             }
         }
+        // The mix really exercised the checks.
+        assert!(
+            intact_put > 1000 && frames_seen >= intact_put,
+            "{intact_put} {frames_seen}"
+        );
     }
 
     #[test]

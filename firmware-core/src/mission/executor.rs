@@ -7,11 +7,13 @@
 use super::item::NavItem;
 use super::store::{MissionStore, MAX_ITEMS};
 use super::MissionLimits;
+use crate::params::{Param, TABLE};
 use core::fmt;
 use mavlink::dialects::common::{MavCmd, MissionState};
 
-/// Acceptance radius used when an item does not set one [m] (MissionLimits default).
-pub const DEFAULT_ACCEPTANCE_RADIUS_M: f32 = 0.5;
+/// Acceptance radius used when an item does not set one [m] (MissionLimits default): the default
+/// of NAV_ACC_RAD, read from the parameter table.
+pub const DEFAULT_ACCEPTANCE_RADIUS_M: f32 = TABLE[Param::NAV_ACC_RAD as usize].default;
 /// A landing is over once the vehicle is this close to the surface [m] ...
 pub const SURFACE_TOLERANCE_M: f32 = 0.3;
 /// ... and has stayed there this long [us].
