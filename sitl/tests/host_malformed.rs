@@ -4,6 +4,7 @@
 
 mod host_support;
 
+use firmware_core::link::wire::gcs;
 use host_support::{count_before, encode, gcs_heartbeat, start, Client};
 use mavlink::dialects::common as mav;
 
@@ -31,19 +32,12 @@ fn test_malformed_datagrams_are_counted_and_never_crash() {
     let wrong_target = encode(
         255,
         1,
-        &mav::MavMessage::COMMAND_LONG(mav::COMMAND_LONG_DATA {
-            param1: 1.0,
-            param2: 21196.0,
-            param3: 0.0,
-            param4: 0.0,
-            param5: 0.0,
-            param6: 0.0,
-            param7: 0.0,
-            command: mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            target_system: 99,
-            target_component: 1,
-            confirmation: 0,
-        }),
+        &gcs::command_long(
+            mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 21196.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            99,
+            1,
+        ),
     );
     // A header claiming 255 payload bytes with only 3 behind it; all markers; MAVLink 1 junk.
     let lying_header = vec![

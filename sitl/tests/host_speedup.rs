@@ -22,7 +22,7 @@
 
 mod host_support;
 
-use host_support::{start, Client, TIMEOUT};
+use host_support::{command, start, Client, TIMEOUT};
 use mavlink::dialects::common as mav;
 use std::time::Duration;
 
@@ -92,22 +92,6 @@ fn item(seq: u16, command: mav::MavCmd, ned_m: [f32; 3]) -> mav::MavMessage {
         frame: mav::MavFrame::MAV_FRAME_LOCAL_NED,
         autocontinue: 1,
         ..Default::default()
-    })
-}
-
-fn command(command: mav::MavCmd, p: [f32; 7]) -> mav::MavMessage {
-    mav::MavMessage::COMMAND_LONG(mav::COMMAND_LONG_DATA {
-        param1: p[0],
-        param2: p[1],
-        param3: p[2],
-        param4: p[3],
-        param5: p[4],
-        param6: p[5],
-        param7: p[6],
-        command,
-        target_system: 1,
-        target_component: 1,
-        confirmation: 0,
     })
 }
 

@@ -365,6 +365,7 @@ mod tests {
     use crate::sim::clock::WallPacer;
     use crate::sim::vehicle::floating_at_home;
     use firmware_core::autopilot::{Autopilot, BootConfig};
+    use firmware_core::link::wire::gcs;
     use mavlink::dialects::common as mav;
     use std::net::SocketAddr;
 
@@ -426,47 +427,15 @@ mod tests {
     }
 
     fn frame(seq: u8, msg: &mav::MavMessage) -> Vec<u8> {
-        let mut out = Vec::new();
-        let header = mavlink::MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: seq,
-        };
-        mavlink::write_v2_msg(&mut out, header, msg).unwrap();
-        out
+        gcs::frame(seq, msg).raw_bytes().to_vec()
     }
 
     fn command(seq: u8, command: mav::MavCmd, p: [f32; 7]) -> Vec<u8> {
-        frame(
-            seq,
-            &mav::MavMessage::COMMAND_LONG(mav::COMMAND_LONG_DATA {
-                param1: p[0],
-                param2: p[1],
-                param3: p[2],
-                param4: p[3],
-                param5: p[4],
-                param6: p[5],
-                param7: p[6],
-                command,
-                target_system: 1,
-                target_component: 1,
-                confirmation: 0,
-            }),
-        )
+        frame(seq, &gcs::command_long(command, p, 1, 1))
     }
 
     fn gcs_heartbeat(seq: u8) -> Vec<u8> {
-        frame(
-            seq,
-            &mav::MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
-                custom_mode: 0,
-                mavtype: mav::MavType::MAV_TYPE_GCS,
-                autopilot: mav::MavAutopilot::MAV_AUTOPILOT_INVALID,
-                base_mode: mav::MavModeFlag::empty(),
-                system_status: mav::MavState::MAV_STATE_ACTIVE,
-                mavlink_version: 3,
-            }),
-        )
+        frame(seq, &gcs::heartbeat())
     }
 
     /// The same inputs every time: a ground station and an SDK client that greet, arm (forced),

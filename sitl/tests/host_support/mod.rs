@@ -4,6 +4,7 @@
 //! test asserts how fast anything is.
 #![allow(dead_code)]
 
+use firmware_core::link::wire::{self, gcs};
 use mavlink::dialects::common as mav;
 use std::io::{BufRead, BufReader, Read};
 use std::net::{SocketAddr, UdpSocket};
@@ -372,14 +373,14 @@ pub fn sink_heartbeat(sock: &UdpSocket, sysid: u8) -> Option<SocketAddr> {
 
 /// A MAVLink 2 frame of `msg` from `sysid`/190.
 pub fn encode(sysid: u8, seq: u8, msg: &mav::MavMessage) -> Vec<u8> {
-    let mut out = Vec::new();
-    let header = mavlink::MavHeader {
-        system_id: u32::from(sysid),
-        component_id: 190,
-        sequence: seq,
-    };
-    mavlink::write_v2_msg(&mut out, header, msg).unwrap();
-    out
+    wire::encode_frame(msg, sysid, gcs::COMPONENT_ID, seq)
+        .raw_bytes()
+        .to_vec()
+}
+
+/// COMMAND_LONG `command` with params 1..7 `p`, to the vehicle (1/1).
+pub fn command(command: mav::MavCmd, p: [f32; 7]) -> mav::MavMessage {
+    gcs::command_long(command, p, 1, 1)
 }
 
 /// Every CRC-valid common-dialect message in `bytes`.
@@ -398,14 +399,7 @@ pub fn decode_all(bytes: &[u8]) -> Vec<(mavlink::MavHeader, mav::MavMessage)> {
 
 /// A ground station's HEARTBEAT.
 pub fn gcs_heartbeat() -> mav::MavMessage {
-    mav::MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: mav::MavType::MAV_TYPE_GCS,
-        autopilot: mav::MavAutopilot::MAV_AUTOPILOT_INVALID,
-        base_mode: mav::MavModeFlag::empty(),
-        system_status: mav::MavState::MAV_STATE_ACTIVE,
-        mavlink_version: 3,
-    })
+    gcs::heartbeat()
 }
 
 /// A PARAM_ID field for `name`.
