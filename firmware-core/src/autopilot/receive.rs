@@ -22,7 +22,7 @@ use mavlink::{MavHeader, Message};
 impl Autopilot {
     /// Handle one received UDP datagram (zero or more MAVLink frames) from the host's peer
     /// `peer` (an index into the host's peer table, used for link-loss detection). Malformed
-    /// frames are dropped and counted in [`LinkStats`].
+    /// frames are dropped and counted in [`super::LinkStats`].
     pub fn handle_datagram(&mut self, now_us: u64, peer: u8, bytes: &[u8]) {
         self.vehicle.now_us = self.vehicle.now_us.max(now_us);
         self.link.advance(now_us);
