@@ -18,6 +18,8 @@
 //! - `telemetry`: the HEARTBEAT and stream schedule, the state the telemetry builders read,
 //!   the STATUSTEXT of medium changes;
 //! - `parameters`: the store, what is derived from it, the PARAM microservice;
+//! - `link_signing`: MAVLink 2 signing (the check before dispatch, SETUP_SIGNING, the host's
+//!   API to persist the key and timestamps);
 //! - [`battery`], [`flight_mode`] (modes and their PX4 encoding), the flight controller
 //!   ([`crate::flight`]).
 //!
@@ -43,6 +45,7 @@ pub mod flight_mode;
 mod guidance;
 mod link_clock;
 mod link_health;
+mod link_signing;
 mod mission_run;
 mod mode_arming;
 mod mode_switch;
@@ -60,6 +63,7 @@ use crate::feedback::{Actuators, Feedback};
 use crate::flight::{FlightController, MediumMode, Setpoint};
 use crate::frames::GeoOrigin;
 use crate::link::outbox::Outbox;
+use crate::link::signing::SigningCounts;
 use crate::link::telemetry::BatteryState;
 use crate::mission::MissionService;
 use crate::params::Param;
@@ -68,6 +72,7 @@ use failsafe::Failsafes;
 use flight_mode::FlightMode;
 use guidance::{Guidance, Situation};
 use link_health::LinkHealth;
+use link_signing::LinkSigning;
 use mission_run::{MissionRun, NavUpdate};
 use mode_arming::ModeArming;
 use navigator::{Crossing, Task};
@@ -124,13 +129,16 @@ impl BootConfig {
 pub struct LinkStats {
     /// Frames parsed and accepted.
     pub frames_received: u32,
-    /// Datagram bytes or frames dropped: garbage, truncated, bad CRC, unknown id, wrong target
-    /// (a run of unreadable bytes between good frames counts once).
+    /// Datagram bytes or frames dropped: garbage, truncated, bad CRC, unknown id, wrong target,
+    /// refused by the signing check (a run of unreadable bytes between good frames counts once).
     pub frames_dropped: u32,
     /// Frames queued for sending.
     pub frames_sent: u32,
     /// Frames not sent because the transmit queue was full or the host's buffer too small.
     pub frames_not_sent: u32,
+    /// Of the dropped frames, those the signing check refused, per reason (and the allow-listed
+    /// frames it let through).
+    pub signing: SigningCounts,
 }
 
 /// A snapshot of the autopilot's state for the host's logs.
@@ -190,6 +198,8 @@ pub struct Autopilot {
     link: LinkHealth,
     /// The one way out.
     tx: Outbox,
+    /// MAVLink 2 signing: key, timestamps, drop counts.
+    signing: LinkSigning,
     /// Flight mode and armed state.
     modes: ModeArming,
     /// Failed crossings, the tilt timer.
@@ -223,6 +233,7 @@ impl Autopilot {
             settings,
             link: LinkHealth::new(boot.speedup),
             tx: Outbox::new(boot.system_id, COMPONENT_ID),
+            signing: LinkSigning::new(),
             modes: ModeArming::new(),
             failsafes: Failsafes::new(),
             offboard: Offboard::new(),
@@ -367,10 +378,10 @@ impl Autopilot {
 
     /// Next outgoing MAVLink frame, written into `out` (at least 280 bytes); returns its length.
     /// The host sends every frame to every known peer. A requested parameter list is paced out
-    /// behind the queue.
+    /// behind the queue. While signing is on the frame is signed for link 0; a host with more
+    /// links signs it again for each ([`Self::sign_for_link`]).
     pub fn poll_transmit(&mut self, out: &mut [u8]) -> Option<usize> {
-        let settings = &mut self.settings;
-        self.tx.poll(out, &mut || settings.next_listed())
+        self.poll_signed(out)
     }
 
     /// Change the ratio of simulated to wall-clock time (the host may pass the measured ratio
@@ -388,6 +399,7 @@ impl Autopilot {
             frames_dropped,
             frames_sent,
             frames_not_sent,
+            signing: self.signing_counts(),
         }
     }
 

@@ -1,8 +1,8 @@
 //! The receive side, in three stages: the wire view (a datagram split into frames whose length
-//! and CRC check out, [`Frames`]), the frame checks (a known id, addressed to us, not our own
-//! frame looped back; a check on who sent it, such as a signature, belongs here too), and
-//! dispatch to the microservices (commands, parameters, missions, offboard setpoints,
-//! TIMESYNC/PING, ground-station HEARTBEATs for link health). What fails a check is dropped and
+//! and CRC check out, [`Frames`]), the frame checks (a known id, addressed to us, the signature
+//! check of `link_signing`, not our own frame looped back), and dispatch to the microservices
+//! (commands, parameters, missions, offboard setpoints, TIMESYNC/PING, SETUP_SIGNING,
+//! ground-station HEARTBEATs for link health). What fails a check is dropped and
 //! counted in [`super::LinkStats`]; nothing else changes.
 
 // Ground stations still send the legacy commands, frames and messages (SET_MODE, PING,
@@ -44,7 +44,8 @@ impl Autopilot {
     }
 
     /// The checks a frame passes before dispatch: a message of the dialect (commands it lacks
-    /// are still answered), addressed to us, not our own frame looped back.
+    /// are still answered), addressed to us, admitted by the signing check, not our own frame
+    /// looped back.
     fn handle_frame(&mut self, now_us: u64, peer: u8, frame: &RawFrame<'_>) {
         let from = Sender {
             sysid: frame.sysid,
@@ -57,6 +58,9 @@ impl Autopilot {
         };
         if !self.is_for_us(msg.target_system_id(), msg.target_component_id()) {
             self.link.count_dropped();
+            return;
+        }
+        if !self.signing_admits(frame) {
             return;
         }
         self.link.count_received();
@@ -81,6 +85,9 @@ impl Autopilot {
             self.link.count_dropped();
             return;
         };
+        if !self.signing_admits(frame) {
+            return;
+        }
         self.link.count_received();
         let result = if raw.is_known() {
             self.tx.statustext(
@@ -137,6 +144,7 @@ impl Autopilot {
                 };
                 self.handle_command(&req);
             }
+            MavMessage::SETUP_SIGNING(s) => self.on_setup_signing(s),
             MavMessage::PARAM_REQUEST_LIST(_) => self.settings.start_list(),
             MavMessage::PARAM_REQUEST_READ(r) => self.settings.on_request_read(r, &mut self.tx),
             MavMessage::PARAM_SET(p) => {

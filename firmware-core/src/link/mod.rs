@@ -1,4 +1,5 @@
-//! MAVLink microservices, onboard side: bytes in and out ([`wire`], [`outbox`]), and one module
+//! MAVLink microservices, onboard side: bytes in and out ([`wire`], [`outbox`]), message signing
+//! between them and the microservices ([`signing`]), and one module
 //! per microservice (commands, parameters, missions, offboard setpoints, streams, telemetry
 //! contents, peers). This is the boundary where MAVLink's frames (NED / FRD, latitude/longitude,
 //! AMSL, yaw from north) meet the firmware's (ENU / FLU from the origin, heights above the
@@ -14,6 +15,7 @@ pub mod outbox;
 pub mod param_protocol;
 pub mod peers;
 pub mod setpoint;
+pub mod signing;
 pub mod streams;
 pub mod telemetry;
 pub mod text;

@@ -1,12 +1,17 @@
 //! The one way out: every outgoing message is encoded here (our system and component id, the next
 //! sequence number) into a fixed-capacity queue (no heap) that the host drains one frame per
-//! `poll_transmit` call. When full, new frames are refused and counted, so a slow host never makes
+//! `poll_transmit` call, signed on the way out while signing is on ([`super::signing`]). When full, new frames are refused and counted, so a slow host never makes
 //! the firmware block or allocate. The autopilot's parts receive it as `&mut Outbox`.
 
+use super::signing::Signing;
 use super::text::Text;
 use super::wire;
 use mavlink::dialects::common::{MavMessage, MavSeverity, STATUSTEXT_DATA};
 use mavlink::{MAVLinkV2MessageRaw, MavHeader};
+
+/// Link id of the frames [`Outbox::poll_signed`] signs: the host's first link (the SITL's
+/// ground-station endpoint).
+pub const PRIMARY_LINK_ID: u8 = 0;
 
 /// Frames the queue holds; a burst of streams, acknowledgements and STATUSTEXTs in one step
 /// stays well below this.
@@ -139,6 +144,22 @@ impl Outbox {
         out: &mut [u8],
         paced: &mut dyn FnMut() -> Option<MavMessage>,
     ) -> Option<usize> {
+        self.poll_signed(out, paced, None)
+    }
+
+    /// [`Self::poll`], and while `signing` is on the frame is signed for link
+    /// [`PRIMARY_LINK_ID`] at clock timestamp `clock` (13 bytes longer; the host signs it again
+    /// for its other links).
+    pub fn poll_signed(
+        &mut self,
+        out: &mut [u8],
+        paced: &mut dyn FnMut() -> Option<MavMessage>,
+        mut signing: Option<(&mut Signing, u64)>,
+    ) -> Option<usize> {
+        let room = match &signing {
+            Some((s, _)) if s.is_on() => wire::SIGNATURE_LEN,
+            _ => 0,
+        };
         loop {
             let frame = match self.queue.pop() {
                 Some(f) => f,
@@ -150,12 +171,15 @@ impl Outbox {
                 }
             };
             let bytes = frame.raw_bytes();
-            if out.len() < bytes.len() {
+            if out.len() < bytes.len() + room {
                 self.not_sent = self.not_sent.wrapping_add(1);
                 continue;
             }
             out[..bytes.len()].copy_from_slice(bytes);
-            return Some(bytes.len());
+            return Some(match signing.as_mut() {
+                Some((s, clock)) => s.sign(out, bytes.len(), PRIMARY_LINK_ID, *clock),
+                None => bytes.len(),
+            });
         }
     }
 

@@ -19,13 +19,14 @@ pub const STX_V2: u8 = 0xFD;
 /// Largest MAVLink 2 frame [bytes] (header, 255 payload bytes, CRC, signature).
 pub const MAX_FRAME_LEN: usize = 280;
 /// MAVLink 2 incompatibility flag: the frame carries a 13-byte signature.
-const IFLAG_SIGNED: u8 = 0x01;
+pub const IFLAG_SIGNED: u8 = 0x01;
 /// MAVLink 2 header bytes after STX (len, incompat, compat, seq, sysid, compid, msgid[3]).
-const V2_HEADER: usize = 9;
+pub const V2_HEADER: usize = 9;
 /// MAVLink 1 header bytes after STX (len, seq, sysid, compid, msgid).
 const V1_HEADER: usize = 5;
-/// Signature trailer of a signed MAVLink 2 frame [bytes].
-const SIGNATURE_LEN: usize = 13;
+/// Signature trailer of a signed MAVLink 2 frame [bytes]: link id, 48-bit timestamp, 48-bit
+/// signature (see [`super::signing`]).
+pub const SIGNATURE_LEN: usize = 13;
 
 /// Why bytes of a datagram were not a frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,9 +57,13 @@ pub struct RawFrame<'a> {
     pub msgid: u32,
     /// Payload (MAVLink 2 may be truncated of trailing zeros; the parser zero-extends).
     pub payload: &'a [u8],
+    /// MAVLink 2 incompatibility flags (0 for MAVLink 1): [`IFLAG_SIGNED`] or nothing.
+    pub incompat_flags: u8,
+    /// The whole frame, start byte to the end of the CRC or of the signature block.
+    pub bytes: &'a [u8],
 }
 
-impl RawFrame<'_> {
+impl<'a> RawFrame<'a> {
     /// Decode the payload into a typed message of the common dialect.
     pub fn parse(&self) -> Result<MavMessage, mavlink::error::ParserError> {
         MavMessage::parse(self.version, self.msgid, self.payload)
@@ -67,6 +72,17 @@ impl RawFrame<'_> {
     /// Payload byte `i`, zero past the (possibly truncated) end.
     pub fn byte(&self, i: usize) -> u8 {
         self.payload.get(i).copied().unwrap_or(0)
+    }
+
+    /// The 13-byte signature block of a signed MAVLink 2 frame (link id, timestamp, signature).
+    pub fn signature(&self) -> Option<&'a [u8]> {
+        if self.incompat_flags & IFLAG_SIGNED == 0 {
+            return None;
+        }
+        self.bytes
+            .len()
+            .checked_sub(SIGNATURE_LEN)
+            .map(|at| &self.bytes[at..])
     }
 }
 
@@ -125,6 +141,8 @@ impl<'a> Frames<'a> {
                 compid: buf[start + 6],
                 msgid,
                 payload: &buf[start + 1 + V2_HEADER..crc_at],
+                incompat_flags: incompat,
+                bytes: &buf[start..end],
             };
             Ok((frame, end))
         } else {
@@ -146,6 +164,8 @@ impl<'a> Frames<'a> {
                 compid: buf[start + 4],
                 msgid,
                 payload: &buf[start + 1 + V1_HEADER..crc_at],
+                incompat_flags: 0,
+                bytes: &buf[start..end],
             };
             Ok((frame, end))
         }
@@ -441,6 +461,8 @@ mod tests {
         }
         if (f.msgid, f.seq, f.sysid, f.compid) != (msgid, seq, sys, comp)
             || f.payload != &bytes[header..header + len]
+            || f.bytes != bytes
+            || (sig != 0) != f.signature().is_some()
         {
             return Err(std::format!("view {f:?}"));
         }
