@@ -4,13 +4,25 @@
 //!
 //! The host stamps each frame with `unix_time_at_boot_us + simulated time`, so a tlog of a run at
 //! `--speedup 20` reads as if it had been recorded in real time. Frames are found in datagrams and
-//! in logs by the firmware's own parser, `firmware_core::link::wire`.
+//! in logs by the firmware's own parser, `firmware_core::link::wire`. With MAVLink 2 signing, the
+//! log holds no secrets: SETUP_SIGNING frames are left out, signatures removed.
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
-use firmware_core::link::wire::Frames;
+use firmware_core::link::signing::strip_signature;
+use firmware_core::link::wire::{Frames, MAX_FRAME_LEN, STX_V2};
+
+/// SETUP_SIGNING's message id: never logged.
+const SETUP_SIGNING_ID: u32 = 256;
+
+/// True when `frame` is a MAVLink 2 SETUP_SIGNING frame (by its header).
+fn is_setup_signing(frame: &[u8]) -> bool {
+    frame.len() >= 10
+        && frame[0] == STX_V2
+        && u32::from_le_bytes([frame[7], frame[8], frame[9], 0]) == SETUP_SIGNING_ID
+}
 
 /// Appends timestamped frames to a tlog.
 pub struct TlogWriter<W: Write> {
@@ -34,8 +46,18 @@ impl<W: Write> TlogWriter<W> {
         }
     }
 
-    /// Append one frame stamped `unix_time_us` (unix-epoch microseconds).
+    /// Append one frame stamped `unix_time_us` (unix-epoch microseconds), as MAVLink's signing
+    /// rules ask of logs: a SETUP_SIGNING frame (it carries the secret key) is left out, and a
+    /// signed frame is written without its signature block.
     pub fn write_frame(&mut self, unix_time_us: u64, frame: &[u8]) -> io::Result<()> {
+        if is_setup_signing(frame) {
+            return Ok(());
+        }
+        let mut unsigned = [0u8; MAX_FRAME_LEN];
+        let frame = match strip_signature(frame, &mut unsigned) {
+            Some(n) => &unsigned[..n],
+            None => frame,
+        };
         self.out.write_all(&unix_time_us.to_be_bytes())?;
         self.out.write_all(frame)?;
         self.frames += 1;
@@ -128,6 +150,37 @@ mod tests {
         });
         mavlink::write_v2_msg(&mut out, header, &msg).unwrap();
         out
+    }
+
+    #[test]
+    fn test_signed_frames_are_logged_unsigned_and_setup_signing_not_at_all() {
+        use firmware_core::link::signing::Signing;
+        // GIVEN a signed HEARTBEAT and a SETUP_SIGNING carrying a key
+        let a = heartbeat_frame(1);
+        let mut signer = Signing::new();
+        signer.set_key(&[0x42; 32], 0);
+        let mut buf = [0u8; MAX_FRAME_LEN];
+        buf[..a.len()].copy_from_slice(&a);
+        let n = signer.sign(&mut buf, a.len(), 0, 0);
+        assert_eq!(n, a.len() + 13);
+        let setup = MavMessage::SETUP_SIGNING(mavlink::dialects::common::SETUP_SIGNING_DATA {
+            initial_timestamp: 1,
+            target_system: 1,
+            target_component: 1,
+            secret_key: [0x42; 32],
+        });
+        let mut setup_frame = Vec::new();
+        mavlink::write_v2_msg(&mut setup_frame, mavlink::MavHeader::default(), &setup).unwrap();
+        // WHEN both are logged
+        let mut w = TlogWriter::new(Vec::new());
+        w.write_frame(1, &buf[..n]).unwrap();
+        w.write_frame(2, &setup_frame).unwrap();
+        let log = w.into_inner().unwrap();
+        // THEN the log holds the HEARTBEAT unsigned, and no key bytes
+        let recs: Vec<_> = records(&log).collect();
+        assert_eq!(recs.len(), 1);
+        assert_eq!(recs[0].frame, &a[..]);
+        assert!(!log.windows(8).any(|w| w == [0x42; 8]));
     }
 
     #[test]

@@ -215,11 +215,15 @@ impl Signing {
     }
 
     /// Set the key (SETUP_SIGNING, or the host's provisioning). A key of all zeros turns signing
-    /// off. Either way the stream table starts empty, and our timestamp becomes at least
-    /// `initial_timestamp` (capped to 48 bits). True when signing is on afterwards.
+    /// off. A new key starts an empty stream table (the same key again keeps it), and our
+    /// timestamp becomes at least `initial_timestamp` (capped to 48 bits). True when signing is
+    /// on afterwards.
     pub fn set_key(&mut self, key: &[u8; KEY_LEN], initial_timestamp: u64) -> bool {
-        self.key = key.iter().any(|&b| b != 0).then_some(*key);
-        self.streams = [None; MAX_STREAMS];
+        let key = key.iter().any(|&b| b != 0).then_some(*key);
+        if key != self.key {
+            self.streams = [None; MAX_STREAMS];
+        }
+        self.key = key;
         self.timestamp = self.timestamp.max(initial_timestamp.min(MAX_TIMESTAMP - 1));
         self.key_changed = true;
         self.is_on()

@@ -53,12 +53,19 @@ pub struct RunArgs {
         allow_hyphen_values = true
     )]
     pub home: Home,
-    /// Persistent state (params.toml) [default: sitl-data/<instance>].
+    /// Persistent state (params.toml, signing.bin) [default: sitl-data/<instance>].
     #[arg(long, value_name = "DIR")]
     pub data_dir: Option<PathBuf>,
-    /// Wipe the persisted parameters at start (like ArduPilot's -w).
+    /// Wipe the persisted parameters and the signing key at start (like ArduPilot's -w).
     #[arg(short = 'w', long)]
     pub wipe: bool,
+    /// Turn MAVLink 2 signing on with the key in FILE (64 hex digits; keep it owner-only). The
+    /// key is then kept in the data directory (see docs/security.md).
+    #[arg(long, value_name = "FILE", conflicts_with = "clear_signing_key")]
+    pub signing_key_file: Option<PathBuf>,
+    /// Delete the stored signing key at start: signing off (`-w` does this too).
+    #[arg(long)]
+    pub clear_signing_key: bool,
     /// Where each run writes <stamp>.tlog and <stamp>.csv [default: <data-dir>/logs].
     #[arg(long, value_name = "DIR")]
     pub log_dir: Option<PathBuf>,

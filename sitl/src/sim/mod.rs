@@ -8,6 +8,8 @@
 //! - [`vehicle`]: plant + autopilot, the deterministic core.
 //! - [`runner`]: the loop: datagrams in and out, tlog, state CSV, parameter persistence.
 //! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`).
+//! - [`signing_store`]: the persisted MAVLink 2 signing key and timestamps
+//!   (`<data-dir>/signing.bin`).
 //! - [`state_csv`]: the state CSV (also the one `sitl scenario` writes).
 //! - [`link_faults`]: the SIM_LINK_* datagram loss and blackouts (the plant's SIM_* environment is
 //!   converted in [`crate::bridge`]).
@@ -17,6 +19,7 @@ pub mod clock;
 pub mod link_faults;
 pub mod param_store;
 pub mod runner;
+pub mod signing_store;
 pub mod state_csv;
 pub mod vehicle;
 
@@ -83,6 +86,13 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     }
     // Loading is not a change a ground station made.
     let _ = autopilot.take_params_dirty();
+    let signing = signing_store::SigningFile::new(&cfg.data_dir);
+    let signing_line = signing_store::provision(
+        &mut autopilot,
+        &signing,
+        args.wipe || args.clear_signing_key,
+        args.signing_key_file.as_deref(),
+    )?;
 
     let plant = Plant::new(
         vehicle_params.clone(),
@@ -115,6 +125,7 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         "params {} ({applied} persisted values applied)",
         store.path().display()
     ));
+    say(format_args!("{signing_line}"));
     say(format_args!("tlog {}", tlog_path.display()));
     say(format_args!("csv {}", csv_path.display()));
     say(format_args!("ready"));
@@ -132,9 +143,11 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         csv_every_steps,
     );
     runner.report_speedup(cfg.speedup);
+    runner.set_signing_store(signing);
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
     runner.flush();
+    runner.save_signing();
 
     let t_s = runner.vehicle().clock().now_s();
     let s = runner.stats();
@@ -150,6 +163,14 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         s.datagrams_in, s.frames_in, s.datagrams_malformed, s.datagrams_no_peer_slot,
         fw.frames_received, fw.frames_dropped
     ));
+    let sg = fw.signing;
+    if runner.vehicle().autopilot().signing_on() || sg.dropped() + sg.allowed_unsigned > 0 {
+        say(format_args!(
+            "signing: dropped {} unsigned, {} bad signature, {} replayed, {} stale; {} allow-listed unsigned accepted; {} saves, {} failed",
+            sg.unsigned, sg.bad_signature, sg.replay, sg.stale, sg.allowed_unsigned,
+            s.signing_saves, s.signing_save_errors
+        ));
+    }
     if s.sim_lost_in + s.sim_lost_out + s.environment_changes > 0 {
         say(format_args!(
             "simulated faults: {} inbound and {} outbound datagrams lost (SIM_LINK_*), {} environment changes",

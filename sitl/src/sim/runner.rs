@@ -6,11 +6,13 @@
 use super::clock::Pacer;
 use super::link_faults::LinkFaults;
 use super::param_store::ParamFile;
+use super::signing_store::SigningFile;
 use super::state_csv::{FirmwareView, StateCsv};
 use super::vehicle::Vehicle;
 use crate::bridge;
 use crate::net::{Link, PeerTable};
 use crate::tlog::{self, TlogWriter};
+use firmware_core::link::outbox::PRIMARY_LINK_ID;
 use firmware_core::params::sim::SimSettings;
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -55,6 +57,10 @@ pub struct LoopStats {
     pub param_saves: u64,
     /// Failed writes of the parameter store (warned; retried on the next change).
     pub param_save_errors: u64,
+    /// Successful writes of the signing state.
+    pub signing_saves: u64,
+    /// Failed writes of the signing state (warned; retried when next due).
+    pub signing_save_errors: u64,
     /// Log write errors (the first one is warned).
     pub log_errors: u64,
 }
@@ -76,6 +82,7 @@ pub struct Runner<L: Link, W: Write> {
     tlog: TlogWriter<W>,
     csv: StateCsv<W>,
     params: Option<ParamFile>,
+    signing: Option<SigningFile>,
     unix_time_at_boot_us: u64,
     csv_every_steps: u64,
     last_actuators: Option<firmware_core::feedback::Actuators>,
@@ -113,6 +120,7 @@ impl<L: Link, W: Write> Runner<L, W> {
             tlog,
             csv,
             params,
+            signing: None,
             unix_time_at_boot_us,
             csv_every_steps: csv_every_steps.max(1),
             last_actuators: None,
@@ -153,6 +161,12 @@ impl<L: Link, W: Write> Runner<L, W> {
     /// `speedup` is infinite or the machine falls behind it. Only those link timeouts see it.
     pub fn report_speedup(&mut self, speedup: f64) {
         self.speedup_feedback = Some(speedup);
+    }
+
+    /// Persist the signing state to `store` whenever the firmware says it is due (and on
+    /// [`Self::save_signing`]).
+    pub fn set_signing_store(&mut self, store: SigningFile) {
+        self.signing = Some(store);
     }
 
     /// Run until `stop` is set or simulated time reaches `until_us`, pacing with `pacer`.
@@ -233,15 +247,26 @@ impl<L: Link, W: Write> Runner<L, W> {
             let Some(n) = self.vehicle.autopilot_mut().poll_transmit(&mut self.frame) else {
                 break;
             };
-            let frame = &self.frame[..n.min(FRAME_BUF_BYTES)];
-            let r = self.tlog.write_frame(stamp_us, frame);
+            let n = n.min(FRAME_BUF_BYTES);
+            let r = self.tlog.write_frame(stamp_us, &self.frame[..n]);
             self.stats.frames_out += 1;
+            // Signing: each endpoint is a link, its index the link id; the frame comes signed
+            // for link 0 and is signed again for each other endpoint (peers come in endpoint
+            // order). Unsigned frames are left as they are.
+            let mut link = PRIMARY_LINK_ID as usize;
             for (_, p) in self.peers.peers() {
+                if p.endpoint != link {
+                    link = p.endpoint;
+                    let id = u8::try_from(link).unwrap_or(u8::MAX);
+                    self.vehicle
+                        .autopilot_mut()
+                        .sign_for_link(&mut self.frame[..n], id);
+                }
                 if self.link_faults.drop_outbound(&self.sim) {
                     self.stats.sim_lost_out += 1;
                     continue;
                 }
-                self.link.send(p.endpoint, p.addr, frame);
+                self.link.send(p.endpoint, p.addr, &self.frame[..n]);
                 self.stats.datagrams_out += 1;
             }
             self.note_log(r);
@@ -249,6 +274,9 @@ impl<L: Link, W: Write> Runner<L, W> {
 
         if self.vehicle.autopilot_mut().take_params_dirty() {
             self.save_params();
+        }
+        if self.vehicle.autopilot_mut().take_signing_due() {
+            self.save_signing();
         }
 
         // Every step: a blackout starts and ends with the step that times it, and a changed
@@ -326,6 +354,24 @@ impl<L: Link, W: Write> Runner<L, W> {
                 tracing::warn!(
                     "cannot save parameters to {}: {e}; they stay in effect until exit",
                     file.path().display()
+                );
+            }
+        }
+    }
+
+    /// Write the signing state now (due, or at exit); a failure is warned and counted.
+    pub fn save_signing(&mut self) {
+        let Some(store) = &self.signing else {
+            return;
+        };
+        let record = self.vehicle.autopilot().signing_record();
+        match store.store(record.as_ref().map(|r| &r[..])) {
+            Ok(()) => self.stats.signing_saves += 1,
+            Err(e) => {
+                self.stats.signing_save_errors += 1;
+                tracing::warn!(
+                    "cannot save the signing state to {}: {e}; a restart may accept frames                      replayed from before it",
+                    store.path().display()
                 );
             }
         }
@@ -552,6 +598,53 @@ mod tests {
             "z = {}",
             col("z_m")
         );
+    }
+
+    #[test]
+    fn test_signing_on_each_endpoint_gets_its_link_id_and_the_tlog_no_signatures() {
+        // GIVEN a vehicle with a signing key and the scripted (unsigned) ground stations
+        let params = VehicleParams::chen2019();
+        let plant = Plant::new(params.clone(), floating_at_home(&params));
+        let mut autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
+        assert!(autopilot.set_signing_key(&[0x33; 32]));
+        let eps = endpoints();
+        let link = ScriptedLink {
+            script: script(),
+            sent: Vec::new(),
+            now_us: 0,
+        };
+        let mut runner = Runner::new(
+            Vehicle::new(plant, autopilot).unwrap(),
+            link,
+            PeerTable::new(&eps, MAX_PEERS_PER_ENDPOINT),
+            TlogWriter::new(Vec::new()),
+            StateCsv::new(Vec::new()).unwrap(),
+            None,
+            1_700_000_000_000_000,
+            10,
+        );
+        // WHEN it runs
+        let stop = AtomicBool::new(false);
+        runner.run(&mut Unpaced, &stop, Some(1_500_000));
+        // THEN every datagram out is signed, with the link id of its endpoint
+        let sent = std::mem::take(&mut runner.link.sent);
+        assert!(sent.iter().any(|s| s.1 == 0) && sent.iter().any(|s| s.1 == 1));
+        for (_, endpoint, _, bytes) in &sent {
+            let f = firmware_core::link::wire::Frames::new(bytes)
+                .next()
+                .unwrap()
+                .unwrap();
+            assert_eq!(f.signature().map(|b| b[0] as usize), Some(*endpoint));
+        }
+        // AND the unsigned arm and takeoff were not obeyed, and were counted
+        let fw = runner.vehicle().autopilot().link_stats();
+        assert!(!runner.vehicle().autopilot().is_armed());
+        assert_eq!(fw.signing.unsigned, 5);
+        // AND the tlog holds every frame, none signed
+        let (tlog_bytes, _) = runner.finish().unwrap();
+        let recs: Vec<_> = tlog::records(&tlog_bytes).collect();
+        assert!(recs.len() > 5);
+        assert!(recs.iter().all(|r| r.frame[2] & 1 == 0));
     }
 
     #[test]
