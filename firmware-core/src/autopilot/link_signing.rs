@@ -331,17 +331,14 @@ mod tests {
         // THEN the replay and the stale frame get no answer; each reason is counted
         assert_eq!(acks(&drain(&mut ap, None)), 0);
         let s = ap.link_stats();
-        let c = s.signing;
-        assert_eq!(
-            (
-                c.unsigned,
-                c.bad_signature,
-                c.replay,
-                c.stale,
-                c.allowed_unsigned
-            ),
-            (1, 1, 1, 1, 1)
-        );
+        let one_each = SigningCounts {
+            unsigned: 1,
+            bad_signature: 1,
+            replay: 1,
+            stale: 1,
+            allowed_unsigned: 1,
+        };
+        assert_eq!(s.signing, one_each);
         assert_eq!(s.frames_dropped - before.frames_dropped, 4);
         // accepted: the key holder's arm and the RADIO_STATUS
         assert_eq!(s.frames_received - before.frames_received, 2);

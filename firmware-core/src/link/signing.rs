@@ -673,16 +673,14 @@ mod tests {
         }
         // AND every drop is counted by its reason
         let c = s.counts();
-        assert_eq!(
-            (
-                c.unsigned,
-                c.bad_signature,
-                c.replay,
-                c.stale,
-                c.allowed_unsigned
-            ),
-            (2, 2, 1, 1, 1)
-        );
+        let want = SigningCounts {
+            unsigned: 2,
+            bad_signature: 2,
+            replay: 1,
+            stale: 1,
+            allowed_unsigned: 1,
+        };
+        assert_eq!(c, want);
         assert_eq!(c.dropped(), 6);
     }
 

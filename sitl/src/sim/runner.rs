@@ -537,10 +537,10 @@ mod tests {
         LoopStats,
     );
 
-    fn run_with(pacer: &mut dyn Pacer, until_us: u64) -> Outcome {
+    /// A loop over `autopilot` at home and the scripted link, logging into memory.
+    fn scripted_runner(autopilot: Autopilot) -> Runner<ScriptedLink, Vec<u8>> {
         let params = VehicleParams::chen2019();
         let plant = Plant::new(params.clone(), floating_at_home(&params));
-        let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
         let vehicle = Vehicle::new(plant, autopilot).unwrap();
         let eps = endpoints();
         let link = ScriptedLink {
@@ -548,7 +548,7 @@ mod tests {
             sent: Vec::new(),
             now_us: 0,
         };
-        let mut runner = Runner::new(
+        Runner::new(
             vehicle,
             link,
             PeerTable::new(&eps, MAX_PEERS_PER_ENDPOINT),
@@ -557,7 +557,12 @@ mod tests {
             None,
             1_700_000_000_000_000,
             10,
-        );
+        )
+    }
+
+    fn run_with(pacer: &mut dyn Pacer, until_us: u64) -> Outcome {
+        let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
+        let mut runner = scripted_runner(autopilot);
         let stop = AtomicBool::new(false);
         assert_eq!(
             runner.run(pacer, &stop, Some(until_us)),
@@ -603,26 +608,9 @@ mod tests {
     #[test]
     fn test_signing_on_each_endpoint_gets_its_link_id_and_the_tlog_no_signatures() {
         // GIVEN a vehicle with a signing key and the scripted (unsigned) ground stations
-        let params = VehicleParams::chen2019();
-        let plant = Plant::new(params.clone(), floating_at_home(&params));
         let mut autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
         assert!(autopilot.set_signing_key(&[0x33; 32]));
-        let eps = endpoints();
-        let link = ScriptedLink {
-            script: script(),
-            sent: Vec::new(),
-            now_us: 0,
-        };
-        let mut runner = Runner::new(
-            Vehicle::new(plant, autopilot).unwrap(),
-            link,
-            PeerTable::new(&eps, MAX_PEERS_PER_ENDPOINT),
-            TlogWriter::new(Vec::new()),
-            StateCsv::new(Vec::new()).unwrap(),
-            None,
-            1_700_000_000_000_000,
-            10,
-        );
+        let mut runner = scripted_runner(autopilot);
         // WHEN it runs
         let stop = AtomicBool::new(false);
         runner.run(&mut Unpaced, &stop, Some(1_500_000));
