@@ -12,9 +12,12 @@
 //! - [`scenario`]: the headless closed-loop runner of the paper's Section 5 cases (file format,
 //!   setpoint generator, fly loop, summary, command); [`plot`]: PNG plots of plain time series
 //!   (scenario calls plot, never the reverse).
+//! - [`campaign`]: Monte Carlo campaigns of dispersed headless runs (`sitl campaign`), local
+//!   or in shards for a Dask cluster.
 //! - [`sim`]: the lock-step loop and clock of the MAVLink vehicle (`sitl run`).
 //! - [`net`]: UDP endpoints with a peer table; [`tlog`]: the MAVLink telemetry log.
 pub mod bridge;
+pub mod campaign;
 pub mod cli;
 pub mod net;
 pub mod param_table;

@@ -1,6 +1,6 @@
 //! `sitl`: the host binary. Subcommands: `run` (the MAVLink vehicle), `replay` (open loop),
 //! `scenario` (closed loop, headless), `params` (print the effective vehicle parameters),
-//! `param-table` (print the firmware's parameter table).
+//! `param-table` (print the firmware's parameter table), `campaign` (Monte Carlo campaigns).
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -28,6 +28,8 @@ enum Command {
     Params(sitl::cli::PrintParamsArgs),
     /// Print the firmware's parameter table (names, types, defaults, ranges, units, docs).
     ParamTable(sitl::param_table::ParamTableArgs),
+    /// Fly a Monte Carlo campaign of dispersed runs (docs/campaigns.md); rerun or merge one.
+    Campaign(sitl::campaign::CampaignArgs),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +47,7 @@ fn main() -> ExitCode {
         Command::Scenario(args) => sitl::scenario::main(args),
         Command::Params(args) => sitl::cli::print_params(args),
         Command::ParamTable(args) => sitl::param_table::main(args),
+        Command::Campaign(args) => sitl::campaign::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -47,9 +47,9 @@ pub struct Series {
 
 /// DejaVu Sans (Bitstream Vera license, `sitl/assets/DejaVuSans-LICENSE.txt`).
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-const FAMILY: &str = "sans-serif";
+pub(crate) const FAMILY: &str = "sans-serif";
 
-const C: [RGBColor; 4] = [
+pub(crate) const C: [RGBColor; 4] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -57,7 +57,8 @@ const C: [RGBColor; 4] = [
 ];
 const GREY: RGBColor = RGBColor(120, 120, 120);
 
-fn ensure_font() -> anyhow::Result<()> {
+/// Register the bundled font once (every plot of the crate uses it).
+pub(crate) fn ensure_font() -> anyhow::Result<()> {
     static ONCE: Once = Once::new();
     let mut ok = true;
     ONCE.call_once(|| {
