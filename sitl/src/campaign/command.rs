@@ -204,7 +204,7 @@ pub fn fly_local(
     if opts.resume {
         let old = Manifest::read(out)
             .with_context(|| format!("--resume: {} holds no campaign", out.display()))?;
-        if old.inputs != manifest.inputs || old.shard != manifest.shard {
+        if !old.inputs.same_campaign(&manifest.inputs) || old.shard != manifest.shard {
             bail!(
                 "--resume: {} holds a different campaign (other files, runs, seed or shard); \
                  use another --out",
@@ -484,7 +484,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, no_plots: bool) -> anyhow::Result<(
             bail!("{}: not a shard (flown without --shard)", dir.display());
         };
         if let Some(f) = &first {
-            if f.inputs != m.inputs || f.shard.map(|s| s.1) != Some(n) {
+            if !f.inputs.same_campaign(&m.inputs) || f.shard.map(|s| s.1) != Some(n) {
                 bail!(
                     "{}: a shard of another campaign than {}",
                     dir.display(),

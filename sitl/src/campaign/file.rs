@@ -46,6 +46,19 @@ pub struct Inputs {
     pub seed: u64,
 }
 
+impl Inputs {
+    /// Whether both compute the same campaign: the same texts, runs and seed (file names aside:
+    /// the same scenario may be found as a file from one directory and bundled from another).
+    pub fn same_campaign(&self, other: &Inputs) -> bool {
+        self.format == other.format
+            && self.campaign_text == other.campaign_text
+            && self.base_text == other.base_text
+            && self.vehicle_toml == other.vehicle_toml
+            && self.runs == other.runs
+            && self.seed == other.seed
+    }
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct CampaignFile {
@@ -255,32 +268,20 @@ fn parse_file(text: &str, origin: &str) -> anyhow::Result<CampaignFile> {
     toml::from_str(text).map_err(|e| anyhow::anyhow!("{origin}: invalid campaign: {e}"))
 }
 
-/// The dispersion forms' keywords: a table with one of these is a form, not a nested section.
-const FORM_WORDS: [&str; 6] = [
-    "normal",
-    "uniform",
-    "choice",
-    "integer",
-    "speed",
-    "toward_deg",
-];
-
 /// `[plant]` written with quoted keys (`"vehicle.mass_kg" = ...`), sub-tables
-/// (`[plant.vehicle]`) or dotted keys, as one flat list of `section.key`.
-fn flatten(t: &toml::Table, prefix: &str, out: &mut Vec<(String, Value)>) {
+/// (`[plant.vehicle]`) or dotted keys, as one flat list of `section.key`: a table under a
+/// section's name holds that section's keys, anything else is a key's form.
+fn flatten(t: &toml::Table, sections: &toml::Table) -> Vec<(String, Value)> {
+    let mut out = Vec::new();
     for (k, v) in t {
-        let key = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
         match v {
-            Value::Table(sub) if !sub.keys().any(|k| FORM_WORDS.contains(&k.as_str())) => {
-                flatten(sub, &key, out)
+            Value::Table(sub) if sections.get(k).is_some_and(Value::is_table) => {
+                out.extend(sub.iter().map(|(k2, v2)| (format!("{k}.{k2}"), v2.clone())))
             }
-            _ => out.push((key, v.clone())),
+            _ => out.push((k.clone(), v.clone())),
         }
     }
+    out
 }
 
 fn kind_of(v: &Value) -> Option<Kind> {
@@ -416,8 +417,7 @@ impl Campaign {
     fn parse_dispersions(&self, f: &CampaignFile) -> anyhow::Result<Vec<Dispersion>> {
         let origin = &self.inputs.campaign_origin;
         let mut out = Vec::new();
-        let mut plant_keys = Vec::new();
-        flatten(&f.plant, "", &mut plant_keys);
+        let mut plant_keys = flatten(&f.plant, &self.vehicle_table);
         plant_keys.sort_by(|a, b| a.0.cmp(&b.0));
         for (key, v) in plant_keys {
             let bad = |why: String| anyhow::anyhow!("{origin}: [plant] \"{key}\": {why}");

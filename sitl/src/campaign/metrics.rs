@@ -273,9 +273,11 @@ pub fn evaluate(
             )
         }
         Err(why) => {
-            // A refused crossing explains a run that did not get there.
+            // A refused crossing explains a run that did not get there: the last refusal (earlier
+            // ones were retried).
             let refused = events
                 .iter()
+                .rev()
                 .find(|(t, e)| in_window(*t) && e.starts_with("Crossing refused"));
             let v = match refused {
                 Some((t, e)) => fail(*t, &format!("crossing-refused: {e}; {why}")),
