@@ -118,7 +118,7 @@ fn ctrl_c_keeps_the_finished_runs_and_resume_completes_them() {
         &SMALL.replace("runs = 20", "runs = 150"),
     );
     let dir = t.path().join("c");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_sitl"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_sitl"))
         .args([
             "campaign",
             s(&c),

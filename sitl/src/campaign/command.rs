@@ -176,7 +176,7 @@ pub struct LocalOptions {
     pub keep_logs: bool,
     /// Draw the PNGs at the end.
     pub plots: bool,
-    /// Show a progress bar (hidden when stderr is not a terminal).
+    /// Show a progress bar (hidden when stderr is not a terminal) and print the headline.
     pub progress: bool,
 }
 
@@ -300,8 +300,16 @@ pub fn fly_local(
         bail!("campaign interrupted");
     }
     write_atomic(&csv_path, table.text().as_bytes())?;
-    finish(campaign, &manifest, &table, out, wall_s, opts.plots)?;
-    if simulated > 0.0 {
+    finish(
+        campaign,
+        &manifest,
+        &table,
+        out,
+        wall_s,
+        opts.plots,
+        opts.progress,
+    )?;
+    if simulated > 0.0 && opts.progress {
         println!(
             "flown {} runs, {simulated:.0} s simulated in {flown_s:.2} s wall ({:.0}x real time, {} jobs)",
             todo.len(),
@@ -320,6 +328,7 @@ fn finish(
     out: &Path,
     wall_s: f64,
     draw: bool,
+    talk: bool,
 ) -> anyhow::Result<()> {
     let (i, n) = manifest.shard.unwrap_or((1, 1));
     let meta = report::Meta {
@@ -345,6 +354,9 @@ fn finish(
         &out.join("summary.md"),
         report::markdown(table, &meta, &summary, &plots).as_bytes(),
     )?;
+    if !talk {
+        return Ok(());
+    }
     let w = &summary["success_rate_wilson95"];
     println!(
         "campaign {}: {} of {} runs succeeded ({:.1} %, 95 % interval {:.1}-{:.1} %)",
@@ -533,7 +545,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, no_plots: bool) -> anyhow::Result<(
     let manifest = Manifest { shard: None, ..m };
     manifest.write(out)?;
     write_atomic(&out.join("runs.csv"), table.text().as_bytes())?;
-    finish(&campaign, &manifest, &table, out, wall_s, !no_plots)
+    finish(&campaign, &manifest, &table, out, wall_s, !no_plots, true)
 }
 
 /// Ctrl-C / SIGTERM -> `stop`: the workers finish their current run and the rows so far stay.

@@ -178,7 +178,7 @@ fn parse_table(t: &toml::Table) -> Result<ScalarSpec, String> {
                     } else {
                         0.0
                     };
-                    if !(p > 1e-12) {
+                    if p.is_nan() || p <= 1e-12 {
                         return Err(format!(
                             "truncate = [{lo}, {hi}] leaves no probability for normal = [{mean}, {sd}]"
                         ));

@@ -214,7 +214,7 @@ pub fn evaluate(
         Goal::Reach(target) => {
             let inside = |s: &&Sample| dist(s.position_enu_m, *target) <= rules.final_error_m;
             match last {
-                Some(l) if inside(&l) => {
+                Some(l) if inside(l) => {
                     let first_in = w.iter().rposition(|s| !inside(s)).map_or(0, |i| i + 1);
                     Ok(w[first_in].t_s - window.0)
                 }

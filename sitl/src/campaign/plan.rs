@@ -50,13 +50,16 @@ pub struct Item {
     pub autocontinue: u8,
 }
 
+/// Home: latitude, longitude [deg], surface altitude AMSL [m].
+pub type Home = (f64, f64, f32);
+
 /// A mission to fly: its items and where it is planned (home on the water surface).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mission {
     /// Items in upload order.
     pub items: Vec<Item>,
-    /// Home latitude, longitude [deg], surface altitude AMSL [m].
-    pub home: (f64, f64, f32),
+    /// Home on the water surface.
+    pub home: Home,
 }
 
 fn global(frame: u8) -> bool {
@@ -107,7 +110,7 @@ impl Item {
 
 /// The items of a QGroundControl plan (JSON text; `origin` names it in errors), as
 /// `mission.read_plan` reads them, and its plannedHomePosition.
-pub fn read_plan(text: &str, origin: &str) -> anyhow::Result<(Vec<Item>, Option<(f64, f64, f32)>)> {
+pub fn read_plan(text: &str, origin: &str) -> anyhow::Result<(Vec<Item>, Option<Home>)> {
     let doc: Value =
         serde_json::from_str(text).with_context(|| format!("{origin}: not valid JSON"))?;
     if doc.get("fileType").and_then(Value::as_str) != Some("Plan") {

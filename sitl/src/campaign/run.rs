@@ -28,6 +28,18 @@ pub struct RunResult {
     pub simulated_s: f64,
 }
 
+/// What a fly loop hands to the evaluation.
+struct Flown {
+    samples: Vec<Sample>,
+    events: Vec<(f64, String)>,
+    /// (start, end) of the evaluated window [s].
+    window: (f64, f64),
+    goal: Goal,
+    simulated_s: f64,
+    /// The reference path for the plots [m].
+    path_enu_m: Vec<[f64; 3]>,
+}
+
 /// What a rerun keeps to plot.
 #[derive(Debug, Clone)]
 pub struct Trace {
@@ -71,7 +83,14 @@ impl Campaign {
         };
         let flown = std::panic::catch_unwind(AssertUnwindSafe(|| self.fly_setup(setup, csv)));
         match flown {
-            Ok(Ok((samples, events, window, goal, simulated_s, path))) => {
+            Ok(Ok(Flown {
+                samples,
+                events,
+                window,
+                goal,
+                simulated_s,
+                path_enu_m,
+            })) => {
                 let rules = Rules {
                     max_tilt_deg: self.max_tilt_deg,
                     final_error_m: self.final_error_m,
@@ -87,10 +106,10 @@ impl Campaign {
                     metrics,
                     simulated_s,
                 };
-                let trace = keep.then(|| Trace {
+                let trace = keep.then_some(Trace {
                     samples,
                     events,
-                    path_enu_m: path,
+                    path_enu_m,
                     weight_n,
                 });
                 (result, trace)
@@ -107,19 +126,11 @@ impl Campaign {
         }
     }
 
-    #[allow(clippy::type_complexity)]
     fn fly_setup<W: std::io::Write>(
         &self,
         setup: &super::draw::RunSetup,
         csv: Option<&mut StateCsv<W>>,
-    ) -> anyhow::Result<(
-        Vec<Sample>,
-        Vec<(f64, String)>,
-        (f64, f64),
-        Goal,
-        f64,
-        Vec<[f64; 3]>,
-    )> {
+    ) -> anyhow::Result<Flown> {
         match &self.base {
             Base::Scenario(base) => {
                 let mut sc = (**base).clone();
@@ -141,15 +152,15 @@ impl Campaign {
                     } => Goal::Reach(waypoints_enu_m.last().copied().unwrap_or_default()),
                     Trajectory::Sine { .. } => Goal::FollowCrossings,
                 };
-                let path = scenario::command::plot_series(&run).ideal_path_enu_m;
-                Ok((
-                    run.samples,
-                    run.events,
-                    (0.0, sc.duration_s),
+                let path_enu_m = scenario::command::plot_series(&run).ideal_path_enu_m;
+                Ok(Flown {
+                    samples: run.samples,
+                    events: run.events,
+                    window: (0.0, sc.duration_s),
                     goal,
-                    sc.duration_s,
-                    path,
-                ))
+                    simulated_s: sc.duration_s,
+                    path_enu_m,
+                })
             }
             Base::Mission(m) => {
                 let start = mission_start(&setup.vehicle, setup);
@@ -166,14 +177,14 @@ impl Campaign {
                     r.log.started_s.unwrap_or(0.0),
                     r.log.disarmed_s.unwrap_or(r.simulated_s),
                 );
-                Ok((
-                    r.samples,
-                    r.events,
+                Ok(Flown {
+                    samples: r.samples,
+                    events: r.events,
                     window,
-                    Goal::Mission(r.log),
-                    r.simulated_s,
-                    m.path_enu_m(),
-                ))
+                    goal: Goal::Mission(r.log),
+                    simulated_s: r.simulated_s,
+                    path_enu_m: m.path_enu_m(),
+                })
             }
         }
     }
