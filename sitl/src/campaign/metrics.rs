@@ -210,6 +210,14 @@ pub fn evaluate(
     // The goal.
     let last = w.last();
     let end_t = last.map_or(window.1, |s| s.t_s);
+    let ended = match last {
+        Some(l) => format!(
+            "ended in {} at z = {:.2} m",
+            l.mode.name(),
+            l.position_enu_m[2]
+        ),
+        None => "no samples".to_string(),
+    };
     let not_done: Result<f64, String> = match goal {
         Goal::Reach(target) => {
             let inside = |s: &&Sample| dist(s.position_enu_m, *target) <= rules.final_error_m;
@@ -235,8 +243,7 @@ pub fn evaluate(
                 .collect();
             let wanted = base.windows(2).filter(|p| p[0] != p[1]).count();
             let ends_air = base.last().copied().unwrap_or(true);
-            let mode = last.map(|s| s.mode);
-            let end_ok = mode
+            let end_ok = last.map(|s| s.mode)
                 == Some(if ends_air {
                     MediumMode::Air
                 } else {
@@ -248,16 +255,17 @@ pub fn evaluate(
                 Ok(crossing_ends(&w).last().copied().unwrap_or(window.0) - window.0)
             } else {
                 Err(format!(
-                    "not-completed: {done} of {wanted} crossings, ended in {}",
-                    mode.map_or("-", |m| m.name())
+                    "not-completed: {done} of {wanted} crossings; {ended}"
                 ))
             }
         }
         Goal::Mission(log) => match (log.started_s, log.completed_s, log.disarmed_s) {
             (Some(t0), Some(_), Some(t1)) => Ok(t1 - t0),
             _ => Err(match log.timed_out_s {
-                Some(t) => format!("timeout: mission not complete and disarmed after {t:.1} s"),
-                None => "not-completed: mission not complete".into(),
+                Some(t) => {
+                    format!("timeout: mission not complete and disarmed after {t:.1} s; {ended}")
+                }
+                None => format!("not-completed: mission not complete; {ended}"),
             }),
         },
     };
@@ -273,12 +281,16 @@ pub fn evaluate(
             )
         }
         Err(why) => {
-            // A refused crossing explains a run that did not get there: the last refusal (earlier
-            // ones were retried).
+            // A refused crossing explains a run that did not get there when no crossing was
+            // completed after it (an earlier refusal was retried successfully).
+            let after = crossing_ends(&w)
+                .last()
+                .copied()
+                .unwrap_or(f64::NEG_INFINITY);
             let refused = events
                 .iter()
                 .rev()
-                .find(|(t, e)| in_window(*t) && e.starts_with("Crossing refused"));
+                .find(|(t, e)| in_window(*t) && *t > after && e.starts_with("Crossing refused"));
             let v = match refused {
                 Some((t, e)) => fail(*t, &format!("crossing-refused: {e}; {why}")),
                 None => fail(end_t, &why),
@@ -391,8 +403,12 @@ mod tests {
             v.failure,
             "crossing-timeout: Mode ENTRY_FLIP -> SURFACE: timeout (t = 2.000 s)"
         );
-        s.truncate(1);
+        // A refusal retried successfully does not explain a miss at the end.
         let ev = vec![(0.5, "Crossing refused in AIR: not level".to_string())];
+        let far = Goal::Reach([5.0, 0.0, -1.0]);
+        let (_, v) = evaluate(&s, &ev, (0.0, 3.5), &far, &p, RULES);
+        assert!(v.failure.starts_with("not-completed: final error"), "{v:?}");
+        s.truncate(1);
         let (_, v) = evaluate(&s, &ev, (0.0, 3.5), &Goal::Reach(t), &p, RULES);
         assert!(
             v.failure
