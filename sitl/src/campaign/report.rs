@@ -110,6 +110,7 @@ pub fn json(t: &Table, meta: &Meta) -> serde_json::Value {
             m.to_string(),
             json!({
                 "n": v.len(),
+                "min": v.first(),
                 "mean": mean,
                 "p50": percentile(&v, 50.0),
                 "p95": percentile(&v, 95.0),
@@ -179,14 +180,15 @@ pub fn markdown(t: &Table, meta: &Meta, summary: &serde_json::Value, plots: &[St
     }
     let _ = writeln!(
         o,
-        "| metric | n | p50 | p95 | p99 | max |\n|---|---|---|---|---|---|"
+        "| metric | n | min | p50 | p95 | p99 | max |\n|---|---|---|---|---|---|---|"
     );
     for m in summarised() {
         let s = &summary["metrics"][m];
         let _ = writeln!(
             o,
-            "| {m} | {} | {} | {} | {} | {} |",
+            "| {m} | {} | {} | {} | {} | {} | {} |",
             s["n"],
+            fmt(&s["min"]),
             fmt(&s["p50"]),
             fmt(&s["p95"]),
             fmt(&s["p99"]),
