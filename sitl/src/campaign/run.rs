@@ -81,7 +81,7 @@ impl Campaign {
             Ok(s) => s,
             Err(why) => return (failed(format!("invalid-draw: {why}")), None),
         };
-        let flown = std::panic::catch_unwind(AssertUnwindSafe(|| self.fly_setup(setup, csv)));
+        let flown = std::panic::catch_unwind(AssertUnwindSafe(|| self.fly_setup(setup, csv, keep)));
         match flown {
             Ok(Ok(Flown {
                 samples,
@@ -130,6 +130,7 @@ impl Campaign {
         &self,
         setup: &super::draw::RunSetup,
         csv: Option<&mut StateCsv<W>>,
+        keep: bool,
     ) -> anyhow::Result<Flown> {
         match &self.base {
             Base::Scenario(base) => {
@@ -152,7 +153,11 @@ impl Campaign {
                     } => Goal::Reach(waypoints_enu_m.last().copied().unwrap_or_default()),
                     Trajectory::Sine { .. } => Goal::FollowCrossings,
                 };
-                let path_enu_m = scenario::command::plot_series(&run).ideal_path_enu_m;
+                let path_enu_m = if keep {
+                    scenario::command::plot_series(&run).ideal_path_enu_m
+                } else {
+                    Vec::new()
+                };
                 Ok(Flown {
                     samples: run.samples,
                     events: run.events,
