@@ -443,7 +443,13 @@ pub fn rerun(dir: &Path, run: u64, out: Option<&Path>, no_plots: bool) -> anyhow
     println!("csv  {}", csv_path.display());
     if let (false, Some(t)) = (no_plots, &trace) {
         if !t.samples.is_empty() {
-            for p in plot::plot_all(&series(&name, t), &out)? {
+            let series = crate::scenario::command::series_of(
+                &name,
+                &t.samples,
+                t.path_enu_m.clone(),
+                t.weight_n,
+            );
+            for p in plot::plot_all(&series, &out)? {
                 println!("plot {}", p.display());
             }
         }
@@ -463,24 +469,6 @@ pub fn rerun(dir: &Path, run: u64, out: Option<&Path>, no_plots: bool) -> anyhow
         }
     }
     Ok(())
-}
-
-fn series(name: &str, t: &super::run::Trace) -> plot::Series {
-    let s = &t.samples;
-    plot::Series {
-        name: name.to_string(),
-        t_s: s.iter().map(|x| x.t_s).collect(),
-        position_enu_m: s.iter().map(|x| x.position_enu_m).collect(),
-        target_enu_m: s.iter().map(|x| x.target_enu_m).collect(),
-        ideal_path_enu_m: t.path_enu_m.clone(),
-        euler_rad: s.iter().map(|x| x.euler_rad).collect(),
-        attitude_sp_rad: s.iter().map(|x| x.attitude_sp_rad).collect(),
-        effort: s.iter().map(|x| x.effort).collect(),
-        rotor_omega_rad_s: s.iter().map(|x| x.rotor_omega_rad_s).collect(),
-        arm_angle_rad: s.iter().map(|x| x.arm_angle_rad).collect(),
-        mode_number: s.iter().map(|x| x.mode.number()).collect(),
-        weight_n: t.weight_n,
-    }
 }
 
 /// `--merge SHARD_DIR... --out DIR`: the shards of one campaign (same inputs, shards 1..N of the

@@ -19,7 +19,7 @@ use super::metrics::MissionLog;
 use super::plan::Mission;
 use crate::bridge;
 use crate::plant::{Plant, PlantState, VehicleParams};
-use crate::scenario::Sample;
+use crate::scenario::{self, Sample};
 use crate::sim::state_csv::{FirmwareView, StateCsv};
 
 /// The ground station starts the upload this long after boot [s].
@@ -232,28 +232,7 @@ pub fn fly<W: std::io::Write>(
                 .unwrap_or(st.target_enu_m.map(f64::from));
             let input = bridge::plant_input(&act);
             if record {
-                let v = s.velocity_enu_m_s();
-                samples.push(Sample {
-                    t_s: t,
-                    mode,
-                    position_enu_m: [s.position_enu_m.x, s.position_enu_m.y, s.position_enu_m.z],
-                    velocity_enu_m_s: [v.x, v.y, v.z],
-                    euler_rad: s.euler_rad(),
-                    rates_body_rad_s: [
-                        s.rates_body_rad_s.x,
-                        s.rates_body_rad_s.y,
-                        s.rates_body_rad_s.z,
-                    ],
-                    setpoint_enu_m: sp,
-                    ideal_enu_m: sp,
-                    target_enu_m: st.target_enu_m.map(f64::from),
-                    attitude_sp_rad: st.attitude_sp_rad.map(f64::from),
-                    effort: fc.last_effort().map(f64::from),
-                    rotor_omega_rad_s: s.rotor_omega_rad_s,
-                    arm_angle_rad: s.arm_angle_rad,
-                    arm_cmd_rad: input.arm_angle_cmd_rad,
-                    ks: f64::from(st.ks),
-                });
+                samples.push(scenario::fly::sample(&s, fc, &input, (sp, sp)));
             }
             if let Some(csv) = csv.as_deref_mut() {
                 let view = FirmwareView {

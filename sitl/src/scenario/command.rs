@@ -8,6 +8,7 @@ use anyhow::Context;
 
 use super::file::Scenario;
 use super::fly::{run_to_csv, Run, RunOptions};
+use super::record::Sample;
 use super::trajectory::Trajectory;
 use crate::plant::VehicleParams;
 use crate::plot;
@@ -82,20 +83,35 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
 
 /// The run as the plots' plain series.
 pub fn plot_series(run: &Run) -> plot::Series {
-    let s = &run.samples;
+    series_of(
+        &run.scenario.name,
+        &run.samples,
+        ideal_path(run),
+        run.weight_n,
+    )
+}
+
+/// Logged samples as the plots' plain series, with the reference path `ideal_path_enu_m` and the
+/// vehicle's weight (also used by `sitl campaign --rerun` for mission runs).
+pub fn series_of(
+    name: &str,
+    s: &[Sample],
+    ideal_path_enu_m: Vec<[f64; 3]>,
+    weight_n: f64,
+) -> plot::Series {
     plot::Series {
-        name: run.scenario.name.clone(),
+        name: name.to_string(),
         t_s: s.iter().map(|x| x.t_s).collect(),
         position_enu_m: s.iter().map(|x| x.position_enu_m).collect(),
         target_enu_m: s.iter().map(|x| x.target_enu_m).collect(),
-        ideal_path_enu_m: ideal_path(run),
+        ideal_path_enu_m,
         euler_rad: s.iter().map(|x| x.euler_rad).collect(),
         attitude_sp_rad: s.iter().map(|x| x.attitude_sp_rad).collect(),
         effort: s.iter().map(|x| x.effort).collect(),
         rotor_omega_rad_s: s.iter().map(|x| x.rotor_omega_rad_s).collect(),
         arm_angle_rad: s.iter().map(|x| x.arm_angle_rad).collect(),
         mode_number: s.iter().map(|x| x.mode.number()).collect(),
-        weight_n: run.weight_n,
+        weight_n,
     }
 }
 

@@ -195,7 +195,9 @@ fn progress_bar(show: bool, steps: u64) -> indicatif::ProgressBar {
     bar
 }
 
-fn sample(
+/// The logged instant of plant state `s`, the flight controller after its step, the plant input
+/// it gave and (setpoint, ideal) position [m] (also used by the campaign's mission loop).
+pub fn sample(
     s: &PlantState,
     fc: &FlightController,
     input: &crate::plant::PlantInput,
