@@ -79,13 +79,29 @@ fn rerun_flies_the_campaigns_row_again_with_full_logs() {
     let t = tempfile::tempdir().unwrap();
     let c = file(t.path(), "small.toml", SMALL);
     let dir = t.path().join("c");
-    ok(&[s(&c), "--runs", "6", "--out", s(&dir), "--no-plots"]);
+    ok(&[
+        s(&c),
+        "--runs",
+        "6",
+        "--out",
+        s(&dir),
+        "--no-plots",
+        "--keep-logs",
+    ]);
     let out = ok(&["--rerun", s(&dir), "--run", "4"]);
     assert!(out.contains("identical to run 4"), "{out}");
     let rerun = dir.join("rerun-4");
     let csv = std::fs::read_to_string(rerun.join("run-4.csv")).unwrap();
     assert!(csv.lines().count() > 1000, "full state CSV");
     assert!(rerun.join("run-4-path3d.png").is_file());
+    // --keep-logs wrote every run's state CSV; the rerun's is the same file.
+    for i in 0..6 {
+        assert!(dir.join(format!("logs/run-{i:06}.csv")).is_file());
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.join("logs/run-000004.csv")).unwrap(),
+        csv
+    );
     // The rerun's row is the campaign's, cell by cell.
     let summary = std::fs::read_to_string(rerun.join("summary.txt")).unwrap();
     let row = rows(&dir)

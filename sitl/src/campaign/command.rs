@@ -563,7 +563,14 @@ fn watch_ctrl_c(stop: Arc<AtomicBool>) {
                 #[cfg(not(unix))]
                 let _ = tokio::signal::ctrl_c().await;
             });
-            eprintln!("stopping: finishing the runs in flight (Ctrl-C again to abort)");
+            eprintln!("stopping: finishing the runs in flight (Ctrl-C again to abort them)");
             stop.store(true, Ordering::Relaxed);
+            // The handler stays installed: a second Ctrl-C ends the process (every finished row
+            // is already flushed; the runs in flight are lost and --resume flies them again).
+            rt.block_on(async {
+                let _ = tokio::signal::ctrl_c().await;
+            });
+            eprintln!("aborted");
+            std::process::exit(130);
         });
 }
