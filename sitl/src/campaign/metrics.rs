@@ -76,6 +76,12 @@ pub struct Verdict {
     pub failure: String,
 }
 
+/// A target that moves less than this from where it stopped [m] ...
+const HOLD_MOVE_M: f64 = 0.01;
+/// ... for this long [s] is held still (a moving target slows near its turning points, but not
+/// for a second).
+const HOLD_STILL_S: f64 = 1.0;
+
 /// Texts of the firmware's failsafes (STATUSTEXT, docs/mavlink.md).
 const FAILSAFE_TEXTS: [&str; 4] = [
     "Link lost",
@@ -118,7 +124,8 @@ pub fn evaluate(
     let (kq_air, kq_water, eps) = (plant.kq_air(), plant.kq_water(), plant.medium.eps_m);
     let mut sq = (0.0, 0.0);
     let mut crossing_start: Option<f64> = None;
-    let mut hold: (Option<[f64; 3]>, bool, f64) = (None, false, f64::NEG_INFINITY);
+    // (where the target stopped and since when, reached since, largest error while holding)
+    let mut hold: (Option<([f64; 3], f64)>, bool, f64) = (None, false, f64::NEG_INFINITY);
     let mut first_nonfinite = None;
     let mut first_tilt = None;
     for (k, s) in w.iter().enumerate() {
@@ -153,13 +160,16 @@ pub fn evaluate(
             (Some(_), MediumMode::Surface) => crossing_start = None,
             _ => {}
         }
-        // Hold: a target still (within 1 cm of where it last stopped) once reached.
+        // Hold: a target still (within 1 cm of where it stopped, for HOLD_STILL_S) once reached.
         let steady = matches!(s.mode, MediumMode::Air | MediumMode::Water);
         let t = s.target_enu_m;
-        if !steady || hold.0.is_none_or(|a| dist(a, t) > 0.01) {
-            hold = (Some(t), false, hold.2);
+        if !steady || hold.0.is_none_or(|(a, _)| dist(a, t) > HOLD_MOVE_M) {
+            hold = (Some((t, s.t_s)), false, hold.2);
         }
-        if steady {
+        let still = hold
+            .0
+            .is_some_and(|(_, since)| s.t_s - since >= HOLD_STILL_S);
+        if steady && still {
             hold.1 |= e <= rules.hold_capture_m;
             if hold.1 {
                 hold.2 = hold.2.max(e);
@@ -358,7 +368,7 @@ mod tests {
         let t = [0.0, 0.0, 5.0];
         let s = [
             at(0.0, Air, [0.0, 0.0, 4.0], t),
-            at(1.0, Air, [0.0, 0.0, 4.95], t), // reached: hold starts
+            at(1.0, Air, [0.0, 0.0, 4.95], t), // still for 1 s and reached: hold starts
             at(2.0, Air, [0.0, 0.0, 5.2], t),  // strays 0.2
             at(3.0, Air, [0.0, 0.0, 5.05], t),
             at(4.0, Air, [0.0, 0.0, 5.0], t),
@@ -375,6 +385,16 @@ mod tests {
         // Shaft energy: 4 rotors at 100 rad/s, in air, for 4 s.
         assert!((m.energy_j - 4.0 * 4.0 * p.kq_air() * 1e6).abs() < 1e-9);
         assert_eq!(m.saturated_s, 0.0);
+        // A target moving 5 mm per 10 ms sample never holds, however close the vehicle is.
+        let moving: Vec<Sample> = (0..300)
+            .map(|k| {
+                let p = [k as f64 * 0.005, 0.0, 5.0];
+                at(k as f64 * 0.01, Air, p, p)
+            })
+            .collect();
+        let (m2, _) = evaluate(&moving, &[], (0.0, 3.0), &Goal::Reach(t), &p, RULES);
+        assert_eq!(m2.hold_error_m, None);
+        assert_eq!(m2.tracking_rms_m, Some(0.0));
         // Not there at the end: fails, saying how far.
         let (_, v) = evaluate(&s[..3], &[], (0.0, 4.0), &Goal::Reach(t), &p, RULES);
         assert!(
