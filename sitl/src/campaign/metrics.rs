@@ -90,6 +90,30 @@ const FAILSAFE_TEXTS: [&str; 4] = [
     "Crossing failed",
 ];
 
+/// The hold error's bookkeeping.
+#[derive(Default)]
+struct Hold {
+    /// Where the target stopped and since when.
+    anchor: Option<([f64; 3], f64)>,
+    /// Since when the still target is reached, and the largest error since.
+    reached: Option<(f64, f64)>,
+    /// The last sample of the stretch.
+    last_s: f64,
+    /// The largest error of the stretches held long enough.
+    worst: Option<f64>,
+}
+
+impl Hold {
+    /// End the current stretch: it counts if it lasted HOLD_STILL_S.
+    fn close(&mut self) {
+        if let Some((since, e)) = self.reached.take() {
+            if self.last_s - since >= HOLD_STILL_S {
+                self.worst = Some(self.worst.map_or(e, |w| w.max(e)));
+            }
+        }
+    }
+}
+
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -124,8 +148,7 @@ pub fn evaluate(
     let (kq_air, kq_water, eps) = (plant.kq_air(), plant.kq_water(), plant.medium.eps_m);
     let mut sq = (0.0, 0.0);
     let mut crossing_start: Option<f64> = None;
-    // (where the target stopped and since when, reached since, largest error while holding)
-    let mut hold: (Option<([f64; 3], f64)>, bool, f64) = (None, false, f64::NEG_INFINITY);
+    let mut hold = Hold::default();
     let mut first_nonfinite = None;
     let mut first_tilt = None;
     for (k, s) in w.iter().enumerate() {
@@ -160,19 +183,24 @@ pub fn evaluate(
             (Some(_), MediumMode::Surface) => crossing_start = None,
             _ => {}
         }
-        // Hold: a target still (within 1 cm of where it stopped, for HOLD_STILL_S) once reached.
+        // Hold: a target still (within 1 cm of where it stopped, for HOLD_STILL_S), reached, and
+        // held for HOLD_STILL_S; the largest error of such a stretch counts.
         let steady = matches!(s.mode, MediumMode::Air | MediumMode::Water);
         let t = s.target_enu_m;
-        if !steady || hold.0.is_none_or(|(a, _)| dist(a, t) > HOLD_MOVE_M) {
-            hold = (Some((t, s.t_s)), false, hold.2);
+        if !steady || hold.anchor.is_none_or(|(a, _)| dist(a, t) > HOLD_MOVE_M) {
+            hold.close();
+            hold.anchor = Some((t, s.t_s));
         }
         let still = hold
-            .0
+            .anchor
             .is_some_and(|(_, since)| s.t_s - since >= HOLD_STILL_S);
         if steady && still {
-            hold.1 |= e <= rules.hold_capture_m;
-            if hold.1 {
-                hold.2 = hold.2.max(e);
+            if hold.reached.is_none() && e <= rules.hold_capture_m {
+                hold.reached = Some((s.t_s, e));
+            }
+            if let Some((since, worst)) = hold.reached {
+                hold.reached = Some((since, worst.max(e)));
+                hold.last_s = s.t_s;
             }
         }
     }
@@ -180,7 +208,8 @@ pub fn evaluate(
         (m.z_min_m, m.z_max_m) = (f64::NAN, f64::NAN);
     }
     m.tracking_rms_m = (sq.1 > 0.0).then(|| (sq.0 / sq.1).sqrt());
-    m.hold_error_m = hold.2.is_finite().then_some(hold.2);
+    hold.close();
+    m.hold_error_m = hold.worst;
 
     // Hard failures, earliest first.
     let mut hard: Vec<(f64, String)> = Vec::new();
