@@ -209,6 +209,7 @@ fn correlation_plot(path: &Path, metric: &str, rho: &[(String, f64)]) -> anyhow:
     let n = rho.len().max(1);
     let root = BitMapBackend::new(path, (900, 120 + 40 * n as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
+    // One segment per column, the strongest at the top.
     let mut chart = ChartBuilder::on(&root)
         .caption(
             format!("Spearman rank correlation with {metric}"),
@@ -217,19 +218,17 @@ fn correlation_plot(path: &Path, metric: &str, rho: &[(String, f64)]) -> anyhow:
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(300)
-        .build_cartesian_2d(-1.0..1.0, 0.0..n as f64)
+        // (0..n - 1).into_segmented() has the n segments 0..=n - 1.
+        .build_cartesian_2d(-1.0..1.0, (0..n - 1).into_segmented())
         .map_err(err)?;
     let labels: Vec<String> = rho.iter().map(|(c, _)| c.clone()).collect();
     chart
         .configure_mesh()
         .x_desc("rho")
         .y_labels(n)
-        .y_label_formatter(&|y| {
-            let i = *y as usize;
-            labels
-                .get(n.saturating_sub(i + 1))
-                .cloned()
-                .unwrap_or_default()
+        .y_label_formatter(&|y| match y {
+            SegmentValue::CenterOf(i) if *i < n => labels[n - 1 - i].clone(),
+            _ => String::new(),
         })
         .max_light_lines(1)
         .label_style((FAMILY, 13))
@@ -237,9 +236,15 @@ fn correlation_plot(path: &Path, metric: &str, rho: &[(String, f64)]) -> anyhow:
         .map_err(err)?;
     chart
         .draw_series(rho.iter().enumerate().map(|(i, (_, r))| {
-            let y = (n - i - 1) as f64;
+            let y = n - i - 1;
             let color = if *r >= 0.0 { C[1] } else { C[0] };
-            Rectangle::new([(0.0, y + 0.15), (*r, y + 0.85)], color.mix(0.8).filled())
+            Rectangle::new(
+                [
+                    (0.0, SegmentValue::Exact(y)),
+                    (*r, SegmentValue::Exact(y + 1)),
+                ],
+                color.mix(0.8).filled(),
+            )
         }))
         .map_err(err)?;
     root.present().map_err(err)?;
