@@ -50,6 +50,8 @@ def fly_shard(cmd: Sequence[str], cwd: Optional[str] = None) -> Dict[str, bytes]
     with tempfile.TemporaryDirectory(prefix="uauv-shard-") as tmp:
         out = os.path.join(tmp, "shard")
         cmd = [out if a == "{out}" else a for a in cmd]
+        # The submitter's directory, where the worker has it (a scenario name may be found there).
+        cwd = cwd if cwd and os.path.isdir(cwd) else None
         p = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if p.returncode != 0:
             raise CampaignError("%s failed (exit %d):\n%s%s" % (" ".join(cmd), p.returncode,
