@@ -108,6 +108,10 @@ impl Autopilot {
             C::MAV_CMD_DO_SET_HOME => self.cmd_set_home(req),
             C::MAV_CMD_DO_REPOSITION => self.cmd_reposition(req),
             C::MAV_CMD_DO_CHANGE_SPEED => self.cmd_change_speed(req),
+            C::MAV_CMD_DO_FENCE_ENABLE => match self.fence_enable(req.param(1)) {
+                Ok(()) => Outcome::accepted(),
+                Err(why) => Outcome::denied(why),
+            },
             C::MAV_CMD_INJECT_FAILURE => {
                 match faults::inject_failure(&mut self.settings, req, &mut self.tx) {
                     Injected::Done => {

@@ -162,7 +162,11 @@ impl Failsafes {
 }
 
 /// The mode change a failsafe action asks for (none for `None`, or when already there).
-fn action_change(action: FailsafeAction, mode: FlightMode, why: &'static str) -> Option<Change> {
+pub(super) fn action_change(
+    action: FailsafeAction,
+    mode: FlightMode,
+    why: &'static str,
+) -> Option<Change> {
     let to = match action {
         FailsafeAction::None => return None,
         FailsafeAction::Hold => FlightMode::Hold,
@@ -172,7 +176,7 @@ fn action_change(action: FailsafeAction, mode: FlightMode, why: &'static str) ->
     (to != mode).then_some(Change::Mode(to, why))
 }
 
-fn action_name(a: FailsafeAction) -> &'static str {
+pub(super) fn action_name(a: FailsafeAction) -> &'static str {
     match a {
         FailsafeAction::None => "none",
         FailsafeAction::Hold => "HOLD",

@@ -230,15 +230,22 @@ impl Situation {
         }
     }
 
-    /// The RTL task from where the vehicle is: out of the water and up to NAV_RTL_ALT first,
-    /// or straight down when already above home.
+    /// The RTL task home from where the vehicle is (see [`Self::rtl_task_to`]).
     pub(super) fn rtl_task(&self, cfg: &NavConfig) -> Task {
+        self.rtl_task_to(cfg, None)
+    }
+
+    /// The RTL task from where the vehicle is to `goal_enu_m` (a rally point; None: home):
+    /// out of the water and up to NAV_RTL_ALT first, or straight down (or to the rally point's
+    /// altitude) when already above the goal.
+    pub(super) fn rtl_task_to(&self, cfg: &NavConfig, goal_enu_m: Option<[f32; 3]>) -> Task {
         let fb = self.feedback();
         let pos = fb.position_enu_m;
         let yaw = fb.euler_rad[2];
         let under = water_side(self.medium) || pos[2] < 0.0;
-        let dx = pos[0] - self.home_enu_m[0];
-        let dy = pos[1] - self.home_enu_m[1];
+        let goal = goal_enu_m.unwrap_or(self.home_enu_m);
+        let dx = pos[0] - goal[0];
+        let dy = pos[1] - goal[1];
         let near_home = libm::sqrtf(dx * dx + dy * dy) <= 2.0 * cfg.acceptance_radius_m;
         let phase = if !under && near_home {
             RtlPhase::Descend
@@ -256,6 +263,7 @@ impl Situation {
         Task::Rtl {
             phase,
             yaw_rad: yaw,
+            goal_enu_m,
         }
     }
 }

@@ -4,17 +4,32 @@
 //! ends the mode ([`MissionRun::on_event`]: disarm at the surface, finish a final landing or
 //! return in its own mode, or hold). After completion the last MISSION_ITEM_REACHED is repeated
 //! with MISSION_CURRENT ([`MissionRun::reached_repeat`]).
+//!
+//! What a mission-protocol message asks of the vehicle is here too (`Autopilot::on_mission_*`):
+//! a mission cleared while in MISSION leaves it for HOLD (the clear is accepted, as the MAVLink
+//! protocol and PX4 do; the funnel says `Mode HOLD: mission cleared`); a guided go-to
+//! (MISSION_ITEM with current = 2, MAVProxy's `guided`) is flown in HOLD, as DO_REPOSITION,
+//! or refused, and answered with MISSION_ACK.
 
 use super::flight_mode::FlightMode;
-use super::guidance::Situation;
+use super::guidance::{check_target, Situation};
 use super::mode_arming::Change;
 use super::navigator::Task;
+use super::Autopilot;
 use crate::frames::GeoOrigin;
-use crate::link::mission_protocol::ProtocolTiming;
+use crate::link::command::Sender;
+use crate::link::mission_messages::{ack, refusal_text, Partner};
+use crate::link::mission_protocol::{GuidedGoto, ProtocolTiming};
+use crate::link::mission_raw::{self, RawMission};
 use crate::link::outbox::Outbox;
-use crate::mission::{ExecState, MissionEvent, MissionLimits, MissionService, NavCommand};
+use crate::link::text::Text;
+use crate::mission::validate::validate_item;
+use crate::mission::{
+    fence, ExecState, MissionEvent, MissionLimits, MissionService, NavCommand, Notice, PlanKind,
+};
 use crate::params::nav::NavConfig;
-use mavlink::dialects::common::MavMessage;
+use crate::text;
+use mavlink::dialects::common::{MavMessage, MavMissionResult, MavMissionType, MavSeverity};
 use mavlink::MavHeader;
 
 /// Times the last MISSION_ITEM_REACHED is repeated (with MISSION_CURRENT, 1 Hz) after a
@@ -72,6 +87,22 @@ impl MissionRun {
     ) {
         self.service
             .handle(link_now, header, msg, origin, &mut |m| tx.send(&m));
+    }
+
+    /// A mission frame the dialect could not parse, from `to`: answered at once (MISSION_ACK
+    /// UNSUPPORTED, a raw frame when its mission type is unknown).
+    pub(super) fn handle_raw(&mut self, to: Partner, raw: &RawMission, tx: &mut Outbox) {
+        let echo = self.service.handle_raw(to, raw, &mut |m| tx.send(&m));
+        if let Some(mission_type) = echo {
+            let h = tx.header();
+            let result = MavMissionResult::MAV_MISSION_UNSUPPORTED;
+            tx.push(mission_raw::raw_ack(h, to, result, mission_type));
+        }
+    }
+
+    /// Next notice of the mission service (a cleared mission, a guided go-to).
+    pub(super) fn take_notice(&mut self) -> Option<Notice> {
+        self.service.take_notice()
     }
 
     /// Upload retries and timeouts at link time `link_now`.
@@ -220,6 +251,92 @@ impl MissionRun {
         }
         self.reached_repeats += 1;
         ex.last_reached()
+    }
+}
+
+impl Autopilot {
+    /// A mission-protocol message (any plan type) at link time `link_now`.
+    pub(super) fn on_mission_message(
+        &mut self,
+        link_now: u64,
+        header: &MavHeader,
+        msg: &MavMessage,
+    ) {
+        self.mission
+            .handle(link_now, header, msg, &self.origin, &mut self.tx);
+        self.on_mission_notices();
+    }
+
+    /// A mission frame the dialect could not parse, from `from`.
+    pub(super) fn on_mission_raw(&mut self, from: Sender, raw: &RawMission) {
+        let to = Partner {
+            system_id: from.sysid,
+            component_id: from.compid,
+        };
+        self.mission.handle_raw(to, raw, &mut self.tx);
+        self.on_mission_notices();
+    }
+
+    fn on_mission_notices(&mut self) {
+        while let Some(n) = self.mission.take_notice() {
+            match n {
+                Notice::MissionCleared => {
+                    if self.modes.mode() == FlightMode::Mission {
+                        self.change(Change::Mode(FlightMode::Hold, "mission cleared"));
+                    }
+                }
+                Notice::Guided(g) => self.fly_guided(&g),
+            }
+        }
+    }
+
+    /// A guided go-to: checked as a mission waypoint (MIS_* limits), armed, inside the fence;
+    /// then flown in HOLD as DO_REPOSITION is. Answered with MISSION_ACK (ACCEPTED, or the
+    /// refusal's result and a STATUSTEXT).
+    fn fly_guided(&mut self, g: &GuidedGoto) {
+        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        match self.guided_target(g) {
+            Ok(target) => {
+                let yaw_now = self.vehicle.feedback().euler_rad[2];
+                self.change(Change::Mode(FlightMode::Hold, "guided"));
+                self.guidance.set_task(Task::Goto {
+                    target_enu_m: target,
+                    yaw_rad: g.item.yaw_rad.unwrap_or(yaw_now),
+                    speed_m_s: self.guidance.speed_override_m_s(),
+                });
+                let result = MavMissionResult::MAV_MISSION_ACCEPTED;
+                self.tx.send(&ack(g.to, result, mission, 0));
+            }
+            Err((result, why)) => {
+                self.tx.send(&ack(g.to, result, mission, 0));
+                self.tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+            }
+        }
+    }
+
+    /// The target of a guided go-to, or why not (MISSION_ACK result, STATUSTEXT).
+    fn guided_target(&self, g: &GuidedGoto) -> Result<[f32; 3], (MavMissionResult, Text)> {
+        let limits = self.mission.service().limits();
+        if let Err(r) = validate_item(&g.item, 0, 1, limits) {
+            let [why, _] = refusal_text(PlanKind::Mission, 0, r, Some(&g.item), limits);
+            return Err((r, why));
+        }
+        let denied = |why| Err((MavMissionResult::MAV_MISSION_DENIED, why));
+        let Some(target) = g.item.position_enu_m() else {
+            return denied(Text::of("Guided denied: no position"));
+        };
+        if !self.modes.armed() {
+            return denied(Text::of("Guided denied: not armed"));
+        }
+        let cfg = self.settings.nav();
+        if let Err(why) = check_target(target, cfg) {
+            return denied(text!("Guided denied: {}", why.as_str()));
+        }
+        let fence = self.mission.service().fence();
+        if cfg.fence_enabled && fence::breach(fence, &cfg.fence_vertical, target).is_some() {
+            return denied(Text::of("Guided denied: target outside the fence"));
+        }
+        Ok(target)
     }
 }
 

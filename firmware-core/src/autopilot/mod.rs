@@ -11,7 +11,11 @@
 //!   leaving Mission, the mode's task) and the task each mode starts with;
 //! - `failsafe`: link loss, offboard setpoint loss, loss of control, failed crossings; each asks
 //!   the funnel for a change and never sets a mode itself;
-//! - `mission_run`: the sequencer glue around the [`MissionService`];
+//! - `mission_run`: the sequencer glue around the [`MissionService`], and what a mission message
+//!   asks of the vehicle (a guided go-to, a mission cleared in flight);
+//! - `geofence`: the fence check of every step (a breach asks the funnel for FENCE_ACTION),
+//!   the fence telemetry, DO_FENCE_ENABLE, and the RTL destination (nearest rally point or
+//!   home);
 //! - `guidance`: the [`navigator`] and what it is told (home, speed override, takeoff
 //!   altitude), the tasks a situation calls for, the target limits;
 //! - `offboard`: SET_POSITION_TARGET_* into tasks, and the stream's timing;
@@ -26,7 +30,7 @@
 //! (the command microservice), `faults` (SIM_* fault injection).
 //!
 //! [`Autopilot::step`] is the recipe: sense (time, feedback, battery model), link health,
-//! failsafes, the mission sequencer in Mission mode, the navigator (task -> setpoint), the
+//! failsafes, the geofence, the mission sequencer in Mission mode, the navigator (task -> setpoint), the
 //! flight controller (setpoint -> actuators) and its medium events, the mission's events and
 //! transfers, telemetry. [`Autopilot::handle_datagram`] dispatches; replies wait in the outbox
 //! for [`Autopilot::poll_transmit`].
@@ -40,6 +44,7 @@ mod commands;
 mod failsafe;
 mod faults;
 pub mod flight_mode;
+mod geofence;
 mod guidance;
 mod link_clock;
 mod link_health;
@@ -66,6 +71,7 @@ use crate::params::Param;
 use battery::Battery;
 use failsafe::Failsafes;
 use flight_mode::FlightMode;
+use geofence::FenceMonitor;
 use guidance::{Guidance, Situation};
 use link_health::LinkHealth;
 use mission_run::{MissionRun, NavUpdate};
@@ -194,6 +200,8 @@ pub struct Autopilot {
     modes: ModeArming,
     /// Failed crossings, the tilt timer.
     failsafes: Failsafes,
+    /// The geofence's breach state.
+    fence: FenceMonitor,
     /// The offboard setpoint stream.
     offboard: Offboard,
     /// The mission service and its run.
@@ -225,6 +233,7 @@ impl Autopilot {
             tx: Outbox::new(boot.system_id, COMPONENT_ID),
             modes: ModeArming::new(),
             failsafes: Failsafes::new(),
+            fence: FenceMonitor::new(),
             offboard: Offboard::new(),
             mission: MissionRun::new(),
             guidance: Guidance::new(),
@@ -253,6 +262,7 @@ impl Autopilot {
             let _ = self.settings.set(Param::SIM_LINK_OUT, 0.0);
         }
         self.run_failsafes(link_now);
+        self.run_fence();
         if self.modes.flying(FlightMode::Mission) {
             self.run_mission();
         }

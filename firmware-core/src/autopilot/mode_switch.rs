@@ -52,7 +52,7 @@ impl Autopilot {
                 self.mission.enter(self.vehicle.now_us);
                 sit.hold_here()
             }
-            FlightMode::Rtl => sit.rtl_task(self.settings.nav()),
+            FlightMode::Rtl => sit.rtl_task_to(self.settings.nav(), self.rtl_goal()),
             FlightMode::Land => Task::Land {
                 xy: [pos[0], pos[1]],
                 yaw_rad: yaw,

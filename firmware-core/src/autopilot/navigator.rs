@@ -98,12 +98,16 @@ pub enum Task {
         /// Yaw [rad].
         yaw_rad: f32,
     },
-    /// Return to launch.
+    /// Return to launch: to home (`goal_enu_m` None), landing on the surface there, or to a
+    /// rally point, ENU [m]: landing there when it is on the surface (z = 0), otherwise holding
+    /// at it, in the air or under water (reached across the surface like any other goal).
     Rtl {
         /// Phase.
         phase: RtlPhase,
         /// Yaw [rad].
         yaw_rad: f32,
+        /// The rally point returned to; None: home.
+        goal_enu_m: Option<[f32; 3]>,
     },
 }
 
@@ -319,35 +323,38 @@ impl Navigator {
                     (above, yaw_rad, None, Activity::Landing)
                 }
             }
-            Task::Rtl { phase, yaw_rad } => match phase {
-                RtlPhase::Climb { xy, alt_m } => {
-                    if h >= alt_m - cfg.acceptance_radius_m.max(0.1) && !water_side(medium) {
-                        self.task = Task::Rtl {
-                            phase: RtlPhase::Return { alt_m },
-                            yaw_rad,
-                        };
-                        self.sp_m = None;
-                    }
-                    ([xy[0], xy[1], alt_m], yaw_rad, None, Activity::Moving)
-                }
-                RtlPhase::Return { alt_m } => {
-                    let goal = [home_enu_m[0], home_enu_m[1], alt_m];
-                    if hdist(pos, goal) <= cfg.acceptance_radius_m.max(0.2) {
-                        self.task = Task::Rtl {
-                            phase: RtlPhase::Descend,
-                            yaw_rad,
-                        };
-                        self.sp_m = None;
-                    }
-                    (goal, yaw_rad, None, Activity::Moving)
-                }
-                RtlPhase::Descend => (
-                    [home_enu_m[0], home_enu_m[1], 0.0],
+            Task::Rtl {
+                phase,
+                yaw_rad,
+                goal_enu_m,
+            } => {
+                let end = goal_enu_m.unwrap_or([home_enu_m[0], home_enu_m[1], 0.0]);
+                let next = |phase| Task::Rtl {
+                    phase,
                     yaw_rad,
-                    None,
-                    Activity::Landing,
-                ),
-            },
+                    goal_enu_m,
+                };
+                match phase {
+                    RtlPhase::Climb { xy, alt_m } => {
+                        if h >= alt_m - cfg.acceptance_radius_m.max(0.1) && !water_side(medium) {
+                            self.task = next(RtlPhase::Return { alt_m });
+                            self.sp_m = None;
+                        }
+                        ([xy[0], xy[1], alt_m], yaw_rad, None, Activity::Moving)
+                    }
+                    RtlPhase::Return { alt_m } => {
+                        let goal = [end[0], end[1], alt_m];
+                        if hdist(pos, goal) <= cfg.acceptance_radius_m.max(0.2) {
+                            self.task = next(RtlPhase::Descend);
+                            self.sp_m = None;
+                        }
+                        (goal, yaw_rad, None, Activity::Moving)
+                    }
+                    // A rally point off the surface: go there and hold.
+                    RtlPhase::Descend if end[2] != 0.0 => (end, yaw_rad, None, Activity::Moving),
+                    RtlPhase::Descend => ([end[0], end[1], 0.0], yaw_rad, None, Activity::Landing),
+                }
+            }
         };
 
         let landing = activity == Activity::Landing;
@@ -849,6 +856,7 @@ mod tests {
                 alt_m: 5.0,
             },
             yaw_rad: 0.0,
+            goal_enu_m: None,
         });
         let (fb, events) = fly(&mut nav, [6.0, 8.0, 2.0], MediumMode::Air, 40.0);
         assert!(
@@ -856,6 +864,39 @@ mod tests {
             "{:?}",
             fb.position_enu_m
         );
+        assert_eq!(events, [NavEvent::AtSurface]);
+    }
+
+    #[test]
+    fn test_rtl_to_rally_point_in_air_holds_there_without_landing() {
+        // GIVEN an RTL to a rally point 3 m up, 6 m east
+        let mut nav = Navigator::new();
+        nav.set_task(Task::Rtl {
+            phase: RtlPhase::Climb {
+                xy: [0.0, 0.0],
+                alt_m: 5.0,
+            },
+            yaw_rad: 0.0,
+            goal_enu_m: Some([6.0, 0.0, 3.0]),
+        });
+        // WHEN flown long enough
+        let (fb, events) = fly(&mut nav, [0.0, 0.0, 2.0], MediumMode::Air, 40.0);
+        // THEN the vehicle is at the rally point, holding (no landing event)
+        let p = fb.position_enu_m;
+        assert!(
+            (p[0] - 6.0).abs() < 1e-2 && (p[2] - 3.0).abs() < 1e-2,
+            "{p:?}"
+        );
+        assert!(events.is_empty(), "{events:?}");
+        // AND a rally point on the surface is landed on
+        let mut nav = Navigator::new();
+        nav.set_task(Task::Rtl {
+            phase: RtlPhase::Descend,
+            yaw_rad: 0.0,
+            goal_enu_m: Some([1.0, 1.0, 0.0]),
+        });
+        let (fb, events) = fly(&mut nav, [1.0, 1.0, 2.0], MediumMode::Air, 15.0);
+        assert!(fb.position_enu_m[2].abs() < 1e-2);
         assert_eq!(events, [NavEvent::AtSurface]);
     }
 

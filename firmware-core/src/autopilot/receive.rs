@@ -12,6 +12,7 @@
 use super::flight_mode::FlightMode;
 use super::{Autopilot, COMPONENT_ID};
 use crate::link::command::{self, CommandRequest, RawCommand, Sender};
+use crate::link::mission_raw::RawMission;
 use crate::link::setpoint::{self, Setpoint};
 use crate::link::text::Text;
 use crate::link::wire::{Frames, RawFrame};
@@ -72,9 +73,17 @@ impl Autopilot {
     }
 
     /// A frame the dialect cannot parse: a COMMAND_LONG / COMMAND_INT for us (a command id the
-    /// dialect lacks, or a known one with a bad field) still gets its COMMAND_ACK; anything else
-    /// is dropped.
+    /// dialect lacks, or a known one with a bad field) still gets its COMMAND_ACK, a mission
+    /// message (an unknown mission type, command or frame) its MISSION_ACK; anything else is
+    /// dropped.
     fn answer_unparsed(&mut self, frame: &RawFrame<'_>, from: Sender) {
+        if let Some(raw) = RawMission::from_frame(frame)
+            .filter(|r| self.is_for_us(Some(r.target_system), Some(r.target_component)))
+        {
+            self.link.count_received();
+            self.on_mission_raw(from, &raw);
+            return;
+        }
         let Some(raw) = RawCommand::from_frame(frame)
             .filter(|raw| self.is_for_us(Some(raw.target_system), Some(raw.target_component)))
         else {
@@ -173,10 +182,7 @@ impl Autopilot {
                     }));
                 }
             }
-            _ => {
-                self.mission
-                    .handle(link_now, header, msg, &self.origin, &mut self.tx);
-            }
+            _ => self.on_mission_message(link_now, header, msg),
         }
     }
 

@@ -127,6 +127,7 @@ impl Autopilot {
             target,
             frames_received,
             frames_dropped,
+            fence: self.fence_telemetry(),
         }
     }
 

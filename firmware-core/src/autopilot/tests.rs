@@ -81,8 +81,9 @@ fn drain(ap: &mut Autopilot) -> Vec<MavMessage> {
             assert_eq!((f.sysid, f.compid), (1, 1));
             match f.parse() {
                 Ok(m) => out.push(m),
-                // The acknowledgement of a command id the dialect lacks (raw frame).
-                Err(_) if f.msgid == 77 => {}
+                // The acknowledgement of a command id or mission type the dialect lacks (raw
+                // COMMAND_ACK / MISSION_ACK frames).
+                Err(_) if f.msgid == 77 || f.msgid == 47 => {}
                 Err(e) => panic!("autopilot frame {} does not parse: {e:?}", f.msgid),
             }
         }

@@ -226,7 +226,6 @@ pub fn decode(item: &MissionItem, origin: &GeoOrigin) -> NavItem {
                     item.z
                 },
                 horizontal_unset: item.x == 0 && item.y == 0,
-                x_is_east: false,
             })
         }
         FrameKind::LocalNed => {
@@ -235,14 +234,12 @@ pub fn decode(item: &MissionItem, origin: &GeoOrigin) -> NavItem {
                 horizontal_enu_m: Ok([enu[0], enu[1]]),
                 up_m: enu[2],
                 horizontal_unset: false,
-                x_is_east: false,
             })
         }
         FrameKind::LocalEnu => Place::At(Location {
             horizontal_enu_m: Ok([local(item.x), local(item.y)]),
             up_m: item.z,
             horizontal_unset: false,
-            x_is_east: true,
         }),
     };
     // NAV_WAYPOINT param4: yaw [deg], NED (from north, clockwise); NaN: not set.
@@ -327,10 +324,6 @@ mod tests {
             ..wp
         };
         assert_eq!(pos(&enu), Some([10.0, 5.0, 2.0]));
-        assert_eq!(
-            decode(&enu, &HOME).location().map(|l| l.x_is_east),
-            Some(true)
-        );
         let cmd = command_item(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, 2.0, -1.0, 0.0]);
         assert_eq!(pos(&cmd), None);
         assert_eq!(decode(&cmd, &HOME).place, Place::NoPosition);
@@ -488,39 +481,23 @@ mod tests {
             ..w
         };
         let far = 50_000_000; // 5 km
-        for (item, result) in [
-            (
-                wp(5_000.0, 0.0, 1.0),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
-            ),
-            (
-                wp(0.0, 5_000.0, 1.0),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
-            ),
-            (
-                local(MavFrame::MAV_FRAME_LOCAL_ENU, far, 0),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
-            ),
-            (
-                local(MavFrame::MAV_FRAME_LOCAL_ENU, 0, far),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
-            ),
-            (
-                local(MavFrame::MAV_FRAME_LOCAL_NED, 0, far),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
-            ),
-            (
-                local(MavFrame::MAV_FRAME_LOCAL_NED, far, 0),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
-            ),
+                              // Beyond MIS_MAX_DIST in every frame: the position is refused as a whole (INVALID),
+                              // and a waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
+        for item in [
+            wp(5_000.0, 0.0, 1.0),
+            wp(0.0, 5_000.0, 1.0),
+            local(MavFrame::MAV_FRAME_LOCAL_ENU, far, 0),
+            local(MavFrame::MAV_FRAME_LOCAL_ENU, 0, far),
+            local(MavFrame::MAV_FRAME_LOCAL_NED, 0, far),
+            local(MavFrame::MAV_FRAME_LOCAL_NED, far, 0),
+            MissionItem { x: 0, y: 0, ..w },
         ] {
-            assert_eq!(check(item), Err(result), "{item:?}");
+            assert_eq!(
+                check(item),
+                Err(MavMissionResult::MAV_MISSION_INVALID),
+                "{item:?}"
+            );
         }
-        // A waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
-        assert_eq!(
-            check(MissionItem { x: 0, y: 0, ..w }),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
-        );
     }
 
     #[test]

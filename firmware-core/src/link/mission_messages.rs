@@ -3,7 +3,9 @@
 //! mission event.
 
 use crate::link::text::Text;
-use crate::mission::{MissionEvent, MissionExecutor, MissionLimits, MissionStore, NavItem};
+use crate::mission::{
+    MissionEvent, MissionExecutor, MissionLimits, MissionStore, NavItem, PlanKind,
+};
 use mavlink::dialects::common::{
     MavMessage, MavMissionResult, MavMissionType, MavSeverity, MISSION_ACK_DATA,
     MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA, MISSION_REQUEST_INT_DATA, STATUSTEXT_DATA,
@@ -55,13 +57,13 @@ pub fn unsupported(to: Partner, mission_type: MavMissionType) -> MavMessage {
     )
 }
 
-/// MISSION_REQUEST_INT for item `seq` of a mission upload from `to`.
-pub fn request_int(to: Partner, seq: u16) -> MavMessage {
+/// MISSION_REQUEST_INT for item `seq` of an upload of `kind` from `to`.
+pub fn request_int(to: Partner, seq: u16, kind: PlanKind) -> MavMessage {
     MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
         seq,
         target_system: to.system_id,
         target_component: to.component_id,
-        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        mission_type: kind.mission_type(),
     })
 }
 
@@ -117,35 +119,73 @@ pub fn report(
     }
 }
 
-/// The STATUSTEXT explaining a refusal, with the numbers when it is a depth or altitude limit
-/// (at most 50 characters).
+/// The STATUSTEXTs explaining why item `seq` of a plan of `kind` was refused (the second may
+/// be empty), with the numbers when it is a depth, altitude or distance limit (at most 50
+/// characters each).
 pub fn refusal_text(
+    kind: PlanKind,
     seq: u16,
     result: MavMissionResult,
     item: Option<&NavItem>,
     limits: &MissionLimits,
-) -> Text {
+) -> [Text; 2] {
+    let k = kind.name();
+    let none = Text::new();
     if result == MavMissionResult::MAV_MISSION_INVALID_PARAM7 {
         if let Some(up) = item.and_then(NavItem::up_m) {
             if up < -limits.max_depth_m {
-                return crate::text!(
-                    "Mission refused: item {} depth {:.1} > {:.1} m",
+                let t = crate::text!(
+                    "{} refused: item {} depth {:.1} > {:.1} m",
+                    k,
                     seq,
                     -up,
                     limits.max_depth_m
                 );
+                return [t, none];
             }
             if up > limits.ceiling_m {
-                return crate::text!(
-                    "Mission refused: item {} alt {:.1} > {:.1} m",
+                let t = crate::text!(
+                    "{} refused: item {} alt {:.1} > {:.1} m",
+                    k,
                     seq,
                     up,
                     limits.ceiling_m
                 );
+                return [t, none];
             }
         }
     }
-    crate::text!("Mission refused: item {} {}", seq, result_name(result))
+    if result == MavMissionResult::MAV_MISSION_INVALID {
+        if let Some(h) = item.and_then(NavItem::horizontal_enu_m) {
+            let d_m = libm::hypotf(h[0], h[1]);
+            let first = if d_m >= 10_000.0 {
+                crate::text!(
+                    "{} refused: item {} is {:.0} km from home",
+                    k,
+                    seq,
+                    d_m / 1e3
+                )
+            } else {
+                crate::text!("{} refused: item {} is {:.0} m from home", k, seq, d_m)
+            };
+            let second = crate::text!(
+                "Farthest allowed: MIS_MAX_DIST {:.0} m",
+                limits.max_distance_m
+            );
+            return [first, second];
+        }
+    }
+    if result == MavMissionResult::MAV_MISSION_UNSUPPORTED {
+        if let Some(c) = item.map(|i| i.command) {
+            let why = crate::mission::validate::in_flight_effect(c).unwrap_or("unsupported");
+            let t = crate::text!("{} refused: item {} cmd {} {}", k, seq, c as u32, why);
+            return [t, none];
+        }
+    }
+    [
+        crate::text!("{} refused: item {} {}", k, seq, result_name(result)),
+        none,
+    ]
 }
 
 /// Short name of a refusal for STATUSTEXT.

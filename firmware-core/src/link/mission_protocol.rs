@@ -1,18 +1,27 @@
-//! The MAVLink mission microservice, vehicle side, as MAVSDK and QGroundControl use it.
+//! The MAVLink mission microservice, vehicle side, as MAVSDK, QGroundControl and MAVProxy use
+//! it, for the three plan types this vehicle stores: the mission (MAV_MISSION_TYPE_MISSION),
+//! the geofence (FENCE) and the rally points (RALLY).
 //!
 //! - Upload: MISSION_COUNT -> MISSION_REQUEST_INT (each seq, re-sent on timeout) ->
 //!   MISSION_ITEM_INT (or legacy MISSION_ITEM) -> MISSION_ACK. Items are staged apart from
-//!   the active mission and the mission is validated whole before it replaces the stored one;
-//!   any error ends the transfer with the matching MAV_MISSION_RESULT and keeps the old one.
+//!   the stored plan and the plan is validated whole before it replaces the stored one; any
+//!   error ends the transfer with the matching MAV_MISSION_RESULT (and a STATUSTEXT saying
+//!   why) and keeps the old plan. One upload at a time, of any type.
 //! - Download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT -> MISSION_ITEM_INT
 //!   (legacy MISSION_REQUEST -> MISSION_ITEM); the closing MISSION_ACK needs no answer.
 //!   Downloads are stateless, so any number of clients may download at once.
-//! - MISSION_CLEAR_ALL and MISSION_SET_CURRENT (applied and answered with MISSION_CURRENT by
-//!   the mission service, `crate::mission::MissionService`, which owns this protocol).
-//! - Fence and rally plan types are refused with MAV_MISSION_UNSUPPORTED.
+//! - MISSION_CLEAR_ALL (one type, or MAV_MISSION_TYPE_ALL for the three) and
+//!   MISSION_SET_CURRENT (applied and answered with MISSION_CURRENT by the mission service,
+//!   `crate::mission::MissionService`, which owns this protocol).
+//! - A MISSION_ITEM(_INT) with current = 2 outside an upload is a guided go-to (ArduPilot's
+//!   convention, MAVProxy's `guided`): handed on as [`ProtocolEvent::Guided`] for the
+//!   autopilot to fly or refuse, and to answer with MISSION_ACK.
+//! - Anything else gets an answer at once: other mission types and partial lists
+//!   MAV_MISSION_UNSUPPORTED; frames the dialect cannot parse (an unknown mission type,
+//!   command or frame id) through [`MissionProtocol::handle_raw`].
 //!
 //! Each uploaded item is decoded into local ENU on arrival ([`mission_item::decode`]), so the
-//! store, validation and the sequencer never see a MAVLink frame; a download sends back the
+//! stores, validation and the sequencer never see a MAVLink frame; a download sends back the
 //! item as uploaded. Time is passed in (no clock).
 
 // MISSION_ITEM / MISSION_REQUEST are deprecated in MAVLink but still sent by pymavlink users.
@@ -23,11 +32,14 @@ use crate::link::mission_item;
 use crate::link::mission_messages::{
     ack, refusal_text, request_int, statustext, unsupported, Partner,
 };
+use crate::link::mission_raw::RawMission;
 use crate::link::text::Text;
-use crate::mission::validate::{validate_count, validate_item, validate_mission};
-use crate::mission::{MissionBuffer, MissionItem, MissionLimits, MissionStore, Refusal};
+use crate::mission::validate::{validate_plan, validate_plan_count, validate_plan_item};
+use crate::mission::{
+    MissionBuffer, MissionItem, MissionLimits, NavItem, PlanKind, Plans, Refusal,
+};
 use mavlink::dialects::common::{
-    MavMessage, MavMissionResult, MavMissionType, MavSeverity, MISSION_COUNT_DATA,
+    MavCmd, MavMessage, MavMissionResult, MavMissionType, MavSeverity, MISSION_COUNT_DATA,
 };
 use mavlink::MavHeader;
 
@@ -57,20 +69,32 @@ impl Default for ProtocolTiming {
     }
 }
 
+/// A guided go-to (MISSION_ITEM(_INT) with current = 2): the item decoded, and whom to answer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GuidedGoto {
+    /// The sender, to answer with MISSION_ACK.
+    pub to: Partner,
+    /// The target, decoded (a NAV_WAYPOINT; validated by whoever flies it).
+    pub item: NavItem,
+}
+
 /// What an incoming message changed, for whoever owns the executor.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ProtocolEvent {
-    /// An upload was accepted: the store holds a new mission.
-    Replaced,
-    /// The mission was cleared (MISSION_CLEAR_ALL or an empty upload).
-    Cleared,
+    /// An upload was accepted: the store of this plan holds new items.
+    Replaced(PlanKind),
+    /// This plan was cleared (MISSION_CLEAR_ALL or an empty upload).
+    Cleared(PlanKind),
     /// MISSION_SET_CURRENT asked for this (valid) item; answer with MISSION_CURRENT once applied.
     SetCurrent(u16),
+    /// A guided go-to to fly (or refuse); its MISSION_ACK is the handler's to send.
+    Guided(GuidedGoto),
 }
 
 /// Upload in progress.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Upload {
+    kind: PlanKind,
     partner: Partner,
     count: u16,
     next: u16,
@@ -82,6 +106,7 @@ struct Upload {
 /// The last accepted upload, to re-acknowledge a repeated last item (its ACK got lost).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Accepted {
+    kind: PlanKind,
     partner: Partner,
     count: u16,
     opaque_id: u32,
@@ -93,7 +118,8 @@ const EVENT_CAPACITY: usize = 4;
 #[derive(Clone)]
 pub struct MissionProtocol {
     upload: Option<Upload>,
-    /// The upload so far, as uploaded (decoded again to validate and commit it).
+    /// The upload so far, as uploaded (decoded again to validate and commit it); shared by the
+    /// three plan types (a fence or rally upload is at most the mission's size).
     staging: MissionBuffer<MissionItem>,
     last_accepted: Option<Accepted>,
     timing: ProtocolTiming,
@@ -124,7 +150,7 @@ impl MissionProtocol {
         self.upload.is_some()
     }
 
-    /// The executor's current item, flagged `current = 1` in downloaded items.
+    /// The executor's current item, flagged `current = 1` in downloaded mission items.
     pub fn note_current(&mut self, seq: u16) {
         self.current_hint = seq;
     }
@@ -137,77 +163,61 @@ impl MissionProtocol {
     }
 
     /// Handle one received message from `header`'s sender; uploaded items are decoded relative
-    /// to `origin` (the boot home on the surface). Replies go to `reply`, addressed to the sender. Returns
-    /// true if it was a mission-protocol message (handled or refused), false for anything else.
-    /// Target ids are the caller's to check.
-    #[allow(clippy::too_many_arguments)] // store, limits, origin stay the caller's; MissionService bundles them
+    /// to `origin` (the boot home on the surface). Replies go to `reply`, addressed to the
+    /// sender. Returns true if it was a mission-protocol message (handled or refused), false
+    /// for anything else. Target ids are the caller's to check.
+    #[allow(clippy::too_many_arguments)] // plans, limits, origin stay the caller's; MissionService bundles them
     pub fn handle(
         &mut self,
         now_us: u64,
         header: &MavHeader,
         msg: &MavMessage,
-        store: &mut MissionStore,
+        plans: &mut Plans,
         limits: &MissionLimits,
         origin: &GeoOrigin,
         reply: &mut dyn FnMut(MavMessage),
     ) -> bool {
         let from = Partner::of(header);
         match msg {
-            MavMessage::MISSION_COUNT(m) => {
-                if m.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
-                    reply(unsupported(from, m.mission_type));
-                } else {
-                    self.on_count(now_us, from, m.count, store, limits, reply);
-                }
-            }
+            MavMessage::MISSION_COUNT(m) => match PlanKind::of(m.mission_type) {
+                Some(kind) => self.on_count(now_us, kind, from, m.count, plans, limits, reply),
+                None => reply(unsupported(from, m.mission_type)),
+            },
             MavMessage::MISSION_ITEM_INT(m) => {
-                if self.check_item_type(from, m.mission_type, reply) {
-                    self.on_item(
-                        now_us,
-                        from,
-                        m.seq,
-                        m.current,
-                        Ok(mission_item::from_item_int(m)),
-                        store,
-                        limits,
-                        origin,
-                        reply,
-                    );
-                }
+                let item = Ok(mission_item::from_item_int(m));
+                let at = Received {
+                    from,
+                    seq: m.seq,
+                    current: m.current,
+                    mission_type: m.mission_type,
+                };
+                self.on_any_item(now_us, at, item, plans, limits, origin, reply);
             }
             MavMessage::MISSION_ITEM(m) => {
-                if self.check_item_type(from, m.mission_type, reply) {
-                    self.on_item(
-                        now_us,
-                        from,
-                        m.seq,
-                        m.current,
-                        mission_item::from_item_float(m),
-                        store,
-                        limits,
-                        origin,
-                        reply,
-                    );
-                }
+                let item = mission_item::from_item_float(m);
+                let at = Received {
+                    from,
+                    seq: m.seq,
+                    current: m.current,
+                    mission_type: m.mission_type,
+                };
+                self.on_any_item(now_us, at, item, plans, limits, origin, reply);
             }
-            MavMessage::MISSION_REQUEST_LIST(m) => {
-                if m.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
-                    reply(unsupported(from, m.mission_type));
-                } else {
-                    reply(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-                        count: store.len(),
-                        target_system: from.system_id,
-                        target_component: from.component_id,
-                        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-                        opaque_id: store.opaque_id(),
-                    }));
-                }
-            }
+            MavMessage::MISSION_REQUEST_LIST(m) => match PlanKind::of(m.mission_type) {
+                Some(kind) => reply(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                    count: plans.len(kind),
+                    target_system: from.system_id,
+                    target_component: from.component_id,
+                    mission_type: kind.mission_type(),
+                    opaque_id: plans.opaque_id(kind),
+                })),
+                None => reply(unsupported(from, m.mission_type)),
+            },
             MavMessage::MISSION_REQUEST_INT(m) => {
-                self.on_request(from, m.seq, m.mission_type, true, store, reply);
+                self.on_request(from, m.seq, m.mission_type, true, plans, reply);
             }
             MavMessage::MISSION_REQUEST(m) => {
-                self.on_request(from, m.seq, m.mission_type, false, store, reply);
+                self.on_request(from, m.seq, m.mission_type, false, plans, reply);
             }
             MavMessage::MISSION_ACK(m) => {
                 // Closing ACK of a download needs nothing; a cancel from our uploader ends it.
@@ -219,15 +229,15 @@ impl MissionProtocol {
                     }
                 }
             }
-            MavMessage::MISSION_CLEAR_ALL(m) => self.on_clear(from, m.mission_type, store, reply),
+            MavMessage::MISSION_CLEAR_ALL(m) => self.on_clear(from, m.mission_type, plans, reply),
             MavMessage::MISSION_SET_CURRENT(m) => {
-                if m.seq < store.len() {
+                if m.seq < plans.mission.len() {
                     self.push_event(ProtocolEvent::SetCurrent(m.seq));
                 } else {
                     // No ACK exists for SET_CURRENT: failures are reported as STATUSTEXT.
                     reply(statustext(
                         MavSeverity::MAV_SEVERITY_WARNING,
-                        crate::text!("Mission: no item {} (have {})", m.seq, store.len()),
+                        crate::text!("Mission: no item {} (have {})", m.seq, plans.mission.len()),
                     ));
                 }
             }
@@ -242,6 +252,62 @@ impl MissionProtocol {
         true
     }
 
+    /// A mission-protocol frame the dialect could not parse (see [`RawMission`]) from `from`.
+    /// With a known mission type the answer goes to `reply` (an item with an unknown command
+    /// ends its upload with UNSUPPORTED, an unknown frame with UNSUPPORTED_FRAME); with an
+    /// unknown one the caller must send MISSION_ACK UNSUPPORTED echoing the returned type byte
+    /// (a raw frame: the typed MISSION_ACK cannot carry it). A MISSION_ACK needs no answer.
+    pub fn handle_raw(
+        &mut self,
+        from: Partner,
+        raw: &RawMission,
+        reply: &mut dyn FnMut(MavMessage),
+    ) -> Option<u8> {
+        if raw.is_ack() {
+            return None;
+        }
+        let Some(kind) = raw.kind() else {
+            if raw.item.is_some() && self.upload.map(|u| u.partner) == Some(from) {
+                self.upload = None;
+            }
+            return Some(raw.mission_type);
+        };
+        let Some(item) = raw.item else {
+            // Only an enum field can fail to parse, and these messages have just the type.
+            return Some(raw.mission_type);
+        };
+        let result = if raw.command_known() {
+            MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME
+        } else {
+            MavMissionResult::MAV_MISSION_UNSUPPORTED
+        };
+        let text = if raw.command_known() {
+            crate::text!(
+                "{} refused: item {} frame {} unknown",
+                kind.name(),
+                item.seq,
+                item.frame
+            )
+        } else {
+            crate::text!(
+                "{} refused: item {} command {} unknown",
+                kind.name(),
+                item.seq,
+                item.command
+            )
+        };
+        match self.upload {
+            Some(up) if up.partner == from && item.current != 2 => {
+                self.fail(up.kind, from, result, &[text], reply)
+            }
+            _ => {
+                reply(ack(from, result, kind.mission_type(), 0));
+                reply(statustext(MavSeverity::MAV_SEVERITY_WARNING, text));
+            }
+        }
+        None
+    }
+
     /// Retries and timeouts of an upload at time `now_us`.
     pub fn poll(&mut self, now_us: u64, reply: &mut dyn FnMut(MavMessage)) {
         let Some(mut up) = self.upload else { return };
@@ -250,37 +316,44 @@ impl MissionProtocol {
             reply(ack(
                 up.partner,
                 MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
-                MavMissionType::MAV_MISSION_TYPE_MISSION,
+                up.kind.mission_type(),
                 0,
             ));
             reply(statustext(
                 MavSeverity::MAV_SEVERITY_WARNING,
-                crate::text!("Mission upload timed out at item {}", up.next),
+                crate::text!("{} upload timed out at item {}", up.kind.name(), up.next),
             ));
         } else if now_us.saturating_sub(up.last_sent_us) >= self.timing.retry_us {
             up.last_sent_us = now_us;
             self.upload = Some(up);
-            reply(request_int(up.partner, up.next));
+            reply(request_int(up.partner, up.next, up.kind));
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn on_count(
         &mut self,
         now_us: u64,
+        kind: PlanKind,
         from: Partner,
         count: u16,
-        store: &mut MissionStore,
+        plans: &mut Plans,
         limits: &MissionLimits,
         reply: &mut dyn FnMut(MavMessage),
     ) {
-        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        let mission_type = kind.mission_type();
         if let Some(up) = self.upload {
             if up.partner != from {
                 // One upload at a time; the other client may retry later.
-                reply(ack(from, MavMissionResult::MAV_MISSION_DENIED, mission, 0));
+                reply(ack(
+                    from,
+                    MavMissionResult::MAV_MISSION_DENIED,
+                    mission_type,
+                    0,
+                ));
                 return;
             }
-            if up.next == 0 && up.count == count {
+            if up.kind == kind && up.next == 0 && up.count == count {
                 // Our first request was lost and the client repeated MISSION_COUNT.
                 let up = Upload {
                     last_sent_us: now_us,
@@ -288,31 +361,41 @@ impl MissionProtocol {
                     ..up
                 };
                 self.upload = Some(up);
-                reply(request_int(from, 0));
+                reply(request_int(from, 0, kind));
                 return;
             }
             // Otherwise the client restarted: the new COUNT replaces the partial upload.
         }
         self.upload = None;
-        if let Err(result) = validate_count(count, limits) {
-            reply(ack(from, result, mission, 0));
+        if let Err(result) = validate_plan_count(kind, count, limits) {
+            reply(ack(from, result, mission_type, 0));
+            reply(statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                crate::text!(
+                    "{} refused: {} items, room for {}",
+                    kind.name(),
+                    count,
+                    kind.capacity(limits)
+                ),
+            ));
             return;
         }
         if count == 0 {
-            // An empty upload clears the mission (MAVLink mission protocol).
-            store.clear();
-            self.push_event(ProtocolEvent::Cleared);
+            // An empty upload clears the plan (MAVLink mission protocol).
+            plans.clear(kind);
+            self.push_event(ProtocolEvent::Cleared(kind));
             self.last_accepted = None;
             reply(ack(
                 from,
                 MavMissionResult::MAV_MISSION_ACCEPTED,
-                mission,
+                mission_type,
                 0,
             ));
             return;
         }
         self.staging.clear();
         self.upload = Some(Upload {
+            kind,
             partner: from,
             count,
             next: 0,
@@ -320,55 +403,120 @@ impl MissionProtocol {
             last_sent_us: now_us,
             last_recv_us: now_us,
         });
-        reply(request_int(from, 0));
+        reply(request_int(from, 0, kind));
     }
 
-    /// True if an item of `mission_type` may go on; refuses items of other plan types.
-    fn check_item_type(
+    /// An item of any type: a guided go-to, an item of the upload in progress, or a stray one.
+    #[allow(clippy::too_many_arguments)]
+    fn on_any_item(
+        &mut self,
+        now_us: u64,
+        at: Received,
+        item: Result<MissionItem, MavMissionResult>,
+        plans: &mut Plans,
+        limits: &MissionLimits,
+        origin: &GeoOrigin,
+        reply: &mut dyn FnMut(MavMessage),
+    ) {
+        let Some(kind) = PlanKind::of(at.mission_type) else {
+            if self.upload.map(|u| u.partner) == Some(at.from) {
+                self.upload = None;
+            }
+            reply(unsupported(at.from, at.mission_type));
+            return;
+        };
+        match (kind, at.current) {
+            (PlanKind::Mission, 2) => self.on_guided(at.from, item, origin, reply),
+            (PlanKind::Mission, 3) => {
+                // ArduPilot's altitude-only change of the guided target.
+                reply(unsupported(at.from, at.mission_type));
+                reply(statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    Text::of("Guided altitude change (current 3) unsupported"),
+                ));
+            }
+            _ => self.on_item(now_us, kind, at, item, plans, limits, origin, reply),
+        }
+    }
+
+    /// A guided go-to: decoded and handed on (NAV_WAYPOINT only).
+    fn on_guided(
         &mut self,
         from: Partner,
-        mission_type: MavMissionType,
+        item: Result<MissionItem, MavMissionResult>,
+        origin: &GeoOrigin,
         reply: &mut dyn FnMut(MavMessage),
-    ) -> bool {
-        if mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION {
-            return true;
+    ) {
+        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        match item {
+            Ok(item) if item.command == MavCmd::MAV_CMD_NAV_WAYPOINT => {
+                let item = mission_item::decode(&item, origin);
+                self.push_event(ProtocolEvent::Guided(GuidedGoto { to: from, item }));
+            }
+            Ok(_) => {
+                reply(ack(
+                    from,
+                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                    mission,
+                    0,
+                ));
+                reply(statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    Text::of("Guided: only NAV_WAYPOINT (current 2)"),
+                ));
+            }
+            Err(result) => reply(ack(from, result, mission, 0)),
         }
-        if self.upload.map(|u| u.partner) == Some(from) {
-            self.upload = None;
-        }
-        reply(unsupported(from, mission_type));
-        false
     }
 
     #[allow(clippy::too_many_arguments)]
     fn on_item(
         &mut self,
         now_us: u64,
-        from: Partner,
-        seq: u16,
-        current: u8,
+        kind: PlanKind,
+        at: Received,
         item: Result<MissionItem, MavMissionResult>,
-        store: &mut MissionStore,
+        plans: &mut Plans,
         limits: &MissionLimits,
         origin: &GeoOrigin,
         reply: &mut dyn FnMut(MavMessage),
     ) {
-        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        let (from, seq, mission_type) = (at.from, at.seq, kind.mission_type());
         let mut up = match self.upload {
-            Some(up) if up.partner == from => up,
+            Some(up) if up.partner == from && up.kind == kind => up,
+            Some(up) if up.partner == from => {
+                let text = crate::text!("{} refused: got a {} item", up.kind.name(), kind.name());
+                self.fail(
+                    up.kind,
+                    from,
+                    MavMissionResult::MAV_MISSION_ERROR,
+                    &[text],
+                    reply,
+                );
+                return;
+            }
             Some(_) => return, // another client's stray item; the upload goes on
             None => {
                 match self.last_accepted {
                     // The last item again: our ACK was lost, say it again.
-                    Some(a) if a.partner == from && seq.checked_add(1) == Some(a.count) => {
+                    Some(a)
+                        if a.partner == from
+                            && a.kind == kind
+                            && seq.checked_add(1) == Some(a.count) =>
+                    {
                         reply(ack(
                             from,
                             MavMissionResult::MAV_MISSION_ACCEPTED,
-                            mission,
+                            mission_type,
                             a.opaque_id,
                         ));
                     }
-                    _ => reply(ack(from, MavMissionResult::MAV_MISSION_ERROR, mission, 0)),
+                    _ => reply(ack(
+                        from,
+                        MavMissionResult::MAV_MISSION_ERROR,
+                        mission_type,
+                        0,
+                    )),
                 }
                 return;
             }
@@ -382,11 +530,17 @@ impl MissionProtocol {
         if seq != up.next {
             // Beyond the announced count, or an item nobody asked for: a conforming client only
             // sends what was requested, so this is reported rather than silently re-requested.
-            let text = crate::text!("Mission refused: got item {}, expected {}", seq, up.next);
+            let text = crate::text!(
+                "{} refused: got item {}, expected {}",
+                kind.name(),
+                seq,
+                up.next
+            );
             self.fail(
+                kind,
                 from,
                 MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-                text,
+                &[text],
                 reply,
             );
             return;
@@ -394,53 +548,58 @@ impl MissionProtocol {
         let item = match item {
             Ok(item) => item,
             Err(result) => {
-                self.fail(from, result, refusal_text(seq, result, None, limits), reply);
+                let texts = refusal_text(kind, seq, result, None, limits);
+                self.fail(kind, from, result, &texts, reply);
                 return;
             }
         };
         let nav = mission_item::decode(&item, origin);
-        if let Err(result) = validate_item(&nav, seq, up.count, limits) {
-            let text = refusal_text(seq, result, Some(&nav), limits);
-            self.fail(from, result, text, reply);
+        if let Err(result) = validate_plan_item(kind, &nav, seq, up.count, limits) {
+            let texts = refusal_text(kind, seq, result, Some(&nav), limits);
+            self.fail(kind, from, result, &texts, reply);
             return;
         }
-        // validate_count kept count within capacity, so this push always fits.
+        // validate_plan_count kept count within capacity, so this push always fits.
         if !self.staging.push(item) {
-            let text = refusal_text(seq, MavMissionResult::MAV_MISSION_NO_SPACE, None, limits);
-            self.fail(from, MavMissionResult::MAV_MISSION_NO_SPACE, text, reply);
+            let result = MavMissionResult::MAV_MISSION_NO_SPACE;
+            let texts = refusal_text(kind, seq, result, None, limits);
+            self.fail(kind, from, result, &texts, reply);
             return;
         }
-        if current != 0 && up.start_seq.is_none() {
+        if at.current != 0 && up.start_seq.is_none() {
             up.start_seq = Some(seq);
         }
         up.next += 1;
         if up.next < up.count {
             up.last_sent_us = now_us;
             self.upload = Some(up);
-            reply(request_int(from, up.next));
+            reply(request_int(from, up.next, kind));
             return;
         }
-        // All items in: validate the mission whole, then swap it in.
+        // All items in: validate the plan whole, then swap it in.
         self.upload = None;
         let staged = self.staging.items().iter();
-        match validate_mission(
+        match validate_plan(
+            kind,
             staged.clone().map(|i| mission_item::decode(i, origin)),
             limits,
         ) {
             Ok(()) => {
                 let items = staged.map(|i| mission_item::stored(i, origin));
-                store.commit(items, up.start_seq.unwrap_or(0));
+                plans.commit(kind, items, up.start_seq.unwrap_or(0));
+                let opaque_id = plans.opaque_id(kind);
                 self.last_accepted = Some(Accepted {
+                    kind,
                     partner: from,
                     count: up.count,
-                    opaque_id: store.opaque_id(),
+                    opaque_id,
                 });
-                self.push_event(ProtocolEvent::Replaced);
+                self.push_event(ProtocolEvent::Replaced(kind));
                 reply(ack(
                     from,
                     MavMissionResult::MAV_MISSION_ACCEPTED,
-                    mission,
-                    store.opaque_id(),
+                    mission_type,
+                    opaque_id,
                 ));
             }
             Err(Refusal { seq, result }) => {
@@ -448,24 +607,28 @@ impl MissionProtocol {
                     .staging
                     .get(seq)
                     .map(|i| mission_item::decode(i, origin));
-                let text = refusal_text(seq, result, item.as_ref(), limits);
-                self.fail(from, result, text, reply);
+                let texts = refusal_text(kind, seq, result, item.as_ref(), limits);
+                self.fail(kind, from, result, &texts, reply);
             }
         }
     }
 
-    /// End the upload with an error; the stored mission is untouched.
+    /// End the upload of `kind` with an error (MISSION_ACK, then each text as a WARNING); the
+    /// stored plan is untouched.
     fn fail(
         &mut self,
+        kind: PlanKind,
         to: Partner,
         result: MavMissionResult,
-        text: Text,
+        texts: &[Text],
         reply: &mut dyn FnMut(MavMessage),
     ) {
         self.upload = None;
         self.staging.clear();
-        reply(ack(to, result, MavMissionType::MAV_MISSION_TYPE_MISSION, 0));
-        reply(statustext(MavSeverity::MAV_SEVERITY_WARNING, text));
+        reply(ack(to, result, kind.mission_type(), 0));
+        for t in texts.iter().filter(|t| !t.as_str().is_empty()) {
+            reply(statustext(MavSeverity::MAV_SEVERITY_WARNING, *t));
+        }
     }
 
     fn on_request(
@@ -474,25 +637,25 @@ impl MissionProtocol {
         seq: u16,
         mission_type: MavMissionType,
         int: bool,
-        store: &MissionStore,
+        plans: &Plans,
         reply: &mut dyn FnMut(MavMessage),
     ) {
-        if mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
+        let Some(kind) = PlanKind::of(mission_type) else {
             reply(unsupported(from, mission_type));
             return;
-        }
-        match store.get(seq) {
+        };
+        match plans.get(kind, seq) {
             Some(item) => {
-                let (item, current) = (&item.uploaded, seq == self.current_hint);
-                let (sys, comp) = (from.system_id, from.component_id);
+                let current = kind == PlanKind::Mission && seq == self.current_hint;
+                let (item, sys, comp) = (&item.uploaded, from.system_id, from.component_id);
                 reply(if int {
-                    MavMessage::MISSION_ITEM_INT(mission_item::to_item_int(
-                        item, seq, sys, comp, current,
-                    ))
+                    let mut m = mission_item::to_item_int(item, seq, sys, comp, current);
+                    m.mission_type = mission_type;
+                    MavMessage::MISSION_ITEM_INT(m)
                 } else {
-                    MavMessage::MISSION_ITEM(mission_item::to_item_float(
-                        item, seq, sys, comp, current,
-                    ))
+                    let mut m = mission_item::to_item_float(item, seq, sys, comp, current);
+                    m.mission_type = mission_type;
+                    MavMessage::MISSION_ITEM(m)
                 });
             }
             None => reply(ack(
@@ -508,35 +671,46 @@ impl MissionProtocol {
         &mut self,
         from: Partner,
         mission_type: MavMissionType,
-        store: &mut MissionStore,
+        plans: &mut Plans,
         reply: &mut dyn FnMut(MavMessage),
     ) {
-        match mission_type {
-            MavMissionType::MAV_MISSION_TYPE_MISSION | MavMissionType::MAV_MISSION_TYPE_ALL => {
-                if let Some(up) = self.upload {
-                    if up.partner != from {
-                        reply(ack(
-                            from,
-                            MavMissionResult::MAV_MISSION_DENIED,
-                            mission_type,
-                            0,
-                        ));
-                        return;
-                    }
-                    self.upload = None;
+        let kinds: &[PlanKind] = match mission_type {
+            MavMissionType::MAV_MISSION_TYPE_ALL => {
+                &[PlanKind::Mission, PlanKind::Fence, PlanKind::Rally]
+            }
+            t => match PlanKind::of(t) {
+                Some(PlanKind::Mission) => &[PlanKind::Mission],
+                Some(PlanKind::Fence) => &[PlanKind::Fence],
+                Some(PlanKind::Rally) => &[PlanKind::Rally],
+                None => {
+                    reply(unsupported(from, mission_type));
+                    return;
                 }
-                store.clear();
-                self.last_accepted = None;
-                self.push_event(ProtocolEvent::Cleared);
+            },
+        };
+        if let Some(up) = self.upload {
+            if up.partner != from {
                 reply(ack(
                     from,
-                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                    MavMissionResult::MAV_MISSION_DENIED,
                     mission_type,
                     0,
                 ));
+                return;
             }
-            _ => reply(unsupported(from, mission_type)),
+            self.upload = None;
         }
+        for &kind in kinds {
+            plans.clear(kind);
+            self.push_event(ProtocolEvent::Cleared(kind));
+        }
+        self.last_accepted = None;
+        reply(ack(
+            from,
+            MavMissionResult::MAV_MISSION_ACCEPTED,
+            mission_type,
+            0,
+        ));
     }
 
     fn push_event(&mut self, e: ProtocolEvent) {
@@ -549,6 +723,15 @@ impl MissionProtocol {
             }
         }
     }
+}
+
+/// Where a received item came from and what it said about itself.
+#[derive(Clone, Copy, Debug)]
+struct Received {
+    from: Partner,
+    seq: u16,
+    current: u8,
+    mission_type: MavMissionType,
 }
 
 impl Default for MissionProtocol {
@@ -569,6 +752,9 @@ mod tests {
     };
     use mavlink::{MavlinkReader, MavlinkVersion};
     use std::vec::Vec;
+
+    /// Fences, rally points, guided go-tos, unparsable frames and the refusal texts.
+    mod plans;
 
     const HOME: GeoOrigin = crate::frames::test_origin(0.0);
     const GCS: MavHeader = MavHeader {
@@ -1041,32 +1227,6 @@ mod tests {
             upload_in_order(3, &[1]),
             MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
         );
-    }
-
-    #[test]
-    fn test_idle_fence_and_rally_refused_unsupported_old_kept() {
-        let (mut v, items, id) = vehicle_with_mission();
-        for ty in [
-            MavMissionType::MAV_MISSION_TYPE_FENCE,
-            MavMissionType::MAV_MISSION_TYPE_RALLY,
-        ] {
-            let fence_item = MISSION_ITEM_INT_DATA {
-                mission_type: ty,
-                ..to_item_int(&items[0], 0, 1, 1, false)
-            };
-            for msg in [
-                count_msg(3, ty),
-                request_list_msg(ty),
-                clear_all_msg(ty),
-                MavMessage::MISSION_ITEM_INT(fence_item),
-            ] {
-                assert_eq!(
-                    v.acked(GCS, msg),
-                    (MavMissionResult::MAV_MISSION_UNSUPPORTED, ty, 0)
-                );
-            }
-        }
-        assert_old_kept(&v, &items, id);
     }
 
     #[test]

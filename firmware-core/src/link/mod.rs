@@ -10,6 +10,7 @@ pub mod command;
 pub mod mission_item;
 pub mod mission_messages;
 pub mod mission_protocol;
+pub mod mission_raw;
 pub mod outbox;
 pub mod param_protocol;
 pub mod peers;

@@ -57,11 +57,13 @@ pub mod id {
     pub const HOME_POSITION: u32 = 242;
     /// ESC_STATUS.
     pub const ESC_STATUS: u32 = 291;
+    /// FENCE_STATUS.
+    pub const FENCE_STATUS: u32 = 162;
 }
 
 /// Streams sent by default, at rates of simulated time (ArduSub/PX4-like, kept modest so a
 /// pure-Python client keeps up at high speedups). HEARTBEAT is sent at 1 Hz outside this table.
-pub const STREAMS: [StreamDef; 17] = [
+pub const STREAMS: [StreamDef; 18] = [
     hz(id::SYS_STATUS, 2),
     hz(id::SYSTEM_TIME, 1),
     hz(id::GPS_RAW_INT, 2),
@@ -79,6 +81,7 @@ pub const STREAMS: [StreamDef; 17] = [
     hz(id::HOME_POSITION, 1),
     hz(id::ESC_STATUS, 4),
     hz(id::AUTOPILOT_VERSION, 0),
+    hz(id::FENCE_STATUS, 1),
 ];
 
 /// Shortest interval honoured [us]; faster requests are clamped (one frame per step at most).

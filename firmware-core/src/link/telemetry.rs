@@ -47,6 +47,19 @@ pub struct BatteryState {
     pub cells: u8,
 }
 
+/// The geofence as the telemetry shows it: FENCE_STATUS and the SYS_STATUS geofence bits.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FenceTelemetry {
+    /// Something to enforce: fence items or a vertical limit.
+    pub present: bool,
+    /// FENCE_ENABLE.
+    pub enabled: bool,
+    /// Breached now.
+    pub breached: bool,
+    /// FENCE_STATUS as it should be sent.
+    pub status: FENCE_STATUS_DATA,
+}
+
 /// The navigation target the controller tracks, for POSITION_TARGET_LOCAL_NED.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TargetSnapshot {
@@ -95,6 +108,8 @@ pub struct Snapshot<'a> {
     pub frames_received: u32,
     /// Frames (or runs of unreadable bytes) the link layer dropped since boot.
     pub frames_dropped: u32,
+    /// The geofence.
+    pub fence: FenceTelemetry,
 }
 
 impl Snapshot<'_> {
@@ -178,6 +193,14 @@ fn drop_rate_c_pct(received: u32, dropped: u32) -> u16 {
     (dropped as u64 * 10_000 / total) as u16
 }
 
+/// The SYS_STATUS geofence bits (present, enabled, healthy) as ArduPilot sets them: present
+/// with something to enforce, enabled when also FENCE_ENABLE, healthy unless enabled and
+/// breached (so a vehicle without a fence is healthy: no "fence breach" in MAVProxy).
+fn geofence_bits(f: &FenceTelemetry) -> [bool; 3] {
+    let enabled = f.present && f.enabled;
+    [f.present, enabled, !(enabled && f.breached)]
+}
+
 /// Sensor bits present, enabled and healthy in SYS_STATUS.
 fn sensors() -> MavSysStatusSensor {
     MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
@@ -256,9 +279,15 @@ pub fn build(msg_id: u32, s: &Snapshot<'_>) -> Option<MavMessage> {
                 health.remove(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS);
                 health.remove(MavSysStatusSensor::MAV_SYS_STATUS_AHRS);
             }
+            let (mut present, mut enabled) = (all, all);
+            let g = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+            let [p, e, h] = geofence_bits(&s.fence);
+            present.set(g, p);
+            enabled.set(g, e);
+            health.set(g, h);
             MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-                onboard_control_sensors_present: all,
-                onboard_control_sensors_enabled: all,
+                onboard_control_sensors_present: present,
+                onboard_control_sensors_enabled: enabled,
                 onboard_control_sensors_health: health,
                 load: 0,
                 voltage_battery: (s.battery.voltage_v * 1000.0) as u16,
@@ -484,6 +513,7 @@ pub fn build(msg_id: u32, s: &Snapshot<'_>) -> Option<MavMessage> {
                 index: 0,
             })
         }
+        id::FENCE_STATUS => MavMessage::FENCE_STATUS(s.fence.status.clone()),
         _ => return None,
     };
     Some(msg)
@@ -530,6 +560,7 @@ mod tests {
             target: None,
             frames_received: 0,
             frames_dropped: 0,
+            fence: FenceTelemetry::default(),
         }
     }
 
@@ -580,6 +611,41 @@ mod tests {
         s.armable = false;
         let (_, h) = health(&s);
         assert!(!h.contains(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK));
+    }
+
+    #[test]
+    fn test_sys_status_geofence_bits_as_ardupilot() {
+        let g = |f: &FenceTelemetry| geofence_bits(f);
+        let none = FenceTelemetry::default();
+        // No fence: not present, not enabled, healthy (MAVProxy then says nothing).
+        assert_eq!(g(&none), [false, false, true]);
+        let fence = FenceTelemetry {
+            present: true,
+            enabled: true,
+            ..none.clone()
+        };
+        assert_eq!(g(&fence), [true, true, true]);
+        let breached = FenceTelemetry {
+            breached: true,
+            ..fence.clone()
+        };
+        assert_eq!(g(&breached), [true, true, false]);
+        // Disabled: present, not enabled, healthy whatever the position.
+        let off = FenceTelemetry {
+            enabled: false,
+            ..breached.clone()
+        };
+        assert_eq!(g(&off), [true, false, true]);
+        let o = origin();
+        let mut s = snapshot(None, &o);
+        s.fence = breached;
+        let Some(MavMessage::SYS_STATUS(d)) = build(id::SYS_STATUS, &s) else {
+            panic!()
+        };
+        let bit = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+        assert!(d.onboard_control_sensors_present.contains(bit));
+        assert!(d.onboard_control_sensors_enabled.contains(bit));
+        assert!(!d.onboard_control_sensors_health.contains(bit));
     }
 
     #[test]

@@ -89,9 +89,6 @@ pub struct Location {
     /// Given as x = y = 0 in a global frame: by PX4's convention "where the vehicle is" for
     /// TAKEOFF, LAND and LOITER_TIME items (for others a real, far away, place).
     pub horizontal_unset: bool,
-    /// x (param 5) carried east, y north (LOCAL_ENU); otherwise x is north (global and NED
-    /// frames). Names the field a distance refusal points at.
-    pub x_is_east: bool,
 }
 
 /// A latitude or longitude out of range.
@@ -171,7 +168,7 @@ pub(crate) mod test_items {
         at(MavCmd::MAV_CMD_NAV_WAYPOINT, [e, n, up])
     }
 
-    /// `command` at local ENU `p` [m] (given, not unset; x north as in global frames).
+    /// `command` at local ENU `p` [m] (given, not unset).
     pub fn at(command: MavCmd, p: [f32; 3]) -> NavItem {
         NavItem {
             command,
@@ -179,7 +176,6 @@ pub(crate) mod test_items {
                 horizontal_enu_m: Ok([p[0], p[1]]),
                 up_m: p[2],
                 horizontal_unset: false,
-                x_is_east: false,
             }),
             ..NavItem::EMPTY
         }

@@ -1,28 +1,38 @@
-//! Missions: fixed-capacity storage, whole-mission validation, the sequencer, and the service
-//! the autopilot drives. Everything here is in the firmware's frame: local ENU metres from the
-//! origin, heights above the home water surface, ENU headings.
+//! Missions, geofences and rally points (the three plans of the MAVLink mission protocol):
+//! fixed-capacity storage, whole-plan validation, the sequencer, the fence geometry, and the
+//! service the autopilot drives. Everything here is in the firmware's frame: local ENU metres
+//! from the origin, heights above the home water surface, ENU headings.
 //!
 //! - [`item`]: one item as uploaded ([`MissionItem`], for downloads) and as flown ([`NavItem`],
 //!   decoded once at upload by the link layer, `crate::link::mission_item`).
-//! - [`store`]: the active mission and the staging buffer ([`MAX_ITEMS`] items each).
-//! - [`validate`]: the checks a mission passes before it may replace the stored one.
+//! - [`store`]: the stores ([`MAX_ITEMS`] mission items, [`MAX_FENCE_ITEMS`] fence items,
+//!   [`MAX_RALLY_POINTS`] rally points) and the staging buffer; [`plan`]: the three together.
+//! - [`validate`]: the checks a plan passes before it may replace the stored one; [`fence`]
+//!   and [`rally`] add the geofence's and the rally points' own, and [`fence`] the breach test.
 //! - [`executor`]: walks the items and produces a [`NavCommand`] for the flight controller.
-//! - [`service`]: [`MissionService`], store + executor + the link's mission protocol
+//! - [`service`]: [`MissionService`], stores + executor + the link's mission protocol
 //!   (`crate::link::mission_protocol`), what the autopilot calls.
 //!
 //! Item 0 is an ordinary item (PX4 semantics, which MAVSDK and QGroundControl use for a
 //! non-ArduPilot autopilot): home is not stored in the mission.
 
 pub mod executor;
+pub mod fence;
 pub mod item;
+pub mod plan;
+pub mod rally;
 pub mod service;
 pub mod store;
 pub mod validate;
 
 pub use executor::{ExecState, MissionEvent, MissionExecutor, NavCommand};
 pub use item::{BadCoordinate, Location, MissionItem, NavItem, Place, StoredItem};
-pub use service::MissionService;
-pub use store::{MissionBuffer, MissionStore, MAX_ITEMS};
+pub use plan::{PlanKind, Plans};
+pub use service::{GuidedGoto, MissionService, Notice};
+pub use store::{
+    FenceStore, ItemStore, MissionBuffer, MissionStore, RallyStore, MAX_FENCE_ITEMS, MAX_ITEMS,
+    MAX_RALLY_POINTS,
+};
 pub use validate::Refusal;
 
 /// Limits a mission must respect, and the executor's defaults. The link layer fills it from

@@ -1,39 +1,57 @@
-//! The mission service: the store, the sequencer and the link's mission protocol together,
-//! what the autopilot calls. Per received message [`MissionService::handle`]; per step
-//! [`MissionService::poll`], and in Mission mode [`MissionService::update`]; drain
-//! [`MissionService::take_event`] and pass each event to [`MissionService::report`]. The
-//! protocol decodes uploaded items (relative to the origin it is handed) before they reach the
-//! store; everything here is local ENU.
+//! The mission service: the plans (mission, geofence, rally points), the sequencer and the
+//! link's mission protocol together, what the autopilot calls. Per received message
+//! [`MissionService::handle`] (or [`MissionService::handle_raw`] for one the dialect could not
+//! parse), then drain [`MissionService::take_notice`]; per step [`MissionService::poll`], and
+//! in Mission mode [`MissionService::update`]; drain [`MissionService::take_event`] and pass
+//! each event to [`MissionService::report`]. The protocol decodes uploaded items (relative to
+//! the origin it is handed) before they reach the stores; everything here is local ENU.
 
 use super::executor::{MissionEvent, MissionExecutor, NavCommand};
 use super::item::StoredItem;
-use super::store::MissionStore;
+use super::plan::{PlanKind, Plans};
+use super::store::{FenceStore, MissionStore, RallyStore};
 use super::validate::Refusal;
 use super::MissionLimits;
 use crate::frames::GeoOrigin;
-use crate::link::mission_messages;
+use crate::link::mission_messages::{self, Partner};
+pub use crate::link::mission_protocol::GuidedGoto;
 use crate::link::mission_protocol::{MissionProtocol, ProtocolEvent, ProtocolTiming};
+use crate::link::mission_raw::RawMission;
 use mavlink::dialects::common::{MavMessage, MISSION_CURRENT_DATA};
 use mavlink::MavHeader;
 
-/// Store, executor and protocol together. Stream [`Self::mission_current`] (MISSION_CURRENT)
+/// What a received message asks of the autopilot besides the stores (drained with
+/// [`MissionService::take_notice`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Notice {
+    /// The mission was cleared (MISSION_CLEAR_ALL or an empty upload).
+    MissionCleared,
+    /// A guided go-to to fly or refuse, and to answer with MISSION_ACK.
+    Guided(GuidedGoto),
+}
+
+const NOTICE_CAPACITY: usize = 4;
+
+/// Plans, executor and protocol together. Stream [`Self::mission_current`] (MISSION_CURRENT)
 /// at ~1 Hz.
 #[derive(Clone)]
 pub struct MissionService {
-    store: MissionStore,
+    plans: Plans,
     executor: MissionExecutor,
     protocol: MissionProtocol,
     limits: MissionLimits,
+    notices: [Option<Notice>; NOTICE_CAPACITY],
 }
 
 impl MissionService {
-    /// No mission, default limits and timing.
+    /// No plans, default limits and timing.
     pub const fn new() -> Self {
         Self {
-            store: MissionStore::new(),
+            plans: Plans::new(),
             executor: MissionExecutor::new(),
             protocol: MissionProtocol::new(),
             limits: MissionLimits::DEFAULT,
+            notices: [None; NOTICE_CAPACITY],
         }
     }
 
@@ -55,7 +73,17 @@ impl MissionService {
 
     /// The active mission.
     pub fn store(&self) -> &MissionStore {
-        &self.store
+        &self.plans.mission
+    }
+
+    /// The active geofence.
+    pub fn fence(&self) -> &FenceStore {
+        &self.plans.fence
+    }
+
+    /// The active rally points.
+    pub fn rally(&self) -> &RallyStore {
+        &self.plans.rally
     }
 
     /// The sequencer (read-only: state, current item, last reached).
@@ -71,15 +99,28 @@ impl MissionService {
     /// Replace the mission directly (host preload, tests) with decoded items
     /// (`crate::link::mission_item::stored`): validated whole, refused missions change nothing.
     pub fn load(&mut self, items: &[StoredItem], start_seq: u16) -> Result<(), Refusal> {
-        self.store.load(items, start_seq, &self.limits)?;
-        self.executor.sync(&self.store);
+        self.plans.mission.load(items, start_seq, &self.limits)?;
+        self.executor.sync(&self.plans.mission);
         self.protocol.note_current(self.executor.current_seq());
+        Ok(())
+    }
+
+    /// Replace a plan of `kind` directly (host preload, tests) with decoded items: validated
+    /// whole, refused plans change nothing.
+    pub fn load_plan(&mut self, kind: PlanKind, items: &[StoredItem]) -> Result<(), Refusal> {
+        if kind == PlanKind::Mission {
+            return self.load(items, 0);
+        }
+        let navs = items.iter().map(|i| i.nav);
+        super::validate::validate_plan(kind, navs, &self.limits)?;
+        self.plans.commit(kind, items.iter().copied(), 0);
         Ok(())
     }
 
     /// Handle one received message (see [`MissionProtocol::handle`]; uploaded items are decoded
     /// relative to `origin`, the boot home on the surface); true if it was a mission message.
-    /// MISSION_SET_CURRENT is applied to the executor and answered with MISSION_CURRENT.
+    /// MISSION_SET_CURRENT is applied to the executor and answered with MISSION_CURRENT; a
+    /// cleared mission and a guided go-to become [`Notice`]s.
     pub fn handle(
         &mut self,
         now_us: u64,
@@ -92,23 +133,67 @@ impl MissionService {
             now_us,
             header,
             msg,
-            &mut self.store,
+            &mut self.plans,
             &self.limits,
             origin,
             reply,
         );
+        self.apply_events(reply);
+        handled
+    }
+
+    /// Handle a mission frame the dialect could not parse (see
+    /// [`MissionProtocol::handle_raw`]): Some(type byte) asks the caller to send MISSION_ACK
+    /// UNSUPPORTED echoing it.
+    pub fn handle_raw(
+        &mut self,
+        from: Partner,
+        raw: &RawMission,
+        reply: &mut dyn FnMut(MavMessage),
+    ) -> Option<u8> {
+        let echo = self.protocol.handle_raw(from, raw, reply);
+        self.apply_events(reply);
+        echo
+    }
+
+    /// Next notice for the autopilot, oldest first.
+    pub fn take_notice(&mut self) -> Option<Notice> {
+        let n = self.notices[0].take();
+        self.notices.rotate_left(1);
+        n
+    }
+
+    fn notify(&mut self, n: Notice) {
+        match self.notices.iter_mut().find(|s| s.is_none()) {
+            Some(slot) => *slot = Some(n),
+            None => {
+                self.notices.rotate_left(1);
+                self.notices[NOTICE_CAPACITY - 1] = Some(n);
+            }
+        }
+    }
+
+    /// The protocol's events applied: the executor follows the mission store.
+    fn apply_events(&mut self, reply: &mut dyn FnMut(MavMessage)) {
         while let Some(e) = self.protocol.take_event() {
             match e {
-                ProtocolEvent::Replaced | ProtocolEvent::Cleared => self.executor.sync(&self.store),
+                ProtocolEvent::Replaced(PlanKind::Mission) => {
+                    self.executor.sync(&self.plans.mission)
+                }
+                ProtocolEvent::Cleared(PlanKind::Mission) => {
+                    self.executor.sync(&self.plans.mission);
+                    self.notify(Notice::MissionCleared);
+                }
+                ProtocolEvent::Replaced(_) | ProtocolEvent::Cleared(_) => {}
                 ProtocolEvent::SetCurrent(seq) => {
-                    if self.executor.set_current(&self.store, seq) {
+                    if self.executor.set_current(&self.plans.mission, seq) {
                         reply(MavMessage::MISSION_CURRENT(self.mission_current()));
                     }
                 }
+                ProtocolEvent::Guided(g) => self.notify(Notice::Guided(g)),
             }
         }
         self.protocol.note_current(self.executor.current_seq());
-        handled
     }
 
     /// Upload retries and timeouts.
@@ -126,7 +211,7 @@ impl MissionService {
         reply: &mut dyn FnMut(MavMessage),
     ) -> bool {
         let seq = seq.unwrap_or(self.executor.current_seq());
-        if !self.executor.set_current(&self.store, seq) {
+        if !self.executor.set_current(&self.plans.mission, seq) {
             return false;
         }
         if reset {
@@ -140,7 +225,7 @@ impl MissionService {
     /// Start or resume at `from_seq` (MISSION_START, mode change to Mission); false if there
     /// is no mission or `from_seq` is out of range.
     pub fn start(&mut self, now_us: u64, from_seq: u16) -> bool {
-        let ok = self.executor.start(now_us, &self.store, from_seq);
+        let ok = self.executor.start(now_us, &self.plans.mission, from_seq);
         self.protocol.note_current(self.executor.current_seq());
         ok
     }
@@ -160,7 +245,7 @@ impl MissionService {
     ) -> NavCommand {
         let cmd = self
             .executor
-            .update(now_us, position_enu_m, &self.store, home_enu_m);
+            .update(now_us, position_enu_m, &self.plans.mission, home_enu_m);
         self.protocol.note_current(self.executor.current_seq());
         cmd
     }
@@ -168,7 +253,7 @@ impl MissionService {
     /// The vehicle landed on the surface during a Land / RTL item (see
     /// [`MissionExecutor::landed`]); call it before disarming so the item counts as reached.
     pub fn landed(&mut self) -> bool {
-        let done = self.executor.landed(&self.store);
+        let done = self.executor.landed(&self.plans.mission);
         self.protocol.note_current(self.executor.current_seq());
         done
     }
@@ -185,7 +270,7 @@ impl MissionService {
 
     /// MISSION_CURRENT as it should be streamed now.
     pub fn mission_current(&self) -> MISSION_CURRENT_DATA {
-        mission_messages::mission_current(&self.store, &self.executor)
+        mission_messages::mission_current(&self.plans.mission, &self.executor)
     }
 }
 

@@ -1,26 +1,31 @@
-//! Fixed-capacity mission storage: the active mission, each item kept as uploaded and as
-//! decoded ([`StoredItem`]), and the buffer type an upload is staged in (as uploaded) until it
-//! has been validated whole.
+//! Fixed-capacity plan storage: the active mission, geofence and rally points, each item kept
+//! as uploaded and as decoded ([`StoredItem`]), and the buffer type an upload is staged in (as
+//! uploaded) until it has been validated whole.
 
 use super::item::{MissionItem, StoredItem};
 use super::validate::{validate_mission, Refusal};
 use super::MissionLimits;
 
-/// Storage capacity in items (compile-time; the MissionLimits item limit may only lower it).
+/// Mission capacity in items (compile-time; the MissionLimits item limit may only lower it).
 pub const MAX_ITEMS: usize = 256;
+/// Geofence capacity in items (polygon vertices and circles), as PX4's fence storage.
+pub const MAX_FENCE_ITEMS: usize = 64;
+/// Rally point capacity.
+pub const MAX_RALLY_POINTS: usize = 16;
 
-/// A fixed array of up to [`MAX_ITEMS`] items, used for the active mission and for staging.
+/// A fixed array of up to `N` items (default [`MAX_ITEMS`]), used for the stores and for
+/// staging an upload.
 #[derive(Clone)]
-pub struct MissionBuffer<T> {
-    items: [T; MAX_ITEMS],
+pub struct MissionBuffer<T, const N: usize = MAX_ITEMS> {
+    items: [T; N],
     len: u16,
 }
 
-impl<T: Copy> MissionBuffer<T> {
+impl<T: Copy, const N: usize> MissionBuffer<T, N> {
     /// An empty buffer, its slots filled with `empty`.
     pub const fn new(empty: T) -> Self {
         Self {
-            items: [empty; MAX_ITEMS],
+            items: [empty; N],
             len: 0,
         }
     }
@@ -63,30 +68,41 @@ impl<T: Copy> MissionBuffer<T> {
     }
 }
 
-impl Default for MissionBuffer<StoredItem> {
+impl<const N: usize> Default for MissionBuffer<StoredItem, N> {
     fn default() -> Self {
         Self::new(StoredItem::EMPTY)
     }
 }
 
-impl Default for MissionBuffer<MissionItem> {
+impl<const N: usize> Default for MissionBuffer<MissionItem, N> {
     fn default() -> Self {
         Self::new(MissionItem::EMPTY)
     }
 }
 
-/// The active mission. It changes only as a whole: [`MissionStore::load`] / a completed upload
-/// replace it after validation, [`MissionStore::clear`] empties it; a refused mission leaves it
-/// untouched.
+/// One plan of up to `N` items: the mission ([`MissionStore`]), the geofence ([`FenceStore`])
+/// or the rally points ([`RallyStore`]). It changes only as a whole: a completed upload (or
+/// [`MissionStore::load`]) replaces it after validation, [`ItemStore::clear`] empties it; a
+/// refused upload leaves it untouched.
 #[derive(Clone)]
-pub struct MissionStore {
-    buf: MissionBuffer<StoredItem>,
+pub struct ItemStore<const N: usize> {
+    buf: MissionBuffer<StoredItem, N>,
     start_seq: u16,
     opaque_id: u32,
     generation: u32,
 }
 
-impl MissionStore {
+/// The active mission.
+pub type MissionStore = ItemStore<MAX_ITEMS>;
+/// The active geofence (polygon vertices and circles, in upload order).
+pub type FenceStore = ItemStore<MAX_FENCE_ITEMS>;
+/// The active rally points.
+pub type RallyStore = ItemStore<MAX_RALLY_POINTS>;
+
+impl<const N: usize> ItemStore<N> {
+    /// Capacity in items.
+    pub const CAPACITY: usize = N;
+
     /// An empty store.
     pub const fn new() -> Self {
         Self {
@@ -133,21 +149,7 @@ impl MissionStore {
         self.generation
     }
 
-    /// Validate `items` whole and, only if every check passes, make them the active mission
-    /// (`start_seq` clamped into range). On refusal the stored mission is unchanged.
-    pub fn load(
-        &mut self,
-        items: &[StoredItem],
-        start_seq: u16,
-        limits: &MissionLimits,
-    ) -> Result<(), Refusal> {
-        validate_mission(items.iter().map(|i| i.nav), limits)?;
-        self.commit(items.iter().copied(), start_seq);
-        Ok(())
-    }
-
-    /// Replace the mission with already validated items (at most [`MAX_ITEMS`]: the rest are
-    /// dropped).
+    /// Replace the plan with already validated items (at most `N`: the rest are dropped).
     pub(crate) fn commit(&mut self, items: impl IntoIterator<Item = StoredItem>, start_seq: u16) {
         self.buf.clear();
         for item in items {
@@ -156,7 +158,7 @@ impl MissionStore {
         self.committed(start_seq);
     }
 
-    /// Remove the mission.
+    /// Remove every item.
     pub fn clear(&mut self) {
         self.buf.clear();
         self.committed(0);
@@ -177,7 +179,22 @@ impl MissionStore {
     }
 }
 
-impl Default for MissionStore {
+impl MissionStore {
+    /// Validate `items` whole and, only if every check passes, make them the active mission
+    /// (`start_seq` clamped into range). On refusal the stored mission is unchanged.
+    pub fn load(
+        &mut self,
+        items: &[StoredItem],
+        start_seq: u16,
+        limits: &MissionLimits,
+    ) -> Result<(), Refusal> {
+        validate_mission(items.iter().map(|i| i.nav), limits)?;
+        self.commit(items.iter().copied(), start_seq);
+        Ok(())
+    }
+}
+
+impl<const N: usize> Default for ItemStore<N> {
     fn default() -> Self {
         Self::new()
     }
@@ -239,7 +256,7 @@ mod tests {
 
     #[test]
     fn test_buffer_full_push_refused() {
-        let mut b = MissionBuffer::new(StoredItem::EMPTY);
+        let mut b: MissionBuffer<StoredItem> = MissionBuffer::new(StoredItem::EMPTY);
         for _ in 0..MAX_ITEMS {
             assert!(b.push(StoredItem::EMPTY));
         }

@@ -1,9 +1,12 @@
-//! Whole-mission validation: every check a mission must pass before it may replace the stored
-//! one, each failure named by the MAV_MISSION_RESULT the ground station gets back. It reads the
-//! decoded items (local ENU, heights above the surface), never MAVLink coordinates.
+//! Whole-plan validation: every check a mission (or geofence, or set of rally points) must pass
+//! before it may replace the stored one, each failure named by the MAV_MISSION_RESULT the ground
+//! station gets back. It reads the decoded items (local ENU, heights above the surface), never
+//! MAVLink coordinates. The geofence's and rally points' own checks are in [`super::fence`] and
+//! [`super::rally`]; [`validate_plan_item`] and [`validate_plan`] pick by [`PlanKind`].
 
 use super::item::{BadCoordinate, NavItem, Place};
-use super::MissionLimits;
+use super::plan::PlanKind;
+use super::{fence, rally, MissionLimits};
 use mavlink::dialects::common::{MavCmd, MavMissionResult};
 
 /// Why a mission was refused: the first offending item and the MISSION_ACK result.
@@ -15,12 +18,83 @@ pub struct Refusal {
     pub result: MavMissionResult,
 }
 
-/// Check the item count announced by MISSION_COUNT.
+/// Check the item count announced by MISSION_COUNT for a mission.
 pub fn validate_count(count: u16, limits: &MissionLimits) -> Result<(), MavMissionResult> {
-    if count > limits.item_capacity() {
+    validate_plan_count(PlanKind::Mission, count, limits)
+}
+
+/// Check the item count announced by MISSION_COUNT for a plan of `kind`.
+pub fn validate_plan_count(
+    kind: PlanKind,
+    count: u16,
+    limits: &MissionLimits,
+) -> Result<(), MavMissionResult> {
+    if count > kind.capacity(limits) {
         Err(MavMissionResult::MAV_MISSION_NO_SPACE)
     } else {
         Ok(())
+    }
+}
+
+/// Check one item at position `seq` of a plan of `kind` and `count` items.
+pub fn validate_plan_item(
+    kind: PlanKind,
+    item: &NavItem,
+    seq: u16,
+    count: u16,
+    limits: &MissionLimits,
+) -> Result<(), MavMissionResult> {
+    match kind {
+        PlanKind::Mission => validate_item(item, seq, count, limits),
+        PlanKind::Fence => fence::validate_item(item, seq, count, limits),
+        PlanKind::Rally => rally::validate_item(item, seq, count, limits),
+    }
+}
+
+/// Check a whole plan of `kind`; the first failure is reported.
+pub fn validate_plan<I>(kind: PlanKind, items: I, limits: &MissionLimits) -> Result<(), Refusal>
+where
+    I: IntoIterator<Item = NavItem>,
+    I::IntoIter: ExactSizeIterator + Clone,
+{
+    let items = items.into_iter();
+    let count = match u16::try_from(items.len()) {
+        Ok(c) => c,
+        Err(_) => {
+            return Err(Refusal {
+                seq: 0,
+                result: MavMissionResult::MAV_MISSION_NO_SPACE,
+            })
+        }
+    };
+    validate_plan_count(kind, count, limits).map_err(|result| Refusal { seq: 0, result })?;
+    for (seq, item) in (0u16..).zip(items.clone()) {
+        validate_plan_item(kind, &item, seq, count, limits)
+            .map_err(|result| Refusal { seq, result })?;
+    }
+    match kind {
+        PlanKind::Fence => fence::validate_polygons(items),
+        PlanKind::Mission | PlanKind::Rally => Ok(()),
+    }
+}
+
+/// Why a command is refused in a mission, if it is: it would disarm the vehicle or change its
+/// mode in flight, which only a ground station or a failsafe may do (issue 11). PX4 and
+/// ArduPilot skip or run some of them; this vehicle refuses them at upload rather than skip
+/// them in the air.
+pub fn in_flight_effect(command: MavCmd) -> Option<&'static str> {
+    use MavCmd as C;
+    match command {
+        C::MAV_CMD_COMPONENT_ARM_DISARM
+        | C::MAV_CMD_DO_FLIGHTTERMINATION
+        | C::MAV_CMD_DO_PARACHUTE
+        | C::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN => Some("disarms"),
+        C::MAV_CMD_DO_SET_MODE
+        | C::MAV_CMD_DO_SET_STANDARD_MODE
+        | C::MAV_CMD_DO_PAUSE_CONTINUE
+        | C::MAV_CMD_DO_REPOSITION
+        | C::MAV_CMD_NAV_GUIDED_ENABLE => Some("changes mode"),
+        _ => None,
     }
 }
 
@@ -95,6 +169,7 @@ pub fn validate_item(
             }
             Ok(())
         }
+        command if in_flight_effect(command).is_some() => Err(R::MAV_MISSION_UNSUPPORTED),
         // Stored, downloaded back and stepped over at run time.
         _ => Ok(()),
     }
@@ -123,9 +198,11 @@ where
     Ok(())
 }
 
-/// Latitude / longitude within range and the point within `max_distance_m` of home.
-/// `unset_ok`: x = y = 0 in a global frame means "here" (TAKEOFF, LAND, LOITER_TIME).
-fn check_position(
+/// Latitude / longitude within range (else INVALID_PARAM5_X / PARAM6_Y) and the point within
+/// `max_distance_m` of home (else INVALID: the position as a whole is not one this vehicle
+/// flies to; the STATUSTEXT gives the distance). `unset_ok`: x = y = 0 in a global frame means
+/// "here" (TAKEOFF, LAND, LOITER_TIME).
+pub(super) fn check_position(
     item: &NavItem,
     unset_ok: bool,
     limits: &MissionLimits,
@@ -146,18 +223,8 @@ fn check_position(
         Err(BadCoordinate::Latitude) => return Err(R::MAV_MISSION_INVALID_PARAM5_X),
         Err(BadCoordinate::Longitude) => return Err(R::MAV_MISSION_INVALID_PARAM6_Y),
     };
-    // The distance refused along x is named PARAM5_X, along y PARAM6_Y.
-    let (along_x, along_y) = if loc.x_is_east {
-        (h[0], h[1])
-    } else {
-        (h[1], h[0])
-    };
-    let max = limits.max_distance_m;
-    if !at_most(libm::fabsf(along_x), max) {
-        return Err(R::MAV_MISSION_INVALID_PARAM5_X);
-    }
-    if !at_most(libm::fabsf(along_y), max) || !at_most(libm::hypotf(h[0], h[1]), max) {
-        return Err(R::MAV_MISSION_INVALID_PARAM6_Y);
+    if !at_most(libm::hypotf(h[0], h[1]), limits.max_distance_m) {
+        return Err(R::MAV_MISSION_INVALID);
     }
     Ok(())
 }
@@ -168,7 +235,10 @@ fn at_most(v: f32, max: f32) -> bool {
 }
 
 /// z finite, no deeper than the depth limit and no higher than the ceiling.
-fn check_altitude(item: &NavItem, limits: &MissionLimits) -> Result<(), MavMissionResult> {
+pub(super) fn check_altitude(
+    item: &NavItem,
+    limits: &MissionLimits,
+) -> Result<(), MavMissionResult> {
     match item.up_m() {
         Some(up) if up >= -limits.max_depth_m && up <= limits.ceiling_m => Ok(()),
         _ => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7),
@@ -240,35 +310,23 @@ mod tests {
             check(bad(BadCoordinate::Longitude)),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
         );
-        // In range but far from home: beyond max_distance_m, named by the field that
-        // carried it (x is north, except in LOCAL_ENU).
-        assert_eq!(
-            check(wp(5_000.0, 0.0, 1.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
-        );
-        assert_eq!(
-            check(wp(0.0, 5_000.0, 1.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
-        );
-        let east_in_x = |item| with_location(item, |l| l.x_is_east = true);
-        assert_eq!(
-            check(east_in_x(wp(0.0, 5_000.0, 1.0))),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
-        );
-        assert_eq!(
-            check(east_in_x(wp(5_000.0, 0.0, 1.0))),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
-        );
-        // Each axis inside, the diagonal beyond.
-        assert_eq!(
-            check(wp(800.0, 800.0, 1.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
-        );
-        // A waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
-        assert_eq!(
-            check(here(MavCmd::MAV_CMD_NAV_WAYPOINT, 1.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
-        );
+        // In range but far from home: beyond max_distance_m, the position as a whole is
+        // refused (not one coordinate: the STATUSTEXT says how far and the limit).
+        for far in [
+            wp(5_000.0, 0.0, 1.0),
+            wp(0.0, 5_000.0, 1.0),
+            // Each axis inside, the diagonal beyond.
+            wp(800.0, 800.0, 1.0),
+            // A waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
+            here(MavCmd::MAV_CMD_NAV_WAYPOINT, 1.0),
+        ] {
+            assert_eq!(
+                check(far),
+                Err(MavMissionResult::MAV_MISSION_INVALID),
+                "{far:?}"
+            );
+        }
+        assert_eq!(check(wp(700.0, 700.0, 1.0)), Ok(()));
         assert_eq!(check(here(MavCmd::MAV_CMD_NAV_LOITER_TIME, 1.0)), Ok(()));
     }
 
@@ -310,7 +368,7 @@ mod tests {
         assert_eq!(check(here(land, 0.0)), Ok(()));
         assert_eq!(
             check(at(land, [0.0, 5_000.0, 0.0])),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
+            Err(MavMissionResult::MAV_MISSION_INVALID)
         );
     }
 
@@ -362,6 +420,51 @@ mod tests {
         // Unknown-to-the-executor commands are stored, not refused.
         let photo = command(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 0.0);
         assert_eq!(check(photo), Ok(()));
+    }
+
+    #[test]
+    fn test_items_that_disarm_or_change_mode_refused_unsupported() {
+        use MavCmd as C;
+        for cmd in [
+            C::MAV_CMD_COMPONENT_ARM_DISARM,
+            C::MAV_CMD_DO_FLIGHTTERMINATION,
+            C::MAV_CMD_DO_PARACHUTE,
+            C::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+            C::MAV_CMD_DO_SET_MODE,
+            C::MAV_CMD_DO_SET_STANDARD_MODE,
+            C::MAV_CMD_DO_PAUSE_CONTINUE,
+            C::MAV_CMD_DO_REPOSITION,
+            C::MAV_CMD_NAV_GUIDED_ENABLE,
+        ] {
+            // With or without a position, whatever the params.
+            for item in [command(cmd, 0.0, 0.0), at(cmd, [1.0, 1.0, 1.0])] {
+                assert_eq!(
+                    check(item),
+                    Err(MavMissionResult::MAV_MISSION_UNSUPPORTED),
+                    "{cmd:?}"
+                );
+            }
+        }
+        // A mission with one of them is refused whole, naming it.
+        let items = [
+            wp(0.0, 0.0, 1.0),
+            command(C::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 0.0),
+        ];
+        assert_eq!(
+            validate_mission(items, &limits()),
+            Err(Refusal {
+                seq: 1,
+                result: MavMissionResult::MAV_MISSION_UNSUPPORTED
+            })
+        );
+        // Harmless camera and marker items are still stored.
+        for cmd in [
+            C::MAV_CMD_DO_SET_CAM_TRIGG_DIST,
+            C::MAV_CMD_DO_LAND_START,
+            C::MAV_CMD_DO_SET_ROI_NONE,
+        ] {
+            assert_eq!(check(command(cmd, 0.0, 0.0)), Ok(()), "{cmd:?}");
+        }
     }
 
     #[test]

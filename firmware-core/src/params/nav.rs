@@ -1,8 +1,10 @@
-//! Parameter group: navigation, failsafes, mission limits and the battery model (LINK helper).
+//! Parameter group: navigation, failsafes, mission and fence limits and the battery model (LINK
+//! helper).
 //! See [`super`] for the table these rows join; [`NavConfig::from_params`] is the one place that
 //! turns them into typed values for the autopilot.
 
 use super::{Param, ParamStore};
+use crate::mission::fence::VerticalLimits;
 
 /// This group's rows, handed on by `next_group!` (see [`super`]).
 macro_rules! nav_rows {
@@ -49,6 +51,14 @@ macro_rules! nav_rows {
                 "Largest horizontal distance of a target or home from the local origin"),
             MIS_MAX_ITEMS: int(256, 1, 256, "",
                 "Most mission items accepted; a larger MISSION_COUNT is refused with MAV_MISSION_NO_SPACE"),
+            FENCE_ENABLE: int(1, 0, 1, "",
+                "Geofence enforced (1) or only stored (0): the uploaded fence, FENCE_ALT_MAX, FENCE_DEPTH_MAX; DO_FENCE_ENABLE sets it"),
+            FENCE_ACTION: int(2, 0, 3, "",
+                "Action on a fence breach while armed: 0 report only, 1 Hold, 2 RTL, 3 surface and disarm"),
+            FENCE_ALT_MAX: real(0.0, 0.0, 500.0, "m",
+                "Fence ceiling above the home water surface; 0: off"),
+            FENCE_DEPTH_MAX: real(0.0, 0.0, 100.0, "m",
+                "Fence floor: deepest allowed depth below the surface; 0: off"),
             BAT_CAPACITY: real(5000.0, 100.0, 100000.0, "mAh",
                 "Battery capacity of the simple battery model"),
             BAT_N_CELLS: int(4, 1, 14, "",
@@ -126,6 +136,12 @@ pub struct NavConfig {
     pub max_distance_m: f32,
     /// Most mission items accepted.
     pub max_mission_items: u16,
+    /// The geofence is enforced.
+    pub fence_enabled: bool,
+    /// What a fence breach does while armed.
+    pub fence_action: FailsafeAction,
+    /// The fence's vertical limits (FENCE_ALT_MAX, FENCE_DEPTH_MAX; 0 is off).
+    pub fence_vertical: VerticalLimits,
     /// Battery capacity [mAh].
     pub battery_capacity_mah: f32,
     /// Battery series cells.
@@ -161,6 +177,12 @@ impl NavConfig {
             ceiling_m: v(Param::MIS_CEILING),
             max_distance_m: v(Param::MIS_MAX_DIST),
             max_mission_items: v(Param::MIS_MAX_ITEMS) as u16,
+            fence_enabled: v(Param::FENCE_ENABLE) != 0.0,
+            fence_action: FailsafeAction::from_code(v(Param::FENCE_ACTION)),
+            fence_vertical: VerticalLimits {
+                alt_max_m: Some(v(Param::FENCE_ALT_MAX)).filter(|m| *m > 0.0),
+                depth_max_m: Some(v(Param::FENCE_DEPTH_MAX)).filter(|m| *m > 0.0),
+            },
             battery_capacity_mah: v(Param::BAT_CAPACITY),
             battery_cells: v(Param::BAT_N_CELLS) as u8,
         }
@@ -191,6 +213,10 @@ mod tests {
             crate::mission::MAX_ITEMS
         );
         assert_eq!(cfg.max_mission_items as usize, crate::mission::MAX_ITEMS);
+        // The fence is on, with RTL, and no vertical limit until one is set.
+        assert!(cfg.fence_enabled);
+        assert_eq!(cfg.fence_action, FailsafeAction::Rtl);
+        assert!(!cfg.fence_vertical.any());
     }
 
     #[test]
@@ -203,5 +229,11 @@ mod tests {
         assert_eq!(cfg.link_loss_action, FailsafeAction::SurfaceAndDisarm);
         assert_eq!(cfg.offboard_loss_action, FailsafeAction::Rtl);
         assert_eq!(cfg.max_depth_m, 4.5);
+        store.set(Param::FENCE_DEPTH_MAX, 3.0).unwrap();
+        store.set(Param::FENCE_ACTION, 0.0).unwrap();
+        let cfg = NavConfig::from_params(&store);
+        assert_eq!(cfg.fence_vertical.depth_max_m, Some(3.0));
+        assert_eq!(cfg.fence_vertical.alt_max_m, None);
+        assert_eq!(cfg.fence_action, FailsafeAction::None);
     }
 }
