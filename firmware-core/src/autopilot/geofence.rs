@@ -277,7 +277,7 @@ mod tests {
         );
         assert_eq!(
             tx.drain_texts(),
-            ["Fence breach (below FENCE_DEPTH_MAX): report only"]
+            ["Fence breach (FENCE_DEPTH_MAX): report only"]
         );
     }
 

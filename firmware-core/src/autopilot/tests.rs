@@ -13,6 +13,9 @@ use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
 use std::vec::Vec;
 
+/// Geofence, rally points, guided go-tos and mission safety (issues 10 and 11).
+mod plans;
+
 const GCS_SYS: u8 = gcs::SYSTEM_ID;
 const STEP_US: u64 = 10_000;
 

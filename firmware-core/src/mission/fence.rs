@@ -32,8 +32,8 @@ impl Breach {
     /// Short words for the STATUSTEXT.
     pub fn name(self) -> &'static str {
         match self {
-            Breach::MaxAltitude => "above FENCE_ALT_MAX",
-            Breach::MaxDepth => "below FENCE_DEPTH_MAX",
+            Breach::MaxAltitude => "FENCE_ALT_MAX",
+            Breach::MaxDepth => "FENCE_DEPTH_MAX",
             Breach::Boundary => "boundary",
         }
     }
