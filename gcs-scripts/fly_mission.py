@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Fly a mission with pymavlink: upload it, arm, start, report progress and depth, land.
 
-The mission comes from a QGroundControl .plan file or a simple waypoint list (negative altitude
-= depth below the water surface):
+The mission comes from a QGroundControl .plan file (its geofence and rally points are uploaded
+too) or a simple waypoint list (negative altitude = depth below the water surface):
 
     ./fly_mission.py --plan cross_surface.plan
     ./fly_mission.py --waypoints dive.txt              # lines: north_m, east_m, alt_m[, hold_s]
@@ -12,6 +12,9 @@ By default it listens like a ground station on udpin:0.0.0.0:14550 (the SITL sen
 the first waypoint is in the air and the mission has no NAV_TAKEOFF, one is added (the vehicle
 starts floating on the water); when the mission does not end with NAV_LAND or RTL, the script
 sends NAV_LAND after the last item and waits for the vehicle to disarm on the surface.
+When the vehicle refuses, the script prints its reasons (MISSION_ACK and STATUSTEXT) and, for a
+plan made elsewhere, how far its plannedHomePosition is from the vehicle's home and how to start
+the SITL there (`sitl run --home LAT,LON,ALT`).
 Exit status: 0 flown, 1 refused or failed, 2 usage.
 """
 
@@ -46,12 +49,18 @@ def parse_args(argv=None):
     ap.add_argument("--timeout", type=float, default=900.0, help="give up after this many seconds of "
                     "vehicle time")
     ap.add_argument("--dry-run", action="store_true", help="print the mission, do not upload")
+    ap.add_argument("--upload-only", action="store_true",
+                    help="upload the mission (and the plan's geofence and rally points), do not fly")
     return ap.parse_args(argv)
 
 
-def build_items(args, home):
-    if args.plan:
-        items = ml.read_plan(args.plan)
+# A plan whose home is farther than this from the vehicle's is mentioned before the upload [m].
+HOME_MISMATCH_M = 50.0
+
+
+def build_items(args, home, plan=None):
+    if plan is not None:
+        items = list(plan.mission)
     elif args.waypoints:
         items = ml.read_waypoint_list(args.waypoints, home)
     else:
@@ -72,15 +81,58 @@ def build_items(args, home):
     return items
 
 
-def fly(v: Vehicle, items, args, out=print) -> int:
+def home_advice(plan, v: Vehicle) -> list:
+    """Lines comparing the plan's plannedHomePosition with the vehicle's HOME_POSITION, and how
+    to start the SITL at the plan's home (empty when they agree or the plan has none)."""
+    if plan is None or plan.home is None:
+        return []
+    vh = v.state.home or (v.home() + (0.0,))
+    d = ml.distance_m(plan.home[0], plan.home[1], vh[0], vh[1])
+    if d <= HOME_MISMATCH_M:
+        return []
+    where = "%.1f km" % (d / 1e3) if d >= 10e3 else "%.0f m" % d
+    return ["the plan was made for home %.7f, %.7f (%.1f m AMSL), %s from the vehicle's home "
+            "%.7f, %.7f (%.1f m AMSL)" % (plan.home[0], plan.home[1], plan.home[2], where, vh[0], vh[1], vh[2]),
+            "to fly it, start the SITL there:  sitl run --home %.7f,%.7f,%.3f"
+            % (plan.home[0], plan.home[1], plan.home[2])]
+
+
+def upload_or_explain(v: Vehicle, items, mission_type: int, what: str, out, advice=()) -> bool:
+    """Upload one plan type; on refusal print the result, the vehicle's reasons and `advice`."""
+    n0 = len(v.state.statustexts)
+    r = v.upload_mission(items, mission_type=mission_type)
+    if r == mavlink.MAV_MISSION_ACCEPTED:
+        return True
+    v.wait_time(0.3)  # the STATUSTEXTs that explain the refusal follow the MISSION_ACK
+    out("vehicle refused the %s: %s" % (what, ml.ack_name(r)))
+    for (_ts, _sev, t) in v.state.statustexts[n0:]:
+        out("  vehicle says: %s" % t)
+    for line in advice:
+        out(line)
+    return False
+
+
+def fly(v: Vehicle, items, args, out=print, plan=None) -> int:
     home = v.home()
     out("mission (%d items):\n%s" % (len(items), ml.describe(items, home)))
-    r = v.upload_mission(items)
-    if r != mavlink.MAV_MISSION_ACCEPTED:
-        out("vehicle refused the mission: %s" % ml.ack_name(r))
-        for t in v.statustexts()[-3:]:
-            out("  vehicle says: %s" % t)
+    advice = home_advice(plan, v)
+    for line in advice:
+        out(line)
+    for note in (plan.notes if plan is not None else []):
+        out("note: %s" % note)
+    if plan is not None:
+        for kind, extra, mtype in (("geofence", plan.fence, mavlink.MAV_MISSION_TYPE_FENCE),
+                                   ("rally points", plan.rally, mavlink.MAV_MISSION_TYPE_RALLY)):
+            if extra is None:
+                continue
+            out("uploading the plan's %s (%d items)" % (kind, len(extra)))
+            if not upload_or_explain(v, extra, mtype, kind, out, advice):
+                return 1
+    if not upload_or_explain(v, items, mavlink.MAV_MISSION_TYPE_MISSION, "mission", out, advice):
         return 1
+    if args.upload_only:
+        out("uploaded")
+        return 0
     out("uploaded; waiting for pre-arm checks")
     v.wait_armable(60)
     v.arm()
@@ -136,11 +188,14 @@ def main(argv=None) -> int:
     print("waiting for the vehicle on %s" % args.connect)
     try:
         v.wait_connected(60)
-        items = build_items(args, v.home())
+        plan = ml.load_plan(args.plan) if args.plan else None
+        items = build_items(args, v.home(), plan)
         if args.dry_run:
             print(ml.describe(items, v.home()))
+            for line in home_advice(plan, v):
+                print(line)
             return 0
-        return fly(v, items, args)
+        return fly(v, items, args, plan=plan)
     except (HarnessError, ml.MissionError) as e:
         print("error: %s" % e, file=sys.stderr)
         return 1

@@ -1,5 +1,6 @@
 """Mission protocol over real UDP with pymavlink: upload/download round trip, clear, set current,
-and every refusal path (each leaves the previous mission in place)."""
+and every refusal path (each leaves the previous mission in place). Geofence and rally plans are
+in test_fence.py, real .plan files in test_plans.py."""
 
 import pytest
 
@@ -158,17 +159,4 @@ def test_abandoned_upload_keeps_old_mission(module_vehicle):
         v.conn.mav.mission_count_send(v.conn.target_system, v.conn.target_component, 4,
                                       mavlink.MAV_MISSION_TYPE_MISSION)
     v.wait_time(8.0)  # well past any sane protocol timeout, in simulated time
-    _same(old, v.download_mission())
-
-
-@pytest.mark.parametrize("mission_type", [mavlink.MAV_MISSION_TYPE_FENCE, mavlink.MAV_MISSION_TYPE_RALLY])
-def test_fence_and_rally_unsupported(module_vehicle, mission_type):
-    v = module_vehicle
-    old = _mission_b(v)
-    v.upload_mission_ok(old)
-    item = ml.Item(mavlink.MAV_CMD_NAV_RALLY_POINT if mission_type == mavlink.MAV_MISSION_TYPE_RALLY
-                   else mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, ml.FRAME_GLOBAL_RELATIVE_ALT_INT,
-                   (10.0, 0, 0, 0), 38.0, 121.0, 0.0, mission_type=mission_type)
-    r = v.upload_mission([item], mission_type=mission_type)
-    assert r == mavlink.MAV_MISSION_UNSUPPORTED, "mission_type %d: MISSION_ACK %s" % (mission_type, ml.ack_name(r))
     _same(old, v.download_mission())

@@ -1,5 +1,6 @@
-"""Missions for the vehicle with pymavlink: build items, read QGroundControl .plan files and simple
-waypoint lists (negative altitude = depth below the water surface), upload, download, clear.
+"""Missions for the vehicle with pymavlink: build items, read QGroundControl .plan files (mission,
+geofence and rally points) and simple waypoint lists (negative altitude = depth below the water
+surface), upload, download, clear.
 
 Everything here speaks the MAVLink mission protocol the way QGroundControl does:
 MISSION_COUNT -> MISSION_REQUEST_INT (the vehicle pulls each item) -> MISSION_ITEM_INT -> MISSION_ACK
@@ -14,7 +15,7 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, List, Optional, Sequence, Tuple
 
@@ -64,7 +65,7 @@ class Item:
 
     @property
     def has_position(self) -> bool:
-        return self.command not in NON_POSITION_COMMANDS
+        return self.frame != FRAME_MISSION and self.command not in NON_POSITION_COMMANDS
 
     def encode(self, target_system: int, target_component: int, seq: int, current: int = 0):
         """The pymavlink MISSION_ITEM_INT message of this item at `seq`."""
@@ -213,39 +214,294 @@ def read_waypoint_list(path, home: Optional[Tuple[float, float]] = None) -> List
     return items
 
 
-def _nan(v) -> float:
-    return float("nan") if v is None else float(v)
+# ---------------------------------------------------------------------------------------------
+# QGroundControl .plan files (the reference reader: gcs-scripts/README.md, "QGroundControl plans")
+# ---------------------------------------------------------------------------------------------
+
+FENCE_POLYGON_INCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
+FENCE_POLYGON_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+FENCE_CIRCLE_INCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION
+FENCE_CIRCLE_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+RALLY_POINT = mavlink.MAV_CMD_NAV_RALLY_POINT
+
+# Frames whose x, y are latitude/longitude (z an altitude) and local frames (metres).
+_GLOBAL_FRAMES = {0, 3, 5, 6, 10, 11}
+_LOCAL_FRAMES = {1, 4}
+# QGC stores frame 3 / 0 in plans; the upload uses the _INT twin with the same meaning.
+_INT_TWIN = {FRAME_GLOBAL_RELATIVE_ALT: FRAME_GLOBAL_RELATIVE_ALT_INT, FRAME_GLOBAL: FRAME_GLOBAL_INT,
+             mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT}
 
 
-def read_plan(path) -> List[Item]:
-    """Mission items of a QGroundControl .plan file (JSON, "fileType": "Plan"), as QGroundControl
-    uploads them: SimpleItems in order, DO_JUMP targets converted from doJumpId to sequence
-    numbers, null parameters as NaN. ComplexItems (surveys, corridor scans) are refused: QGC
-    expands them itself and this reader does not."""
-    doc = json.loads(Path(path).read_text())
-    if doc.get("fileType") != "Plan":
-        raise MissionError("%s: not a QGroundControl plan (fileType %r)" % (path, doc.get("fileType")))
-    raw_items = doc.get("mission", {}).get("items", [])
+@dataclass
+class Plan:
+    """What a .plan file holds, as the vehicle is to be given it: the mission items (complex
+    items expanded), the geofence and rally items (None when the file has no such section, so
+    the vehicle's are left alone), plannedHomePosition (lat, lon, alt AMSL) and notes about
+    what was read but has no equivalent on this vehicle."""
+
+    path: str
+    mission: List[Item]
+    fence: Optional[List[Item]] = None
+    rally: Optional[List[Item]] = None
+    home: Optional[Tuple[float, float, float]] = None
+    notes: List[str] = field(default_factory=list)
+
+
+def _cmd_name(cmd: int) -> str:
+    e = mavlink.enums["MAV_CMD"].get(cmd)
+    return e.name.replace("MAV_CMD_", "") if e is not None else "command %d" % cmd
+
+
+def _num(v, what: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise MissionError("%s: expected a number, got %r" % (what, v))
+    return float(v)
+
+
+def _opt(v, what: str) -> float:
+    """A parameter that may be null (NaN: not set, as QGroundControl uploads it)."""
+    return float("nan") if v is None else _num(v, what)
+
+
+def _simple_item(path, where: str, it: dict) -> Tuple[Item, Optional[int]]:
+    """One SimpleItem (current `params` of 7, or the older `coordinate` + 4 params) and its
+    doJumpId."""
+    for key in ("command", "frame"):
+        if key not in it:
+            raise MissionError("%s: %s has no %r" % (path, where, key))
+    cmd = int(_num(it["command"], "%s: %s command" % (path, where)))
+    frame = int(_num(it["frame"], "%s: %s frame" % (path, where)))
+    what = "%s: %s (%s, frame %d)" % (path, where, _cmd_name(cmd), frame)
+    params = it.get("params")
+    if not isinstance(params, list):
+        raise MissionError("%s has no params list" % what)
+    if "coordinate" in it:
+        # The older format: params 1-4, the position in "coordinate" [lat, lon, alt].
+        coord = it["coordinate"]
+        if not isinstance(coord, list) or len(coord) != 3:
+            raise MissionError("%s: coordinate must be [lat, lon, alt], got %r" % (what, coord))
+        p = (list(params) + [None] * 4)[:4] + list(coord)
+    else:
+        if len(params) != 7:
+            raise MissionError("%s: params must have 7 entries, got %d" % (what, len(params)))
+        p = list(params)
+    p1_4 = tuple(_opt(v, "%s param%d" % (what, i + 1)) for i, v in enumerate(p[:4]))
+    x, y, z = p[4], p[5], p[6]
+    if frame in _GLOBAL_FRAMES or frame in _LOCAL_FRAMES:
+        if x is None or y is None:
+            raise MissionError("%s: latitude/longitude (x, y) is null" % what)
+        if z is None:
+            raise MissionError(
+                "%s: altitude is null. QGroundControl writes null when the altitude was to come "
+                "from terrain data it did not have (AltitudeMode %s); set the altitude in "
+                "QGroundControl and save the plan again" % (what, it.get("AltitudeMode", "?")))
+        x, y, z = _num(x, what + " x"), _num(y, what + " y"), _num(z, what + " z")
+    else:
+        # No position (the MISSION frame): x, y are whole parameters, z a float one.
+        x = 0.0 if x is None else _num(x, what + " param5")
+        y = 0.0 if y is None else _num(y, what + " param6")
+        z = _opt(z, what + " param7")
+    jump_id = it.get("doJumpId")
+    item = Item(cmd, _INT_TWIN.get(frame, frame), p1_4, x, y, z,
+                autocontinue=1 if it.get("autoContinue", True) else 0)
+    return item, (int(jump_id) if isinstance(jump_id, (int, float)) else None)
+
+
+def _transect_items(path, where: str, it: dict) -> List[Item]:
+    """A survey or corridor scan: the items QGroundControl expanded and stored with it."""
+    kind = it.get("complexItemType")
+    raw = (it.get("TransectStyleComplexItem") or {}).get("Items")
+    if not raw:
+        raise MissionError(
+            "%s: %s (%s) has no expanded items (TransectStyleComplexItem.Items is missing or empty); "
+            "open the plan in QGroundControl and save it again" % (path, where, kind))
+    out = []
+    for j, sub in enumerate(raw):
+        if sub.get("type") != "SimpleItem":
+            raise MissionError("%s: %s (%s) item %d is a %s, not a SimpleItem"
+                               % (path, where, kind, j, sub.get("type")))
+        out.append(_simple_item(path, "%s (%s) item %d" % (where, kind, j), sub)[0])
+    return out
+
+
+def _offset_polygon(poly: Sequence[Sequence[float]], distance_m: float) -> List[Tuple[float, float]]:
+    """QGroundControl's QGCMapPolygon::offset: each edge moved `distance_m` to its left (outward
+    for the clockwise polygons QGC draws), new vertices where neighbouring offset edges meet,
+    on the tangent plane at the first vertex."""
+    lat0, lon0 = poly[0][0], poly[0][1]
+    pts = []
+    for v in poly:
+        n, e = latlon_to_offset(lat0, lon0, v[0], v[1])
+        pts.append((e, n))
+    edges = []
+    for i, a in enumerate(pts):
+        b = pts[(i + 1) % len(pts)]
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        length = math.hypot(dx, dy)
+        if length == 0.0:
+            raise MissionError("structure scan polygon has two equal vertices (%d)" % i)
+        ox, oy = -dy / length * distance_m, dx / length * distance_m
+        edges.append(((a[0] + ox, a[1] + oy), (b[0] + ox, b[1] + oy)))
+    out = []
+    for i, cur in enumerate(edges):
+        prev = edges[i - 1]
+        (x1, y1), (x2, y2) = prev
+        (x3, y3), (x4, y4) = cur
+        den = (x1 - x2) * (y3 - y4) - (y1 - y2) * (x3 - x4)
+        if abs(den) < 1e-12:
+            raise MissionError("structure scan polygon edges %d and %d are parallel" % (i - 1, i))
+        t = ((x1 - x3) * (y3 - y4) - (y1 - y3) * (x3 - x4)) / den
+        e, n = x1 + t * (x2 - x1), y1 + t * (y2 - y1)
+        out.append(offset_to_latlon(lat0, lon0, n, e))
+    return out
+
+
+def _structure_scan_items(path, where: str, it: dict) -> List[Item]:
+    """A structure scan (version 3): QGroundControl stores no items for it and generates them at
+    upload (StructureScanComplexItem::appendMissionItems); so does this reader, the same way."""
+    what = "%s: %s (StructureScan)" % (path, where)
+    if it.get("version") != 3:
+        raise MissionError("%s: version %r; only version 3 is read" % (what, it.get("version")))
+    cam = it.get("CameraCalc") or {}
+    try:
+        poly = [(float(v[0]), float(v[1])) for v in it["polygon"]]
+        dist = _num(cam["DistanceToSurface"], what + " DistanceToSurface")
+        frontal = _num(cam["AdjustedFootprintFrontal"], what + " AdjustedFootprintFrontal")
+        side = _num(cam["AdjustedFootprintSide"], what + " AdjustedFootprintSide")
+        layers = int(_num(it["Layers"], what + " Layers"))
+        entrance = _num(it["EntranceAltitude"], what + " EntranceAltitude")
+        bottom = _num(it["ScanBottomAlt"], what + " ScanBottomAlt")
+        height = _num(it["StructureHeight"], what + " StructureHeight")
+        pitch = _num(it["GimbalPitch"], what + " GimbalPitch")
+        from_top = bool(it["StartFromTop"])
+    except (KeyError, TypeError, IndexError, ValueError) as e:
+        raise MissionError("%s: missing or bad field (%s)" % (what, e)) from None
+    if len(poly) < 3 or layers < 1:
+        raise MissionError("%s: needs a polygon of 3+ vertices and 1+ layers" % what)
+    flight = _offset_polygon(poly, dist)
+    rel = FRAME_GLOBAL_RELATIVE_ALT_INT
+    nan = float("nan")
+
+    def wp(v, alt):
+        return Item(NAV_WAYPOINT, rel, (0.0, 0.0, 0.0, nan), v[0], v[1], alt)
+
+    def cam_trigger(distance, start):
+        return Item(mavlink.MAV_CMD_DO_SET_CAM_TRIGG_DIST, FRAME_MISSION, (distance, 0.0, start, 0.0),
+                    0.0, 0.0, 0.0)
+
+    items = [wp(flight[0], entrance),
+             # Point the camera at the structure: pitch, roll 0, yaw offset 90 deg.
+             Item(mavlink.MAV_CMD_DO_SET_ROI_WPNEXT_OFFSET, FRAME_MISSION, (0.0, 0.0, 0.0, 0.0),
+                  pitch, 0.0, 90.0)]
+    half = frontal / 2.0
+    alt = (height - half) if from_top else (bottom + half)
+    for _ in range(layers):
+        for k in range(len(flight) + 1):
+            items.append(wp(flight[k % len(flight)], alt))
+            if k == 0:
+                items.append(cam_trigger(side, 1.0))
+        items.append(cam_trigger(0.0, 0.0))
+        alt += -2.0 * half if from_top else 2.0 * half
+    items.append(Item(mavlink.MAV_CMD_DO_SET_ROI_NONE, FRAME_MISSION, (0.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0))
+    items.append(wp(flight[0], entrance))
+    return items
+
+
+def _fence_items(path, geo: dict, notes: List[str]) -> List[Item]:
+    """geoFence: version 2 polygons (vertices consecutive, param1 = count) and circles (param1 =
+    radius), as QGroundControl uploads them; version 1's single polygon is an inclusion one."""
+    def vertex(cmd, n, v, what):
+        if not isinstance(v, list) or len(v) < 2 or v[0] is None or v[1] is None:
+            raise MissionError("%s: %s: vertex %r is not [lat, lon]" % (path, what, v))
+        return Item(cmd, FRAME_GLOBAL, (float(n), 0.0, 0.0, 0.0), _num(v[0], what), _num(v[1], what), 0.0,
+                    autocontinue=0, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
+
+    version = geo.get("version")
+    out: List[Item] = []
+    if version == 1:
+        poly = geo.get("polygon") or []
+        if poly:
+            if len(poly) < 3:
+                raise MissionError("%s: geoFence polygon has %d vertices (3 or more)" % (path, len(poly)))
+            out = [vertex(FENCE_POLYGON_INCLUSION, len(poly), v, "geoFence polygon") for v in poly]
+        return out
+    if version != 2:
+        raise MissionError("%s: geoFence version %r (1 or 2 are read)" % (path, version))
+    for i, pg in enumerate(geo.get("polygons") or []):
+        what = "geoFence polygon %d" % i
+        poly = pg.get("polygon") or []
+        if len(poly) < 3:
+            raise MissionError("%s: %s has %d vertices (3 or more)" % (path, what, len(poly)))
+        cmd = FENCE_POLYGON_INCLUSION if pg.get("inclusion", True) else FENCE_POLYGON_EXCLUSION
+        out += [vertex(cmd, len(poly), v, what) for v in poly]
+    for i, c in enumerate(geo.get("circles") or []):
+        what = "geoFence circle %d" % i
+        circle = c.get("circle") or {}
+        radius = circle.get("radius")
+        if radius is None or _num(radius, what) <= 0:
+            raise MissionError("%s: %s radius %r" % (path, what, radius))
+        cmd = FENCE_CIRCLE_INCLUSION if c.get("inclusion", True) else FENCE_CIRCLE_EXCLUSION
+        item = vertex(cmd, 0, circle.get("center"), what)
+        item.params = (float(radius), 0.0, 0.0, 0.0)
+        out.append(item)
+    if geo.get("breachReturn"):
+        notes.append("geoFence breachReturn %r not uploaded: this vehicle returns to the nearest "
+                     "rally point or home" % (geo["breachReturn"],))
+    return out
+
+
+def _rally_items(path, rally: dict) -> List[Item]:
+    out = []
+    for i, pt in enumerate(rally.get("points") or []):
+        what = "%s: rally point %d" % (path, i)
+        if not isinstance(pt, list) or len(pt) != 3:
+            raise MissionError("%s: expected [lat, lon, alt], got %r" % (what, pt))
+        if pt[2] is None:
+            raise MissionError("%s: altitude is null" % what)
+        out.append(Item(RALLY_POINT, FRAME_GLOBAL_RELATIVE_ALT_INT, (0.0, 0.0, 0.0, 0.0),
+                        _num(pt[0], what), _num(pt[1], what), _num(pt[2], what), autocontinue=0,
+                        mission_type=mavlink.MAV_MISSION_TYPE_RALLY))
+    return out
+
+
+def load_plan(path) -> Plan:
+    """A QGroundControl .plan file read as QGroundControl uploads it (see gcs-scripts/README.md,
+    "QGroundControl plans", for the rules); MissionError says what is wrong, naming the item."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as e:
+        raise MissionError("%s: cannot read the plan: %s" % (path, e)) from None
+    if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
+        raise MissionError("%s: not a QGroundControl plan (fileType %r)"
+                           % (path, doc.get("fileType") if isinstance(doc, dict) else None))
+    if doc.get("version") != 1:
+        raise MissionError("%s: plan version %r (1 is read)" % (path, doc.get("version")))
+    mission = doc.get("mission")
+    if not isinstance(mission, dict) or mission.get("version") != 2:
+        raise MissionError("%s: mission version %r (2 is read)"
+                           % (path, mission.get("version") if isinstance(mission, dict) else None))
     items: List[Item] = []
     jump_ids = {}
-    for i, it in enumerate(raw_items):
+    for i, it in enumerate(mission.get("items") or []):
+        where = "item %d" % i
         kind = it.get("type")
-        if kind != "SimpleItem":
-            raise MissionError("%s: item %d is a %s; only SimpleItem is supported (save the plan "
-                               "after QGC has converted complex items)" % (path, i, kind))
-        p = list(it.get("params", [])) + [None] * 7
-        cmd = int(it["command"])
-        frame = int(it.get("frame", FRAME_GLOBAL_RELATIVE_ALT))
-        # QGC stores frame 3/0 in plans; upload uses the _INT twin with the same meaning.
-        frame = {FRAME_GLOBAL_RELATIVE_ALT: FRAME_GLOBAL_RELATIVE_ALT_INT,
-                 FRAME_GLOBAL: FRAME_GLOBAL_INT}.get(frame, frame)
-        if "doJumpId" in it:
-            jump_ids[int(it["doJumpId"])] = len(items)
-        items.append(Item(cmd, frame, (_nan(p[0]), _nan(p[1]), _nan(p[2]), _nan(p[3])),
-                          _nan(p[4]) if p[4] is not None else 0.0,
-                          _nan(p[5]) if p[5] is not None else 0.0,
-                          _nan(p[6]) if p[6] is not None else 0.0,
-                          autocontinue=1 if it.get("autoContinue", True) else 0))
+        if kind == "SimpleItem":
+            item, jump_id = _simple_item(path, where, it)
+            if jump_id is not None:
+                # DO_JUMP targets are top-level simple items (as QGroundControl resolves them).
+                jump_ids[jump_id] = len(items)
+            items.append(item)
+        elif kind == "ComplexItem":
+            ctype = it.get("complexItemType")
+            if ctype in ("survey", "CorridorScan"):
+                items.extend(_transect_items(path, where, it))
+            elif ctype == "StructureScan":
+                items.extend(_structure_scan_items(path, where, it))
+            else:
+                raise MissionError("%s: %s is a %r complex item; read are survey, CorridorScan, "
+                                   "StructureScan" % (path, where, ctype))
+        else:
+            raise MissionError("%s: %s has type %r (SimpleItem or ComplexItem)" % (path, where, kind))
     for item in items:
         if item.command == DO_JUMP:
             target = int(item.params[0])
@@ -254,14 +510,34 @@ def read_plan(path) -> List[Item]:
             item.params = (float(jump_ids[target]),) + tuple(item.params[1:])
     if not items:
         raise MissionError("%s: the plan has no mission items" % path)
-    return items
+    notes: List[str] = []
+    geo = doc.get("geoFence")
+    fence = _fence_items(path, geo, notes) if isinstance(geo, dict) else None
+    rally_doc = doc.get("rallyPoints")
+    rally = _rally_items(path, rally_doc) if isinstance(rally_doc, dict) else None
+    home = mission.get("plannedHomePosition")
+    home_t = None
+    if isinstance(home, list) and len(home) == 3 and all(isinstance(v, (int, float)) for v in home):
+        home_t = (float(home[0]), float(home[1]), float(home[2]))
+    return Plan(str(path), items, fence, rally, home_t, notes)
+
+
+def read_plan(path) -> List[Item]:
+    """The mission items of a QGroundControl .plan file (see [`load_plan`])."""
+    return load_plan(path).mission
 
 
 def plan_home(path) -> Optional[Tuple[float, float, float]]:
     """plannedHomePosition (lat, lon, alt AMSL) of a .plan file, if present."""
-    doc = json.loads(Path(path).read_text())
-    home = doc.get("mission", {}).get("plannedHomePosition")
-    return tuple(home) if home else None
+    return load_plan(path).home
+
+
+def distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
+    """Great-circle distance [m] (haversine), for telling a user how far a plan is from home."""
+    p1, p2 = math.radians(lat1), math.radians(lat2)
+    dp, dl = p2 - p1, math.radians(lon2 - lon1)
+    a = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
+    return 2 * EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(a)))
 
 
 def min_altitude(items: Iterable[Item]) -> float:
