@@ -87,7 +87,8 @@ def home_advice(plan, v: Vehicle) -> list:
     if plan is None or plan.home is None:
         return []
     vh = v.state.home or (v.home() + (0.0,))
-    d = ml.distance_m(plan.home[0], plan.home[1], vh[0], vh[1])
+    # Measured as the vehicle measures MIS_MAX_DIST: on its flat map around its home.
+    d = math.hypot(*ml.latlon_to_offset(vh[0], vh[1], plan.home[0], plan.home[1]))
     if d <= HOME_MISMATCH_M:
         return []
     where = "%.1f km" % (d / 1e3) if d >= 10e3 else "%.0f m" % d

@@ -532,14 +532,6 @@ def plan_home(path) -> Optional[Tuple[float, float, float]]:
     return load_plan(path).home
 
 
-def distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
-    """Great-circle distance [m] (haversine), for telling a user how far a plan is from home."""
-    p1, p2 = math.radians(lat1), math.radians(lat2)
-    dp, dl = p2 - p1, math.radians(lon2 - lon1)
-    a = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
-    return 2 * EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(a)))
-
-
 def min_altitude(items: Iterable[Item]) -> float:
     """Lowest relative altitude among position items (negative = deepest depth)."""
     zs = [it.z for it in items if it.has_position and it.frame in

@@ -36,7 +36,7 @@ use crate::link::mission_raw::RawMission;
 use crate::link::text::Text;
 use crate::mission::validate::{validate_plan, validate_plan_count, validate_plan_item};
 use crate::mission::{
-    MissionBuffer, MissionItem, MissionLimits, NavItem, PlanKind, Plans, Refusal,
+    Fifo, MissionBuffer, MissionItem, MissionLimits, NavItem, PlanKind, Plans, Refusal,
 };
 use mavlink::dialects::common::{
     MavCmd, MavMessage, MavMissionResult, MavMissionType, MavSeverity, MISSION_COUNT_DATA,
@@ -124,7 +124,7 @@ pub struct MissionProtocol {
     last_accepted: Option<Accepted>,
     timing: ProtocolTiming,
     current_hint: u16,
-    events: [Option<ProtocolEvent>; EVENT_CAPACITY],
+    events: Fifo<ProtocolEvent, EVENT_CAPACITY>,
 }
 
 impl MissionProtocol {
@@ -136,7 +136,7 @@ impl MissionProtocol {
             last_accepted: None,
             timing: ProtocolTiming::DEFAULT,
             current_hint: 0,
-            events: [None; EVENT_CAPACITY],
+            events: Fifo::new(),
         }
     }
 
@@ -157,9 +157,7 @@ impl MissionProtocol {
 
     /// Next pending [`ProtocolEvent`], oldest first.
     pub fn take_event(&mut self) -> Option<ProtocolEvent> {
-        let e = self.events[0].take();
-        self.events.rotate_left(1);
-        e
+        self.events.pop()
     }
 
     /// Handle one received message from `header`'s sender; uploaded items are decoded relative
@@ -382,15 +380,7 @@ impl MissionProtocol {
         }
         if count == 0 {
             // An empty upload clears the plan (MAVLink mission protocol).
-            plans.clear(kind);
-            self.push_event(ProtocolEvent::Cleared(kind));
-            self.last_accepted = None;
-            reply(ack(
-                from,
-                MavMissionResult::MAV_MISSION_ACCEPTED,
-                mission_type,
-                0,
-            ));
+            self.clear_and_ack(from, &[kind], mission_type, plans, reply);
             return;
         }
         self.staging.clear();
@@ -700,28 +690,29 @@ impl MissionProtocol {
             }
             self.upload = None;
         }
+        self.clear_and_ack(from, kinds, mission_type, plans, reply);
+    }
+
+    fn push_event(&mut self, e: ProtocolEvent) {
+        self.events.push(e);
+    }
+
+    /// Empty every plan of `kinds` and acknowledge it (MISSION_CLEAR_ALL, an empty upload).
+    fn clear_and_ack(
+        &mut self,
+        to: Partner,
+        kinds: &[PlanKind],
+        mission_type: MavMissionType,
+        plans: &mut Plans,
+        reply: &mut dyn FnMut(MavMessage),
+    ) {
         for &kind in kinds {
             plans.clear(kind);
             self.push_event(ProtocolEvent::Cleared(kind));
         }
         self.last_accepted = None;
-        reply(ack(
-            from,
-            MavMissionResult::MAV_MISSION_ACCEPTED,
-            mission_type,
-            0,
-        ));
-    }
-
-    fn push_event(&mut self, e: ProtocolEvent) {
-        match self.events.iter_mut().find(|s| s.is_none()) {
-            Some(slot) => *slot = Some(e),
-            None => {
-                // Full (nobody drains): keep the newest.
-                self.events.rotate_left(1);
-                self.events[EVENT_CAPACITY - 1] = Some(e);
-            }
-        }
+        let accepted = MavMissionResult::MAV_MISSION_ACCEPTED;
+        reply(ack(to, accepted, mission_type, 0));
     }
 }
 
@@ -1001,15 +992,10 @@ mod tests {
             == (b.command, b.frame, b.x, b.y, b.autocontinue, f(b))
     }
 
-    /// Upload `bad` over the stored dive mission; returns the refusal result and its text.
-    fn refused_with_text(bad: &[MissionItem]) -> (MavMissionResult, std::string::String) {
-        let (mut v, items, id) = vehicle_with_mission();
-        let r = upload(&mut v, GCS, bad);
-        let (res, ty, _) = ack_of(&r).expect("an ACK");
-        assert_eq!(ty, MISSION);
-        let text = r
-            .iter()
-            .find_map(|m| match m {
+    /// The STATUSTEXTs among `r`.
+    fn texts_of(r: &[MavMessage]) -> Vec<std::string::String> {
+        r.iter()
+            .filter_map(|m| match m {
                 MavMessage::STATUSTEXT(t) => {
                     let bytes: [u8; 50] = t.text.into();
                     let end = bytes.iter().position(|b| *b == 0).unwrap_or(50);
@@ -1017,6 +1003,18 @@ mod tests {
                 }
                 _ => None,
             })
+            .collect()
+    }
+
+    /// Upload `bad` over the stored dive mission; returns the refusal result and its text.
+    fn refused_with_text(bad: &[MissionItem]) -> (MavMissionResult, std::string::String) {
+        let (mut v, items, id) = vehicle_with_mission();
+        let r = upload(&mut v, GCS, bad);
+        let (res, ty, _) = ack_of(&r).expect("an ACK");
+        assert_eq!(ty, MISSION);
+        let text = texts_of(&r)
+            .into_iter()
+            .next()
             .expect("refusal explained in a STATUSTEXT");
         assert_old_kept(&v, &items, id);
         (res, text)

@@ -78,20 +78,12 @@ fn is_inclusion(c: MavCmd) -> bool {
     )
 }
 
-/// Check one fence item at position `seq` of `count`: a vertex or circle command in a frame
-/// with a position, within MIS_MAX_DIST; a vertex count (param1) of at least 3 that fits the
-/// store; a finite positive radius. The fence return point is refused (unsupported: RTL goes to
-/// the nearest rally point or home).
-pub fn validate_item(
-    item: &NavItem,
-    seq: u16,
-    count: u16,
-    limits: &MissionLimits,
-) -> Result<(), MavMissionResult> {
+/// Check one fence item (its place in the upload is checked by the caller): a vertex or circle
+/// command in a frame with a position, within MIS_MAX_DIST; a vertex count (param1) of at least
+/// 3 that fits the store; a finite positive radius. The fence return point is refused
+/// (unsupported: RTL goes to the nearest rally point or home).
+pub fn validate_item(item: &NavItem, limits: &MissionLimits) -> Result<(), MavMissionResult> {
     use MavMissionResult as R;
-    if seq >= count {
-        return Err(R::MAV_MISSION_INVALID_SEQUENCE);
-    }
     match item.place {
         Place::UnsupportedFrame | Place::NoPosition => {
             return Err(R::MAV_MISSION_UNSUPPORTED_FRAME)
@@ -372,7 +364,7 @@ mod tests {
     #[test]
     fn test_items_refused_with_the_matching_result() {
         let l = MissionLimits::DEFAULT;
-        let check = |item: NavItem| validate_item(&item, 0, 1, &l);
+        let check = |item: NavItem| validate_item(&item, &l);
         use MavMissionResult as R;
         assert_eq!(check(vertex(INC_V, 3, 1.0, 1.0)), Ok(()));
         assert_eq!(

@@ -30,8 +30,8 @@ pub use item::{BadCoordinate, Location, MissionItem, NavItem, Place, StoredItem}
 pub use plan::{PlanKind, Plans};
 pub use service::{GuidedGoto, MissionService, Notice};
 pub use store::{
-    FenceStore, ItemStore, MissionBuffer, MissionStore, RallyStore, MAX_FENCE_ITEMS, MAX_ITEMS,
-    MAX_RALLY_POINTS,
+    FenceStore, Fifo, ItemStore, MissionBuffer, MissionStore, RallyStore, MAX_FENCE_ITEMS,
+    MAX_ITEMS, MAX_RALLY_POINTS,
 };
 pub use validate::Refusal;
 

@@ -9,17 +9,9 @@ use super::validate::{check_altitude, check_position};
 use super::MissionLimits;
 use mavlink::dialects::common::{MavCmd, MavMissionResult};
 
-/// Check one rally item at position `seq` of `count`: NAV_RALLY_POINT with a position within
-/// MIS_MAX_DIST, MIS_MAX_DEPTH and MIS_CEILING.
-pub fn validate_item(
-    item: &NavItem,
-    seq: u16,
-    count: u16,
-    limits: &MissionLimits,
-) -> Result<(), MavMissionResult> {
-    if seq >= count {
-        return Err(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE);
-    }
+/// Check one rally item (its place in the upload is checked by the caller): NAV_RALLY_POINT
+/// with a position within MIS_MAX_DIST, MIS_MAX_DEPTH and MIS_CEILING.
+pub fn validate_item(item: &NavItem, limits: &MissionLimits) -> Result<(), MavMissionResult> {
     if item.command != MavCmd::MAV_CMD_NAV_RALLY_POINT {
         return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
     }
@@ -84,7 +76,7 @@ mod tests {
             max_depth_m: 6.0,
             ..MissionLimits::DEFAULT
         };
-        let check = |item: NavItem| validate_item(&item, 0, 1, &l);
+        let check = |item: NavItem| validate_item(&item, &l);
         use MavMissionResult as R;
         let rp = MavCmd::MAV_CMD_NAV_RALLY_POINT;
         assert_eq!(check(at(rp, [10.0, 0.0, -3.0])), Ok(()));

@@ -9,7 +9,7 @@
 use super::executor::{MissionEvent, MissionExecutor, NavCommand};
 use super::item::StoredItem;
 use super::plan::{PlanKind, Plans};
-use super::store::{FenceStore, MissionStore, RallyStore};
+use super::store::{FenceStore, Fifo, MissionStore, RallyStore};
 use super::validate::Refusal;
 use super::MissionLimits;
 use crate::frames::GeoOrigin;
@@ -40,7 +40,7 @@ pub struct MissionService {
     executor: MissionExecutor,
     protocol: MissionProtocol,
     limits: MissionLimits,
-    notices: [Option<Notice>; NOTICE_CAPACITY],
+    notices: Fifo<Notice, NOTICE_CAPACITY>,
 }
 
 impl MissionService {
@@ -51,7 +51,7 @@ impl MissionService {
             executor: MissionExecutor::new(),
             protocol: MissionProtocol::new(),
             limits: MissionLimits::DEFAULT,
-            notices: [None; NOTICE_CAPACITY],
+            notices: Fifo::new(),
         }
     }
 
@@ -158,19 +158,7 @@ impl MissionService {
 
     /// Next notice for the autopilot, oldest first.
     pub fn take_notice(&mut self) -> Option<Notice> {
-        let n = self.notices[0].take();
-        self.notices.rotate_left(1);
-        n
-    }
-
-    fn notify(&mut self, n: Notice) {
-        match self.notices.iter_mut().find(|s| s.is_none()) {
-            Some(slot) => *slot = Some(n),
-            None => {
-                self.notices.rotate_left(1);
-                self.notices[NOTICE_CAPACITY - 1] = Some(n);
-            }
-        }
+        self.notices.pop()
     }
 
     /// The protocol's events applied: the executor follows the mission store.
@@ -182,7 +170,7 @@ impl MissionService {
                 }
                 ProtocolEvent::Cleared(PlanKind::Mission) => {
                     self.executor.sync(&self.plans.mission);
-                    self.notify(Notice::MissionCleared);
+                    self.notices.push(Notice::MissionCleared);
                 }
                 ProtocolEvent::Replaced(_) | ProtocolEvent::Cleared(_) => {}
                 ProtocolEvent::SetCurrent(seq) => {
@@ -190,7 +178,7 @@ impl MissionService {
                         reply(MavMessage::MISSION_CURRENT(self.mission_current()));
                     }
                 }
-                ProtocolEvent::Guided(g) => self.notify(Notice::Guided(g)),
+                ProtocolEvent::Guided(g) => self.notices.push(Notice::Guided(g)),
             }
         }
         self.protocol.note_current(self.executor.current_seq());

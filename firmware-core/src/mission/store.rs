@@ -68,6 +68,46 @@ impl<T: Copy, const N: usize> MissionBuffer<T, N> {
     }
 }
 
+/// A first-in first-out queue of up to `N` events; when nobody drains it, the oldest is dropped
+/// to make room for the newest.
+#[derive(Clone, Copy, Debug)]
+pub struct Fifo<T, const N: usize> {
+    slots: [Option<T>; N],
+}
+
+impl<T: Copy, const N: usize> Fifo<T, N> {
+    /// Empty.
+    pub const fn new() -> Self {
+        Self { slots: [None; N] }
+    }
+
+    /// Add `e` at the end (dropping the oldest when full).
+    pub fn push(&mut self, e: T) {
+        match self.slots.iter_mut().find(|s| s.is_none()) {
+            Some(slot) => *slot = Some(e),
+            None => {
+                self.slots.rotate_left(1);
+                if let Some(last) = self.slots.last_mut() {
+                    *last = Some(e);
+                }
+            }
+        }
+    }
+
+    /// The oldest event, removed.
+    pub fn pop(&mut self) -> Option<T> {
+        let e = self.slots.first_mut()?.take();
+        self.slots.rotate_left(1);
+        e
+    }
+}
+
+impl<T: Copy, const N: usize> Default for Fifo<T, N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl<const N: usize> Default for MissionBuffer<StoredItem, N> {
     fn default() -> Self {
         Self::new(StoredItem::EMPTY)
@@ -252,6 +292,16 @@ mod tests {
         assert!(s.load(&deep, 0, &MissionLimits::default()).is_err());
         assert_eq!((s.len(), s.opaque_id(), s.generation()), (2, id, gen));
         assert_eq!(s.items(), &good[..]);
+    }
+
+    #[test]
+    fn test_fifo_full_drops_the_oldest() {
+        let mut q: Fifo<u8, 2> = Fifo::new();
+        assert_eq!(q.pop(), None);
+        q.push(1);
+        q.push(2);
+        q.push(3);
+        assert_eq!((q.pop(), q.pop(), q.pop()), (Some(2), Some(3), None));
     }
 
     #[test]

@@ -46,8 +46,9 @@ pub fn validate_plan_item(
 ) -> Result<(), MavMissionResult> {
     match kind {
         PlanKind::Mission => validate_item(item, seq, count, limits),
-        PlanKind::Fence => fence::validate_item(item, seq, count, limits),
-        PlanKind::Rally => rally::validate_item(item, seq, count, limits),
+        _ if seq >= count => Err(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
+        PlanKind::Fence => fence::validate_item(item, limits),
+        PlanKind::Rally => rally::validate_item(item, limits),
     }
 }
 
@@ -179,23 +180,9 @@ pub fn validate_item(
 pub fn validate_mission<I>(items: I, limits: &MissionLimits) -> Result<(), Refusal>
 where
     I: IntoIterator<Item = NavItem>,
-    I::IntoIter: ExactSizeIterator,
+    I::IntoIter: ExactSizeIterator + Clone,
 {
-    let items = items.into_iter();
-    let count = match u16::try_from(items.len()) {
-        Ok(c) => c,
-        Err(_) => {
-            return Err(Refusal {
-                seq: 0,
-                result: MavMissionResult::MAV_MISSION_NO_SPACE,
-            })
-        }
-    };
-    validate_count(count, limits).map_err(|result| Refusal { seq: 0, result })?;
-    for (seq, item) in (0u16..).zip(items) {
-        validate_item(&item, seq, count, limits).map_err(|result| Refusal { seq, result })?;
-    }
-    Ok(())
+    validate_plan(PlanKind::Mission, items, limits)
 }
 
 /// Latitude / longitude within range (else INVALID_PARAM5_X / PARAM6_Y) and the point within

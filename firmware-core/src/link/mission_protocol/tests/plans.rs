@@ -58,19 +58,6 @@ fn download_typed(v: &mut Vehicle, ty: MavMissionType) -> Vec<MissionItem> {
         .collect()
 }
 
-fn texts_of(r: &[MavMessage]) -> Vec<std::string::String> {
-    r.iter()
-        .filter_map(|m| match m {
-            MavMessage::STATUSTEXT(t) => {
-                let bytes: [u8; 50] = t.text.into();
-                let end = bytes.iter().position(|b| *b == 0).unwrap_or(50);
-                Some(std::string::String::from_utf8_lossy(&bytes[..end]).into_owned())
-            }
-            _ => None,
-        })
-        .collect()
-}
-
 /// A fence item at `dn_m`, `de_m` from home (frame GLOBAL with z 0, as MAVProxy and MAVSDK).
 fn fence_item(command: MavCmd, param1: f32, dn_m: f32, de_m: f32) -> MissionItem {
     let (lat, lon, _) = HOME.to_global([de_m, dn_m, 0.0]);
