@@ -1,7 +1,10 @@
 //! The command microservice: every COMMAND_LONG / COMMAND_INT (and the legacy SET_MODE) gets
-//! one COMMAND_ACK. Unknown commands: MAV_RESULT_UNSUPPORTED. Arguments out of range:
-//! MAV_RESULT_DENIED plus a STATUSTEXT saying why. NaN parameters mean "not set". Targets come
-//! decoded into local ENU by [`CommandRequest`]; nothing here converts a frame.
+//! one COMMAND_ACK. Unknown commands: MAV_RESULT_UNSUPPORTED. ACCEPTED means carried out (or,
+//! disarmed, set up to be carried out on arming); anything else is MAV_RESULT_DENIED (or
+//! FAILED) plus a STATUSTEXT saying why, and changes nothing. NaN parameters mean "not set"
+//! where MAVLink says so; +-Inf is refused in every parameter a command reads ([`SUPPORTED`]);
+//! huge, zero and denormal values meet each command's range. Targets come decoded into local
+//! ENU by [`CommandRequest`]; nothing here converts a frame.
 
 // Ground stations still send the legacy commands, frames and messages (SET_MODE, PING,
 // GET_HOME_POSITION, *_INT frames); they must be understood.
@@ -13,19 +16,62 @@ use super::guidance::check_target;
 use super::mode_arming::{prearm_check, Change};
 use super::navigator::Task;
 use super::{Autopilot, ARM_FORCE_MAGIC};
+use crate::frames::yaw_ned_to_enu;
 use crate::link::command::{AltitudeRef, CommandRequest};
-use crate::link::streams::{self, IntervalError, StreamScheduler};
+use crate::link::number::{heading_ok, whole_in, within, Num};
+use crate::link::streams::{self, IntervalError, StreamScheduler, MIN_INTERVAL_US};
 use crate::link::text::Text;
+use crate::mission::validate::{MIN_SPEED_M_S, MIN_TAKEOFF_ALT_M};
 use crate::mission::ExecState;
+use crate::params::Param;
 use crate::text;
 use mavlink::dialects::common::*;
 
-/// Fastest horizontal speed DO_CHANGE_SPEED accepts [m/s].
-const MAX_SPEED_M_S: f32 = 10.0;
+/// Every command this vehicle carries out, with the parameters (numbers 1-7) each reads.
+/// A read parameter holding +-Inf is refused before its handler runs; parameters not listed are
+/// ignored whatever they hold. `docs/mavlink.md` lists the same; the table-driven test goes
+/// through every entry.
+pub(super) const SUPPORTED: &[(MavCmd, &[usize])] = {
+    use MavCmd as C;
+    &[
+        (C::MAV_CMD_COMPONENT_ARM_DISARM, &[1, 2]),
+        (C::MAV_CMD_DO_SET_MODE, &[1, 2, 3]),
+        (C::MAV_CMD_NAV_TAKEOFF, &[7]),
+        (C::MAV_CMD_NAV_LAND, &[5, 6]),
+        (C::MAV_CMD_NAV_RETURN_TO_LAUNCH, &[]),
+        (C::MAV_CMD_MISSION_START, &[1]),
+        (C::MAV_CMD_DO_SET_MISSION_CURRENT, &[1, 2]),
+        (C::MAV_CMD_DO_PAUSE_CONTINUE, &[1]),
+        (C::MAV_CMD_SET_MESSAGE_INTERVAL, &[1, 2]),
+        (C::MAV_CMD_GET_MESSAGE_INTERVAL, &[1]),
+        (C::MAV_CMD_REQUEST_MESSAGE, &[1]),
+        (C::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, &[]),
+        (C::MAV_CMD_GET_HOME_POSITION, &[]),
+        (C::MAV_CMD_DO_SET_HOME, &[1, 5, 6]),
+        (C::MAV_CMD_DO_REPOSITION, &[1, 4, 5, 6, 7]),
+        (C::MAV_CMD_DO_CHANGE_SPEED, &[1, 2]),
+        (C::MAV_CMD_INJECT_FAILURE, &[1, 2, 3]),
+    ]
+};
+
+/// The parameters `command` reads, None when it is not supported.
+pub(super) fn reads(command: MavCmd) -> Option<&'static [usize]> {
+    SUPPORTED
+        .iter()
+        .find(|(c, _)| *c == command)
+        .map(|(_, slots)| *slots)
+}
+
+/// The command's name without `MAV_CMD_`, for STATUSTEXT.
+fn short_name(command: MavCmd) -> Text {
+    let full = text!("{:?}", command);
+    Text::of(full.as_str().trim_start_matches("MAV_CMD_"))
+}
 
 /// What a command did.
 pub(super) struct Outcome {
     result: MavResult,
+    /// Why not (WARNING), or, when ACCEPTED, what was clamped (INFO).
     why: Option<Text>,
     follow_up: Option<MavMessage>,
 }
@@ -36,6 +82,13 @@ impl Outcome {
             result: MavResult::MAV_RESULT_ACCEPTED,
             why: None,
             follow_up: None,
+        }
+    }
+
+    fn accepted_noting(note: Text) -> Self {
+        Self {
+            why: Some(note),
+            ..Self::accepted()
         }
     }
 
@@ -61,12 +114,25 @@ impl Outcome {
             follow_up: None,
         }
     }
+
+    /// A supported command asking for something this vehicle does not have (a command id it
+    /// does not know is answered without a text: a flood of those must not become one).
+    fn unsupported_because(why: Text) -> Self {
+        Self {
+            why: Some(why),
+            ..Self::unsupported()
+        }
+    }
 }
 
 /// A whole number in [lo, hi] of a parameter, or None.
 fn whole(v: Option<f32>, lo: f32, hi: f32) -> Option<u32> {
-    let v = v?;
-    (libm::truncf(v) == v && v >= lo && v <= hi).then_some(v as u32)
+    whole_in(v?, lo, hi)
+}
+
+/// NaN ("not set") or exactly 0 or 1 (a MAVLink boolean parameter; -0 is 0).
+fn unset_or_bool(v: Option<f32>) -> bool {
+    matches!(v, None | Some(0.0) | Some(1.0))
 }
 
 impl Autopilot {
@@ -75,7 +141,12 @@ impl Autopilot {
         let out = self.run_command(req);
         self.tx.send(&req.ack(out.result));
         if let Some(why) = out.why {
-            self.tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+            let severity = if out.result == MavResult::MAV_RESULT_ACCEPTED {
+                MavSeverity::MAV_SEVERITY_INFO
+            } else {
+                MavSeverity::MAV_SEVERITY_WARNING
+            };
+            self.tx.statustext(severity, why);
         }
         if let Some(m) = out.follow_up {
             self.tx.send(&m);
@@ -84,6 +155,14 @@ impl Autopilot {
 
     fn run_command(&mut self, req: &CommandRequest) -> Outcome {
         use MavCmd as C;
+        if let Some((n, v)) = reads(req.command).and_then(|slots| req.first_infinite(slots)) {
+            return Outcome::denied(text!(
+                "{}: param{} {} not a number",
+                short_name(req.command).as_str(),
+                n,
+                Num(v)
+            ));
+        }
         match req.command {
             C::MAV_CMD_COMPONENT_ARM_DISARM => self.cmd_arm_disarm(req),
             C::MAV_CMD_DO_SET_MODE => self.cmd_set_mode(req),
@@ -109,12 +188,31 @@ impl Autopilot {
             C::MAV_CMD_DO_REPOSITION => self.cmd_reposition(req),
             C::MAV_CMD_DO_CHANGE_SPEED => self.cmd_change_speed(req),
             C::MAV_CMD_INJECT_FAILURE => {
+                // Unit, type and instance are enumerations: whole numbers (a denormal
+                // instance is not motor 0, "all").
+                let not_whole = (1..=3).find_map(|n| {
+                    let v = req.param(n)?;
+                    whole_in(v, 0.0, u32::MAX as f32)
+                        .is_none()
+                        .then_some((n, v))
+                });
+                if let Some((n, v)) = not_whole {
+                    return Outcome::denied(text!(
+                        "INJECT_FAILURE: param{} {} not a whole number",
+                        n,
+                        Num(v)
+                    ));
+                }
                 match faults::inject_failure(&mut self.settings, req, &mut self.tx) {
                     Injected::Done => {
                         self.link.sync_blackout(self.settings.store(), &mut self.tx);
                         Outcome::accepted()
                     }
-                    Injected::Unsupported => Outcome::unsupported(),
+                    Injected::Unsupported => Outcome::unsupported_because(text!(
+                        "INJECT_FAILURE: unit {} type {} not simulated",
+                        Num(req.params[0]),
+                        Num(req.params[1])
+                    )),
                     Injected::Denied(why) => Outcome::denied(why),
                 }
             }
@@ -155,10 +253,21 @@ impl Autopilot {
     }
 
     fn cmd_set_mode(&mut self, req: &CommandRequest) -> Outcome {
+        // Param 1: base mode flags (CUSTOM_MODE_ENABLED as MAVSDK sends it); read only as
+        // "a flag byte or not set".
+        if req
+            .param(1)
+            .is_some_and(|v| whole_in(v, 0.0, 255.0).is_none())
+        {
+            return Outcome::denied(text!(
+                "Mode denied: base mode {} not flags",
+                Num(req.params[0])
+            ));
+        }
         let p2 = req.params[1];
         let p3 = req.params[2];
         let Some(mode) = FlightMode::from_command(p2, p3) else {
-            return Outcome::denied(text!("Mode {}/{} not supported", p2, p3));
+            return Outcome::denied(text!("Mode {}/{} not supported", Num(p2), Num(p3)));
         };
         if mode == FlightMode::Mission && self.mission.service().store().is_empty() {
             return Outcome::denied(Text::of("Mission mode denied: no mission"));
@@ -171,21 +280,29 @@ impl Autopilot {
 
     fn cmd_takeoff(&mut self, req: &CommandRequest) -> Outcome {
         // Param 7: above the surface, unless the frame says AMSL.
+        let nav = self.settings.nav();
         let alt = req
             .altitude_up_m(&self.origin, AltitudeRef::Relative)
-            .unwrap_or(self.settings.nav().takeoff_alt_m);
-        if alt <= 0.0 {
+            .unwrap_or(nav.takeoff_alt_m);
+        let min_m = MIN_TAKEOFF_ALT_M;
+        if alt.is_nan() || alt < min_m {
+            return Outcome::denied(text!("Takeoff denied: {} m below {} m", Num(alt), min_m));
+        }
+        if alt > nav.ceiling_m {
             return Outcome::denied(text!(
-                "Takeoff denied: altitude {:.1} m not above surface",
-                alt
+                "Takeoff denied: {} m above MIS_CEILING {:.1}",
+                Num(alt),
+                nav.ceiling_m
             ));
         }
-        let ceiling_m = self.settings.nav().ceiling_m;
-        if alt > ceiling_m {
+        // A takeoff climbs: one to below where the vehicle already is would descend and call
+        // that "takeoff complete".
+        let here_m = self.vehicle.feedback().altitude_m();
+        if here_m - alt > nav.acceptance_radius_m {
             return Outcome::denied(text!(
-                "Takeoff denied: {:.1} m above MIS_CEILING {:.1}",
-                alt,
-                ceiling_m
+                "Takeoff denied: {} m below the vehicle ({:.1} m)",
+                Num(alt),
+                here_m
             ));
         }
         self.guidance.request_takeoff_alt(alt);
@@ -237,7 +354,7 @@ impl Autopilot {
                 None => {
                     return Outcome::denied(text!(
                         "Mission start denied: item {} not in 0..{}",
-                        v,
+                        Num(v),
                         len - 1
                     ))
                 }
@@ -263,9 +380,17 @@ impl Autopilot {
             Some(-1.0) => None,
             Some(v) => match whole(Some(v), 0.0, len.saturating_sub(1) as f32) {
                 Some(s) if len > 0 => Some(s as u16),
-                _ => return Outcome::denied(text!("Set mission current denied: no item {}", v)),
+                _ => {
+                    return Outcome::denied(text!("Set mission current denied: no item {}", Num(v)))
+                }
             },
         };
+        if !unset_or_bool(req.param(2)) {
+            return Outcome::denied(text!(
+                "Set mission current: param2 {} not 0 or 1",
+                Num(req.params[1])
+            ));
+        }
         let reset = req.param(2) == Some(1.0);
         if self.mission.set_current(seq, reset, &mut self.tx) {
             Outcome::accepted()
@@ -305,15 +430,34 @@ impl Autopilot {
             return Outcome::denied(Text::of("SET_MESSAGE_INTERVAL: param1 not a message id"));
         };
         let interval = req.params[1];
+        // MESSAGE_INTERVAL reports an interval as an i32 [us]: longer cannot be said back.
+        if interval > i32::MAX as f32 {
+            return Outcome::denied(text!(
+                "SET_MESSAGE_INTERVAL: {} us above {} us",
+                Num(interval),
+                i32::MAX
+            ));
+        }
         match self
             .telemetry
             .set_interval(self.vehicle.now_us, msg_id, interval)
         {
-            Ok(()) => Outcome::accepted(),
-            Err(IntervalError::UnknownMessage) => Outcome::unsupported(),
-            Err(IntervalError::BadInterval) => {
-                Outcome::denied(text!("SET_MESSAGE_INTERVAL: interval {} invalid", interval))
+            // Faster than 100 Hz is clamped (the streams' documented limit), and said.
+            Ok(()) if interval > 0.0 && interval < MIN_INTERVAL_US as f32 => {
+                Outcome::accepted_noting(text!(
+                    "SET_MESSAGE_INTERVAL: {} us clamped to {} us",
+                    Num(interval),
+                    MIN_INTERVAL_US
+                ))
             }
+            Ok(()) => Outcome::accepted(),
+            Err(IntervalError::UnknownMessage) => {
+                Outcome::unsupported_because(text!("SET_MESSAGE_INTERVAL: {} is no stream", msg_id))
+            }
+            Err(IntervalError::BadInterval) => Outcome::denied(text!(
+                "SET_MESSAGE_INTERVAL: interval {} invalid",
+                Num(interval)
+            )),
         }
     }
 
@@ -333,7 +477,10 @@ impl Autopilot {
             return Outcome::denied(Text::of("REQUEST_MESSAGE: param1 not a message id"));
         };
         if StreamScheduler::index_of(msg_id).is_none() && msg_id != 0 {
-            return Outcome::unsupported();
+            return Outcome::unsupported_because(text!(
+                "REQUEST_MESSAGE: {} not available",
+                msg_id
+            ));
         }
         match self.build_message(msg_id) {
             Some(m) => Outcome::with(Some(m)),
@@ -346,6 +493,12 @@ impl Autopilot {
     }
 
     fn cmd_set_home(&mut self, req: &CommandRequest) -> Outcome {
+        if !unset_or_bool(req.param(1)) {
+            return Outcome::denied(text!(
+                "Set home denied: param1 {} not 0 or 1",
+                Num(req.params[0])
+            ));
+        }
         let home = if req.param(1) == Some(1.0) {
             let Some(fb) = self.vehicle.fb else {
                 return Outcome::denied(Text::of("Set home denied: no position yet"));
@@ -365,6 +518,24 @@ impl Autopilot {
         Outcome::with(self.build_message(streams::id::HOME_POSITION))
     }
 
+    /// A commanded horizontal speed [m/s] against what the vehicle flies: at least
+    /// [`MIN_SPEED_M_S`], at most the flight controller's limit there (`water`: LIM_VXY_W;
+    /// else LIM_VXY_A; None, for later legs anywhere: the faster of the two). Ok carries the
+    /// slower medium's limit when `s` is above it (None for one medium).
+    fn check_speed(&self, s: f32, water: Option<bool>) -> Result<Option<f32>, Text> {
+        let p = self.settings.store();
+        let (air, wat) = (p.get(Param::LIM_VXY_A), p.get(Param::LIM_VXY_W));
+        let (max, slower) = match water {
+            Some(true) => (wat, None),
+            Some(false) => (air, None),
+            None => (air.max(wat), Some(air.min(wat))),
+        };
+        if !within(s, MIN_SPEED_M_S, max) {
+            return Err(text!("{} m/s not in {}..{}", Num(s), MIN_SPEED_M_S, max));
+        }
+        Ok(slower.filter(|slow| s > *slow))
+    }
+
     fn cmd_reposition(&mut self, req: &CommandRequest) -> Outcome {
         if !self.modes.armed() {
             return Outcome::denied(Text::of("Reposition denied: not armed"));
@@ -380,43 +551,65 @@ impl Autopilot {
             Ok(p) => p,
             Err(why) => return Outcome::denied(text!("Reposition denied: {}", why.as_str())),
         };
-        // Param 4: yaw [rad].
-        let yaw = req
-            .yaw_enu_rad(4)
-            .unwrap_or_else(|| self.vehicle.feedback().euler_rad[2]);
+        // Param 4: yaw [rad] (NaN: keep).
+        let yaw = match req.param(4) {
+            None => self.vehicle.feedback().euler_rad[2],
+            Some(v) if heading_ok(v) => yaw_ned_to_enu(v),
+            Some(v) => {
+                return Outcome::denied(text!(
+                    "Reposition denied: yaw {} rad not a heading",
+                    Num(v)
+                ))
+            }
+        };
+        // Param 1: ground speed [m/s]; below 0 (-1) the default, and so 0 (what scripts
+        // that send zeros mean); otherwise what the vehicle can fly at the target's side.
+        let speed_m_s = match req.param(1) {
+            Some(s) if s > 0.0 => match self.check_speed(s, Some(target[2] < 0.0)) {
+                Ok(_) => Some(s),
+                Err(why) => return Outcome::denied(text!("Reposition denied: {}", why.as_str())),
+            },
+            _ => self.guidance.speed_override_m_s(),
+        };
         self.change(Change::Mode(FlightMode::Hold, "reposition"));
         self.guidance.set_task(Task::Goto {
             target_enu_m: target,
             yaw_rad: yaw,
-            speed_m_s: req
-                .param(1)
-                .filter(|s| *s > 0.0)
-                .or(self.guidance.speed_override_m_s()),
+            speed_m_s,
         });
         Outcome::accepted()
     }
 
     fn cmd_change_speed(&mut self, req: &CommandRequest) -> Outcome {
+        // Param 1: 0 airspeed, 1 ground speed (both the horizontal speed here); NaN: 1.
         let kind = req.param(1).unwrap_or(1.0);
         if kind != 0.0 && kind != 1.0 {
-            return Outcome::denied(text!("Change speed: type {} unsupported (0 or 1)", kind));
+            return Outcome::denied(text!(
+                "Change speed: type {} unsupported (0 or 1)",
+                Num(kind)
+            ));
         }
+        // Param 2: speed [m/s]; -1 (or NaN) no change, -2 back to the default.
         match req.param(2) {
-            None => Outcome::accepted(),
-            Some(-1.0) => Outcome::accepted(),
+            None | Some(-1.0) => Outcome::accepted(),
             Some(-2.0) => {
                 self.guidance.set_speed_override(None);
                 Outcome::accepted()
             }
-            Some(s) if s > 0.0 && s <= MAX_SPEED_M_S => {
-                self.guidance.set_speed_override(Some(s));
-                Outcome::accepted()
-            }
-            Some(s) => Outcome::denied(text!(
-                "Change speed: {} m/s not in (0, {}]",
-                s,
-                MAX_SPEED_M_S
-            )),
+            Some(s) => match self.check_speed(s, None) {
+                Ok(slower) => {
+                    self.guidance.set_speed_override(Some(s));
+                    match slower {
+                        Some(limit) => Outcome::accepted_noting(text!(
+                            "Speed {} m/s: at most {} in the slower medium",
+                            Num(s),
+                            limit
+                        )),
+                        None => Outcome::accepted(),
+                    }
+                }
+                Err(why) => Outcome::denied(text!("Change speed: {}", why.as_str())),
+            },
         }
     }
 }

@@ -25,7 +25,7 @@ const SURFACE_VZ_M_S: f32 = 0.25;
 /// Highest z of a target that must stay underwater [m] (the controller reads z < 0 as water).
 const WATER_SIDE_MAX_Z_M: f32 = -0.01;
 /// Offboard velocity setpoints are clamped to these [m/s] (horizontal, vertical).
-const MAX_OFFBOARD_V_M_S: [f32; 2] = [5.0, 3.0];
+pub(super) const MAX_OFFBOARD_V_M_S: [f32; 2] = [5.0, 3.0];
 /// Deceleration of the moving target over the end of a leg, in air and underwater [m/s^2]: the
 /// target slows as v = sqrt(2 a d) over the last v^2 / (2 a) of the leg and arrives at zero speed
 /// instead of stopping dead (which cost 0.25-0.3 m of overshoot per waypoint). At the default
@@ -480,7 +480,8 @@ fn clamp_velocity(v: [f32; 3]) -> [f32; 3] {
         if v[1].is_finite() { v[1] } else { 0.0 },
         if v[2].is_finite() { v[2] } else { 0.0 },
     ];
-    let vxy = sqrtf(v[0] * v[0] + v[1] * v[1]);
+    // hypot: 1e38 m/s must clamp to the limit, not overflow to a speed of 0.
+    let vxy = libm::hypotf(v[0], v[1]);
     let k = if vxy > MAX_OFFBOARD_V_M_S[0] {
         MAX_OFFBOARD_V_M_S[0] / vxy
     } else {

@@ -2,10 +2,12 @@
 //! into local ENU by [`crate::link::setpoint`], become a navigator [`Task`] (position target with
 //! optional velocity feed-forward, or a pure velocity), checked against the limits. They are
 //! followed in Offboard mode; entering it holds until the next setpoint, and how long the stream
-//! has been silent is what the offboard failsafe watches.
+//! has been silent is what the offboard failsafe watches. A setpoint with a used field that is no
+//! number is refused (a STATUSTEXT, the stream not fed); a velocity beyond the offboard limits is
+//! clamped to them, said once per run of clamped setpoints.
 
 use super::guidance::check_target;
-use super::navigator::Task;
+use super::navigator::{Task, MAX_OFFBOARD_V_M_S};
 use crate::link::outbox::Outbox;
 use crate::link::setpoint::Setpoint;
 use crate::link::text::Text;
@@ -20,6 +22,8 @@ pub(super) struct Offboard {
     last_setpoint_us: Option<u64>,
     /// Link time Offboard mode was entered [us].
     entered_us: u64,
+    /// The last velocity setpoint was beyond the limits (its clamping was said).
+    clamping: bool,
 }
 
 impl Offboard {
@@ -28,6 +32,7 @@ impl Offboard {
         Self {
             last_setpoint_us: None,
             entered_us: 0,
+            clamping: false,
         }
     }
 
@@ -84,10 +89,25 @@ impl Offboard {
                     speed_m_s,
                 }
             }
-            (None, Some(v)) => Task::Velocity {
-                velocity_enu_m_s: v,
-                yaw_rad,
-            },
+            (None, Some(v)) => {
+                let over = libm::hypotf(v[0], v[1]) > MAX_OFFBOARD_V_M_S[0]
+                    || libm::fabsf(v[2]) > MAX_OFFBOARD_V_M_S[1];
+                if over && !self.clamping {
+                    tx.statustext(
+                        MavSeverity::MAV_SEVERITY_INFO,
+                        text!(
+                            "Offboard: velocity clamped to {}/{} m/s",
+                            MAX_OFFBOARD_V_M_S[0],
+                            MAX_OFFBOARD_V_M_S[1]
+                        ),
+                    );
+                }
+                self.clamping = over;
+                Task::Velocity {
+                    velocity_enu_m_s: v,
+                    yaw_rad,
+                }
+            }
             (None, None) => return None,
         };
         self.last_setpoint_us = Some(link_now);

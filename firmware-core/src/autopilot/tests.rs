@@ -1851,3 +1851,5 @@ fn test_any_random_payloads_of_handled_messages_keep_the_invariants() {
     // The walk went through many states (modes armed and disarmed, both sides of the surface).
     assert!(seen.len() > 15, "{seen:?}");
 }
+
+mod strict_numbers;

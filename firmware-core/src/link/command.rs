@@ -9,6 +9,7 @@
 #![allow(deprecated)]
 
 use crate::frames::{yaw_ned_to_enu, GeoOrigin};
+use crate::link::number::{self, Num};
 use crate::link::text::Text;
 use crate::link::wire::{self, RawFrame};
 use crate::text;
@@ -38,7 +39,8 @@ pub enum AltitudeRef {
     Relative,
 }
 
-/// A command from COMMAND_LONG or COMMAND_INT. NaN parameters mean "not set".
+/// A command from COMMAND_LONG or COMMAND_INT. NaN parameters mean "not set"; +-Inf is refused
+/// ([`crate::link::number`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CommandRequest {
     /// Command id.
@@ -80,31 +82,52 @@ impl CommandRequest {
         }
     }
 
-    /// Parameter `n` (1-7), None when NaN ("not set") or infinite.
+    /// Parameter `n` (1-7), None when NaN ("not set"). +-Inf comes back as it is: the
+    /// dispatcher refuses it first in every parameter a command reads ([`Self::first_infinite`]).
     pub fn param(&self, n: usize) -> Option<f32> {
         let v = *self.params.get(n.wrapping_sub(1))?;
-        v.is_finite().then_some(v)
+        (!v.is_nan()).then_some(v)
     }
 
-    /// Latitude and longitude [deg] of params 5/6 (COMMAND_LONG: degrees, NaN or 0/0 = not set;
-    /// COMMAND_INT: 1e-7 degrees, 0/0 or INT32_MAX = not set).
-    pub fn location_deg(&self) -> Option<(f64, f64)> {
+    /// The first of the parameters `slots` (numbers 1-7) that holds +-Inf, with its value:
+    /// Inf is never a value and never "not set" ([`crate::link::number`]).
+    pub fn first_infinite(&self, slots: &[usize]) -> Option<(usize, f32)> {
+        slots.iter().find_map(|&n| {
+            let v = *self.params.get(n.wrapping_sub(1))?;
+            number::nan_unset(v).is_err().then_some((n, v))
+        })
+    }
+
+    /// Latitude and longitude [deg] of params 5/6: None when not set (COMMAND_LONG: both NaN,
+    /// or 0/0 as pymavlink scripts send; COMMAND_INT: 1e-7 degrees, 0/0 or both INT32_MAX),
+    /// Err when only one of the two is set or one is infinite.
+    pub fn location_deg(&self) -> Option<Result<(f64, f64), Text>> {
+        let one_only = || Some(Err(Text::of("latitude/longitude: only one given")));
         match self.xy_int {
-            Some((x, y)) => {
-                if (x == 0 && y == 0) || x == i32::MAX || y == i32::MAX {
-                    None
-                } else {
-                    Some((x as f64 * 1e-7, y as f64 * 1e-7))
-                }
-            }
+            Some((x, y)) => match (x == i32::MAX, y == i32::MAX) {
+                (true, true) => None,
+                (true, false) | (false, true) => one_only(),
+                _ if x == 0 && y == 0 => None,
+                _ => Some(Ok((x as f64 * 1e-7, y as f64 * 1e-7))),
+            },
             None => {
-                let lat = self.param(5)?;
-                let lon = self.param(6)?;
-                // pymavlink scripts send zeros for "not set".
-                if lat == 0.0 && lon == 0.0 {
-                    return None;
+                let (lat, lon) = (self.params[4], self.params[5]);
+                match (number::nan_unset(lat), number::nan_unset(lon)) {
+                    (Ok(None), Ok(None)) => None,
+                    (Ok(Some(lat)), Ok(Some(lon))) => {
+                        if lat == 0.0 && lon == 0.0 {
+                            None
+                        } else {
+                            Some(Ok((lat as f64, lon as f64)))
+                        }
+                    }
+                    (Ok(_), Ok(_)) => one_only(),
+                    _ => Some(Err(text!(
+                        "latitude/longitude {}/{} not finite",
+                        Num(lat),
+                        Num(lon)
+                    ))),
                 }
-                Some((lat as f64, lon as f64))
             }
         }
     }
@@ -112,12 +135,15 @@ impl CommandRequest {
     /// The location of params 5/6 ([`Self::location_deg`]) as east and north of `origin` [m];
     /// None when not set, Err (saying why) when latitude or longitude is out of range.
     pub fn horizontal_enu_m(&self, origin: &GeoOrigin) -> Option<Result<[f32; 2], Text>> {
-        let (lat, lon) = self.location_deg()?;
+        let (lat, lon) = match self.location_deg()? {
+            Ok(l) => l,
+            Err(why) => return Some(Err(why)),
+        };
         if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
             return Some(Err(text!(
-                "latitude/longitude {:.5}/{:.5} invalid",
-                lat,
-                lon
+                "latitude/longitude {}/{} invalid",
+                Num(lat as f32),
+                Num(lon as f32)
             )));
         }
         let p = origin.to_local_enu(lat, lon, origin.alt_amsl_m);
@@ -292,7 +318,39 @@ mod tests {
             .is_none());
         let bad = int(MavFrame::MAV_FRAME_GLOBAL_INT, 950_000_000, 0, nan);
         let why = bad.horizontal_enu_m(&ORIGIN).unwrap().unwrap_err();
-        assert_eq!(why.as_str(), "latitude/longitude 95.00000/0.00000 invalid");
+        assert_eq!(why.as_str(), "latitude/longitude 95/0 invalid");
+    }
+
+    #[test]
+    fn test_location_one_of_two_or_infinite_is_an_error_not_unset() {
+        let nan = f32::NAN;
+        let lat = 38.867;
+        let err = |r: &CommandRequest| r.horizontal_enu_m(&ORIGIN).unwrap().unwrap_err();
+        // Only one of latitude/longitude given: ambiguous, said.
+        for (a, b) in [(lat, nan), (nan, 121.5), (0.0, nan)] {
+            let r = long([nan, nan, nan, nan, a, b, nan]);
+            assert_eq!(err(&r).as_str(), "latitude/longitude: only one given");
+        }
+        let r = int(MavFrame::MAV_FRAME_GLOBAL_INT, i32::MAX, 1_215_310_000, nan);
+        assert_eq!(err(&r).as_str(), "latitude/longitude: only one given");
+        assert!(int(MavFrame::MAV_FRAME_GLOBAL_INT, i32::MAX, i32::MAX, nan)
+            .horizontal_enu_m(&ORIGIN)
+            .is_none());
+        // Infinite is never "not set".
+        let r = long([nan, nan, nan, nan, f32::INFINITY, 121.5, nan]);
+        assert_eq!(err(&r).as_str(), "latitude/longitude inf/121.5 not finite");
+    }
+
+    #[test]
+    fn test_inf_found_in_read_parameters_only_nan_is_unset() {
+        let nan = f32::NAN;
+        let r = long([1.0, f32::NEG_INFINITY, nan, f32::INFINITY, nan, nan, nan]);
+        assert_eq!(r.first_infinite(&[1, 2, 4]), Some((2, f32::NEG_INFINITY)));
+        assert_eq!(r.first_infinite(&[4]), Some((4, f32::INFINITY)));
+        assert_eq!(r.first_infinite(&[1, 3, 5]), None);
+        assert_eq!(r.first_infinite(&[0, 8]), None);
+        assert_eq!(r.param(3), None);
+        assert_eq!(r.param(4), Some(f32::INFINITY));
     }
 
     #[test]

@@ -9,6 +9,7 @@
 #![allow(deprecated)]
 
 use crate::frames::{ned_to_enu, yaw_ned_to_enu, GeoOrigin};
+use crate::link::number::heading_ok;
 use crate::mission::{BadCoordinate, Location, MissionItem, NavItem, Place, StoredItem};
 use mavlink::dialects::common::{
     MavCmd, MavFrame, MavMissionResult, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
@@ -245,9 +246,17 @@ pub fn decode(item: &MissionItem, origin: &GeoOrigin) -> NavItem {
             x_is_east: true,
         }),
     };
-    // NAV_WAYPOINT param4: yaw [deg], NED (from north, clockwise); NaN: not set.
-    let yaw_rad = (item.command == MavCmd::MAV_CMD_NAV_WAYPOINT && item.param4.is_finite())
-        .then(|| yaw_ned_to_enu(item.param4.to_radians()));
+    // NAV_WAYPOINT param4: yaw [deg], NED (from north, clockwise); NaN: not set. A value that
+    // is no heading (+-Inf, beyond a turn) decodes as +Inf, which upload validation refuses.
+    let yaw_rad =
+        (item.command == MavCmd::MAV_CMD_NAV_WAYPOINT && !item.param4.is_nan()).then(|| {
+            let rad = item.param4.to_radians();
+            if heading_ok(rad) {
+                yaw_ned_to_enu(rad)
+            } else {
+                f32::INFINITY
+            }
+        });
     NavItem {
         command: item.command,
         param1: item.param1,
@@ -422,6 +431,76 @@ mod tests {
     fn wp(dn_m: f64, de_m: f64, up_m: f32) -> MissionItem {
         let (lat, lon, _) = SEA_LEVEL.to_global([de_m as f32, dn_m as f32, 0.0]);
         waypoint_relative(lat, lon, up_m)
+    }
+
+    /// NaN, +Inf, -Inf, 1e38, -1e38, 0, -0, a denormal: the letters of the table below.
+    const SPECIAL: [f32; 8] = [
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        1e38,
+        -1e38,
+        0.0,
+        -0.0,
+        1e-40,
+    ];
+
+    #[test]
+    fn test_special_values_in_every_float_field_of_the_items_flown() {
+        use MavCmd as C;
+        let w = wp(1.0, 1.0, 2.0);
+        let speed = command_item(C::MAV_CMD_DO_CHANGE_SPEED, [1.0, 2.0, -1.0, 0.0]);
+        let delay = command_item(C::MAV_CMD_NAV_DELAY, [5.0, -1.0, -1.0, -1.0]);
+        let takeoff = MissionItem {
+            command: C::MAV_CMD_NAV_TAKEOFF,
+            x: 0,
+            y: 0,
+            ..w
+        };
+        let loiter = MissionItem {
+            command: C::MAV_CMD_NAV_LOITER_TIME,
+            ..w
+        };
+        type Set = fn(&mut MissionItem, f32);
+        // (item, field, setter, A accepted / 1, 2, 4, 7 refused as INVALID_PARAMn)
+        let rows: [(&str, MissionItem, Set, &str); 9] = [
+            // hold time [s]: NaN none; a day at most; a denormal is no time.
+            ("wp hold", w, |m, v| m.param1 = v, "A1111AAA"),
+            // acceptance radius [m]: NaN / 0 default; within MIS_MAX_DIST.
+            ("wp radius", w, |m, v| m.param2 = v, "A2222AAA"),
+            // yaw [deg]: NaN not set; within a turn.
+            ("wp yaw", w, |m, v| m.param4 = v, "A4444AAA"),
+            // z: required; within MIS_MAX_DEPTH / MIS_CEILING.
+            ("wp z", w, |m, v| m.z = v, "77777AAA"),
+            ("loiter time", loiter, |m, v| m.param1 = v, "A1111AAA"),
+            // takeoff altitude: at least 0.5 m.
+            ("takeoff z", takeoff, |m, v| m.z = v, "77777777"),
+            // speed type 0/1; speed NaN no change, else 0.05 .. 20 m/s.
+            ("speed type", speed, |m, v| m.param1 = v, "11111AA1"),
+            ("speed", speed, |m, v| m.param2 = v, "A2222222"),
+            // delay [s]: 0 .. a day, or -1.
+            ("delay", delay, |m, v| m.param1 = v, "11111AAA"),
+        ];
+        let mut bad = std::vec::Vec::new();
+        for (name, item, set, expect) in rows.iter() {
+            assert_eq!(expect.len(), SPECIAL.len(), "{name}");
+            for (v, e) in SPECIAL.iter().zip(expect.chars()) {
+                let mut m = *item;
+                set(&mut m, *v);
+                let want = match e {
+                    'A' => Ok(()),
+                    '1' => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM1),
+                    '2' => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM2),
+                    '4' => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM4),
+                    _ => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7),
+                };
+                let got = check(m);
+                if got != want {
+                    bad.push(std::format!("{name} = {v:?}: {got:?}, expected {want:?}"));
+                }
+            }
+        }
+        assert!(bad.is_empty(), "{bad:#?}");
     }
 
     #[test]

@@ -5,11 +5,12 @@
 //! surface, yaw from east): incoming messages are decoded into the firmware's own typed requests
 //! ([`command::CommandRequest`]'s targets, [`mission_item::decode`], [`setpoint`]) and outgoing
 //! ones encoded ([`telemetry`]), through [`crate::frames`]. The autopilot aggregate wires them to
-//! the vehicle state.
+//! the vehicle state. Every float read from the link goes through [`number`]'s rule.
 pub mod command;
 pub mod mission_item;
 pub mod mission_messages;
 pub mod mission_protocol;
+pub mod number;
 pub mod outbox;
 pub mod param_protocol;
 pub mod peers;

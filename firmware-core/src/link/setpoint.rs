@@ -1,14 +1,17 @@
 //! Offboard setpoints' wire side: SET_POSITION_TARGET_LOCAL_NED and
 //! SET_POSITION_TARGET_GLOBAL_INT read into one [`Setpoint`] in local ENU from the origin
-//! (position, velocity feed-forward, ENU yaw), each part present only when the type mask uses it
-//! and its fields are finite. Offset and body frames are resolved against the vehicle's position
-//! and heading at arrival. Accelerations, forces and yaw rates are ignored.
+//! (position, velocity feed-forward, ENU yaw), each part present when the type mask uses it.
+//! The mask is what says "not set" here: a used field that is NaN or +-Inf refuses the whole
+//! setpoint (as does a yaw beyond one turn), with the reason for a STATUSTEXT. Offset and body
+//! frames are resolved against the vehicle's position and heading at arrival. Accelerations,
+//! forces and yaw rates are ignored.
 
 // The *_INT and plain global frames are deprecated in MAVLink but still sent; they must be
 // understood.
 #![allow(deprecated)]
 
 use crate::frames::{self, GeoOrigin};
+use crate::link::number::{heading_ok, Num};
 use crate::link::text::Text;
 use crate::text;
 use mavlink::dialects::common::{
@@ -30,13 +33,14 @@ pub struct Setpoint {
 }
 
 /// How a setpoint's fields are to be read (still in the message's frame).
+#[derive(Debug)]
 struct Fields {
     pos: Option<[f32; 3]>,
     vel: Option<[f32; 3]>,
     yaw_ned: Option<f32>,
 }
 
-fn fields(mask: Mask, pos: [f32; 3], vel: [f32; 3], yaw: f32) -> Fields {
+fn fields(mask: Mask, pos: [f32; 3], vel: [f32; 3], yaw: f32) -> Result<Fields, Text> {
     let pos_ignored = mask.intersects(
         Mask::POSITION_TARGET_TYPEMASK_X_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE
@@ -47,13 +51,27 @@ fn fields(mask: Mask, pos: [f32; 3], vel: [f32; 3], yaw: f32) -> Fields {
             | Mask::POSITION_TARGET_TYPEMASK_VY_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_VZ_IGNORE,
     );
-    let finite = |v: &[f32; 3]| v.iter().all(|c| c.is_finite());
-    Fields {
-        pos: (!pos_ignored && finite(&pos)).then_some(pos),
-        vel: (!vel_ignored && finite(&vel)).then_some(vel),
-        yaw_ned: (!mask.contains(Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE) && yaw.is_finite())
-            .then_some(yaw),
-    }
+    let used = |what: &str, v: [f32; 3], ignored: bool| -> Result<Option<[f32; 3]>, Text> {
+        if ignored {
+            return Ok(None);
+        }
+        match v.iter().find(|c| !c.is_finite()) {
+            Some(bad) => Err(text!("Offboard: {} {} not a number", what, Num(*bad))),
+            None => Ok(Some(v)),
+        }
+    };
+    let yaw_ned = if mask.contains(Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE) {
+        None
+    } else if yaw.is_finite() && heading_ok(yaw) {
+        Some(yaw)
+    } else {
+        return Err(text!("Offboard: yaw {} rad not a heading", Num(yaw)));
+    };
+    Ok(Fields {
+        pos: used("position", pos, pos_ignored)?,
+        vel: used("velocity", vel, vel_ignored)?,
+        yaw_ned,
+    })
 }
 
 /// Rotate a (north, east) pair by the vehicle heading (body-yaw frames) [rad, NED].
@@ -64,7 +82,7 @@ fn rotate_ne(v: [f32; 3], heading_rad: f32) -> [f32; 3] {
 
 /// SET_POSITION_TARGET_LOCAL_NED, with the vehicle at `position_enu_m` and attitude
 /// `euler_rad` (paper Euler angles) for the offset and body frames. Err: the warning to send
-/// (frame not supported).
+/// (frame not supported, a used field not a number).
 pub fn from_local_ned(
     sp: &SET_POSITION_TARGET_LOCAL_NED_DATA,
     position_enu_m: [f32; 3],
@@ -75,7 +93,7 @@ pub fn from_local_ned(
         [sp.x, sp.y, sp.z],
         [sp.vx, sp.vy, sp.vz],
         sp.yaw,
-    );
+    )?;
     let pos_ned_now = frames::enu_to_ned(position_enu_m);
     let heading = frames::euler_enu_flu_to_ned_frd(euler_rad)[2];
     let plus_now = |d: [f32; 3]| {
@@ -105,7 +123,7 @@ pub fn from_local_ned(
 
 /// SET_POSITION_TARGET_GLOBAL_INT relative to `origin` (AMSL in the GLOBAL frames, above the
 /// home surface in the RELATIVE_ALT ones). Err: the warning to send (frame not supported,
-/// latitude/longitude out of range).
+/// a used field not a number, latitude/longitude out of range).
 pub fn from_global_int(
     sp: &SET_POSITION_TARGET_GLOBAL_INT_DATA,
     origin: &GeoOrigin,
@@ -115,7 +133,7 @@ pub fn from_global_int(
         [sp.lat_int as f32, sp.lon_int as f32, sp.alt],
         [sp.vx, sp.vy, sp.vz],
         sp.yaw,
-    );
+    )?;
     let up_m = match sp.coordinate_frame {
         MavFrame::MAV_FRAME_GLOBAL_INT | MavFrame::MAV_FRAME_GLOBAL => sp.alt - origin.alt_amsl_m,
         MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT => {
@@ -161,7 +179,7 @@ mod tests {
             | Mask::POSITION_TARGET_TYPEMASK_AY_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_AZ_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
-        let f = fields(pos_only, [1.0, 2.0, -3.0], [9.0; 3], 0.5);
+        let f = fields(pos_only, [1.0, 2.0, -3.0], [9.0; 3], 0.5).unwrap();
         assert_eq!(f.pos, Some([1.0, 2.0, -3.0]));
         assert_eq!(f.vel, None);
         assert_eq!(f.yaw_ned, Some(0.5));
@@ -169,10 +187,48 @@ mod tests {
             | Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_Z_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
-        let f = fields(vel_only, [f32::NAN; 3], [1.0, 0.0, 0.0], 0.5);
+        let f = fields(vel_only, [f32::NAN; 3], [1.0, 0.0, 0.0], 0.5).unwrap();
         assert_eq!(f.pos, None);
         assert_eq!(f.vel, Some([1.0, 0.0, 0.0]));
         assert_eq!(f.yaw_ned, None);
+    }
+
+    #[test]
+    fn test_used_fields_must_be_numbers_ignored_ones_may_be_anything() {
+        let vel_ignored = Mask::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_VZ_IGNORE;
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            // A used position, velocity or yaw that is no number refuses the setpoint, said.
+            let why = fields(vel_ignored, [1.0, bad, 0.0], [0.0; 3], 0.0).unwrap_err();
+            assert!(why.as_str().starts_with("Offboard: position"), "{why:?}");
+            let why = fields(Mask::empty(), [0.0; 3], [bad, 0.0, 0.0], 0.0).unwrap_err();
+            assert!(why.as_str().starts_with("Offboard: velocity"), "{why:?}");
+            let why = fields(vel_ignored, [0.0; 3], [0.0; 3], bad).unwrap_err();
+            assert!(why.as_str().starts_with("Offboard: yaw"), "{why:?}");
+            // Ignored by the mask: whatever it holds.
+            let f = fields(vel_ignored, [1.0, 2.0, 3.0], [bad; 3], 0.0).unwrap();
+            assert_eq!((f.pos, f.vel), (Some([1.0, 2.0, 3.0]), None));
+        }
+        // A yaw beyond a turn is no heading; huge positions and velocities are numbers (the
+        // target limits and the velocity clamp take them up).
+        assert!(fields(vel_ignored, [0.0; 3], [0.0; 3], 1e38).is_err());
+        let f = fields(Mask::empty(), [1e38; 3], [1e38; 3], 1e-40).unwrap();
+        assert_eq!(
+            (f.pos, f.vel, f.yaw_ned),
+            (Some([1e38; 3]), Some([1e38; 3]), Some(1e-40))
+        );
+        // The decoders pass the refusal on.
+        let sp = SET_POSITION_TARGET_LOCAL_NED_DATA {
+            x: f32::INFINITY,
+            ..local(MavFrame::MAV_FRAME_LOCAL_NED, [0.0; 3])
+        };
+        assert_eq!(
+            from_local_ned(&sp, [0.0; 3], [0.0; 3])
+                .unwrap_err()
+                .as_str(),
+            "Offboard: position inf not a number"
+        );
     }
 
     #[test]

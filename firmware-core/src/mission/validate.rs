@@ -4,7 +4,20 @@
 
 use super::item::{BadCoordinate, NavItem, Place};
 use super::MissionLimits;
+use crate::link::number::within;
 use mavlink::dialects::common::{MavCmd, MavMissionResult};
+
+/// Lowest altitude a takeoff (item or command) climbs to [m]: NAV_TKO_ALT's minimum in the
+/// parameter table. A takeoff to less "completes" floating at the surface.
+pub const MIN_TAKEOFF_ALT_M: f32 = 0.5;
+/// Slowest horizontal speed an item or command may set [m/s]: NAV_WATER_SPD's minimum in the
+/// parameter table; slower never arrives in practice.
+pub const MIN_SPEED_M_S: f32 = 0.05;
+/// Fastest speed a DO_CHANGE_SPEED item may set [m/s]: the largest LIM_VXY_A the parameter
+/// table allows (the flight controller's LIM_VXY_A / LIM_VXY_W cap it in flight).
+pub const MAX_ITEM_SPEED_M_S: f32 = 20.0;
+/// Longest hold, loiter or delay time [s]: one day.
+pub const MAX_HOLD_S: f32 = 86_400.0;
 
 /// Why a mission was refused: the first offending item and the MISSION_ACK result.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,11 +51,22 @@ pub fn validate_item(
     if item.place == Place::UnsupportedFrame {
         return Err(R::MAV_MISSION_UNSUPPORTED_FRAME);
     }
+    // A waypoint's param4 that is no heading (+-Inf, beyond a turn) decodes non-finite.
+    if item.yaw_rad.is_some_and(|y| !y.is_finite()) {
+        return Err(R::MAV_MISSION_INVALID_PARAM4);
+    }
     match item.command {
         MavCmd::MAV_CMD_NAV_WAYPOINT | MavCmd::MAV_CMD_NAV_LOITER_TIME => {
             // param1: hold / loiter time [s]; NaN means none.
-            if item.param1 < 0.0 || item.param1.is_infinite() {
+            if !(item.param1.is_nan() || within(item.param1, 0.0, MAX_HOLD_S)) {
                 return Err(R::MAV_MISSION_INVALID_PARAM1);
+            }
+            // A waypoint's param2: acceptance radius [m]; NaN or 0 the default.
+            let radius = item.param2;
+            if item.command == MavCmd::MAV_CMD_NAV_WAYPOINT
+                && !(radius.is_nan() || within(radius, 0.0, limits.max_distance_m))
+            {
+                return Err(R::MAV_MISSION_INVALID_PARAM2);
             }
             // LOITER_TIME at x = y = 0 loiters where the vehicle is (PX4's convention).
             let unset_ok = item.command == MavCmd::MAV_CMD_NAV_LOITER_TIME;
@@ -54,7 +78,7 @@ pub fn validate_item(
             check_altitude(item, limits)?;
             // A takeoff must climb out of the water into the air.
             match item.up_m() {
-                Some(up) if up > 0.0 => Ok(()),
+                Some(up) if up >= MIN_TAKEOFF_ALT_M => Ok(()),
                 _ => Err(R::MAV_MISSION_INVALID_PARAM7),
             }
         }
@@ -68,16 +92,21 @@ pub fn validate_item(
         }
         MavCmd::MAV_CMD_NAV_DELAY => {
             // param1 delay [s], or -1 for a time of day (stepped over: no clock here).
-            if item.param1 >= 0.0 && item.param1.is_finite() || item.param1 == -1.0 {
+            if within(item.param1, 0.0, MAX_HOLD_S) || item.param1 == -1.0 {
                 Ok(())
             } else {
                 Err(R::MAV_MISSION_INVALID_PARAM1)
             }
         }
         MavCmd::MAV_CMD_DO_CHANGE_SPEED => {
+            // param1 speed type: 0 airspeed, 1 ground speed (the executor flies no other).
+            if !(item.param1 == 0.0 || item.param1 == 1.0) {
+                return Err(R::MAV_MISSION_INVALID_PARAM1);
+            }
             // param2 speed [m/s]; -1 no change, -2 back to default, NaN no change.
             let s = item.param2;
-            if s.is_nan() || s == -1.0 || s == -2.0 || (s >= 0.0 && s.is_finite()) {
+            if s.is_nan() || s == -1.0 || s == -2.0 || within(s, MIN_SPEED_M_S, MAX_ITEM_SPEED_M_S)
+            {
                 Ok(())
             } else {
                 Err(R::MAV_MISSION_INVALID_PARAM2)
