@@ -102,7 +102,7 @@ impl CommandRequest {
     /// or 0/0 as pymavlink scripts send; COMMAND_INT: 1e-7 degrees, 0/0 or both INT32_MAX),
     /// Err when only one of the two is set or one is infinite.
     pub fn location_deg(&self) -> Option<Result<(f64, f64), Text>> {
-        let one_only = || Some(Err(Text::of("latitude/longitude: only one given")));
+        let one_only = || Some(Err(Text::of("only one of latitude/longitude")));
         match self.xy_int {
             Some((x, y)) => match (x == i32::MAX, y == i32::MAX) {
                 (true, true) => None,
@@ -329,10 +329,10 @@ mod tests {
         // Only one of latitude/longitude given: ambiguous, said.
         for (a, b) in [(lat, nan), (nan, 121.5), (0.0, nan)] {
             let r = long([nan, nan, nan, nan, a, b, nan]);
-            assert_eq!(err(&r).as_str(), "latitude/longitude: only one given");
+            assert_eq!(err(&r).as_str(), "only one of latitude/longitude");
         }
         let r = int(MavFrame::MAV_FRAME_GLOBAL_INT, i32::MAX, 1_215_310_000, nan);
-        assert_eq!(err(&r).as_str(), "latitude/longitude: only one given");
+        assert_eq!(err(&r).as_str(), "only one of latitude/longitude");
         assert!(int(MavFrame::MAV_FRAME_GLOBAL_INT, i32::MAX, i32::MAX, nan)
             .horizontal_enu_m(&ORIGIN)
             .is_none());
