@@ -1,12 +1,13 @@
 //! Parameter persistence over real UDP: a value set with PARAM_SET survives a restart, `-w` wipes
 //! it, a broken store stops the start with a clear error and is left untouched, a bad entry is
-//! skipped with a warning.
+//! skipped with a warning; a damaged store loads the last good copy and says so.
 
 mod host_support;
 
 use firmware_core::params::{ParamKind, TABLE};
 use host_support::{id_str, param_id, start, try_start, Client, Sitl, TIMEOUT};
 use mavlink::dialects::common as mav;
+use sitl::sim::param_store::seal;
 
 /// A REAL32 parameter and a valid value for it other than its default.
 fn pick() -> (&'static str, f32) {
@@ -109,7 +110,9 @@ fn test_bad_entries_are_skipped_with_a_warning() {
     let (name, _) = pick();
     let dir = tempfile::tempdir().unwrap();
     let store = dir.path().join("params.toml");
-    std::fs::write(&store, format!("NOT_A_PARAM_XYZ = 1.0\n{name} = 1e30\n")).unwrap();
+    // A whole store (sealed as the SITL writes it) from another firmware version.
+    let text = seal(&format!("NOT_A_PARAM_XYZ = 1.0\n{name} = 1e30\n"));
+    std::fs::write(&store, text).unwrap();
     let sitl = start(dir.path(), &["--speedup", "5"]);
     let mut client = Client::new();
     let default = TABLE.iter().find(|d| d.name == name).unwrap().default;

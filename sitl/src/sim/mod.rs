@@ -7,7 +7,9 @@
 //! - [`clock`]: simulated time (one fixed step, advanced in one place) and wall-clock pacing.
 //! - [`vehicle`]: plant + autopilot, the deterministic core.
 //! - [`runner`]: the loop: datagrams in and out, tlog, state CSV, parameter persistence.
-//! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`).
+//! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`), checked and
+//!   repaired at load; [`param_writer`]: the thread that writes them while PARAM_VALUE replies
+//!   wait.
 //! - [`state_csv`]: the state CSV (also the one `sitl scenario` writes).
 //! - [`link_faults`]: the SIM_LINK_* datagram loss and blackouts (the plant's SIM_* environment is
 //!   converted in [`crate::bridge`]).
@@ -16,6 +18,7 @@ pub mod args;
 pub mod clock;
 pub mod link_faults;
 pub mod param_store;
+pub mod param_writer;
 pub mod runner;
 pub mod state_csv;
 pub mod vehicle;
@@ -66,6 +69,10 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         say(format_args!("wiped {}", store.path().display()));
     }
     let loaded = store.load()?;
+    for n in &loaded.notices {
+        tracing::warn!("{n}");
+        say(format_args!("params notice: {n}"));
+    }
     for w in &loaded.warnings {
         tracing::warn!("{w}");
     }
@@ -111,8 +118,13 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
             ep.name, local, ep.default_remote
         ));
     }
+    let loaded_from = match loaded.source {
+        param_store::Source::Fresh => "none yet",
+        param_store::Source::Store => "loaded",
+        param_store::Source::Backup => "loaded from the last good copy",
+    };
     say(format_args!(
-        "params {} ({applied} persisted values applied)",
+        "params {} ({loaded_from}; {applied} persisted values applied)",
         store.path().display()
     ));
     say(format_args!("tlog {}", tlog_path.display()));
@@ -134,6 +146,7 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     runner.report_speedup(cfg.speedup);
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
+    runner.finish_params();
     runner.flush();
 
     let t_s = runner.vehicle().clock().now_s();
@@ -174,6 +187,15 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
             pacer.resyncs()
         ));
     }
+    let s = runner.stats();
+    say(format_args!(
+        "parameters: {} saves, {} failed; {} PARAM_VALUE datagrams waited for a save (longest {:.1} ms), {} dropped unsaved",
+        s.param_saves,
+        s.param_save_errors,
+        s.param_acks_held,
+        runner.longest_param_ack_wait().as_secs_f64() * 1e3,
+        s.param_acks_dropped
+    ));
     say(format_args!(
         "wrote {} ({} frames), {} ({} rows); {} parameter saves, {} failed",
         tlog_path.display(),

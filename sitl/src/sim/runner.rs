@@ -1,11 +1,13 @@
 //! The lock-step loop: moves datagrams between a [`Link`] and the [`Vehicle`] at step boundaries,
-//! logs both directions to the tlog and the state to the CSV, persists parameters, and lets a
+//! logs both directions to the tlog and the state to the CSV, persists parameters (through the
+//! writer thread, holding PARAM_VALUE replies until the store is on disk), and lets a
 //! [`Pacer`] decide only how long to sleep. Generic over the link and the sinks so a test can run
 //! it in-process with scripted datagrams and no wall clock.
 
 use super::clock::Pacer;
 use super::link_faults::LinkFaults;
 use super::param_store::ParamFile;
+use super::param_writer::{AckGate, ParamWriter, Progress};
 use super::state_csv::{FirmwareView, StateCsv};
 use super::vehicle::Vehicle;
 use crate::bridge;
@@ -55,6 +57,10 @@ pub struct LoopStats {
     pub param_saves: u64,
     /// Failed writes of the parameter store (warned; retried on the next change).
     pub param_save_errors: u64,
+    /// PARAM_VALUE datagrams that waited for the store to be on disk before going out.
+    pub param_acks_held: u64,
+    /// PARAM_VALUE datagrams dropped because their store write failed (or too many waited).
+    pub param_acks_dropped: u64,
     /// Log write errors (the first one is warned).
     pub log_errors: u64,
 }
@@ -76,6 +82,8 @@ pub struct Runner<L: Link, W: Write> {
     tlog: TlogWriter<W>,
     csv: StateCsv<W>,
     params: Option<ParamFile>,
+    writer: Option<ParamWriter>,
+    acks: AckGate,
     unix_time_at_boot_us: u64,
     csv_every_steps: u64,
     last_actuators: Option<firmware_core::feedback::Actuators>,
@@ -89,7 +97,8 @@ pub struct Runner<L: Link, W: Write> {
 impl<L: Link, W: Write> Runner<L, W> {
     /// A loop over `vehicle` and `link`. Frames are stamped `unix_time_at_boot_us` + simulated
     /// time in `tlog`; a CSV row is written every `csv_every_steps` steps; `params`, if given, is
-    /// rewritten whenever the firmware reports a changed parameter.
+    /// rewritten whenever the firmware reports a changed parameter (by a writer thread; without
+    /// one, in the loop), and the PARAM_VALUE replies wait until it is on disk.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         vehicle: Vehicle,
@@ -104,8 +113,19 @@ impl<L: Link, W: Write> Runner<L, W> {
         // The plant starts in the world the SIM_* parameters describe at boot (sitl run sets
         // them from the vehicle file's [environment]); only changes are applied later.
         let sim = vehicle.autopilot().sim_settings();
+        let writer = params
+            .as_ref()
+            .and_then(|f| match ParamWriter::start(f.clone()) {
+                Ok(w) => Some(w),
+                Err(e) => {
+                    tracing::warn!("no parameter writer thread ({e}): saving in the loop");
+                    None
+                }
+            });
         Self {
             sim,
+            writer,
+            acks: AckGate::default(),
             link_faults: LinkFaults::default(),
             vehicle,
             link,
@@ -229,6 +249,13 @@ impl<L: Link, W: Write> Runner<L, W> {
         let actuators = self.vehicle.control();
         self.last_actuators = Some(actuators);
 
+        // Acknowledged means on disk: a changed store is handed to the writer before this
+        // step's frames are polled, and its PARAM_VALUE replies wait until it is written.
+        if self.vehicle.autopilot_mut().take_params_dirty() {
+            self.persist_params();
+        }
+        let progress = self.param_progress();
+        self.release_acks(&progress);
         for _ in 0..MAX_FRAMES_PER_STEP {
             let Some(n) = self.vehicle.autopilot_mut().poll_transmit(&mut self.frame) else {
                 break;
@@ -236,20 +263,24 @@ impl<L: Link, W: Write> Runner<L, W> {
             let frame = &self.frame[..n.min(FRAME_BUF_BYTES)];
             let r = self.tlog.write_frame(stamp_us, frame);
             self.stats.frames_out += 1;
+            let hold =
+                self.writer.is_some() && is_param_value(frame) && self.acks.must_hold(&progress);
             for (_, p) in self.peers.peers() {
                 if self.link_faults.drop_outbound(&self.sim) {
                     self.stats.sim_lost_out += 1;
                     continue;
                 }
-                self.link.send(p.endpoint, p.addr, frame);
-                self.stats.datagrams_out += 1;
+                if hold {
+                    self.acks.hold(p.endpoint, p.addr, frame);
+                } else {
+                    self.link.send(p.endpoint, p.addr, frame);
+                    self.stats.datagrams_out += 1;
+                }
             }
             self.note_log(r);
         }
-
-        if self.vehicle.autopilot_mut().take_params_dirty() {
-            self.save_params();
-        }
+        self.stats.param_acks_held = self.acks.held_total;
+        self.stats.param_acks_dropped = self.acks.dropped;
 
         // Every step: a blackout starts and ends with the step that times it, and a changed
         // SIM_* value reaches the plant before its next step.
@@ -315,20 +346,62 @@ impl<L: Link, W: Write> Runner<L, W> {
         self.sim = now;
     }
 
-    fn save_params(&mut self) {
+    /// Wait for the parameter writer and send the replies it held (at exit).
+    pub fn finish_params(&mut self) {
+        if let Some(w) = &self.writer {
+            let p = w.flush();
+            self.release_acks(&p);
+        }
+        self.stats.param_acks_held = self.acks.held_total;
+        self.stats.param_acks_dropped = self.acks.dropped;
+    }
+
+    /// The longest a PARAM_VALUE reply waited for the store so far (wall clock).
+    pub fn longest_param_ack_wait(&self) -> Duration {
+        self.acks.longest_wait
+    }
+
+    /// Hand the changed store to the writer (or, without one, write it here).
+    fn persist_params(&mut self) {
         let Some(file) = &self.params else {
             return;
         };
-        match file.save(self.vehicle.autopilot().params()) {
-            Ok(()) => self.stats.param_saves += 1,
-            Err(e) => {
-                self.stats.param_save_errors += 1;
-                tracing::warn!(
-                    "cannot save parameters to {}: {e}; they stay in effect until exit",
-                    file.path().display()
-                );
-            }
+        let text = file.render(self.vehicle.autopilot().params());
+        match &self.writer {
+            Some(w) => w.submit(self.acks.next_generation(), text),
+            None => match file.write(&text) {
+                Ok(()) => self.stats.param_saves += 1,
+                Err(e) => {
+                    self.stats.param_save_errors += 1;
+                    tracing::warn!(
+                        "cannot save parameters to {}: {e}; they stay in effect until exit",
+                        file.path().display()
+                    );
+                }
+            },
         }
+    }
+
+    /// The writer's progress (saves and errors into the counters).
+    fn param_progress(&mut self) -> Progress {
+        let Some(w) = &self.writer else {
+            return Progress::default();
+        };
+        let p = w.progress();
+        self.stats.param_saves = p.saves;
+        self.stats.param_save_errors = p.errors;
+        p
+    }
+
+    /// Send the held replies whose store is on disk.
+    fn release_acks(&mut self, p: &Progress) {
+        let link = &mut self.link;
+        let mut sent = 0;
+        self.acks.release(p, |endpoint, addr, bytes| {
+            link.send(endpoint, addr, bytes);
+            sent += 1;
+        });
+        self.stats.datagrams_out += sent;
     }
 
     fn note_log(&mut self, r: std::io::Result<()>) {
@@ -339,6 +412,14 @@ impl<L: Link, W: Write> Runner<L, W> {
             self.stats.log_errors += 1;
         }
     }
+}
+
+/// A PARAM_VALUE frame (the firmware's reply to a PARAM_SET, also to reads and lists).
+fn is_param_value(frame: &[u8]) -> bool {
+    matches!(
+        firmware_core::link::wire::Frames::new(frame).next(),
+        Some(Ok(f)) if f.msgid == <mavlink::dialects::common::PARAM_VALUE_DATA as mavlink::MessageData>::ID
+    )
 }
 
 /// What the autopilot reports about itself, for the CSV.
@@ -369,11 +450,14 @@ mod tests {
     use mavlink::dialects::common as mav;
     use std::net::SocketAddr;
 
-    /// A link that delivers scripted datagrams at given simulated times and records what is sent.
+    /// A link that delivers scripted datagrams at given simulated times and records what is sent
+    /// (and, with `watch`, the file's text at the moment each PARAM_VALUE leaves).
     struct ScriptedLink {
         script: std::collections::VecDeque<(u64, Datagram)>,
         sent: Vec<(u64, usize, SocketAddr, Vec<u8>)>,
         now_us: u64,
+        watch: Option<std::path::PathBuf>,
+        param_values: Vec<(String, f32, String)>,
     }
 
     impl Link for ScriptedLink {
@@ -387,6 +471,14 @@ mod tests {
         fn send(&mut self, endpoint: usize, addr: SocketAddr, bytes: &[u8]) {
             self.sent
                 .push((self.now_us, endpoint, addr, bytes.to_vec()));
+            let Some(path) = &self.watch else { return };
+            for f in firmware_core::link::wire::Frames::new(bytes).flatten() {
+                if let Ok(mav::MavMessage::PARAM_VALUE(p)) = f.parse() {
+                    let name = p.param_id.to_str().unwrap_or("").to_string();
+                    let on_disk = std::fs::read_to_string(path).unwrap_or_default();
+                    self.param_values.push((name, p.param_value, on_disk));
+                }
+            }
         }
     }
 
@@ -501,6 +593,8 @@ mod tests {
             script: script(),
             sent: Vec::new(),
             now_us: 0,
+            watch: None,
+            param_values: Vec::new(),
         };
         let mut runner = Runner::new(
             vehicle,
@@ -582,5 +676,88 @@ mod tests {
         let before = sent.len() as u64 - after_learned;
         assert_eq!(before % 2, 0);
         assert_eq!(to_client * 3, after_learned);
+    }
+
+    #[test]
+    fn test_param_value_leaves_only_once_the_store_is_on_disk() {
+        // GIVEN a vehicle with a store, and a ground station that sets MIS_CEILING three times
+        // (two in one step)
+        let dir = tempfile::tempdir().unwrap();
+        let params = VehicleParams::chen2019();
+        let plant = Plant::new(params.clone(), floating_at_home(&params));
+        let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
+        let store = ParamFile::new(dir.path(), autopilot.params().clone());
+        let path = store.path().to_path_buf();
+        let vehicle = Vehicle::new(plant, autopilot).unwrap();
+        let gcs: SocketAddr = "127.0.0.1:14550".parse().unwrap();
+        let set = |seq: u8, v: f32| Datagram {
+            endpoint: 0,
+            addr: gcs,
+            bytes: frame(
+                seq,
+                &mav::MavMessage::PARAM_SET(mav::PARAM_SET_DATA {
+                    param_value: v,
+                    target_system: 1,
+                    target_component: 1,
+                    param_id: "MIS_CEILING".into(),
+                    param_type: mav::MavParamType::MAV_PARAM_TYPE_REAL32,
+                }),
+            ),
+        };
+        let link = ScriptedLink {
+            script: vec![
+                (100_000, set(0, 45.5)),
+                (100_000, set(1, 40.0)),
+                (200_000, set(2, 42.25)),
+            ]
+            .into(),
+            sent: Vec::new(),
+            now_us: 0,
+            watch: Some(path.clone()),
+            param_values: Vec::new(),
+        };
+        let eps = endpoints();
+        let mut runner = Runner::new(
+            vehicle,
+            link,
+            PeerTable::new(&eps, MAX_PEERS_PER_ENDPOINT),
+            TlogWriter::new(Vec::new()),
+            StateCsv::new(Vec::new()).unwrap(),
+            Some(store),
+            0,
+            10,
+        );
+        // WHEN the loop runs as fast as it can (steps take far less than an fsync)
+        let stop = AtomicBool::new(false);
+        runner.run(&mut Unpaced, &stop, Some(1_000_000));
+        runner.finish_params();
+        // THEN every PARAM_VALUE of MIS_CEILING left when the file already held that value, or
+        // one set after it (two sets in one step share one save)
+        let order = [45.5f32, 40.0, 42.25];
+        let seen: Vec<_> = runner
+            .link
+            .param_values
+            .iter()
+            .filter(|(n, _, _)| n == "MIS_CEILING")
+            .collect();
+        assert_eq!(
+            seen.len(),
+            3 * 2,
+            "three replies to two default remotes: {seen:?}"
+        );
+        for (_, v, on_disk) in &seen {
+            let acked = order.iter().position(|o| o == v).unwrap();
+            let stored = order
+                .iter()
+                .position(|o| on_disk.contains(&format!("MIS_CEILING = {o:?}\n")));
+            assert!(
+                stored.is_some_and(|s| s >= acked),
+                "{v} sent before saved:\n{on_disk}"
+            );
+        }
+        let st = runner.stats();
+        assert_eq!(st.param_acks_held, 6);
+        assert_eq!((st.param_acks_dropped, st.param_save_errors), (0, 0));
+        assert!(st.param_saves >= 1 && st.param_saves <= 2, "{st:?}");
     }
 }
