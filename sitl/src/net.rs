@@ -6,7 +6,9 @@
 //! - [`PeerTable`]: pure data, owned by the loop: which (endpoint, address) pairs hear the vehicle,
 //!   and the small index each has for the firmware's per-peer link-loss detection.
 //! - [`UdpLink`]: the sockets, on tokio tasks, exchanging datagrams with the loop through bounded
-//!   channels. It only moves bytes; it never parses them. Full channels drop and count.
+//!   channels. It only moves bytes; it never parses them. Full channels drop and count, and so
+//!   does the kernel when a socket's receive buffer is full (read from `/proc/net/udp` on
+//!   Linux: [`NetStats::rx_socket_drops`]).
 
 use std::io;
 use std::net::SocketAddr;
@@ -21,6 +23,10 @@ pub const MAX_DATAGRAM_BYTES: usize = 2048;
 pub const MAX_PEERS_PER_ENDPOINT: usize = 16;
 /// Capacity of each channel between the sockets and the loop [datagrams].
 pub const CHANNEL_CAPACITY: usize = 4096;
+/// Receive buffer asked of the kernel for each endpoint socket [bytes] (Linux caps it at
+/// `net.core.rmem_max`, 4 MiB on the dev machine; the default is ~208 KiB): ~4000 small
+/// datagrams, 0.4 s of a 10 k/s flood, so a socket thread descheduled for a moment drops none.
+pub const RECV_BUFFER_BYTES: usize = 4 << 20;
 /// A peer silent this long (simulated) may give its slot to a new one when the table is full [us].
 pub const PEER_STALE_US: u64 = 30_000_000;
 
@@ -53,6 +59,11 @@ pub trait Link {
     fn recv(&mut self, now_us: u64) -> Option<Datagram>;
     /// Queue `bytes` for sending to `addr` from endpoint `endpoint`; never blocks.
     fn send(&mut self, endpoint: usize, addr: SocketAddr, bytes: &[u8]);
+    /// What the transport counted (dropped datagrams above all); zeros for one that counts
+    /// nothing.
+    fn net_stats(&self) -> NetStats {
+        NetStats::default()
+    }
 }
 
 /// One known peer.
@@ -204,6 +215,9 @@ pub struct NetStats {
     pub tx_queue_full: u64,
     /// See [`NetCounters::tx_errors`].
     pub tx_errors: u64,
+    /// Datagrams the kernel dropped because a socket's receive buffer was full, summed over the
+    /// endpoints (Linux: the `drops` column of `/proc/net/udp{,6}`); None where it cannot be read.
+    pub rx_socket_drops: Option<u64>,
 }
 
 impl NetCounters {
@@ -217,6 +231,7 @@ impl NetCounters {
             tx_datagrams: get(&self.tx_datagrams),
             tx_queue_full: get(&self.tx_queue_full),
             tx_errors: get(&self.tx_errors),
+            rx_socket_drops: None,
         }
     }
 }
@@ -276,6 +291,8 @@ impl Drop for NetThread {
 /// on a tokio runtime the caller provides.
 pub struct UdpLink {
     local: Vec<SocketAddr>,
+    /// Each socket's inode (Linux), to find its line in `/proc/net/udp`.
+    inodes: Vec<u64>,
     inbound: mpsc::Receiver<Datagram>,
     outbound: Vec<mpsc::Sender<(SocketAddr, Vec<u8>)>>,
     counters: Arc<NetCounters>,
@@ -291,6 +308,7 @@ impl UdpLink {
         let counters = Arc::new(NetCounters::default());
         let (in_tx, inbound) = mpsc::channel(CHANNEL_CAPACITY);
         let mut local = Vec::new();
+        let mut inodes = Vec::new();
         let mut outbound = Vec::new();
         let _entered = runtime.enter();
         for (e, cfg) in endpoints.iter().enumerate() {
@@ -301,7 +319,16 @@ impl UdpLink {
                 )
             })?;
             std_socket.set_nonblocking(true)?;
+            if let Err(e) =
+                socket2::SockRef::from(&std_socket).set_recv_buffer_size(RECV_BUFFER_BYTES)
+            {
+                tracing::debug!(
+                    "{} endpoint: receive buffer stays at the default: {e}",
+                    cfg.name
+                );
+            }
             local.push(std_socket.local_addr()?);
+            inodes.extend(socket_inode(&std_socket));
             let socket = Arc::new(tokio::net::UdpSocket::from_std(std_socket)?);
             let (out_tx, out_rx) = mpsc::channel(CHANNEL_CAPACITY);
             outbound.push(out_tx);
@@ -315,6 +342,7 @@ impl UdpLink {
         }
         Ok(Self {
             local,
+            inodes,
             inbound,
             outbound,
             counters,
@@ -326,10 +354,60 @@ impl UdpLink {
         &self.local
     }
 
-    /// The socket side's counters.
+    /// The socket side's counters, with the kernel's receive-buffer drops.
     pub fn stats(&self) -> NetStats {
-        self.counters.snapshot()
+        NetStats {
+            rx_socket_drops: self.socket_drops(),
+            ..self.counters.snapshot()
+        }
     }
+
+    /// Datagrams the kernel dropped at these sockets' full receive buffers (None: not Linux, or
+    /// `/proc` unreadable).
+    fn socket_drops(&self) -> Option<u64> {
+        if self.inodes.len() != self.local.len() {
+            return None;
+        }
+        let mut total = 0;
+        let mut found = 0;
+        for table in ["/proc/net/udp", "/proc/net/udp6"] {
+            let Ok(text) = std::fs::read_to_string(table) else {
+                continue;
+            };
+            for (inode, drops) in text.lines().skip(1).filter_map(proc_udp_line) {
+                if self.inodes.contains(&inode) {
+                    total += drops;
+                    found += 1;
+                }
+            }
+        }
+        (found == self.inodes.len()).then_some(total)
+    }
+}
+
+/// The inode of a socket (`/proc/self/fd/N` links to `socket:[inode]`), Linux only.
+fn socket_inode(socket: &std::net::UdpSocket) -> Option<u64> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let link = std::fs::read_link(format!("/proc/self/fd/{}", socket.as_raw_fd())).ok()?;
+        let s = link.to_str()?;
+        s.strip_prefix("socket:[")?.strip_suffix(']')?.parse().ok()
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = socket;
+        None
+    }
+}
+
+/// (inode, drops) of a `/proc/net/udp` line: inode is the 10th field, drops the last.
+fn proc_udp_line(line: &str) -> Option<(u64, u64)> {
+    let f: Vec<&str> = line.split_whitespace().collect();
+    if f.len() < 13 {
+        return None;
+    }
+    Some((f[9].parse().ok()?, f.last()?.parse().ok()?))
 }
 
 impl Link for UdpLink {
@@ -344,6 +422,10 @@ impl Link for UdpLink {
         if tx.try_send((addr, bytes.to_vec())).is_err() {
             bump(&self.counters.tx_queue_full);
         }
+    }
+
+    fn net_stats(&self) -> NetStats {
+        self.stats()
     }
 }
 
@@ -507,5 +589,62 @@ mod tests {
         let (n, from) = client.recv_from(&mut buf).unwrap();
         assert_eq!(&buf[..n], b"reply");
         assert_eq!(from, vehicle);
+    }
+
+    #[test]
+    fn test_proc_udp_line_reads_inode_and_drops() {
+        let line = "  123: 0100007F:4952 00000000:0000 07 00000000:00000000 00:00000000 \
+                    00000000  1000        0 4242 2 0000000000000000 17";
+        assert_eq!(proc_udp_line(line), Some((4242, 17)));
+        assert_eq!(proc_udp_line("  sl  local_address rem_address"), None);
+    }
+
+    #[test]
+    fn test_every_datagram_sent_is_delivered_or_counted_where_dropped() {
+        // GIVEN a link whose loop side reads nothing for a while
+        let net = NetThread::start().unwrap();
+        let mut link = UdpLink::bind(net.handle(), &endpoints()[..1]).unwrap();
+        let vehicle = link.local_addrs()[0];
+        let client = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        // WHEN more datagrams arrive than the channel holds (and some oversize ones)
+        let sent = CHANNEL_CAPACITY as u64 + 3000;
+        for i in 0..sent {
+            let len = if i % 1000 == 0 {
+                MAX_DATAGRAM_BYTES + 1
+            } else {
+                40
+            };
+            client.send_to(&vec![i as u8; len], vehicle).unwrap();
+            // Paced, so that most reach the socket task rather than the kernel's drop count.
+            if i % 50 == 49 {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
+        // ... and the socket task has had time to take what the kernel kept
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        let settled = |s: &NetStats| {
+            s.rx_datagrams + s.rx_oversize + s.rx_queue_full + s.rx_socket_drops.unwrap_or(0)
+        };
+        while settled(&link.stats()) < sent && std::time::Instant::now() < deadline {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let st = link.stats();
+        // THEN the channel was full, and every datagram is accounted for: delivered, oversize,
+        // dropped at the full channel, or dropped by the kernel at the full socket buffer
+        assert!(
+            st.rx_queue_full + st.rx_socket_drops.unwrap_or(0) > 0,
+            "{st:?}"
+        );
+        assert_eq!(st.rx_datagrams, CHANNEL_CAPACITY as u64, "{st:?}");
+        assert!(st.rx_oversize <= sent.div_ceil(1000), "{st:?}");
+        if cfg!(target_os = "linux") {
+            assert!(st.rx_socket_drops.is_some(), "{st:?}");
+            assert_eq!(settled(&st), sent, "{st:?}");
+        }
+        let mut delivered = 0;
+        while link.recv(0).is_some() {
+            delivered += 1;
+        }
+        assert_eq!(delivered, CHANNEL_CAPACITY);
     }
 }

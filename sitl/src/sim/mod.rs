@@ -180,6 +180,15 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         net_stats.tx_queue_full,
         net_stats.tx_errors
     ));
+    say(format_args!("drops: {}", runner.drops()));
+    if let Some((sim_s, wall_s)) = runner.real_time() {
+        say(format_args!(
+            "real time: {sim_s:.3} s simulated in {wall_s:.3} s wall ({:.4} simulated s per wall s, --speedup {}); peak memory {}",
+            sim_s / wall_s.max(1e-9),
+            cfg.speedup,
+            peak_rss().map_or_else(|| String::from("not measured"), |kb| format!("{:.1} MB", kb as f64 / 1024.0))
+        ));
+    }
     if pacer.resyncs() > 0 {
         say(format_args!(
             "could not keep up with --speedup {} ({} schedule restarts)",
@@ -271,6 +280,13 @@ fn say(args: std::fmt::Arguments<'_>) {
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "sitl: {args}");
     let _ = out.flush();
+}
+
+/// Peak resident memory of this process [kB] (Linux `VmHWM`).
+fn peak_rss() -> Option<u64> {
+    let status = fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 fn unix_now_us() -> u64 {

@@ -11,7 +11,7 @@ use super::param_writer::{AckGate, ParamWriter, Progress};
 use super::state_csv::{FirmwareView, StateCsv};
 use super::vehicle::Vehicle;
 use crate::bridge;
-use crate::net::{Link, PeerTable};
+use crate::net::{Link, NetStats, PeerTable};
 use crate::tlog::{self, TlogWriter};
 use firmware_core::params::sim::SimSettings;
 use std::io::Write;
@@ -31,6 +31,8 @@ const FLUSH_EVERY: Duration = Duration::from_secs(1);
 const SPEEDUP_WINDOW: Duration = Duration::from_millis(250);
 /// Below this fraction of the requested speedup the firmware is told the measured one.
 const BEHIND_FRACTION: f64 = 0.8;
+/// Drops are logged at most this often (wall clock), when there were new ones.
+const DROP_REPORT_EVERY: Duration = Duration::from_secs(5);
 
 /// Counters of the host loop.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -43,6 +45,9 @@ pub struct LoopStats {
     pub frames_in: u64,
     /// Datagrams dropped because the sender's endpoint had no free peer slot.
     pub datagrams_no_peer_slot: u64,
+    /// Steps that took [`MAX_DATAGRAMS_PER_STEP`] datagrams (the rest waited for the next step,
+    /// none lost here).
+    pub intake_limit_steps: u64,
     /// Inbound datagrams lost on purpose (SIM_LINK_LOSS, SIM_LINK_OUT).
     pub sim_lost_in: u64,
     /// Outbound datagrams lost on purpose (SIM_LINK_LOSS, SIM_LINK_OUT).
@@ -92,6 +97,10 @@ pub struct Runner<L: Link, W: Write> {
     speedup_feedback: Option<f64>,
     sim: SimSettings,
     link_faults: LinkFaults,
+    /// Wall clock and simulated time when `run` started.
+    started: Option<(Instant, u64)>,
+    /// Wall clock and simulated time when `run` returned.
+    stopped: Option<(Instant, u64)>,
 }
 
 impl<L: Link, W: Write> Runner<L, W> {
@@ -139,6 +148,8 @@ impl<L: Link, W: Write> Runner<L, W> {
             stats: LoopStats::default(),
             frame: [0; FRAME_BUF_BYTES],
             speedup_feedback: None,
+            started: None,
+            stopped: None,
         }
     }
 
@@ -184,18 +195,36 @@ impl<L: Link, W: Write> Runner<L, W> {
     ) -> StopReason {
         let mut last_flush = Instant::now();
         let mut window = (Instant::now(), self.vehicle.now_us());
+        let mut last_report = (Instant::now(), self.drops());
+        self.started = Some((Instant::now(), self.vehicle.now_us()));
         loop {
-            if stop.load(Ordering::Relaxed) {
-                return StopReason::Signal;
-            }
-            if until_us.is_some_and(|t| self.vehicle.now_us() >= t) {
-                return StopReason::Duration;
+            let reason = if stop.load(Ordering::Relaxed) {
+                Some(StopReason::Signal)
+            } else if until_us.is_some_and(|t| self.vehicle.now_us() >= t) {
+                Some(StopReason::Duration)
+            } else {
+                None
+            };
+            if let Some(r) = reason {
+                self.stopped = Some((Instant::now(), self.vehicle.now_us()));
+                return r;
             }
             pacer.wait_until(self.vehicle.now_us());
             self.step();
             if last_flush.elapsed() >= FLUSH_EVERY {
                 self.flush();
                 last_flush = Instant::now();
+            }
+            if last_report.0.elapsed() >= DROP_REPORT_EVERY {
+                let now = self.drops();
+                if now.total() > last_report.1.total() {
+                    tracing::warn!(
+                        "datagrams dropped in the last {:.0} s: {}",
+                        last_report.0.elapsed().as_secs_f64(),
+                        now.since(&last_report.1)
+                    );
+                }
+                last_report = (Instant::now(), now);
             }
             if let Some(requested) = self.speedup_feedback {
                 let wall = window.0.elapsed();
@@ -220,10 +249,12 @@ impl<L: Link, W: Write> Runner<L, W> {
         let now_us = self.vehicle.now_us();
         let stamp_us = self.unix_time_at_boot_us + now_us;
 
+        let mut taken = 0;
         for _ in 0..MAX_DATAGRAMS_PER_STEP {
             let Some(d) = self.link.recv(now_us) else {
                 break;
             };
+            taken += 1;
             if self.link_faults.drop_inbound(&self.sim) {
                 self.stats.sim_lost_in += 1;
                 continue;
@@ -244,6 +275,9 @@ impl<L: Link, W: Write> Runner<L, W> {
             self.stats.frames_in += frames.len() as u64;
             self.stats.datagrams_in += 1;
             self.vehicle.receive(peer, &d.bytes);
+        }
+        if taken == MAX_DATAGRAMS_PER_STEP {
+            self.stats.intake_limit_steps += 1;
         }
 
         let actuators = self.vehicle.control();
@@ -361,6 +395,31 @@ impl<L: Link, W: Write> Runner<L, W> {
         self.acks.longest_wait
     }
 
+    /// Simulated and wall-clock seconds of the last `run` (so far, while it runs).
+    pub fn real_time(&self) -> Option<(f64, f64)> {
+        let (wall0, sim0) = self.started?;
+        let (wall1, sim1) = self
+            .stopped
+            .unwrap_or((Instant::now(), self.vehicle.now_us()));
+        Some((
+            (sim1 - sim0) as f64 * 1e-6,
+            wall1.duration_since(wall0).as_secs_f64(),
+        ))
+    }
+
+    /// Every place a datagram or frame was dropped so far.
+    pub fn drops(&self) -> Drops {
+        let fw = self.vehicle.autopilot().link_stats();
+        Drops {
+            net: self.link.net_stats(),
+            no_peer_slot: self.stats.datagrams_no_peer_slot,
+            intake_limit_steps: self.stats.intake_limit_steps,
+            firmware_dropped: u64::from(fw.frames_dropped),
+            outbox_full: u64::from(fw.frames_not_sent),
+            acks_unsaved: self.acks.dropped,
+        }
+    }
+
     /// Hand the changed store to the writer (or, without one, write it here).
     fn persist_params(&mut self) {
         let Some(file) = &self.params else {
@@ -411,6 +470,96 @@ impl<L: Link, W: Write> Runner<L, W> {
             }
             self.stats.log_errors += 1;
         }
+    }
+}
+
+/// Where datagrams and frames were dropped, in the order they meet them: the kernel's socket
+/// receive buffers, the sockets' oversize check, the loop's bounded inbound queue, the peer
+/// table, the firmware (unreadable or not for this vehicle), then outbound: the firmware's
+/// transmit queue, the outbound channels, the OS. The per-step intake limit drops nothing (the
+/// excess waits); the steps that reached it are counted. Simulated link loss is reported apart.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Drops {
+    /// The transport's counters (socket buffer, oversize, queues, send errors).
+    pub net: NetStats,
+    /// Datagrams from senders the peer table had no slot for.
+    pub no_peer_slot: u64,
+    /// Steps that took the most datagrams a step takes.
+    pub intake_limit_steps: u64,
+    /// Frames (or runs of bytes) the firmware dropped: garbage, bad CRC, unknown id, other target.
+    pub firmware_dropped: u64,
+    /// Frames the firmware could not queue (its transmit queue was full).
+    pub outbox_full: u64,
+    /// PARAM_VALUE replies dropped because their store write failed.
+    pub acks_unsaved: u64,
+}
+
+impl Drops {
+    /// Everything dropped (the intake limit drops nothing).
+    pub fn total(&self) -> u64 {
+        let n = &self.net;
+        n.rx_socket_drops.unwrap_or(0)
+            + n.rx_oversize
+            + n.rx_queue_full
+            + self.no_peer_slot
+            + self.firmware_dropped
+            + self.outbox_full
+            + n.tx_queue_full
+            + n.tx_errors
+            + self.acks_unsaved
+    }
+
+    /// The counts since `before`.
+    pub fn since(&self, before: &Drops) -> Drops {
+        let (n, b) = (&self.net, &before.net);
+        Drops {
+            net: NetStats {
+                rx_socket_drops: match (n.rx_socket_drops, b.rx_socket_drops) {
+                    (Some(a), Some(b)) => Some(a.saturating_sub(b)),
+                    (a, _) => a,
+                },
+                rx_oversize: n.rx_oversize.saturating_sub(b.rx_oversize),
+                rx_queue_full: n.rx_queue_full.saturating_sub(b.rx_queue_full),
+                tx_queue_full: n.tx_queue_full.saturating_sub(b.tx_queue_full),
+                tx_errors: n.tx_errors.saturating_sub(b.tx_errors),
+                ..*n
+            },
+            no_peer_slot: self.no_peer_slot.saturating_sub(before.no_peer_slot),
+            intake_limit_steps: self
+                .intake_limit_steps
+                .saturating_sub(before.intake_limit_steps),
+            firmware_dropped: self
+                .firmware_dropped
+                .saturating_sub(before.firmware_dropped),
+            outbox_full: self.outbox_full.saturating_sub(before.outbox_full),
+            acks_unsaved: self.acks_unsaved.saturating_sub(before.acks_unsaved),
+        }
+    }
+}
+
+impl std::fmt::Display for Drops {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = &self.net;
+        match n.rx_socket_drops {
+            Some(d) => write!(f, "in: {d} socket receive buffer full, ")?,
+            None => write!(f, "in: socket receive buffer not measured, ")?,
+        }
+        write!(
+            f,
+            "{} oversize, {} loop queue full, {} no peer slot, {} by the firmware \
+             (unreadable or not for it); intake limit reached in {} steps (excess waited); \
+             out: {} firmware queue full, {} outbound queue full, {} send errors, \
+             {} PARAM_VALUE unsaved",
+            n.rx_oversize,
+            n.rx_queue_full,
+            self.no_peer_slot,
+            self.firmware_dropped,
+            self.intake_limit_steps,
+            self.outbox_full,
+            n.tx_queue_full,
+            n.tx_errors,
+            self.acks_unsaved
+        )
     }
 }
 
