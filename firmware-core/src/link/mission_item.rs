@@ -434,16 +434,7 @@ mod tests {
     }
 
     /// NaN, +Inf, -Inf, 1e38, -1e38, 0, -0, a denormal: the letters of the table below.
-    const SPECIAL: [f32; 8] = [
-        f32::NAN,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-        1e38,
-        -1e38,
-        0.0,
-        -0.0,
-        1e-40,
-    ];
+    const SPECIAL: [f32; 8] = crate::link::number::SPECIAL_VALUES;
 
     #[test]
     fn test_special_values_in_every_float_field_of_the_items_flown() {

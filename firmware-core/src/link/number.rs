@@ -11,6 +11,19 @@ use core::fmt;
 /// digits left for the angle).
 pub const MAX_HEADING_RAD: f32 = core::f32::consts::TAU;
 
+/// The special values every float field is tested with (issue 11): NaN, +Inf, -Inf, 1e38, -1e38,
+/// 0, -0, a denormal. Tests (and fuzz seeds) use this one list, in this order.
+pub const SPECIAL_VALUES: [f32; 8] = [
+    f32::NAN,
+    f32::INFINITY,
+    f32::NEG_INFINITY,
+    1e38,
+    -1e38,
+    0.0,
+    -0.0,
+    1e-40,
+];
+
 /// A float that is +-Inf where a value or NaN ("not set") was expected.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NotFinite(pub f32);
@@ -65,17 +78,7 @@ mod tests {
     use super::*;
     use crate::text;
 
-    /// The special values of the issue's table: NaN, +-Inf, +-1e38, +-0, a denormal.
-    const SPECIAL: [f32; 8] = [
-        f32::NAN,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-        1e38,
-        -1e38,
-        0.0,
-        -0.0,
-        1e-40,
-    ];
+    const SPECIAL: [f32; 8] = SPECIAL_VALUES;
 
     #[test]
     fn test_nan_is_unset_inf_is_refused_finite_passes() {

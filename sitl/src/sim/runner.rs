@@ -732,29 +732,38 @@ mod tests {
         LoopStats,
     );
 
-    fn run_with(pacer: &mut dyn Pacer, until_us: u64) -> Outcome {
+    /// A floating vehicle's loop over `script`; with `store`, a parameter store in that
+    /// directory whose PARAM_VALUE departures the link watches.
+    fn runner(
+        script: std::collections::VecDeque<(u64, Datagram)>,
+        store: Option<&std::path::Path>,
+    ) -> Runner<ScriptedLink, Vec<u8>> {
         let params = VehicleParams::chen2019();
         let plant = Plant::new(params.clone(), floating_at_home(&params));
         let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
+        let store = store.map(|dir| ParamFile::new(dir, autopilot.params().clone()));
         let vehicle = Vehicle::new(plant, autopilot).unwrap();
-        let eps = endpoints();
         let link = ScriptedLink {
-            script: script(),
+            script,
             sent: Vec::new(),
             now_us: 0,
-            watch: None,
+            watch: store.as_ref().map(|s| s.path().to_path_buf()),
             param_values: Vec::new(),
         };
-        let mut runner = Runner::new(
+        Runner::new(
             vehicle,
             link,
-            PeerTable::new(&eps, MAX_PEERS_PER_ENDPOINT),
+            PeerTable::new(&endpoints(), MAX_PEERS_PER_ENDPOINT),
             TlogWriter::new(Vec::new()),
             StateCsv::new(Vec::new()).unwrap(),
-            None,
+            store,
             1_700_000_000_000_000,
             10,
-        );
+        )
+    }
+
+    fn run_with(pacer: &mut dyn Pacer, until_us: u64) -> Outcome {
+        let mut runner = runner(script(), None);
         let stop = AtomicBool::new(false);
         assert_eq!(
             runner.run(pacer, &stop, Some(until_us)),
@@ -832,12 +841,6 @@ mod tests {
         // GIVEN a vehicle with a store, and a ground station that sets MIS_CEILING three times
         // (two in one step)
         let dir = tempfile::tempdir().unwrap();
-        let params = VehicleParams::chen2019();
-        let plant = Plant::new(params.clone(), floating_at_home(&params));
-        let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
-        let store = ParamFile::new(dir.path(), autopilot.params().clone());
-        let path = store.path().to_path_buf();
-        let vehicle = Vehicle::new(plant, autopilot).unwrap();
         let gcs: SocketAddr = "127.0.0.1:14550".parse().unwrap();
         let set = |seq: u8, v: f32| Datagram {
             endpoint: 0,
@@ -853,28 +856,14 @@ mod tests {
                 }),
             ),
         };
-        let link = ScriptedLink {
-            script: vec![
+        let mut runner = runner(
+            vec![
                 (100_000, set(0, 45.5)),
                 (100_000, set(1, 40.0)),
                 (200_000, set(2, 42.25)),
             ]
             .into(),
-            sent: Vec::new(),
-            now_us: 0,
-            watch: Some(path.clone()),
-            param_values: Vec::new(),
-        };
-        let eps = endpoints();
-        let mut runner = Runner::new(
-            vehicle,
-            link,
-            PeerTable::new(&eps, MAX_PEERS_PER_ENDPOINT),
-            TlogWriter::new(Vec::new()),
-            StateCsv::new(Vec::new()).unwrap(),
-            Some(store),
-            0,
-            10,
+            Some(dir.path()),
         );
         // WHEN the loop runs as fast as it can (steps take far less than an fsync)
         let stop = AtomicBool::new(false);

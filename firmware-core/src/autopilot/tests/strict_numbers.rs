@@ -16,16 +16,7 @@ use std::string::String;
 
 const NAN: f32 = f32::NAN;
 /// The values of the issue, in the order of every row's `expect` letters.
-const SPECIAL: [f32; 8] = [
-    NAN,
-    f32::INFINITY,
-    f32::NEG_INFINITY,
-    1e38,
-    -1e38,
-    0.0,
-    -0.0,
-    1e-40,
-];
+const SPECIAL: [f32; 8] = crate::link::number::SPECIAL_VALUES;
 
 /// A location ~1.1 m north of home (f32 degrees, as COMMAND_LONG carries them).
 const NEAR_LAT: f32 = 38.86701;
@@ -102,246 +93,55 @@ use MavCmd as C;
 use Start as S;
 
 /// The table. Letters follow [`SPECIAL`]: NaN, +Inf, -Inf, 1e38, -1e38, 0, -0, denormal.
+#[rustfmt::skip]
 const ROWS: &[Row] = &[
     // p1 arm: 0 (disarming the disarmed: nothing to do) or 1; p2 force: any finite number.
-    row(
-        C::MAV_CMD_COMPONENT_ARM_DISARM,
-        S::Disarmed,
-        p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]),
-        1,
-        "DDDDDAAD",
-    ),
-    row(
-        C::MAV_CMD_COMPONENT_ARM_DISARM,
-        S::Disarmed,
-        p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]),
-        2,
-        "ADDAAAAA",
-    ),
+    row(C::MAV_CMD_COMPONENT_ARM_DISARM, S::Disarmed, p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]), 1, "DDDDDAAD"),
+    row(C::MAV_CMD_COMPONENT_ARM_DISARM, S::Disarmed, p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]), 2, "ADDAAAAA"),
     // LAND (4/6): p1 base-mode flags (NaN or a byte), p2 main, p3 sub (NaN: 0, and 4/0 is none).
-    row(
-        C::MAV_CMD_DO_SET_MODE,
-        S::Hover,
-        p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]),
-        1,
-        "ADDDDAAD",
-    ),
-    row(
-        C::MAV_CMD_DO_SET_MODE,
-        S::Hover,
-        p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]),
-        2,
-        "DDDDDDDD",
-    ),
-    row(
-        C::MAV_CMD_DO_SET_MODE,
-        S::Hover,
-        p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]),
-        3,
-        "DDDDDDDD",
-    ),
+    row(C::MAV_CMD_DO_SET_MODE, S::Hover, p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]), 1, "ADDDDAAD"),
+    row(C::MAV_CMD_DO_SET_MODE, S::Hover, p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]), 2, "DDDDDDDD"),
+    row(C::MAV_CMD_DO_SET_MODE, S::Hover, p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]), 3, "DDDDDDDD"),
     // p7 altitude: NaN is NAV_TKO_ALT; 0, -0 and the denormal are below the 0.5 m minimum.
-    row(
-        C::MAV_CMD_NAV_TAKEOFF,
-        S::ArmedSurface,
-        p([NAN; 7]),
-        7,
-        "ADDDDDDD",
-    ),
+    row(C::MAV_CMD_NAV_TAKEOFF, S::ArmedSurface, p([NAN; 7]), 7, "ADDDDDDD"),
     // p5/p6 where: both NaN is here; one alone is ambiguous; 0 is a real, far place.
-    row(
-        C::MAV_CMD_NAV_LAND,
-        S::Hover,
-        p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        5,
-        "DDDDDDDD",
-    ),
-    row(
-        C::MAV_CMD_NAV_LAND,
-        S::Hover,
-        p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        6,
-        "DDDDDDDD",
-    ),
+    row(C::MAV_CMD_NAV_LAND, S::Hover, p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 5, "DDDDDDDD"),
+    row(C::MAV_CMD_NAV_LAND, S::Hover, p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 6, "DDDDDDDD"),
     row(C::MAV_CMD_NAV_LAND, S::Hover, p([NAN; 7]), 5, "ADDDDDDD"),
-    row(
-        C::MAV_CMD_NAV_RETURN_TO_LAUNCH,
-        S::Hover,
-        p([NAN; 7]),
-        0,
-        "A",
-    ),
+    row(C::MAV_CMD_NAV_RETURN_TO_LAUNCH, S::Hover, p([NAN; 7]), 0, "A"),
     // p1 first item: NaN the current one, else a whole item number.
-    row(
-        C::MAV_CMD_MISSION_START,
-        S::HoverWithMission,
-        p([NAN; 7]),
-        1,
-        "ADDDDAAD",
-    ),
+    row(C::MAV_CMD_MISSION_START, S::HoverWithMission, p([NAN; 7]), 1, "ADDDDAAD"),
     // p1 item (NaN: keep), p2 reset 0/1 (NaN: no).
-    row(
-        C::MAV_CMD_DO_SET_MISSION_CURRENT,
-        S::HoverWithMission,
-        p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]),
-        1,
-        "ADDDDAAD",
-    ),
-    row(
-        C::MAV_CMD_DO_SET_MISSION_CURRENT,
-        S::HoverWithMission,
-        p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]),
-        2,
-        "ADDDDAAD",
-    ),
+    row(C::MAV_CMD_DO_SET_MISSION_CURRENT, S::HoverWithMission, p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]), 1, "ADDDDAAD"),
+    row(C::MAV_CMD_DO_SET_MISSION_CURRENT, S::HoverWithMission, p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]), 2, "ADDDDAAD"),
     // p1 0 pause, 1 continue; nothing else.
-    row(
-        C::MAV_CMD_DO_PAUSE_CONTINUE,
-        S::InMission,
-        p([0.0, NAN, NAN, NAN, NAN, NAN, NAN]),
-        1,
-        "DDDDDAAD",
-    ),
+    row(C::MAV_CMD_DO_PAUSE_CONTINUE, S::InMission, p([0.0, NAN, NAN, NAN, NAN, NAN, NAN]), 1, "DDDDDAAD"),
     // ATTITUDE at 5 Hz: p1 message id (0, HEARTBEAT, is no stream), p2 interval (0 default,
     // the denormal clamped to 100 Hz and said, 1e38 longer than MESSAGE_INTERVAL can say).
-    row(
-        C::MAV_CMD_SET_MESSAGE_INTERVAL,
-        S::Disarmed,
-        p([30.0, 200_000.0, NAN, NAN, NAN, NAN, NAN]),
-        1,
-        "DDDDDUUD",
-    ),
-    row(
-        C::MAV_CMD_SET_MESSAGE_INTERVAL,
-        S::Disarmed,
-        p([30.0, 200_000.0, NAN, NAN, NAN, NAN, NAN]),
-        2,
-        "DDDDDAAA",
-    ),
-    row(
-        C::MAV_CMD_GET_MESSAGE_INTERVAL,
-        S::Disarmed,
-        p([30.0, NAN, NAN, NAN, NAN, NAN, NAN]),
-        1,
-        "DDDDDAAD",
-    ),
-    row(
-        C::MAV_CMD_REQUEST_MESSAGE,
-        S::Disarmed,
-        p([30.0, NAN, NAN, NAN, NAN, NAN, NAN]),
-        1,
-        "DDDDDAAD",
-    ),
-    row(
-        C::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
-        S::Disarmed,
-        p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]),
-        0,
-        "A",
-    ),
-    row(
-        C::MAV_CMD_GET_HOME_POSITION,
-        S::Disarmed,
-        p([NAN; 7]),
-        0,
-        "A",
-    ),
+    row(C::MAV_CMD_SET_MESSAGE_INTERVAL, S::Disarmed, p([30.0, 200_000.0, NAN, NAN, NAN, NAN, NAN]), 1, "DDDDDUUD"),
+    row(C::MAV_CMD_SET_MESSAGE_INTERVAL, S::Disarmed, p([30.0, 200_000.0, NAN, NAN, NAN, NAN, NAN]), 2, "DDDDDAAA"),
+    row(C::MAV_CMD_GET_MESSAGE_INTERVAL, S::Disarmed, p([30.0, NAN, NAN, NAN, NAN, NAN, NAN]), 1, "DDDDDAAD"),
+    row(C::MAV_CMD_REQUEST_MESSAGE, S::Disarmed, p([30.0, NAN, NAN, NAN, NAN, NAN, NAN]), 1, "DDDDDAAD"),
+    row(C::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, S::Disarmed, p([1.0, NAN, NAN, NAN, NAN, NAN, NAN]), 0, "A"),
+    row(C::MAV_CMD_GET_HOME_POSITION, S::Disarmed, p([NAN; 7]), 0, "A"),
     // p1 1 here, 0 / NaN the location of p5/p6.
-    row(
-        C::MAV_CMD_DO_SET_HOME,
-        S::Hover,
-        p([0.0, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        1,
-        "ADDDDAAD",
-    ),
-    row(
-        C::MAV_CMD_DO_SET_HOME,
-        S::Hover,
-        p([0.0, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        5,
-        "DDDDDDDD",
-    ),
-    row(
-        C::MAV_CMD_DO_SET_HOME,
-        S::Hover,
-        p([0.0, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        6,
-        "DDDDDDDD",
-    ),
+    row(C::MAV_CMD_DO_SET_HOME, S::Hover, p([0.0, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 1, "ADDDDAAD"),
+    row(C::MAV_CMD_DO_SET_HOME, S::Hover, p([0.0, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 5, "DDDDDDDD"),
+    row(C::MAV_CMD_DO_SET_HOME, S::Hover, p([0.0, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 6, "DDDDDDDD"),
     // p1 speed (below 0 and 0: default; tiny and huge: not flyable), p4 yaw (NaN keep; within a
     // turn), p5/p6 where (required), p7 altitude AMSL (NaN: keep; 0 the surface).
-    row(
-        C::MAV_CMD_DO_REPOSITION,
-        S::Hover,
-        p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        1,
-        "ADDDAAAD",
-    ),
-    row(
-        C::MAV_CMD_DO_REPOSITION,
-        S::Hover,
-        p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        4,
-        "ADDDDAAA",
-    ),
-    row(
-        C::MAV_CMD_DO_REPOSITION,
-        S::Hover,
-        p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        5,
-        "DDDDDDDD",
-    ),
-    row(
-        C::MAV_CMD_DO_REPOSITION,
-        S::Hover,
-        p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        6,
-        "DDDDDDDD",
-    ),
-    row(
-        C::MAV_CMD_DO_REPOSITION,
-        S::Hover,
-        p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]),
-        7,
-        "ADDDDAAA",
-    ),
+    row(C::MAV_CMD_DO_REPOSITION, S::Hover, p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 1, "ADDDAAAD"),
+    row(C::MAV_CMD_DO_REPOSITION, S::Hover, p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 4, "ADDDDAAA"),
+    row(C::MAV_CMD_DO_REPOSITION, S::Hover, p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 5, "DDDDDDDD"),
+    row(C::MAV_CMD_DO_REPOSITION, S::Hover, p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 6, "DDDDDDDD"),
+    row(C::MAV_CMD_DO_REPOSITION, S::Hover, p([NAN, NAN, NAN, NAN, NEAR_LAT, NEAR_LON, NAN]), 7, "ADDDDAAA"),
     // p1 type 0/1 (NaN: 1), p2 speed (NaN: no change; 0 and tiny not flyable).
-    row(
-        C::MAV_CMD_DO_CHANGE_SPEED,
-        S::Hover,
-        p([1.0, 2.0, NAN, NAN, NAN, NAN, NAN]),
-        1,
-        "ADDDDAAD",
-    ),
-    row(
-        C::MAV_CMD_DO_CHANGE_SPEED,
-        S::Hover,
-        p([1.0, 2.0, NAN, NAN, NAN, NAN, NAN]),
-        2,
-        "ADDDDDDD",
-    ),
+    row(C::MAV_CMD_DO_CHANGE_SPEED, S::Hover, p([1.0, 2.0, NAN, NAN, NAN, NAN, NAN]), 1, "ADDDDAAD"),
+    row(C::MAV_CMD_DO_CHANGE_SPEED, S::Hover, p([1.0, 2.0, NAN, NAN, NAN, NAN, NAN]), 2, "ADDDDDDD"),
     // Motor 1 off: p1 unit (0 is no unit simulated), p2 type (0 OK), p3 instance (NaN, 0: all).
-    row(
-        C::MAV_CMD_INJECT_FAILURE,
-        S::Disarmed,
-        p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]),
-        1,
-        "DDDDDUUD",
-    ),
-    row(
-        C::MAV_CMD_INJECT_FAILURE,
-        S::Disarmed,
-        p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]),
-        2,
-        "DDDDDAAD",
-    ),
-    row(
-        C::MAV_CMD_INJECT_FAILURE,
-        S::Disarmed,
-        p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]),
-        3,
-        "ADDDDAAD",
-    ),
+    row(C::MAV_CMD_INJECT_FAILURE, S::Disarmed, p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]), 1, "DDDDDUUD"),
+    row(C::MAV_CMD_INJECT_FAILURE, S::Disarmed, p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]), 2, "DDDDDAAD"),
+    row(C::MAV_CMD_INJECT_FAILURE, S::Disarmed, p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]), 3, "ADDDDAAD"),
 ];
 
 /// Everything a command may change: the modes, guidance (task, home, speed override, takeoff
