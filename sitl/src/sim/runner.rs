@@ -384,6 +384,8 @@ impl<L: Link, W: Write> Runner<L, W> {
     pub fn finish_params(&mut self) {
         if let Some(w) = &self.writer {
             let p = w.flush();
+            self.stats.param_saves = p.saves;
+            self.stats.param_save_errors = p.errors;
             self.release_acks(&p);
         }
         self.stats.param_acks_held = self.acks.held_total;
