@@ -387,10 +387,16 @@ fn read_store(path: &Path) -> io::Result<Option<Result<toml::Table, Damage>>> {
         }
         Err(e) => return Err(e),
     };
-    Ok(Some(unseal(&text).and_then(|body| {
+    Ok(Some(parse_store(&text)))
+}
+
+/// The table of a store's text, or why it is damaged (pure: what [`ParamFile::load`] reads each
+/// file with; a fuzz target can call it directly).
+pub fn parse_store(text: &str) -> Result<toml::Table, Damage> {
+    unseal(text).and_then(|body| {
         body.parse::<toml::Table>()
             .map_err(|e| Damage::NotToml(e.to_string().trim_end().replace('\n', " ")))
-    })))
+    })
 }
 
 /// Whether a parameter belongs in the store (everything but the SIM_* group).
