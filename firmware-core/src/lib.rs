@@ -5,6 +5,8 @@
 //!
 //! - [`frames`]: the frames (ENU/NED, FLU/FRD, Euler angles, quaternions, the local tangent plane
 //!   around [`frames::GeoOrigin`]) and their conversions; no MAVLink.
+//! - [`number`]: the strict-number rule for every float that comes in (NaN unset only where
+//!   MAVLink says so, +-Inf never a value).
 //! - [`feedback`]: the true state the host hands in (estimator-free) and the actuator commands out.
 //! - [`geometry`]: the rotor geometry matrix K of eq. (4), shared with the plant.
 //! - [`control`]: sliding-mode altitude, position and attitude laws (eqs. 23-28).
@@ -36,4 +38,5 @@ pub mod link;
 pub mod mission;
 pub mod mixer;
 pub mod modes;
+pub mod number;
 pub mod params;

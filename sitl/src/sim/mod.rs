@@ -7,7 +7,9 @@
 //! - [`clock`]: simulated time (one fixed step, advanced in one place) and wall-clock pacing.
 //! - [`vehicle`]: plant + autopilot, the deterministic core.
 //! - [`runner`]: the loop: datagrams in and out, tlog, state CSV, parameter persistence.
-//! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`).
+//! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`), checked and
+//!   repaired at load; [`param_writer`]: the thread that writes them while PARAM_VALUE replies
+//!   wait.
 //! - [`signing_store`]: the persisted MAVLink 2 signing key and timestamps
 //!   (`<data-dir>/signing.bin`).
 //! - [`state_csv`]: the state CSV (also the one `sitl scenario` writes).
@@ -18,6 +20,7 @@ pub mod args;
 pub mod clock;
 pub mod link_faults;
 pub mod param_store;
+pub mod param_writer;
 pub mod runner;
 pub mod signing_store;
 pub mod state_csv;
@@ -69,6 +72,10 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         say(format_args!("wiped {}", store.path().display()));
     }
     let loaded = store.load()?;
+    for n in &loaded.notices {
+        tracing::warn!("{n}");
+        say(format_args!("params notice: {n}"));
+    }
     for w in &loaded.warnings {
         tracing::warn!("{w}");
     }
@@ -121,8 +128,13 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
             ep.name, local, ep.default_remote
         ));
     }
+    let loaded_from = match loaded.source {
+        param_store::Source::Fresh => "none yet",
+        param_store::Source::Store => "loaded",
+        param_store::Source::Backup => "loaded from the last good copy",
+    };
     say(format_args!(
-        "params {} ({applied} persisted values applied)",
+        "params {} ({loaded_from}; {applied} persisted values applied)",
         store.path().display()
     ));
     say(format_args!("{signing_line}"));
@@ -146,6 +158,7 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     runner.set_signing_store(signing);
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
+    runner.finish_params();
     runner.flush();
     runner.save_signing();
 
@@ -188,6 +201,15 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         net_stats.tx_queue_full,
         net_stats.tx_errors
     ));
+    say(format_args!("drops: {}", runner.drops()));
+    if let Some((sim_s, wall_s)) = runner.real_time() {
+        say(format_args!(
+            "real time: {sim_s:.3} s simulated in {wall_s:.3} s wall ({:.4} simulated s per wall s, --speedup {}); peak memory {}",
+            sim_s / wall_s.max(1e-9),
+            cfg.speedup,
+            peak_rss().map_or_else(|| String::from("not measured"), |kb| format!("{:.1} MB", kb as f64 / 1024.0))
+        ));
+    }
     if pacer.resyncs() > 0 {
         say(format_args!(
             "could not keep up with --speedup {} ({} schedule restarts)",
@@ -195,6 +217,15 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
             pacer.resyncs()
         ));
     }
+    let s = runner.stats();
+    say(format_args!(
+        "parameters: {} saves, {} failed; {} PARAM_VALUE datagrams waited for a save (longest {:.1} ms), {} dropped unsaved",
+        s.param_saves,
+        s.param_save_errors,
+        s.param_acks_held,
+        runner.longest_param_ack_wait().as_secs_f64() * 1e3,
+        s.param_acks_dropped
+    ));
     say(format_args!(
         "wrote {} ({} frames), {} ({} rows); {} parameter saves, {} failed",
         tlog_path.display(),
@@ -270,6 +301,13 @@ fn say(args: std::fmt::Arguments<'_>) {
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "sitl: {args}");
     let _ = out.flush();
+}
+
+/// Peak resident memory of this process [kB] (Linux `VmHWM`).
+fn peak_rss() -> Option<u64> {
+    let status = fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 fn unix_now_us() -> u64 {

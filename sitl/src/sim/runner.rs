@@ -1,16 +1,18 @@
 //! The lock-step loop: moves datagrams between a [`Link`] and the [`Vehicle`] at step boundaries,
-//! logs both directions to the tlog and the state to the CSV, persists parameters, and lets a
+//! logs both directions to the tlog and the state to the CSV, persists parameters (through the
+//! writer thread, holding PARAM_VALUE replies until the store is on disk), and lets a
 //! [`Pacer`] decide only how long to sleep. Generic over the link and the sinks so a test can run
 //! it in-process with scripted datagrams and no wall clock.
 
 use super::clock::Pacer;
 use super::link_faults::LinkFaults;
 use super::param_store::ParamFile;
+use super::param_writer::{AckGate, ParamWriter, Progress};
 use super::signing_store::SigningFile;
 use super::state_csv::{FirmwareView, StateCsv};
 use super::vehicle::Vehicle;
 use crate::bridge;
-use crate::net::{Link, PeerTable};
+use crate::net::{Link, NetStats, PeerTable};
 use crate::tlog::{self, TlogWriter};
 use firmware_core::link::outbox::PRIMARY_LINK_ID;
 use firmware_core::params::sim::SimSettings;
@@ -31,6 +33,8 @@ const FLUSH_EVERY: Duration = Duration::from_secs(1);
 const SPEEDUP_WINDOW: Duration = Duration::from_millis(250);
 /// Below this fraction of the requested speedup the firmware is told the measured one.
 const BEHIND_FRACTION: f64 = 0.8;
+/// Drops are logged at most this often (wall clock), when there were new ones.
+const DROP_REPORT_EVERY: Duration = Duration::from_secs(5);
 
 /// Counters of the host loop.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -43,6 +47,9 @@ pub struct LoopStats {
     pub frames_in: u64,
     /// Datagrams dropped because the sender's endpoint had no free peer slot.
     pub datagrams_no_peer_slot: u64,
+    /// Steps that took [`MAX_DATAGRAMS_PER_STEP`] datagrams (the rest waited for the next step,
+    /// none lost here).
+    pub intake_limit_steps: u64,
     /// Inbound datagrams lost on purpose (SIM_LINK_LOSS, SIM_LINK_OUT).
     pub sim_lost_in: u64,
     /// Outbound datagrams lost on purpose (SIM_LINK_LOSS, SIM_LINK_OUT).
@@ -61,6 +68,10 @@ pub struct LoopStats {
     pub signing_saves: u64,
     /// Failed writes of the signing state (warned; retried when next due).
     pub signing_save_errors: u64,
+    /// PARAM_VALUE datagrams that waited for the store to be on disk before going out.
+    pub param_acks_held: u64,
+    /// PARAM_VALUE datagrams dropped because their store write failed (or too many waited).
+    pub param_acks_dropped: u64,
     /// Log write errors (the first one is warned).
     pub log_errors: u64,
 }
@@ -83,6 +94,8 @@ pub struct Runner<L: Link, W: Write> {
     csv: StateCsv<W>,
     params: Option<ParamFile>,
     signing: Option<SigningFile>,
+    writer: Option<ParamWriter>,
+    acks: AckGate,
     unix_time_at_boot_us: u64,
     csv_every_steps: u64,
     last_actuators: Option<firmware_core::feedback::Actuators>,
@@ -91,12 +104,17 @@ pub struct Runner<L: Link, W: Write> {
     speedup_feedback: Option<f64>,
     sim: SimSettings,
     link_faults: LinkFaults,
+    /// Wall clock and simulated time when `run` started.
+    started: Option<(Instant, u64)>,
+    /// Wall clock and simulated time when `run` returned.
+    stopped: Option<(Instant, u64)>,
 }
 
 impl<L: Link, W: Write> Runner<L, W> {
     /// A loop over `vehicle` and `link`. Frames are stamped `unix_time_at_boot_us` + simulated
     /// time in `tlog`; a CSV row is written every `csv_every_steps` steps; `params`, if given, is
-    /// rewritten whenever the firmware reports a changed parameter.
+    /// rewritten whenever the firmware reports a changed parameter (by a writer thread; without
+    /// one, in the loop), and the PARAM_VALUE replies wait until it is on disk.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         vehicle: Vehicle,
@@ -111,8 +129,19 @@ impl<L: Link, W: Write> Runner<L, W> {
         // The plant starts in the world the SIM_* parameters describe at boot (sitl run sets
         // them from the vehicle file's [environment]); only changes are applied later.
         let sim = vehicle.autopilot().sim_settings();
+        let writer = params
+            .as_ref()
+            .and_then(|f| match ParamWriter::start(f.clone()) {
+                Ok(w) => Some(w),
+                Err(e) => {
+                    tracing::warn!("no parameter writer thread ({e}): saving in the loop");
+                    None
+                }
+            });
         Self {
             sim,
+            writer,
+            acks: AckGate::default(),
             link_faults: LinkFaults::default(),
             vehicle,
             link,
@@ -127,6 +156,8 @@ impl<L: Link, W: Write> Runner<L, W> {
             stats: LoopStats::default(),
             frame: [0; FRAME_BUF_BYTES],
             speedup_feedback: None,
+            started: None,
+            stopped: None,
         }
     }
 
@@ -178,18 +209,36 @@ impl<L: Link, W: Write> Runner<L, W> {
     ) -> StopReason {
         let mut last_flush = Instant::now();
         let mut window = (Instant::now(), self.vehicle.now_us());
+        let mut last_report = (Instant::now(), self.drops());
+        self.started = Some((Instant::now(), self.vehicle.now_us()));
         loop {
-            if stop.load(Ordering::Relaxed) {
-                return StopReason::Signal;
-            }
-            if until_us.is_some_and(|t| self.vehicle.now_us() >= t) {
-                return StopReason::Duration;
+            let reason = if stop.load(Ordering::Relaxed) {
+                Some(StopReason::Signal)
+            } else if until_us.is_some_and(|t| self.vehicle.now_us() >= t) {
+                Some(StopReason::Duration)
+            } else {
+                None
+            };
+            if let Some(r) = reason {
+                self.stopped = Some((Instant::now(), self.vehicle.now_us()));
+                return r;
             }
             pacer.wait_until(self.vehicle.now_us());
             self.step();
             if last_flush.elapsed() >= FLUSH_EVERY {
                 self.flush();
                 last_flush = Instant::now();
+            }
+            if last_report.0.elapsed() >= DROP_REPORT_EVERY {
+                let now = self.drops();
+                if now.total() > last_report.1.total() {
+                    tracing::warn!(
+                        "datagrams dropped in the last {:.0} s: {}",
+                        last_report.0.elapsed().as_secs_f64(),
+                        now.since(&last_report.1)
+                    );
+                }
+                last_report = (Instant::now(), now);
             }
             if let Some(requested) = self.speedup_feedback {
                 let wall = window.0.elapsed();
@@ -214,10 +263,12 @@ impl<L: Link, W: Write> Runner<L, W> {
         let now_us = self.vehicle.now_us();
         let stamp_us = self.unix_time_at_boot_us + now_us;
 
+        let mut taken = 0;
         for _ in 0..MAX_DATAGRAMS_PER_STEP {
             let Some(d) = self.link.recv(now_us) else {
                 break;
             };
+            taken += 1;
             if self.link_faults.drop_inbound(&self.sim) {
                 self.stats.sim_lost_in += 1;
                 continue;
@@ -239,10 +290,20 @@ impl<L: Link, W: Write> Runner<L, W> {
             self.stats.datagrams_in += 1;
             self.vehicle.receive(peer, &d.bytes);
         }
+        if taken == MAX_DATAGRAMS_PER_STEP {
+            self.stats.intake_limit_steps += 1;
+        }
 
         let actuators = self.vehicle.control();
         self.last_actuators = Some(actuators);
 
+        // Acknowledged means on disk: a changed store is handed to the writer before this
+        // step's frames are polled, and its PARAM_VALUE replies wait until it is written.
+        if self.vehicle.autopilot_mut().take_params_dirty() {
+            self.persist_params();
+        }
+        let progress = self.param_progress();
+        self.release_acks(&progress);
         for _ in 0..MAX_FRAMES_PER_STEP {
             let Some(n) = self.vehicle.autopilot_mut().poll_transmit(&mut self.frame) else {
                 break;
@@ -254,6 +315,9 @@ impl<L: Link, W: Write> Runner<L, W> {
             // for link 0 and is signed again for each other endpoint (peers come in endpoint
             // order). Unsigned frames are left as they are.
             let mut link = PRIMARY_LINK_ID as usize;
+            let hold = self.writer.is_some()
+                && is_param_value(&self.frame[..n])
+                && self.acks.must_hold(&progress);
             for (_, p) in self.peers.peers() {
                 if p.endpoint != link {
                     link = p.endpoint;
@@ -266,15 +330,17 @@ impl<L: Link, W: Write> Runner<L, W> {
                     self.stats.sim_lost_out += 1;
                     continue;
                 }
-                self.link.send(p.endpoint, p.addr, &self.frame[..n]);
-                self.stats.datagrams_out += 1;
+                if hold {
+                    self.acks.hold(p.endpoint, p.addr, &self.frame[..n]);
+                } else {
+                    self.link.send(p.endpoint, p.addr, &self.frame[..n]);
+                    self.stats.datagrams_out += 1;
+                }
             }
             self.note_log(r);
         }
-
-        if self.vehicle.autopilot_mut().take_params_dirty() {
-            self.save_params();
-        }
+        self.stats.param_acks_held = self.acks.held_total;
+        self.stats.param_acks_dropped = self.acks.dropped;
         if self.vehicle.autopilot_mut().take_signing_due() {
             self.save_signing();
         }
@@ -343,19 +409,66 @@ impl<L: Link, W: Write> Runner<L, W> {
         self.sim = now;
     }
 
-    fn save_params(&mut self) {
+    /// Wait for the parameter writer and send the replies it held (at exit).
+    pub fn finish_params(&mut self) {
+        if let Some(w) = &self.writer {
+            let p = w.flush();
+            self.stats.param_saves = p.saves;
+            self.stats.param_save_errors = p.errors;
+            self.release_acks(&p);
+        }
+        self.stats.param_acks_held = self.acks.held_total;
+        self.stats.param_acks_dropped = self.acks.dropped;
+    }
+
+    /// The longest a PARAM_VALUE reply waited for the store so far (wall clock).
+    pub fn longest_param_ack_wait(&self) -> Duration {
+        self.acks.longest_wait
+    }
+
+    /// Simulated and wall-clock seconds of the last `run` (so far, while it runs).
+    pub fn real_time(&self) -> Option<(f64, f64)> {
+        let (wall0, sim0) = self.started?;
+        let (wall1, sim1) = self
+            .stopped
+            .unwrap_or((Instant::now(), self.vehicle.now_us()));
+        Some((
+            (sim1 - sim0) as f64 * 1e-6,
+            wall1.duration_since(wall0).as_secs_f64(),
+        ))
+    }
+
+    /// Every place a datagram or frame was dropped so far.
+    pub fn drops(&self) -> Drops {
+        let fw = self.vehicle.autopilot().link_stats();
+        Drops {
+            net: self.link.net_stats(),
+            no_peer_slot: self.stats.datagrams_no_peer_slot,
+            intake_limit_steps: self.stats.intake_limit_steps,
+            firmware_dropped: u64::from(fw.frames_dropped),
+            outbox_full: u64::from(fw.frames_not_sent),
+            acks_unsaved: self.acks.dropped,
+        }
+    }
+
+    /// Hand the changed store to the writer (or, without one, write it here).
+    fn persist_params(&mut self) {
         let Some(file) = &self.params else {
             return;
         };
-        match file.save(self.vehicle.autopilot().params()) {
-            Ok(()) => self.stats.param_saves += 1,
-            Err(e) => {
-                self.stats.param_save_errors += 1;
-                tracing::warn!(
-                    "cannot save parameters to {}: {e}; they stay in effect until exit",
-                    file.path().display()
-                );
-            }
+        let text = file.render(self.vehicle.autopilot().params());
+        match &self.writer {
+            Some(w) => w.submit(self.acks.next_generation(), text),
+            None => match file.write(&text) {
+                Ok(()) => self.stats.param_saves += 1,
+                Err(e) => {
+                    self.stats.param_save_errors += 1;
+                    tracing::warn!(
+                        "cannot save parameters to {}: {e}; they stay in effect until exit",
+                        file.path().display()
+                    );
+                }
+            },
         }
     }
 
@@ -370,11 +483,34 @@ impl<L: Link, W: Write> Runner<L, W> {
             Err(e) => {
                 self.stats.signing_save_errors += 1;
                 tracing::warn!(
-                    "cannot save the signing state to {}: {e}; a restart may accept frames                      replayed from before it",
+                    "cannot save the signing state to {}: {e}; a restart may accept frames \
+                     replayed from before it",
                     store.path().display()
                 );
             }
         }
+    }
+
+    /// The writer's progress (saves and errors into the counters).
+    fn param_progress(&mut self) -> Progress {
+        let Some(w) = &self.writer else {
+            return Progress::default();
+        };
+        let p = w.progress();
+        self.stats.param_saves = p.saves;
+        self.stats.param_save_errors = p.errors;
+        p
+    }
+
+    /// Send the held replies whose store is on disk.
+    fn release_acks(&mut self, p: &Progress) {
+        let link = &mut self.link;
+        let mut sent = 0;
+        self.acks.release(p, |endpoint, addr, bytes| {
+            link.send(endpoint, addr, bytes);
+            sent += 1;
+        });
+        self.stats.datagrams_out += sent;
     }
 
     fn note_log(&mut self, r: std::io::Result<()>) {
@@ -385,6 +521,104 @@ impl<L: Link, W: Write> Runner<L, W> {
             self.stats.log_errors += 1;
         }
     }
+}
+
+/// Where datagrams and frames were dropped, in the order they meet them: the kernel's socket
+/// receive buffers, the sockets' oversize check, the loop's bounded inbound queue, the peer
+/// table, the firmware (unreadable or not for this vehicle), then outbound: the firmware's
+/// transmit queue, the outbound channels, the OS. The per-step intake limit drops nothing (the
+/// excess waits); the steps that reached it are counted. Simulated link loss is reported apart.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Drops {
+    /// The transport's counters (socket buffer, oversize, queues, send errors).
+    pub net: NetStats,
+    /// Datagrams from senders the peer table had no slot for.
+    pub no_peer_slot: u64,
+    /// Steps that took the most datagrams a step takes.
+    pub intake_limit_steps: u64,
+    /// Frames (or runs of bytes) the firmware dropped: garbage, bad CRC, unknown id, other target.
+    pub firmware_dropped: u64,
+    /// Frames the firmware could not queue (its transmit queue was full).
+    pub outbox_full: u64,
+    /// PARAM_VALUE replies dropped because their store write failed.
+    pub acks_unsaved: u64,
+}
+
+impl Drops {
+    /// Everything dropped (the intake limit drops nothing).
+    pub fn total(&self) -> u64 {
+        let n = &self.net;
+        n.rx_socket_drops.unwrap_or(0)
+            + n.rx_oversize
+            + n.rx_queue_full
+            + self.no_peer_slot
+            + self.firmware_dropped
+            + self.outbox_full
+            + n.tx_queue_full
+            + n.tx_errors
+            + self.acks_unsaved
+    }
+
+    /// The counts since `before`.
+    pub fn since(&self, before: &Drops) -> Drops {
+        let (n, b) = (&self.net, &before.net);
+        Drops {
+            net: NetStats {
+                rx_socket_drops: match (n.rx_socket_drops, b.rx_socket_drops) {
+                    (Some(a), Some(b)) => Some(a.saturating_sub(b)),
+                    (a, _) => a,
+                },
+                rx_oversize: n.rx_oversize.saturating_sub(b.rx_oversize),
+                rx_queue_full: n.rx_queue_full.saturating_sub(b.rx_queue_full),
+                tx_queue_full: n.tx_queue_full.saturating_sub(b.tx_queue_full),
+                tx_errors: n.tx_errors.saturating_sub(b.tx_errors),
+                ..*n
+            },
+            no_peer_slot: self.no_peer_slot.saturating_sub(before.no_peer_slot),
+            intake_limit_steps: self
+                .intake_limit_steps
+                .saturating_sub(before.intake_limit_steps),
+            firmware_dropped: self
+                .firmware_dropped
+                .saturating_sub(before.firmware_dropped),
+            outbox_full: self.outbox_full.saturating_sub(before.outbox_full),
+            acks_unsaved: self.acks_unsaved.saturating_sub(before.acks_unsaved),
+        }
+    }
+}
+
+impl std::fmt::Display for Drops {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = &self.net;
+        match n.rx_socket_drops {
+            Some(d) => write!(f, "in: {d} socket receive buffer full, ")?,
+            None => write!(f, "in: socket receive buffer not measured, ")?,
+        }
+        write!(
+            f,
+            "{} oversize, {} loop queue full, {} no peer slot, {} by the firmware \
+             (unreadable or not for it); intake limit reached in {} steps (excess waited); \
+             out: {} firmware queue full, {} outbound queue full, {} send errors, \
+             {} PARAM_VALUE unsaved",
+            n.rx_oversize,
+            n.rx_queue_full,
+            self.no_peer_slot,
+            self.firmware_dropped,
+            self.intake_limit_steps,
+            self.outbox_full,
+            n.tx_queue_full,
+            n.tx_errors,
+            self.acks_unsaved
+        )
+    }
+}
+
+/// A PARAM_VALUE frame (the firmware's reply to a PARAM_SET, also to reads and lists).
+fn is_param_value(frame: &[u8]) -> bool {
+    matches!(
+        firmware_core::link::wire::Frames::new(frame).next(),
+        Some(Ok(f)) if f.msgid == <mavlink::dialects::common::PARAM_VALUE_DATA as mavlink::MessageData>::ID
+    )
 }
 
 /// What the autopilot reports about itself, for the CSV.
@@ -415,11 +649,14 @@ mod tests {
     use mavlink::dialects::common as mav;
     use std::net::SocketAddr;
 
-    /// A link that delivers scripted datagrams at given simulated times and records what is sent.
+    /// A link that delivers scripted datagrams at given simulated times and records what is sent
+    /// (and, with `watch`, the file's text at the moment each PARAM_VALUE leaves).
     struct ScriptedLink {
         script: std::collections::VecDeque<(u64, Datagram)>,
         sent: Vec<(u64, usize, SocketAddr, Vec<u8>)>,
         now_us: u64,
+        watch: Option<std::path::PathBuf>,
+        param_values: Vec<(String, f32, String)>,
     }
 
     impl Link for ScriptedLink {
@@ -433,6 +670,14 @@ mod tests {
         fn send(&mut self, endpoint: usize, addr: SocketAddr, bytes: &[u8]) {
             self.sent
                 .push((self.now_us, endpoint, addr, bytes.to_vec()));
+            let Some(path) = &self.watch else { return };
+            for f in firmware_core::link::wire::Frames::new(bytes).flatten() {
+                if let Ok(mav::MavMessage::PARAM_VALUE(p)) = f.parse() {
+                    let name = p.param_id.to_str().unwrap_or("").to_string();
+                    let on_disk = std::fs::read_to_string(path).unwrap_or_default();
+                    self.param_values.push((name, p.param_value, on_disk));
+                }
+            }
         }
     }
 
@@ -537,32 +782,54 @@ mod tests {
         LoopStats,
     );
 
+    /// A floating vehicle's loop over `script`; with `store`, a parameter store in that
+    /// directory whose PARAM_VALUE departures the link watches.
+    fn runner(
+        script: std::collections::VecDeque<(u64, Datagram)>,
+        store: Option<&std::path::Path>,
+    ) -> Runner<ScriptedLink, Vec<u8>> {
+        runner_with(
+            Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0)),
+            script,
+            store,
+        )
+    }
+
     /// A loop over `autopilot` at home and the scripted link, logging into memory.
     fn scripted_runner(autopilot: Autopilot) -> Runner<ScriptedLink, Vec<u8>> {
+        runner_with(autopilot, script(), None)
+    }
+
+    fn runner_with(
+        autopilot: Autopilot,
+        script: std::collections::VecDeque<(u64, Datagram)>,
+        store: Option<&std::path::Path>,
+    ) -> Runner<ScriptedLink, Vec<u8>> {
         let params = VehicleParams::chen2019();
         let plant = Plant::new(params.clone(), floating_at_home(&params));
+        let store = store.map(|dir| ParamFile::new(dir, autopilot.params().clone()));
         let vehicle = Vehicle::new(plant, autopilot).unwrap();
-        let eps = endpoints();
         let link = ScriptedLink {
-            script: script(),
+            script,
             sent: Vec::new(),
             now_us: 0,
+            watch: store.as_ref().map(|s| s.path().to_path_buf()),
+            param_values: Vec::new(),
         };
         Runner::new(
             vehicle,
             link,
-            PeerTable::new(&eps, MAX_PEERS_PER_ENDPOINT),
+            PeerTable::new(&endpoints(), MAX_PEERS_PER_ENDPOINT),
             TlogWriter::new(Vec::new()),
             StateCsv::new(Vec::new()).unwrap(),
-            None,
+            store,
             1_700_000_000_000_000,
             10,
         )
     }
 
     fn run_with(pacer: &mut dyn Pacer, until_us: u64) -> Outcome {
-        let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
-        let mut runner = scripted_runner(autopilot);
+        let mut runner = runner(script(), None);
         let stop = AtomicBool::new(false);
         assert_eq!(
             runner.run(pacer, &stop, Some(until_us)),
@@ -663,5 +930,68 @@ mod tests {
         let before = sent.len() as u64 - after_learned;
         assert_eq!(before % 2, 0);
         assert_eq!(to_client * 3, after_learned);
+    }
+
+    #[test]
+    fn test_param_value_leaves_only_once_the_store_is_on_disk() {
+        // GIVEN a vehicle with a store, and a ground station that sets MIS_CEILING three times
+        // (two in one step)
+        let dir = tempfile::tempdir().unwrap();
+        let gcs: SocketAddr = "127.0.0.1:14550".parse().unwrap();
+        let set = |seq: u8, v: f32| Datagram {
+            endpoint: 0,
+            addr: gcs,
+            bytes: frame(
+                seq,
+                &mav::MavMessage::PARAM_SET(mav::PARAM_SET_DATA {
+                    param_value: v,
+                    target_system: 1,
+                    target_component: 1,
+                    param_id: "MIS_CEILING".into(),
+                    param_type: mav::MavParamType::MAV_PARAM_TYPE_REAL32,
+                }),
+            ),
+        };
+        let mut runner = runner(
+            vec![
+                (100_000, set(0, 45.5)),
+                (100_000, set(1, 40.0)),
+                (200_000, set(2, 42.25)),
+            ]
+            .into(),
+            Some(dir.path()),
+        );
+        // WHEN the loop runs as fast as it can (steps take far less than an fsync)
+        let stop = AtomicBool::new(false);
+        runner.run(&mut Unpaced, &stop, Some(1_000_000));
+        runner.finish_params();
+        // THEN every PARAM_VALUE of MIS_CEILING left when the file already held that value, or
+        // one set after it (two sets in one step share one save)
+        let order = [45.5f32, 40.0, 42.25];
+        let seen: Vec<_> = runner
+            .link
+            .param_values
+            .iter()
+            .filter(|(n, _, _)| n == "MIS_CEILING")
+            .collect();
+        assert_eq!(
+            seen.len(),
+            3 * 2,
+            "three replies to two default remotes: {seen:?}"
+        );
+        for (_, v, on_disk) in &seen {
+            let acked = order.iter().position(|o| o == v).unwrap();
+            let stored = order
+                .iter()
+                .position(|o| on_disk.contains(&format!("MIS_CEILING = {o:?}\n")));
+            assert!(
+                stored.is_some_and(|s| s >= acked),
+                "{v} sent before saved:\n{on_disk}"
+            );
+        }
+        let st = runner.stats();
+        assert_eq!(st.param_acks_held, 6);
+        assert_eq!((st.param_acks_dropped, st.param_save_errors), (0, 0));
+        assert!(st.param_saves >= 1 && st.param_saves <= 2, "{st:?}");
     }
 }
