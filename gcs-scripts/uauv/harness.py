@@ -325,11 +325,11 @@ class Vehicle:
     """
 
     def __init__(self, conn, sitl: Optional[Sitl] = None, silence_wall_s: float = 15.0,
-                 heartbeat_sim_period_s: float = 0.5, record_trajectory: bool = True):
+                 heartbeat_wall_period_s: float = 0.25, record_trajectory: bool = True):
         self.conn = conn
         self.sitl = sitl
         self.silence_wall_s = silence_wall_s
-        self.heartbeat_sim_period_s = heartbeat_sim_period_s
+        self.heartbeat_wall_period_s = heartbeat_wall_period_s
         self.send_heartbeats = True  # False simulates losing the ground station
         self.state = State()
         self.trajectory: List[Sample] = []
@@ -337,7 +337,6 @@ class Vehicle:
         self.acks: Deque = deque(maxlen=200)
         self.vehicle_addr = None
         self._last_rx_wall = time.monotonic()
-        self._last_hb_sim: Optional[float] = None
         self._last_hb_wall = 0.0
         self._lock = threading.RLock()
         self._bg: Optional[threading.Thread] = None
@@ -410,19 +409,15 @@ class Vehicle:
             s.home = (m.latitude * 1e-7, m.longitude * 1e-7, m.altitude / 1000.0)
 
     def _maybe_heartbeat(self) -> None:
-        """GCS heartbeat once per heartbeat_sim_period_s of SIMULATED time (a real GCS sends 1 Hz of
-        real time; at a speedup the vehicle must still see one per simulated second)."""
+        """GCS heartbeat once per heartbeat_wall_period_s of WALL time, as a real ground station
+        paces it: the vehicle times ground-station liveness by the host's wall clock at any
+        --speedup (docs/mavlink.md, "Time")."""
         if not self.send_heartbeats:
             return
-        now_sim = self.state.sim_time_s
         now_wall = time.monotonic()
-        due = (self._last_hb_sim is None or now_sim is None
-               or now_sim - self._last_hb_sim >= self.heartbeat_sim_period_s
-               or now_sim < self._last_hb_sim)
-        if due and now_wall - self._last_hb_wall > 0.01:
+        if now_wall - self._last_hb_wall >= self.heartbeat_wall_period_s:
             self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
                                          mavlink.MAV_STATE_ACTIVE)
-            self._last_hb_sim = now_sim
             self._last_hb_wall = now_wall
 
     def pump(self, wall_timeout_s: float = 0.05) -> int:

@@ -12,8 +12,10 @@
 //! each, from the same floating state, with the same mission. From there the flight is a function
 //! of its inputs only; what can still differ is everything keyed to absolute simulated time
 //! (the phase of the 10-step SIM_* refresh and of the telemetry schedule, the f64 clock's rounding)
-//! and the ground station's heartbeats, which feed no control law (the one wall-clock answer to
-//! them, the link-loss failsafe, is switched off). None of that moves the vehicle: measured, the
+//! and the ground station's heartbeats, which feed no control law (the one answer to them, the
+//! link-loss failsafe, is timed by the wall clock the client lives in, so it fires at neither
+//! speedup: the firmware times links by the host's link clock, not by simulated time). None of
+//! that moves the vehicle: measured, the
 //! aligned runs agree to the last bit. The tolerance, 1 um in position and 1 urad in attitude and
 //! arm angle, only leaves room for rounding of the absolute clock, six orders of magnitude below a
 //! flight of metres in which the arms turn through pi twice; a speedup that changed the
@@ -163,16 +165,9 @@ fn fly(speedup: &str) -> Table {
     let to = sitl.gcs;
     let mut client = Client::new();
     assert!(client.wait_heartbeat(to, 1).is_some());
-    // The link-loss failsafe is timed by the wall clock on purpose (docs/sitl.md, "Time"): with
-    // heartbeats every 0.5 s wall it would fire in one run and not the other. Off here: this test
-    // is about what the loop computes.
-    assert!(host_support::set_param(
-        &mut client,
-        to,
-        "FS_LINK_ACT",
-        0.0,
-        true
-    ));
+    // The link-loss failsafe stays on (FS_LINK_ACT 2): the client's heartbeats every 0.5 s of
+    // wall time keep the link at any speedup, inf included, because link loss is timed by the
+    // wall clock (docs/sitl.md, "Time").
     upload(&mut client, to);
     // Mode MISSION (PX4 main 4, sub 4) and arm in one datagram: the flight starts on one step.
     let mut start_flight = host_support::encode(

@@ -42,10 +42,10 @@ pub(super) struct LinkHealth {
 }
 
 impl LinkHealth {
-    /// Nothing heard yet; link time runs at `speedup` (see [`LinkClock::new`]).
-    pub(super) fn new(speedup: f32) -> Self {
+    /// Nothing heard yet; link time 0 (see [`LinkClock`]).
+    pub(super) fn new() -> Self {
         Self {
-            clock: LinkClock::new(speedup),
+            clock: LinkClock::new(),
             peers: PeerTable::default(),
             lost: false,
             blackout: Blackout::default(),
@@ -54,9 +54,10 @@ impl LinkHealth {
         }
     }
 
-    /// Advance the link clock to simulated time `sim_us`; link time then [us].
-    pub(super) fn advance(&mut self, sim_us: u64) -> u64 {
-        self.clock.advance(sim_us)
+    /// Advance the link clock at control time `control_us`; link time then [us] (see
+    /// [`LinkClock::advance`]).
+    pub(super) fn advance(&mut self, control_us: u64) -> u64 {
+        self.clock.advance(control_us)
     }
 
     /// Link time as last advanced [us].
@@ -64,9 +65,9 @@ impl LinkHealth {
         self.clock.now_us()
     }
 
-    /// See [`LinkClock::set_speedup`].
-    pub(super) fn set_speedup(&mut self, sim_us: u64, speedup: f32) {
-        self.clock.set_speedup(sim_us, speedup);
+    /// The host's link clock reads `link_us` (see [`LinkClock::set`]).
+    pub(super) fn set_link_time(&mut self, link_us: u64) {
+        self.clock.set(link_us);
     }
 
     /// A ground station's HEARTBEAT from host peer `peer` at link time `link_now`; a lost link
@@ -174,7 +175,7 @@ mod tests {
 
     /// A link on which one ground station (peer 0) sent a HEARTBEAT at link time 0.
     fn heard_at_zero() -> (LinkHealth, Outbox) {
-        let mut link = LinkHealth::new(1.0);
+        let mut link = LinkHealth::new();
         let mut tx = Outbox::new(1, 1);
         link.on_gcs_heartbeat(0, 0, &mut tx);
         (link, tx)
@@ -183,7 +184,7 @@ mod tests {
     #[test]
     fn test_nothing_heard_silence_is_never_a_loss() {
         // GIVEN no ground station ever heard
-        let mut link = LinkHealth::new(1.0);
+        let mut link = LinkHealth::new();
         // WHEN a long time passes
         // THEN the link is not lost (a script that never sends HEARTBEATs never arms it)
         assert!(!link.poll_loss(1_000_000_000, TIMEOUT_S));
@@ -220,7 +221,7 @@ mod tests {
     #[test]
     fn test_sim_link_out_set_blackout_starts_late_ends_and_is_announced_after() {
         // GIVEN SIM_LINK_OUT set for 3 s at link time 1 s
-        let mut link = LinkHealth::new(1.0);
+        let mut link = LinkHealth::new();
         let mut tx = Outbox::new(1, 1);
         let mut params = ParamStore::new();
         params.set(Param::SIM_LINK_OUT, 1.0).unwrap();
@@ -252,7 +253,7 @@ mod tests {
     #[test]
     fn test_blackout_scheduled_sim_link_out_cleared_cancels() {
         // GIVEN a scheduled blackout
-        let mut link = LinkHealth::new(1.0);
+        let mut link = LinkHealth::new();
         let mut tx = Outbox::new(1, 1);
         let mut params = ParamStore::new();
         params.set(Param::SIM_LINK_OUT, 1.0).unwrap();

@@ -95,13 +95,6 @@ pub struct BootConfig {
     pub home_alt_amsl_m: f32,
     /// UNIX time at boot [us] (SYSTEM_TIME is this plus the simulated time since boot).
     pub unix_time_at_boot_us: u64,
-    /// Simulated seconds per wall-clock second (1 = real time). Ground stations pace their
-    /// HEARTBEATs, offboard setpoints and mission-transfer retries by the wall clock, so the
-    /// timeouts that watch them (FS_LINK_TIMEOUT, FS_OFFB_TIMEOUT, mission upload retries) run
-    /// on simulated time divided by this. Everything else is simulated time. Not finite or not
-    /// positive: 1. A host running "as fast as possible" passes the measured ratio through
-    /// [`Autopilot::set_speedup`] instead.
-    pub speedup: f32,
 }
 
 impl BootConfig {
@@ -114,7 +107,6 @@ impl BootConfig {
             home_lon_deg,
             home_alt_amsl_m,
             unix_time_at_boot_us: 0,
-            speedup: 1.0,
         }
     }
 }
@@ -221,7 +213,7 @@ impl Autopilot {
             },
             fc: FlightController::new(settings.store()),
             settings,
-            link: LinkHealth::new(boot.speedup),
+            link: LinkHealth::new(),
             tx: Outbox::new(boot.system_id, COMPONENT_ID),
             modes: ModeArming::new(),
             failsafes: Failsafes::new(),
@@ -373,10 +365,14 @@ impl Autopilot {
         self.tx.poll(out, &mut || settings.next_listed())
     }
 
-    /// Change the ratio of simulated to wall-clock time (the host may pass the measured ratio
-    /// when it runs as fast as it can). Non-finite or non-positive values are ignored.
-    pub fn set_speedup(&mut self, speedup: f32) {
-        self.link.set_speedup(self.vehicle.now_us, speedup);
+    /// The host's link clock reads `link_us` [us]: the clock ground stations live in (the wall
+    /// clock in the SITL, at any speedup), which times the link protocols (link loss, offboard
+    /// setpoint loss, transfer timeouts, the injected blackout, a HEARTBEAT at least once a
+    /// second). Call it before the datagrams and the step of each step boundary. A host that
+    /// never calls it has link time = the time passed to `step` and `handle_datagram` (a
+    /// flight controller whose control loop runs on the wall clock). Never backwards.
+    pub fn set_link_time(&mut self, link_us: u64) {
+        self.link.set_link_time(link_us);
     }
 
     /// Link-layer counters.

@@ -23,7 +23,12 @@ pub(super) const MAX_DUE: usize = STREAMS.len() + 1;
 #[derive(Clone, Debug)]
 pub(super) struct Telemetry {
     streams: StreamScheduler,
+    /// Next HEARTBEAT by simulated time [us].
     next_heartbeat_us: u64,
+    /// Next HEARTBEAT by link time [us]: ground stations declare a vehicle lost after a few
+    /// seconds of their own clock without one, so a simulation slower than real time still
+    /// sends one every second of link time.
+    next_heartbeat_link_us: u64,
 }
 
 impl Telemetry {
@@ -32,6 +37,7 @@ impl Telemetry {
         Self {
             streams: StreamScheduler::new(),
             next_heartbeat_us: 0,
+            next_heartbeat_link_us: 0,
         }
     }
 
@@ -40,14 +46,16 @@ impl Telemetry {
         self.next_heartbeat_us = now_us;
     }
 
-    /// Message ids due at `now_us` written to `out` (0, HEARTBEAT, first; then the streams in
-    /// table order); returns how many. Each is rescheduled.
-    pub(super) fn due(&mut self, now_us: u64, out: &mut [u32; MAX_DUE]) -> usize {
+    /// Message ids due at simulated time `now_us`, link time `link_us`, written to `out` (0,
+    /// HEARTBEAT, first: once a second of either; then the streams in table order, by simulated
+    /// time); returns how many. Each is rescheduled.
+    pub(super) fn due(&mut self, now_us: u64, link_us: u64, out: &mut [u32; MAX_DUE]) -> usize {
         let mut n = 0;
-        if now_us >= self.next_heartbeat_us {
+        if now_us >= self.next_heartbeat_us || link_us >= self.next_heartbeat_link_us {
             out[0] = 0;
             n = 1;
             self.next_heartbeat_us = now_us.saturating_add(HEARTBEAT_INTERVAL_US);
+            self.next_heartbeat_link_us = link_us.saturating_add(HEARTBEAT_INTERVAL_US);
         }
         let mut streams = [0u32; STREAMS.len()];
         let k = self.streams.due(now_us, &mut streams);
@@ -145,7 +153,7 @@ impl Autopilot {
     /// mission completed, its last MISSION_ITEM_REACHED again.
     pub(super) fn emit_telemetry(&mut self, now_us: u64) {
         let mut due = [0u32; MAX_DUE];
-        let n = self.telemetry.due(now_us, &mut due);
+        let n = self.telemetry.due(now_us, self.link.now_us(), &mut due);
         for &msg_id in &due[..n] {
             if let Some(m) = self.build_message(msg_id) {
                 self.tx.send(&m);
@@ -212,9 +220,27 @@ mod tests {
     use super::*;
 
     fn due_at(t: &mut Telemetry, now_us: u64) -> std::vec::Vec<u32> {
+        due_at_link(t, now_us, now_us)
+    }
+
+    fn due_at_link(t: &mut Telemetry, now_us: u64, link_us: u64) -> std::vec::Vec<u32> {
         let mut out = [0; MAX_DUE];
-        let n = t.due(now_us, &mut out);
+        let n = t.due(now_us, link_us, &mut out);
         out[..n].to_vec()
+    }
+
+    #[test]
+    fn test_slower_than_real_time_heartbeat_once_a_second_of_link_time() {
+        // GIVEN a simulation at a tenth of real time: HEARTBEAT sent at 0
+        let mut t = Telemetry::new();
+        assert_eq!(due_at_link(&mut t, 0, 0)[0], 0);
+        // WHEN 0.1 s of simulated time is 1 s of link time
+        // THEN the next HEARTBEAT goes then, not after 1 s simulated
+        assert!(!due_at_link(&mut t, 50_000, 500_000).contains(&0));
+        assert_eq!(due_at_link(&mut t, 100_000, 1_000_000)[0], 0);
+        // AND at a speedup the simulated second comes first, as before
+        assert!(!due_at_link(&mut t, 1_099_999, 1_010_000).contains(&0));
+        assert_eq!(due_at_link(&mut t, 1_100_000, 1_010_000)[0], 0);
     }
 
     #[test]

@@ -892,22 +892,50 @@ fn test_armed_hover_link_loss_triggers_rtl() {
     assert!(texts(&drain(&mut ap)).iter().any(|t| t == "Link regained"));
 }
 
+/// Step for `seconds` of simulated time while the host's link clock advances `link_per_sim` as
+/// fast (1e-2: a SITL at 100x).
+fn run_with_link_clock(ap: &mut Autopilot, fb: &Feedback, seconds: f32, link_per_sim: f64) {
+    let n = (seconds * 1e6 / STEP_US as f32) as u64;
+    for _ in 0..n {
+        let t = ap.vehicle.now_us + STEP_US;
+        ap.set_link_time((t as f64 * link_per_sim) as u64);
+        ap.step(t, fb);
+        drain(ap);
+    }
+}
+
 #[test]
-fn test_armed_hover_link_loss_timeout_scales_with_speedup() {
-    let mut ap = Autopilot::new(BootConfig {
-        speedup: 20.0,
-        ..boot()
-    });
-    run(&mut ap, &fb_at(HOVER, 0.0), 0.2);
+fn test_armed_hover_link_loss_is_timed_by_the_host_link_clock() {
+    // GIVEN an armed hover whose host runs at 100x, a ground station heard once
+    let mut ap = armed_hover();
     let mut gcs = Gcs::new();
-    gcs.command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
     let t = ap.vehicle.now_us;
+    ap.set_link_time(t / 100);
     gcs.heartbeat(&mut ap, t);
-    // 20 s of simulated time is 1 s of wall-clock time for the ground station: link kept.
-    run(&mut ap, &fb_at(HOVER, 0.0), 20.0);
+    // WHEN 9 s of link time pass (900 s simulated): THEN the link is kept
+    run_with_link_clock(&mut ap, &fb_at(HOVER, 0.0), 900.0, 1e-2);
     assert_eq!(ap.flight_mode(), FlightMode::Hold);
-    run(&mut ap, &fb_at(HOVER, 0.0), 190.0);
+    assert!(!ap.status().link_lost);
+    // WHEN link time passes FS_LINK_TIMEOUT (10 s): THEN link loss, RTL
+    run_with_link_clock(&mut ap, &fb_at(HOVER, 0.0), 200.0, 1e-2);
     assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+    assert!(ap.status().link_lost);
+}
+
+#[test]
+fn test_armed_hover_host_link_clock_stalled_never_loses_the_link() {
+    // GIVEN an armed hover, a ground station heard once, and a host clock that stands still
+    // (an infinite speedup: no wall time passes between steps)
+    let mut ap = armed_hover();
+    ap.set_link_time(5_000_000);
+    let t = ap.vehicle.now_us;
+    Gcs::new().heartbeat(&mut ap, t);
+    // WHEN a long simulated time passes
+    run_with_link_clock(&mut ap, &fb_at(HOVER, 0.0), 60.0, 0.0);
+    // THEN the link is kept: simulated time never counts as link time once the host gives one
+    run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
+    assert!(!ap.status().link_lost);
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
 }
 
 #[test]

@@ -4,8 +4,8 @@
 //! computers). The link is lost when ground stations were seen and none has sent a HEARTBEAT
 //! for the timeout. A script that never sends HEARTBEATs never arms the failsafe (as in PX4).
 //!
-//! Times here are "link time": simulated time divided by the SITL speedup, so peers that pace
-//! their HEARTBEATs by the wall clock stay alive at any speedup.
+//! Times here are "link time", the host's clock ground stations live in (the autopilot's
+//! `link_clock`), so peers that pace their HEARTBEATs by the wall clock stay alive at any speedup.
 
 /// Peers tracked; more than this many ground stations share the oldest slot.
 pub const MAX_PEERS: usize = 8;

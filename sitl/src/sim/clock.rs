@@ -1,6 +1,8 @@
 //! Simulated time and wall-clock pacing, kept apart: [`SimClock`] advances by a fixed step in one
-//! place and is all the computation ever sees; a [`Pacer`] only decides how long the loop sleeps
-//! between steps, so `--speedup` cannot change what is computed.
+//! place and is all the flight computation ever sees; a [`Pacer`] only decides how long the loop
+//! sleeps between steps, so `--speedup` cannot change what is computed. The [`LinkClock`] is the
+//! clock ground stations live in, which the firmware times its link protocols by (link loss,
+//! offboard setpoint loss, transfer timeouts): the wall clock, at any speedup.
 
 use std::time::{Duration, Instant};
 
@@ -122,9 +124,54 @@ impl Pacer for WallPacer {
     }
 }
 
+/// The clock the firmware's link protocols are timed by (`Autopilot::set_link_time`), read once
+/// per step boundary. Ground stations pace their heartbeats and retries by it.
+pub trait LinkClock {
+    /// Link time [us] at the step boundary of simulated time `sim_us`; never backwards.
+    fn now_us(&mut self, sim_us: u64) -> u64;
+}
+
+/// The wall clock (monotonic), microseconds since it was made: what ground stations live in.
+#[derive(Debug)]
+pub struct WallLinkClock {
+    start: Instant,
+}
+
+impl WallLinkClock {
+    /// Link time 0 now.
+    pub fn new() -> Self {
+        Self {
+            start: Instant::now(),
+        }
+    }
+}
+
+impl Default for WallLinkClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LinkClock for WallLinkClock {
+    fn now_us(&mut self, _sim_us: u64) -> u64 {
+        self.start.elapsed().as_micros() as u64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn test_wall_link_clock_counts_wall_time_not_simulated_time() {
+        let mut c = WallLinkClock::new();
+        let a = c.now_us(3_600_000_000);
+        std::thread::sleep(Duration::from_millis(5));
+        let b = c.now_us(0);
+        assert!(b >= a + 5_000, "{a} -> {b}");
+        // An hour of simulated time is no link time (bound only catches simulated time leaking in).
+        assert!(a < 60_000_000, "{a}");
+    }
 
     #[test]
     fn test_clock_advances_in_whole_steps() {

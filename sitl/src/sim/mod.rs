@@ -45,8 +45,6 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
 
     let mut autopilot = Autopilot::new(BootConfig {
         unix_time_at_boot_us,
-        // Infinite: the firmware assumes real time until the loop reports the measured ratio.
-        speedup: cfg.speedup as f32,
         ..BootConfig::new(
             cfg.system_id,
             cfg.home.lat_deg,
@@ -131,7 +129,6 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         unix_time_at_boot_us,
         csv_every_steps,
     );
-    runner.report_speedup(cfg.speedup);
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
     runner.flush();

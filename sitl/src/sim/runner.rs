@@ -1,9 +1,10 @@
 //! The lock-step loop: moves datagrams between a [`Link`] and the [`Vehicle`] at step boundaries,
-//! logs both directions to the tlog and the state to the CSV, persists parameters, and lets a
-//! [`Pacer`] decide only how long to sleep. Generic over the link and the sinks so a test can run
-//! it in-process with scripted datagrams and no wall clock.
+//! logs both directions to the tlog and the state to the CSV, persists parameters, hands the
+//! firmware the [`LinkClock`]'s time, and lets a [`Pacer`] decide only how long to sleep. Generic
+//! over the link and the sinks so a test can run it in-process with scripted datagrams and a
+//! scripted link clock.
 
-use super::clock::Pacer;
+use super::clock::{LinkClock, Pacer, WallLinkClock};
 use super::link_faults::LinkFaults;
 use super::param_store::ParamFile;
 use super::state_csv::{FirmwareView, StateCsv};
@@ -25,10 +26,6 @@ pub const MAX_FRAMES_PER_STEP: usize = 1024;
 const FRAME_BUF_BYTES: usize = 300;
 /// Logs are flushed this often (wall clock), so a killed process loses little.
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
-/// The achieved speedup is measured over windows this long (wall clock).
-const SPEEDUP_WINDOW: Duration = Duration::from_millis(250);
-/// Below this fraction of the requested speedup the firmware is told the measured one.
-const BEHIND_FRACTION: f64 = 0.8;
 
 /// Counters of the host loop.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -81,7 +78,7 @@ pub struct Runner<L: Link, W: Write> {
     last_actuators: Option<firmware_core::feedback::Actuators>,
     stats: LoopStats,
     frame: [u8; FRAME_BUF_BYTES],
-    speedup_feedback: Option<f64>,
+    link_clock: Box<dyn LinkClock>,
     sim: SimSettings,
     link_faults: LinkFaults,
 }
@@ -118,8 +115,14 @@ impl<L: Link, W: Write> Runner<L, W> {
             last_actuators: None,
             stats: LoopStats::default(),
             frame: [0; FRAME_BUF_BYTES],
-            speedup_feedback: None,
+            link_clock: Box::new(WallLinkClock::new()),
         }
+    }
+
+    /// Time the firmware's link protocols by `clock` instead of the wall clock (tests).
+    pub fn with_link_clock(mut self, clock: Box<dyn LinkClock>) -> Self {
+        self.link_clock = clock;
+        self
     }
 
     /// The vehicle.
@@ -147,14 +150,6 @@ impl<L: Link, W: Write> Runner<L, W> {
         self.last_actuators
     }
 
-    /// Tell the firmware the achieved ratio of simulated to wall time while running, given the
-    /// requested `speedup`: the firmware times ground-station links by the wall clock (see
-    /// `BootConfig::speedup`). It gets `speedup` while the loop keeps up, the measured ratio when
-    /// `speedup` is infinite or the machine falls behind it. Only those link timeouts see it.
-    pub fn report_speedup(&mut self, speedup: f64) {
-        self.speedup_feedback = Some(speedup);
-    }
-
     /// Run until `stop` is set or simulated time reaches `until_us`, pacing with `pacer`.
     pub fn run(
         &mut self,
@@ -163,7 +158,6 @@ impl<L: Link, W: Write> Runner<L, W> {
         until_us: Option<u64>,
     ) -> StopReason {
         let mut last_flush = Instant::now();
-        let mut window = (Instant::now(), self.vehicle.now_us());
         loop {
             if stop.load(Ordering::Relaxed) {
                 return StopReason::Signal;
@@ -177,28 +171,17 @@ impl<L: Link, W: Write> Runner<L, W> {
                 self.flush();
                 last_flush = Instant::now();
             }
-            if let Some(requested) = self.speedup_feedback {
-                let wall = window.0.elapsed();
-                if wall >= SPEEDUP_WINDOW {
-                    let sim_s = (self.vehicle.now_us() - window.1) as f64 * 1e-6;
-                    let measured = sim_s / wall.as_secs_f64();
-                    let told = if !requested.is_finite() || measured < BEHIND_FRACTION * requested {
-                        measured
-                    } else {
-                        requested
-                    };
-                    self.vehicle.autopilot_mut().set_speedup(told as f32);
-                    window = (Instant::now(), self.vehicle.now_us());
-                }
-            }
         }
     }
 
-    /// One step boundary and one step: inbound datagrams, control, outbound frames, parameter
-    /// persistence, the CSV row, then the plant step that advances time.
+    /// One step boundary and one step: the link clock's time to the firmware, inbound
+    /// datagrams, control, outbound frames, parameter persistence, the CSV row, then the plant
+    /// step that advances time.
     pub fn step(&mut self) {
         let now_us = self.vehicle.now_us();
         let stamp_us = self.unix_time_at_boot_us + now_us;
+        let link_us = self.link_clock.now_us(now_us);
+        self.vehicle.autopilot_mut().set_link_time(link_us);
 
         for _ in 0..MAX_DATAGRAMS_PER_STEP {
             let Some(d) = self.link.recv(now_us) else {
@@ -491,7 +474,24 @@ mod tests {
         LoopStats,
     );
 
+    /// Link time = simulated time x a factor (1e-3: the wall clock of a run at 1000x).
+    struct ScaledLinkClock(f64);
+    impl LinkClock for ScaledLinkClock {
+        fn now_us(&mut self, sim_us: u64) -> u64 {
+            (sim_us as f64 * self.0) as u64
+        }
+    }
+
     fn run_with(pacer: &mut dyn Pacer, until_us: u64) -> Outcome {
+        run_with_clock(pacer, until_us, None).0
+    }
+
+    /// The scripted run, with the wall clock or `clock` as the link clock; also the final status.
+    fn run_with_clock(
+        pacer: &mut dyn Pacer,
+        until_us: u64,
+        clock: Option<Box<dyn LinkClock>>,
+    ) -> (Outcome, firmware_core::autopilot::AutopilotStatus) {
         let params = VehicleParams::chen2019();
         let plant = Plant::new(params.clone(), floating_at_home(&params));
         let autopilot = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
@@ -512,6 +512,9 @@ mod tests {
             1_700_000_000_000_000,
             10,
         );
+        if let Some(c) = clock {
+            runner = runner.with_link_clock(c);
+        }
         let stop = AtomicBool::new(false);
         assert_eq!(
             runner.run(pacer, &stop, Some(until_us)),
@@ -519,9 +522,31 @@ mod tests {
         );
         assert_eq!(runner.vehicle().now_us(), until_us);
         let stats = runner.stats();
+        let status = runner.vehicle().autopilot().status();
         let sent = std::mem::take(&mut runner.link.sent);
         let (tlog, csv) = runner.finish().unwrap();
-        (tlog, csv, sent, stats)
+        ((tlog, csv, sent, stats), status)
+    }
+
+    #[test]
+    fn test_link_loss_is_timed_by_the_link_clock_not_by_simulated_time() {
+        // GIVEN the scripted ground station (last HEARTBEAT at 1.1 s, the vehicle armed and
+        // flying) and 15 s of simulated time, more than FS_LINK_TIMEOUT (10 s)
+        let until = 15_000_000;
+        // WHEN the loop runs unpaced with a link clock at 1/1000 of simulated time (a run at
+        // 1000x, or at inf from its first step: 15 ms of wall time)
+        let (_, fast) = run_with_clock(&mut Unpaced, until, Some(Box::new(ScaledLinkClock(1e-3))));
+        // THEN the ground station is not lost
+        assert!(fast.armed);
+        assert!(!fast.link_lost, "{fast:?}");
+        // WHEN the link clock runs with simulated time (a run at 1x)
+        let (_, real) = run_with_clock(&mut Unpaced, until, Some(Box::new(ScaledLinkClock(1.0))));
+        // THEN it is, and the failsafe acts (FS_LINK_ACT 2: RTL)
+        assert!(real.link_lost, "{real:?}");
+        assert_eq!(
+            real.mode,
+            firmware_core::autopilot::flight_mode::FlightMode::Rtl
+        );
     }
 
     #[test]
