@@ -15,7 +15,7 @@ def test_heartbeat_identity_and_rate(module_vehicle):
     v = module_vehicle
     hb = v.wait_message("HEARTBEAT", 3.0)
     assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, mavlink.MAV_COMP_ID_AUTOPILOT1)
-    assert hb.autopilot == mavlink.MAV_AUTOPILOT_GENERIC
+    assert hb.autopilot == mavlink.MAV_AUTOPILOT_PX4
     assert hb.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert not hb.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED, "boots armed"
     assert hb.custom_mode in modes.BY_NUMBER, "custom_mode %d is none of %s" % (hb.custom_mode, modes.BY_NAME)

@@ -1,8 +1,5 @@
-"""The user scripts in gcs-scripts/ run as a user runs them (subprocesses) against the SITL, and
-the pymavlink mode-name map works the way pymavlink and MAVProxy load it."""
+"""The user scripts in gcs-scripts/ run as a user runs them (subprocesses) against the SITL."""
 
-import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -10,8 +7,6 @@ from pathlib import Path
 import pytest
 
 import fw_table
-from uauv import modes
-from uauv.harness import mavlink
 
 GCS = Path(__file__).resolve().parent.parent / "gcs-scripts"
 
@@ -79,46 +74,3 @@ def test_fly_mission_reports_refusal(script_sitl):
     assert out.returncode == 1, out.stdout + out.stderr
     assert "refused" in out.stdout and "INVALID_PARAM7" in out.stdout, out.stdout
     assert not v.armed
-
-
-def test_shipped_custom_mode_map_matches_modes_table():
-    shipped = json.loads((GCS / "custom_mode_map.json").read_text())
-    assert shipped == modes.json_map(), "gcs-scripts/custom_mode_map.json is stale: python -m uauv.modes --write"
-    # Issue 4's numbering: main << 16 | sub << 24.
-    assert modes.number_of("HOLD") == (4 << 16) | (3 << 24)
-    assert modes.number_of("OFFBOARD") == 6 << 16
-
-
-def test_pymavlink_loads_the_map_from_home(tmp_path):
-    """pymavlink (and so MAVProxy) reads ~/.pymavlink/custom_mode_map.json at import."""
-    (tmp_path / ".pymavlink").mkdir()
-    (tmp_path / ".pymavlink" / "custom_mode_map.json").write_text((GCS / "custom_mode_map.json").read_text())
-    code = (
-        "from pymavlink import mavutil\n"
-        "m = mavutil.mavlink\n"
-        "hb = m.MAVLink_heartbeat_message(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_GENERIC, 1, %d, 3, 3)\n"
-        "print(mavutil.mode_string_v10(hb))\n"
-        "print(sorted(mavutil.mode_mapping_byname(m.MAV_TYPE_QUADROTOR)))\n" % modes.number_of("RTL"))
-    env = dict(os.environ, HOME=str(tmp_path))
-    out = _run(["-c", code], env=env)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.splitlines()[0] == "RTL", out.stdout
-    assert "MISSION" in out.stdout and "HOLD" in out.stdout
-
-
-def test_pymavlink_names_and_sets_modes_of_the_vehicle(module_vehicle):
-    v = module_vehicle
-    modes.install(v.msg("HEARTBEAT").type)
-    v.wait_heartbeat(3)
-    assert v.conn.flightmode == v.mode, "pymavlink says %s, table says %s" % (v.conn.flightmode, v.mode)
-    assert "HOLD" in v.conn.mode_mapping()
-    # pymavlink's own set_mode: DO_SET_MODE with param2 = the full custom_mode for this autopilot.
-    v.acks.clear()
-    with v._lock:
-        v.conn.set_mode("HOLD")
-    v.wait_until(lambda: any(a.command == mavlink.MAV_CMD_DO_SET_MODE for a in v.acks), 3, "DO_SET_MODE ack")
-    ack = [a for a in v.acks if a.command == mavlink.MAV_CMD_DO_SET_MODE][-1]
-    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
-    v.wait_mode("HOLD")
-    v.wait_heartbeat(3)
-    assert v.conn.flightmode == "HOLD"

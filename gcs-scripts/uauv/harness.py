@@ -628,8 +628,8 @@ class Vehicle:
         self.wait_until(lambda: self.state.counts.get("HEARTBEAT", 0) > n, timeout_s, "a HEARTBEAT")
 
     def wait_mode(self, name: str, timeout_s: float = 10.0) -> None:
-        want = name.upper()
-        modes.number_of(want)  # KeyError for a typo
+        """The HEARTBEAT shows mode `name` (the vehicle's name or pymavlink's: LOITER is HOLD)."""
+        want = modes.mode(name).name  # KeyError for a typo
         seen: List[str] = []
 
         def pred():
@@ -821,7 +821,7 @@ class Vehicle:
 
     def set_mode(self, name: str, timeout_s: float = 5.0) -> None:
         """MAV_CMD_DO_SET_MODE with (main, sub) and wait for the HEARTBEAT to show it."""
-        m = modes.BY_NAME[name.upper()]
+        m = modes.mode(name)
         self.command_ok(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, m.main, m.sub)
         self.wait_mode(m.name, timeout_s)
 

@@ -8,13 +8,14 @@
 #![allow(deprecated)]
 
 use super::faults::{self, Injected};
-use super::flight_mode::FlightMode;
+use super::flight_mode::{self, FlightMode};
 use super::guidance::check_target;
 use super::mode_arming::{prearm_check, Change};
 use super::navigator::Task;
+use super::telemetry::AVAILABLE_MODES_ID;
 use super::{Autopilot, ARM_FORCE_MAGIC};
 use crate::link::command::{AltitudeRef, CommandRequest};
-use crate::link::streams::{self, IntervalError, StreamScheduler};
+use crate::link::streams::{self, IntervalError};
 use crate::link::text::Text;
 use crate::mission::ExecState;
 use crate::text;
@@ -87,6 +88,8 @@ impl Autopilot {
         match req.command {
             C::MAV_CMD_COMPONENT_ARM_DISARM => self.cmd_arm_disarm(req),
             C::MAV_CMD_DO_SET_MODE => self.cmd_set_mode(req),
+            C::MAV_CMD_DO_SET_STANDARD_MODE => self.cmd_set_standard_mode(req),
+            C::MAV_CMD_DO_LAND_START => self.cmd_land_start(),
             C::MAV_CMD_NAV_TAKEOFF => self.cmd_takeoff(req),
             C::MAV_CMD_NAV_LAND => self.cmd_land(req),
             C::MAV_CMD_NAV_RETURN_TO_LAUNCH => {
@@ -158,8 +161,26 @@ impl Autopilot {
         let p2 = req.params[1];
         let p3 = req.params[2];
         let Some(mode) = FlightMode::from_command(p2, p3) else {
-            return Outcome::denied(text!("Mode {}/{} not supported", p2, p3));
+            let name = flight_mode::requested_name(p2, p3);
+            return Outcome::denied(text!("Mode {} not supported", name.as_str()));
         };
+        self.select_mode(mode)
+    }
+
+    /// MAV_CMD_DO_SET_STANDARD_MODE: a standard mode we fly, else FAILED (as the standard asks).
+    fn cmd_set_standard_mode(&mut self, req: &CommandRequest) -> Outcome {
+        match FlightMode::from_standard_mode(req.params[0]) {
+            Some(mode) => self.select_mode(mode),
+            None => Outcome {
+                result: MavResult::MAV_RESULT_FAILED,
+                why: Some(text!("Standard mode {} not supported", req.params[0])),
+                follow_up: None,
+            },
+        }
+    }
+
+    /// Switch to `mode` as commanded (Mission needs a mission).
+    fn select_mode(&mut self, mode: FlightMode) -> Outcome {
         if mode == FlightMode::Mission && self.mission.service().store().is_empty() {
             return Outcome::denied(Text::of("Mission mode denied: no mission"));
         }
@@ -167,6 +188,34 @@ impl Autopilot {
             self.change(Change::Mode(mode, "commanded"));
         }
         Outcome::accepted()
+    }
+
+    /// MAV_CMD_DO_LAND_START (MAVProxy's `land`): the mission's landing sequence, from its
+    /// DO_LAND_START item, if it has one; else Land where the vehicle is.
+    fn cmd_land_start(&mut self) -> Outcome {
+        let start = self
+            .mission
+            .service()
+            .store()
+            .items()
+            .iter()
+            .position(|i| i.nav.command == MavCmd::MAV_CMD_DO_LAND_START);
+        match start {
+            Some(seq) => {
+                let seq = seq as u16;
+                self.mission.set_current(Some(seq), false, &mut self.tx);
+                if self.modes.mode() == FlightMode::Mission {
+                    self.mission.restart_at(self.vehicle.now_us, seq);
+                } else {
+                    self.change(Change::Mode(FlightMode::Mission, "landing sequence"));
+                }
+                Outcome::accepted()
+            }
+            None => {
+                let p = self.vehicle.feedback().position_enu_m;
+                self.land_at([p[0], p[1]], "no landing sequence")
+            }
+        }
     }
 
     fn cmd_takeoff(&mut self, req: &CommandRequest) -> Outcome {
@@ -215,11 +264,16 @@ impl Autopilot {
             },
             None => [fb.position_enu_m[0], fb.position_enu_m[1]],
         };
-        self.change(Change::Mode(FlightMode::Land, "commanded"));
+        self.land_at(xy, "commanded")
+    }
+
+    /// Land mode, to the surface at `xy` (east, north [m]).
+    fn land_at(&mut self, xy: [f32; 2], why: &'static str) -> Outcome {
+        self.change(Change::Mode(FlightMode::Land, why));
         if self.modes.armed() {
             self.guidance.set_task(Task::Land {
                 xy,
-                yaw_rad: fb.euler_rad[2],
+                yaw_rad: self.vehicle.feedback().euler_rad[2],
             });
         }
         Outcome::accepted()
@@ -332,8 +386,15 @@ impl Autopilot {
         let Some(msg_id) = whole(req.param(1), 0.0, 16_777_215.0) else {
             return Outcome::denied(Text::of("REQUEST_MESSAGE: param1 not a message id"));
         };
-        if StreamScheduler::index_of(msg_id).is_none() && msg_id != 0 {
+        if !Self::can_request(msg_id) {
             return Outcome::unsupported();
+        }
+        if msg_id == AVAILABLE_MODES_ID {
+            return if self.request_available_modes(req.param(2)) {
+                Outcome::accepted()
+            } else {
+                Outcome::denied(text!("REQUEST_MESSAGE: no mode {}", req.params[1]))
+            };
         }
         match self.build_message(msg_id) {
             Some(m) => Outcome::with(Some(m)),

@@ -1,7 +1,8 @@
-//! Telemetry: the schedule of what the vehicle sends unasked ([`Telemetry`]: HEARTBEAT at 1 Hz,
-//! and at once after a mode or arming change; the streams at their intervals), the vehicle state
-//! as the message builders of [`crate::link::telemetry`] read it ([`Snapshot`]), messages built
-//! on request, and the STATUSTEXT of medium changes.
+//! Telemetry: the schedule of what the vehicle sends unasked ([`Telemetry`]: HEARTBEAT, each
+//! followed by CURRENT_MODE, at 1 Hz and at once after a mode or arming change; the streams at
+//! their intervals), the vehicle state as the message builders of [`crate::link::telemetry`]
+//! read it ([`Snapshot`]), messages built on request (AVAILABLE_MODES among them), and the
+//! STATUSTEXT of medium changes.
 
 use super::flight_mode::FlightMode;
 use super::mode_arming::prearm_check;
@@ -15,9 +16,16 @@ use crate::link::text::Text;
 use crate::modes::Cause;
 use crate::text;
 use mavlink::dialects::common::*;
+use mavlink::MessageData;
 
 /// Most messages due at once: HEARTBEAT and every stream.
 pub(super) const MAX_DUE: usize = STREAMS.len() + 1;
+/// AVAILABLE_MODES (435).
+pub(super) const AVAILABLE_MODES_ID: u32 = AVAILABLE_MODES_DATA::ID;
+/// CURRENT_MODE (436).
+pub(super) const CURRENT_MODE_ID: u32 = CURRENT_MODE_DATA::ID;
+/// AVAILABLE_MODES_MONITOR (437).
+pub(super) const AVAILABLE_MODES_MONITOR_ID: u32 = AVAILABLE_MODES_MONITOR_DATA::ID;
 
 /// When HEARTBEAT and each stream are due.
 #[derive(Clone, Debug)]
@@ -29,6 +37,9 @@ pub(super) struct Telemetry {
     /// seconds of their own clock without one, so a simulation slower than real time still
     /// sends one every second of link time.
     next_heartbeat_link_us: u64,
+    /// AVAILABLE_MODES asked for by MAV_CMD_REQUEST_MESSAGE, sent with the next step (after the
+    /// request's COMMAND_ACK): 0 every mode, else that index (from 1).
+    modes_requested: Option<u8>,
 }
 
 impl Telemetry {
@@ -38,7 +49,18 @@ impl Telemetry {
             streams: StreamScheduler::new(),
             next_heartbeat_us: 0,
             next_heartbeat_link_us: 0,
+            modes_requested: None,
         }
+    }
+
+    /// AVAILABLE_MODES `index` (0: every mode) goes out with the next step.
+    pub(super) fn request_modes(&mut self, index: u8) {
+        // A request for every mode covers one for a single mode.
+        self.modes_requested = match self.modes_requested {
+            Some(0) => Some(0),
+            Some(i) if i != index => Some(0),
+            _ => Some(index),
+        };
     }
 
     /// Send a HEARTBEAT with the step at `now_us` (a mode or arming change shows at once).
@@ -126,6 +148,7 @@ impl Autopilot {
             armed,
             custom_mode: mode.custom_mode(),
             mode_flags: mode.base_flags(),
+            standard_mode: mode.standard_mode(),
             system_status,
             landed_state,
             armable: prearm_check(self.vehicle.fb.as_ref(), self.settings.nav(), &battery).is_ok(),
@@ -140,23 +163,78 @@ impl Autopilot {
 
     /// Build message `msg_id` as it is now (streams and REQUEST_MESSAGE).
     pub(super) fn build_message(&self, msg_id: u32) -> Option<MavMessage> {
-        if msg_id == id::AUTOPILOT_VERSION {
-            return Some(telemetry::autopilot_version(self.boot.system_id));
+        match msg_id {
+            id::AUTOPILOT_VERSION => Some(telemetry::autopilot_version(self.boot.system_id)),
+            0 => Some(telemetry::heartbeat(&self.snapshot())),
+            CURRENT_MODE_ID => Some(telemetry::current_mode(&self.snapshot())),
+            AVAILABLE_MODES_MONITOR_ID => Some(telemetry::available_modes_monitor()),
+            _ => telemetry::build(msg_id, &self.snapshot()),
         }
-        if msg_id == 0 {
-            return Some(telemetry::heartbeat(&self.snapshot()));
-        }
-        telemetry::build(msg_id, &self.snapshot())
     }
 
-    /// HEARTBEAT and every stream that is due at `now_us`; with MISSION_CURRENT after a
-    /// mission completed, its last MISSION_ITEM_REACHED again.
+    /// Whether MAV_CMD_REQUEST_MESSAGE can answer `msg_id` (HEARTBEAT, the streams and the
+    /// messages built on request).
+    pub(super) fn can_request(msg_id: u32) -> bool {
+        matches!(
+            msg_id,
+            0 | AVAILABLE_MODES_ID | CURRENT_MODE_ID | AVAILABLE_MODES_MONITOR_ID
+        ) || StreamScheduler::index_of(msg_id).is_some()
+    }
+
+    /// MAV_CMD_REQUEST_MESSAGE of AVAILABLE_MODES: param2 0 (or unset) every mode, else the
+    /// index (from 1) of one. Sent with the next step; false for an index out of range.
+    pub(super) fn request_available_modes(&mut self, param2: Option<f32>) -> bool {
+        let index = param2.unwrap_or(0.0);
+        let n = FlightMode::ALL.len() as f32;
+        if !(0.0..=n).contains(&index) || libm::truncf(index) != index {
+            return false;
+        }
+        self.telemetry.request_modes(index as u8);
+        true
+    }
+
+    /// AVAILABLE_MODES of mode `index` (from 1).
+    fn available_mode(index: u8) -> Option<MavMessage> {
+        let m = *FlightMode::ALL.get(usize::from(index).checked_sub(1)?)?;
+        let info = telemetry::ModeInfo {
+            custom_mode: m.custom_mode(),
+            standard_mode: m.standard_mode(),
+            properties: m.properties(),
+            name: m.custom_name(),
+        };
+        Some(telemetry::available_mode(
+            &info,
+            index,
+            FlightMode::ALL.len() as u8,
+        ))
+    }
+
+    /// HEARTBEAT (and CURRENT_MODE) and every stream that is due at `now_us`; with
+    /// MISSION_CURRENT after a mission completed, its last MISSION_ITEM_REACHED again; the
+    /// AVAILABLE_MODES asked for.
     pub(super) fn emit_telemetry(&mut self, now_us: u64) {
+        if let Some(index) = self.telemetry.modes_requested.take() {
+            let range = if index == 0 {
+                1..=FlightMode::ALL.len() as u8
+            } else {
+                index..=index
+            };
+            for i in range {
+                if let Some(m) = Self::available_mode(i) {
+                    self.tx.send(&m);
+                }
+            }
+        }
         let mut due = [0u32; MAX_DUE];
         let n = self.telemetry.due(now_us, self.link.now_us(), &mut due);
         for &msg_id in &due[..n] {
             if let Some(m) = self.build_message(msg_id) {
                 self.tx.send(&m);
+            }
+            if msg_id == 0 {
+                if let Some(m) = self.build_message(CURRENT_MODE_ID) {
+                    self.tx.send(&m);
+                }
             }
             if msg_id == id::MISSION_CURRENT {
                 if let Some(seq) = self.mission.reached_repeat() {

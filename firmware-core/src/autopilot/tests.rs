@@ -199,11 +199,11 @@ fn test_boot_first_frame_is_golden_heartbeat() {
     ap.step(0, &fb_at(FLOAT, 0.0));
     let mut buf = [0u8; 280];
     let n = ap.poll_transmit(&mut buf).unwrap();
-    // HEARTBEAT seq 0 from 1/1: custom_mode HOLD (4<<16 | 3<<24), QUADROTOR, GENERIC,
+    // HEARTBEAT seq 0 from 1/1: custom_mode HOLD (4<<16 | 3<<24), QUADROTOR, PX4 (12),
     // base_mode CUSTOM|STABILIZE|GUIDED|AUTO, STANDBY, MAVLink 3; CRC computed independently.
     let golden = [
         0xFD, 0x09, 0x00, 0x00, 0x00, 0x01, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x04, 0x03, 0x02,
-        0x00, 0x1D, 0x03, 0x03, 0x1D, 0xB0,
+        0x0C, 0x1D, 0x03, 0x03, 0x2D, 0xC7,
     ];
     assert_eq!(&buf[..n], &golden);
 }
@@ -221,7 +221,7 @@ fn test_disarmed_on_surface_heartbeat_at_1hz_and_default_streams() {
         .collect();
     assert_eq!(hb.len(), 5);
     let h = &hb[0];
-    assert_eq!(h.autopilot, MavAutopilot::MAV_AUTOPILOT_GENERIC);
+    assert_eq!(h.autopilot, MavAutopilot::MAV_AUTOPILOT_PX4);
     assert_eq!(h.mavtype, telemetry::MAV_TYPE);
     assert!(h
         .base_mode
@@ -416,6 +416,157 @@ fn test_disarmed_do_set_mode_px4_encoding() {
         assert_eq!(texts(&out).len(), 1);
     }
     assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+}
+
+/// The (base_mode, main, sub) pymavlink 2.4.50's `px4_map` sends for each PX4 mode name
+/// (MAVProxy's `mode NAME` and pymavlink's `set_mode(NAME)` with a MAV_AUTOPILOT_PX4 vehicle).
+const PX4_MAP: [(&str, f32, f32, f32); 14] = [
+    ("MANUAL", 81.0, 1.0, 0.0),
+    ("STABILIZED", 81.0, 7.0, 0.0),
+    ("ACRO", 65.0, 5.0, 0.0),
+    ("RATTITUDE", 65.0, 8.0, 0.0),
+    ("ALTCTL", 81.0, 2.0, 0.0),
+    ("POSCTL", 81.0, 3.0, 0.0),
+    ("LOITER", 29.0, 4.0, 3.0),
+    ("MISSION", 29.0, 4.0, 4.0),
+    ("RTL", 29.0, 4.0, 5.0),
+    ("LAND", 29.0, 4.0, 6.0),
+    ("RTGS", 29.0, 4.0, 7.0),
+    ("FOLLOWME", 29.0, 4.0, 8.0),
+    ("OFFBOARD", 29.0, 6.0, 0.0),
+    ("TAKEOFF", 29.0, 4.0, 2.0),
+];
+
+#[test]
+fn test_disarmed_every_stock_px4_name_selects_its_mode_or_is_refused_by_name() {
+    let mut ap = disarmed_on_surface();
+    // A mission, so that MISSION is selectable.
+    upload(&mut ap, &mut Gcs::new(), &[(38.86701, 121.53101, 5.0)]);
+    let mut gcs = Gcs::new();
+    let ours = [
+        ("LOITER", FlightMode::Hold),
+        ("MISSION", FlightMode::Mission),
+        ("RTL", FlightMode::Rtl),
+        ("LAND", FlightMode::Land),
+        ("OFFBOARD", FlightMode::Offboard),
+        ("TAKEOFF", FlightMode::Takeoff),
+    ];
+    for (name, base, main, sub) in PX4_MAP {
+        let before = ap.flight_mode();
+        let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[base, main, sub]));
+        match ours.iter().find(|(n, _)| *n == name) {
+            Some((_, mode)) => {
+                assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED, "{name}");
+                assert_eq!(ap.flight_mode(), *mode, "{name}");
+                // The HEARTBEAT says it with the next step, decoding to the same PX4 name.
+                let hb = last_heartbeat(&run(&mut ap, &fb_at(FLOAT, 0.0), 1.0));
+                assert_eq!(hb.autopilot, MavAutopilot::MAV_AUTOPILOT_PX4);
+                let (m, s) = ((hb.custom_mode >> 16) as u8, (hb.custom_mode >> 24) as u8);
+                assert_eq!(flight_mode::px4_name(m, s), Some(name));
+            }
+            None => {
+                // Refused, naming the mode; the mode stays.
+                assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED, "{name}");
+                assert_eq!(
+                    texts(&out),
+                    [std::format!("Mode {name} not supported")],
+                    "{name}"
+                );
+                assert_eq!(ap.flight_mode(), before, "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn test_disarmed_standard_modes_listed_current_and_settable() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    // CURRENT_MODE follows every HEARTBEAT.
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 1.0);
+    let cm = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::CURRENT_MODE(c) => Some(c.clone()),
+            _ => None,
+        })
+        .expect("CURRENT_MODE");
+    assert_eq!(cm.custom_mode, FlightMode::Hold.custom_mode());
+    assert_eq!(
+        cm.standard_mode,
+        MavStandardMode::MAV_STANDARD_MODE_NON_STANDARD
+    );
+    // REQUEST_MESSAGE AVAILABLE_MODES (param2 0: all): ACK, then every mode once.
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[435.0, 0.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 0.02);
+    let modes: Vec<_> = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::AVAILABLE_MODES(a) => Some(a.clone()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(modes.len(), FlightMode::ALL.len());
+    for (i, a) in modes.iter().enumerate() {
+        assert_eq!(a.mode_index as usize, i + 1);
+        assert_eq!(a.number_modes as usize, FlightMode::ALL.len());
+        let m = FlightMode::from_custom_mode(a.custom_mode).expect("one of ours");
+        assert_eq!(a.standard_mode, m.standard_mode());
+    }
+    let named = |name: &str| modes.iter().any(|a| a.mode_name.to_str() == Ok(name));
+    assert!(named("Hold") && named("Offboard"));
+    // One by index; an index out of range is denied.
+    gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[435.0, 3.0]));
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 0.02);
+    let n = out
+        .iter()
+        .filter(|m| matches!(m, MavMessage::AVAILABLE_MODES(a) if a.mode_index == 3))
+        .count();
+    assert_eq!(n, 1);
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[435.0, 7.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    // DO_SET_STANDARD_MODE: SAFE_RECOVERY is RTL; ALTITUDE_HOLD fails with a reason.
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_STANDARD_MODE, p7(&[5.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_STANDARD_MODE, p7(&[4.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_FAILED);
+    assert_said(&out, |t| t == "Standard mode 4 not supported");
+    assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+    // CURRENT_MODE on request, and with the HEARTBEAT of the change.
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[436.0]));
+    assert!(out.iter().any(|m| matches!(m,
+        MavMessage::CURRENT_MODE(c) if c.standard_mode == MavStandardMode::MAV_STANDARD_MODE_SAFE_RECOVERY)));
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[437.0]));
+    assert!(out
+        .iter()
+        .any(|m| matches!(m, MavMessage::AVAILABLE_MODES_MONITOR(_))));
+}
+
+#[test]
+fn test_land_start_without_landing_sequence_lands_here() {
+    // GIVEN an armed hover with no mission
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    // WHEN MAVProxy's `land` sends DO_LAND_START (target component 0)
+    let now = ap.vehicle.now_us;
+    gcs.send(
+        &mut ap,
+        now,
+        &gcs::command_long(MavCmd::MAV_CMD_DO_LAND_START, [0.0; 7], 1, 0),
+    );
+    let out = drain(&mut ap);
+    // THEN accepted: Land where it is, saying why
+    assert_eq!(
+        acks(&out),
+        [(
+            MavCmd::MAV_CMD_DO_LAND_START,
+            MavResult::MAV_RESULT_ACCEPTED
+        )]
+    );
+    assert_eq!(ap.flight_mode(), FlightMode::Land);
+    assert_said(&out, |t| t == "Mode LAND: no landing sequence");
 }
 
 #[test]

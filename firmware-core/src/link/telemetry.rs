@@ -19,6 +19,12 @@ pub const SURFACE_PRESSURE_HPA: f32 = 1013.25;
 pub const OMEGA_MAX_RAD_S: f32 = 8500.0 * 2.0 * core::f32::consts::PI / 60.0;
 /// MAV_TYPE sent in HEARTBEAT: a quadrotor (QGroundControl and MAVSDK treat it as a multicopter).
 pub const MAV_TYPE: MavType = MavType::MAV_TYPE_QUADROTOR;
+/// MAV_AUTOPILOT sent in HEARTBEAT: PX4, whose custom_mode layout and byte-wise parameter
+/// encoding the vehicle speaks, so stock pymavlink, MAVProxy, MAVSDK and QGroundControl decode
+/// both (docs/mavlink.md, "Identity").
+pub const MAV_AUTOPILOT: MavAutopilot = MavAutopilot::MAV_AUTOPILOT_PX4;
+/// AVAILABLE_MODES_MONITOR.seq: the set of modes never changes after boot.
+pub const MODES_SEQ: u8 = 0;
 /// Firmware version in AUTOPILOT_VERSION (major.minor.patch, dev build).
 pub const FLIGHT_SW_VERSION: u32 = 1 << 16;
 
@@ -77,6 +83,8 @@ pub struct Snapshot<'a> {
     pub custom_mode: u32,
     /// Extra base-mode flags of the flight mode (AUTO/GUIDED).
     pub mode_flags: MavModeFlag,
+    /// MAVLink standard mode of the flight mode (CURRENT_MODE).
+    pub standard_mode: MavStandardMode,
     /// MAV_STATE.
     pub system_status: MavState,
     /// Landed state.
@@ -205,11 +213,51 @@ pub fn heartbeat(s: &Snapshot<'_>) -> MavMessage {
     MavMessage::HEARTBEAT(HEARTBEAT_DATA {
         custom_mode: s.custom_mode,
         mavtype: MAV_TYPE,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_GENERIC,
+        autopilot: MAV_AUTOPILOT,
         base_mode: base,
         system_status: s.system_status,
         mavlink_version: 3,
     })
+}
+
+/// CURRENT_MODE (sent with every HEARTBEAT). The intended mode is not tracked apart from the
+/// current one: 0, "unknown".
+pub fn current_mode(s: &Snapshot<'_>) -> MavMessage {
+    MavMessage::CURRENT_MODE(CURRENT_MODE_DATA {
+        custom_mode: s.custom_mode,
+        intended_custom_mode: 0,
+        standard_mode: s.standard_mode,
+    })
+}
+
+/// One mode of the vehicle's list, for AVAILABLE_MODES.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeInfo {
+    /// HEARTBEAT.custom_mode of the mode.
+    pub custom_mode: u32,
+    /// Its standard mode (NON_STANDARD when it has none).
+    pub standard_mode: MavStandardMode,
+    /// Properties.
+    pub properties: MavModeProperty,
+    /// Name of a non-standard mode ("" for standard ones).
+    pub name: &'static str,
+}
+
+/// AVAILABLE_MODES of `mode`, number `index` (from 1) of `count` modes.
+pub fn available_mode(mode: &ModeInfo, index: u8, count: u8) -> MavMessage {
+    MavMessage::AVAILABLE_MODES(AVAILABLE_MODES_DATA {
+        custom_mode: mode.custom_mode,
+        properties: mode.properties,
+        number_modes: count,
+        mode_index: index,
+        standard_mode: mode.standard_mode,
+        mode_name: mode.name.into(),
+    })
+}
+
+/// AVAILABLE_MODES_MONITOR.
+pub fn available_modes_monitor() -> MavMessage {
+    MavMessage::AVAILABLE_MODES_MONITOR(AVAILABLE_MODES_MONITOR_DATA { seq: MODES_SEQ })
 }
 
 /// AUTOPILOT_VERSION.
@@ -521,6 +569,7 @@ mod tests {
             armed: false,
             custom_mode: 0x0304_0000,
             mode_flags: MavModeFlag::empty(),
+            standard_mode: MavStandardMode::MAV_STANDARD_MODE_NON_STANDARD,
             system_status: MavState::MAV_STATE_STANDBY,
             landed_state: MavLandedState::MAV_LANDED_STATE_ON_GROUND,
             armable: true,
