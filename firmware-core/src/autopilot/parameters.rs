@@ -4,9 +4,11 @@
 //! store is handed to every part that reads it by `Autopilot::params_changed`.
 
 use super::Autopilot;
+use crate::link::command::Sender;
 use crate::link::outbox::Outbox;
 use crate::link::param_protocol::{self, ParamList, SetOutcome};
 use crate::mission::{MissionLimits, MAX_ITEMS};
+use crate::params::aliases;
 use crate::params::nav::NavConfig;
 use crate::params::{Group, Param, ParamError, ParamStore};
 use crate::text;
@@ -82,30 +84,48 @@ impl Settings {
         self.list.next(&self.store)
     }
 
-    /// PARAM_REQUEST_READ: by index, or by name with index -1.
-    pub(super) fn on_request_read(&self, r: &PARAM_REQUEST_READ_DATA, tx: &mut Outbox) {
-        let p = if r.param_index >= 0 {
-            Param::from_index(r.param_index as usize)
+    /// PARAM_REQUEST_READ from `from`: by index, or by name (or PX4 alias) with index -1; an
+    /// unknown one gets PARAM_ERROR and a STATUSTEXT.
+    pub(super) fn on_request_read(
+        &self,
+        r: &PARAM_REQUEST_READ_DATA,
+        from: Sender,
+        tx: &mut Outbox,
+    ) {
+        let name = r.param_id.to_str().unwrap_or("");
+        let found = if r.param_index >= 0 {
+            Param::from_index(r.param_index as usize).map(|p| (p, p.name()))
         } else {
-            r.param_id.to_str().ok().and_then(Param::from_name)
+            aliases::resolve(name)
         };
-        match p {
-            Some(p) => tx.send(&param_protocol::param_value(&self.store, p)),
-            None => tx.statustext(
-                MavSeverity::MAV_SEVERITY_WARNING,
-                text!(
-                    "PARAM_REQUEST_READ: no parameter {} / {}",
-                    r.param_id.to_str().unwrap_or("?"),
-                    r.param_index
-                ),
-            ),
+        match found {
+            Some((p, as_name)) => tx.send(&param_protocol::param_value_as(&self.store, p, as_name)),
+            None => {
+                tx.send(&param_protocol::param_error(
+                    name,
+                    r.param_index,
+                    MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST,
+                    (from.sysid, from.compid),
+                ));
+                tx.statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    text!(
+                        "PARAM_REQUEST_READ: no parameter {} / {}",
+                        name,
+                        r.param_index
+                    ),
+                );
+            }
         }
     }
 
-    /// PARAM_SET: the new value echoed, or the old one and a STATUSTEXT saying why not. True
-    /// when the store changed (the caller applies it).
-    pub(super) fn on_set(&mut self, p: &PARAM_SET_DATA, tx: &mut Outbox) -> bool {
+    /// PARAM_SET from `from`: the new value echoed; or PARAM_ERROR, the old value and a
+    /// STATUSTEXT saying why not (PARAM_ERROR first: MAVSDK ends the request on it, instead of
+    /// retrying on the old value until it reports a timeout). True when the store changed (the
+    /// caller applies it).
+    pub(super) fn on_set(&mut self, p: &PARAM_SET_DATA, from: Sender, tx: &mut Outbox) -> bool {
         let name = p.param_id.to_str().unwrap_or("");
+        let to = (from.sysid, from.compid);
         match param_protocol::handle_set(&mut self.store, name, p.param_value, p.param_type) {
             SetOutcome::Changed(param, m) => {
                 tx.send(&m);
@@ -115,12 +135,19 @@ impl Settings {
                 }
                 true
             }
-            SetOutcome::Refused(m, why) => {
+            SetOutcome::Refused(m, error, why) => {
+                tx.send(&param_protocol::param_error(name, -1, error, to));
                 tx.send(&m);
                 tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
                 false
             }
             SetOutcome::Unknown(why) => {
+                tx.send(&param_protocol::param_error(
+                    name,
+                    -1,
+                    MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST,
+                    to,
+                ));
                 tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
                 false
             }
@@ -161,6 +188,18 @@ impl Autopilot {
 mod tests {
     use super::*;
 
+    const GCS: Sender = Sender {
+        sysid: 255,
+        compid: 190,
+        peer: 0,
+    };
+
+    impl Settings {
+        fn on_set_test(&mut self, p: &PARAM_SET_DATA, tx: &mut Outbox) -> bool {
+            self.on_set(p, GCS, tx)
+        }
+    }
+
     fn param_set(name: &str, value: f32) -> PARAM_SET_DATA {
         let mut id = [0u8; 16];
         id[..name.len()].copy_from_slice(name.as_bytes());
@@ -179,7 +218,7 @@ mod tests {
         let mut s = Settings::new();
         let mut tx = Outbox::new(1, 1);
         // WHEN NAV_RTL_ALT is set to 12
-        assert!(s.on_set(&param_set("NAV_RTL_ALT", 12.0), &mut tx));
+        assert!(s.on_set_test(&param_set("NAV_RTL_ALT", 12.0), &mut tx));
         // THEN the value is echoed, the store is dirty once, and refresh reads it
         assert!(matches!(
             tx.drain_messages()[..],
@@ -194,13 +233,20 @@ mod tests {
     fn test_defaults_param_set_out_of_range_or_sim_changes_nothing_persisted() {
         let mut s = Settings::new();
         let mut tx = Outbox::new(1, 1);
-        // WHEN a value out of range is set: THEN refused, old value echoed, a reason said
-        assert!(!s.on_set(&param_set("NAV_RTL_ALT", -5.0), &mut tx));
+        // WHEN a value out of range is set: THEN refused: PARAM_ERROR to the sender, the old
+        // value echoed, a reason said
+        assert!(!s.on_set_test(&param_set("NAV_RTL_ALT", -5.0), &mut tx));
         let out = tx.drain_messages();
-        assert_eq!(out.len(), 2, "{out:?}");
+        assert_eq!(out.len(), 3, "{out:?}");
+        assert!(matches!(&out[0], MavMessage::PARAM_ERROR(e)
+            if e.error == MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE
+                && (e.target_system, e.target_component) == (255, 190)
+                && e.param_id.to_str() == Ok("NAV_RTL_ALT")));
+        assert!(matches!(&out[1], MavMessage::PARAM_VALUE(v) if v.param_value == 5.0));
+        assert!(matches!(&out[2], MavMessage::STATUSTEXT(_)));
         assert!(!s.take_dirty());
         // WHEN a SIM_* parameter is set: THEN changed but not to be persisted
-        assert!(s.on_set(&param_set("SIM_LINK_LOSS", 5.0), &mut tx));
+        assert!(s.on_set_test(&param_set("SIM_LINK_LOSS", 5.0), &mut tx));
         assert!(!s.take_dirty());
     }
 
@@ -217,8 +263,39 @@ mod tests {
                 target_component: 1,
                 param_id: id.into(),
             },
+            GCS,
             &mut tx,
         );
-        assert!(tx.drain_texts()[0].starts_with("PARAM_REQUEST_READ: no parameter NOPE"));
+        let out = tx.drain_messages();
+        assert!(matches!(&out[0], MavMessage::PARAM_ERROR(e)
+            if e.error == MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST && e.param_index == -1));
+        assert!(matches!(&out[1], MavMessage::STATUSTEXT(t)
+            if t.text.to_str().unwrap().starts_with("PARAM_REQUEST_READ: no parameter NOPE")));
+    }
+
+    #[test]
+    fn test_defaults_px4_alias_reads_under_its_own_name_and_sets_the_target() {
+        let mut s = Settings::new();
+        let mut tx = Outbox::new(1, 1);
+        let mut id = [0u8; 16];
+        id[..15].copy_from_slice(b"MIS_TAKEOFF_ALT");
+        s.on_request_read(
+            &PARAM_REQUEST_READ_DATA {
+                param_index: -1,
+                target_system: 1,
+                target_component: 1,
+                param_id: id.into(),
+            },
+            GCS,
+            &mut tx,
+        );
+        assert!(
+            matches!(&tx.drain_messages()[..], [MavMessage::PARAM_VALUE(v)]
+            if v.param_id.to_str() == Ok("MIS_TAKEOFF_ALT") && v.param_value == 2.5)
+        );
+        assert!(s.on_set_test(&param_set("MIS_TAKEOFF_ALT", 4.0), &mut tx));
+        assert!(s.take_dirty());
+        s.refresh();
+        assert_eq!(s.nav().takeoff_alt_m, 4.0);
     }
 }

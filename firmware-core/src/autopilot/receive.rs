@@ -138,9 +138,11 @@ impl Autopilot {
                 self.handle_command(&req);
             }
             MavMessage::PARAM_REQUEST_LIST(_) => self.settings.start_list(),
-            MavMessage::PARAM_REQUEST_READ(r) => self.settings.on_request_read(r, &mut self.tx),
+            MavMessage::PARAM_REQUEST_READ(r) => {
+                self.settings.on_request_read(r, from, &mut self.tx)
+            }
             MavMessage::PARAM_SET(p) => {
-                if self.settings.on_set(p, &mut self.tx) {
+                if self.settings.on_set(p, from, &mut self.tx) {
                     self.params_changed();
                 }
             }

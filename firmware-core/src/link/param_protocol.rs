@@ -1,12 +1,18 @@
 //! The MAVLink parameter microservice over the one parameter table: PARAM_REQUEST_LIST (paced
 //! by the transmit queue, not burst), PARAM_REQUEST_READ by index or name, PARAM_SET with
-//! validation. Values use the byte-wise encoding (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE):
-//! an INT32 value travels as its four bytes in the float field.
+//! validation; PX4's names of some parameters work as aliases ([`crate::params::aliases`]).
+//! Values use the byte-wise encoding (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE): an INT32
+//! value travels as its four bytes in the float field. Whatever a client asks for is answered at
+//! once: a refused PARAM_SET with PARAM_ERROR (which MAVSDK reports as the reason) and the
+//! unchanged value in PARAM_VALUE (which MAVProxy and QGroundControl read), an unknown name with
+//! PARAM_ERROR.
 
 use crate::link::text::Text;
-use crate::params::{Param, ParamError, ParamKind, ParamStore, COUNT};
+use crate::params::{aliases, Param, ParamError, ParamKind, ParamStore, COUNT};
 use crate::text;
-use mavlink::dialects::common::{MavMessage, MavParamType, PARAM_VALUE_DATA};
+use mavlink::dialects::common::{
+    MavMessage, MavParamError, MavParamType, PARAM_ERROR_DATA, PARAM_VALUE_DATA,
+};
 use mavlink::types::CharArray;
 
 /// The float field carrying `value` of a parameter of `kind` (byte-wise encoding).
@@ -41,13 +47,29 @@ pub fn mav_type(kind: ParamKind) -> MavParamType {
 
 /// PARAM_VALUE of `p`.
 pub fn param_value(store: &ParamStore, p: Param) -> MavMessage {
+    param_value_as(store, p, p.name())
+}
+
+/// PARAM_VALUE of `p` under `name` (its own, or a PX4 alias of it).
+pub fn param_value_as(store: &ParamStore, p: Param, name: &str) -> MavMessage {
     let def = p.def();
     MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
         param_value: encode_value(def.kind, store.get(p)),
         param_count: COUNT as u16,
         param_index: p.index() as u16,
-        param_id: CharArray::from(def.name),
+        param_id: CharArray::from(name),
         param_type: mav_type(def.kind),
+    })
+}
+
+/// PARAM_ERROR for the client `to` (system, component) about `name` / `index` as it asked.
+pub fn param_error(name: &str, index: i16, error: MavParamError, to: (u8, u8)) -> MavMessage {
+    MavMessage::PARAM_ERROR(PARAM_ERROR_DATA {
+        param_index: index,
+        target_system: to.0,
+        target_component: to.1,
+        param_id: CharArray::from(name),
+        error,
     })
 }
 
@@ -56,27 +78,43 @@ pub fn param_value(store: &ParamStore, p: Param) -> MavMessage {
 pub enum SetOutcome {
     /// Stored; the parameter and the PARAM_VALUE to broadcast.
     Changed(Param, MavMessage),
-    /// Refused; the PARAM_VALUE echoing the unchanged value, and why.
-    Refused(MavMessage, Text),
+    /// Refused; the PARAM_VALUE echoing the unchanged value, the error and why.
+    Refused(MavMessage, MavParamError, Text),
     /// No such parameter; why.
     Unknown(Text),
 }
 
-/// Apply a PARAM_SET of `name` to `field` sent as `param_type`.
+/// Apply a PARAM_SET of `name` (a parameter or a PX4 alias) to `field` sent as `param_type`.
 ///
 /// Integer types are decoded byte-wise; a client that put a plain float in the field of an
 /// integer parameter (pymavlink's `param_set_send` with an INT32 type does) is understood too:
-/// for this table's small integer ranges the two readings never both pass validation.
+/// for this table's small integer ranges the two readings never both pass validation. An
+/// integer parameter also takes a REAL32-typed whole number (pymavlink's default type, and
+/// MAVProxy's after a `@PARAM/param.pck` download); a REAL32 parameter takes only REAL32.
 pub fn handle_set(
     store: &mut ParamStore,
     name: &str,
     field: f32,
     param_type: MavParamType,
 ) -> SetOutcome {
-    let Some(p) = Param::from_name(name) else {
+    let Some((p, answer_name)) = aliases::resolve(name) else {
         return SetOutcome::Unknown(text!("PARAM_SET: no parameter {}", name));
     };
     let def = p.def();
+    let refuse = |store: &ParamStore, error, why| {
+        SetOutcome::Refused(param_value_as(store, p, answer_name), error, why)
+    };
+    if def.kind == ParamKind::Real32 && param_type != MavParamType::MAV_PARAM_TYPE_REAL32 {
+        return refuse(
+            store,
+            MavParamError::MAV_PARAM_ERROR_TYPE_MISMATCH,
+            text!(
+                "{} refused: REAL32, not {}",
+                answer_name,
+                type_name(param_type)
+            ),
+        );
+    }
     let decoded = decode_value(param_type, field);
     let value = if param_type != MavParamType::MAV_PARAM_TYPE_REAL32
         && !def.accepts(decoded)
@@ -87,27 +125,48 @@ pub fn handle_set(
         decoded
     };
     match store.set(p, value) {
-        Ok(()) => SetOutcome::Changed(p, param_value(store, p)),
+        Ok(()) => SetOutcome::Changed(p, param_value_as(store, p, answer_name)),
         Err(e) => {
             let why = match e {
-                ParamError::NotFinite => text!("{} refused: value not finite", def.name),
+                ParamError::NotFinite => text!("{} refused: value not finite", answer_name),
                 ParamError::OutOfRange if def.kind == ParamKind::Int32 => text!(
                     "{} refused: {} not a whole number in [{}, {}]",
-                    def.name,
+                    answer_name,
                     value,
                     def.min,
                     def.max
                 ),
                 ParamError::OutOfRange => text!(
                     "{} refused: {} outside [{}, {}]",
-                    def.name,
+                    answer_name,
                     value,
                     def.min,
                     def.max
                 ),
             };
-            SetOutcome::Refused(param_value(store, p), why)
+            refuse(
+                store,
+                MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE,
+                why,
+            )
         }
+    }
+}
+
+/// Short name of a MAV_PARAM_TYPE, for refusals.
+fn type_name(t: MavParamType) -> &'static str {
+    use MavParamType as T;
+    match t {
+        T::MAV_PARAM_TYPE_UINT8 => "UINT8",
+        T::MAV_PARAM_TYPE_INT8 => "INT8",
+        T::MAV_PARAM_TYPE_UINT16 => "UINT16",
+        T::MAV_PARAM_TYPE_INT16 => "INT16",
+        T::MAV_PARAM_TYPE_UINT32 => "UINT32",
+        T::MAV_PARAM_TYPE_INT32 => "INT32",
+        T::MAV_PARAM_TYPE_UINT64 => "UINT64",
+        T::MAV_PARAM_TYPE_INT64 => "INT64",
+        T::MAV_PARAM_TYPE_REAL32 => "REAL32",
+        T::MAV_PARAM_TYPE_REAL64 => "REAL64",
     }
 }
 
@@ -204,15 +263,73 @@ mod tests {
                 bad,
                 MavParamType::MAV_PARAM_TYPE_REAL32,
             );
-            let SetOutcome::Refused(m, why) = out else {
+            let SetOutcome::Refused(m, err, why) = out else {
                 panic!("{bad}: {out:?}")
             };
             assert_eq!(value_of(&m).0, 10.0);
+            assert_eq!(err, MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE);
             assert!(why.as_str().starts_with("MIS_MAX_DEPTH refused"), "{why:?}");
         }
         assert_eq!(store.get(Param::MIS_MAX_DEPTH), 10.0);
         let out = handle_set(&mut store, "NOPE", 1.0, MavParamType::MAV_PARAM_TYPE_REAL32);
         assert!(matches!(out, SetOutcome::Unknown(_)));
+    }
+
+    #[test]
+    fn test_integer_type_for_a_real32_parameter_is_a_type_mismatch() {
+        // MAVSDK's set_param_int on a float parameter sends INT32.
+        let mut store = ParamStore::new();
+        let out = handle_set(
+            &mut store,
+            "NAV_RTL_ALT",
+            f32::from_bits(7),
+            MavParamType::MAV_PARAM_TYPE_INT32,
+        );
+        let SetOutcome::Refused(m, err, why) = out else {
+            panic!("{out:?}")
+        };
+        assert_eq!(err, MavParamError::MAV_PARAM_ERROR_TYPE_MISMATCH);
+        assert_eq!(value_of(&m).0, 5.0);
+        assert_eq!(why.as_str(), "NAV_RTL_ALT refused: REAL32, not INT32");
+        assert_eq!(store.get(Param::NAV_RTL_ALT), 5.0);
+    }
+
+    #[test]
+    fn test_px4_alias_sets_its_target_and_answers_under_its_own_name() {
+        let mut store = ParamStore::new();
+        let out = handle_set(
+            &mut store,
+            "RTL_RETURN_ALT",
+            12.0,
+            MavParamType::MAV_PARAM_TYPE_REAL32,
+        );
+        let SetOutcome::Changed(p, MavMessage::PARAM_VALUE(v)) = out else {
+            panic!("{out:?}")
+        };
+        assert_eq!(p, Param::NAV_RTL_ALT);
+        assert_eq!(store.get(Param::NAV_RTL_ALT), 12.0);
+        assert_eq!(v.param_id.to_str(), Ok("RTL_RETURN_ALT"));
+        assert_eq!(v.param_type, MavParamType::MAV_PARAM_TYPE_REAL32);
+        assert_eq!(v.param_value, 12.0);
+        assert_eq!(v.param_index as usize, Param::NAV_RTL_ALT.index());
+        // Out of the target's range: refused under the alias name.
+        let out = handle_set(
+            &mut store,
+            "RTL_RETURN_ALT",
+            500.0,
+            MavParamType::MAV_PARAM_TYPE_REAL32,
+        );
+        let SetOutcome::Refused(MavMessage::PARAM_VALUE(v), _, why) = out else {
+            panic!("{out:?}")
+        };
+        assert_eq!(
+            (v.param_id.to_str(), v.param_value),
+            (Ok("RTL_RETURN_ALT"), 12.0)
+        );
+        assert!(
+            why.as_str().starts_with("RTL_RETURN_ALT refused"),
+            "{why:?}"
+        );
     }
 
     #[test]

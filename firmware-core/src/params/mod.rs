@@ -68,6 +68,7 @@ macro_rules! next_group {
     };
 }
 
+pub mod aliases;
 #[macro_use]
 pub mod vehicle;
 #[macro_use]
