@@ -342,6 +342,7 @@ class Vehicle:
         self._bg: Optional[threading.Thread] = None
         self._bg_stop = threading.Event()
         self._collectors: List[Tuple[set, list]] = []
+        self._text_chunks: Dict[int, Dict[int, str]] = {}  # STATUSTEXT id -> chunk_seq -> text
         conn.message_hooks.append(self._on_message)
 
     # -- receiving --------------------------------------------------------------------------------
@@ -399,6 +400,16 @@ class Vehicle:
         elif t == "STATUSTEXT":
             txt = m.text if isinstance(m.text, str) else m.text.decode("utf-8", "replace")
             txt = txt.rstrip("\x00")
+            # A text longer than 50 bytes comes in chunks under one non-zero id; the last one is
+            # shorter than 50 bytes (empty if the text filled its chunks).
+            mid = getattr(m, "id", 0)
+            if mid:
+                parts = self._text_chunks.setdefault(mid, {})
+                parts[getattr(m, "chunk_seq", 0)] = txt
+                if len(txt.encode("utf-8")) >= 50:
+                    return
+                txt = "".join(parts[k] for k in sorted(parts))
+                del self._text_chunks[mid]
             s.statustexts.append((s.sim_time_s or 0.0, m.severity, txt))
             mm = _MEDIUM_RX.search(txt)
             if mm:

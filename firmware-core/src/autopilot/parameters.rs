@@ -251,6 +251,20 @@ mod tests {
     }
 
     #[test]
+    fn test_defaults_refusal_longer_than_one_statustext_arrives_whole() {
+        let mut s = Settings::new();
+        let mut tx = Outbox::new(1, 1);
+        let mut set = param_set("FS_LINK_ACT", 7.0);
+        set.param_type = MavParamType::MAV_PARAM_TYPE_INT32;
+        set.param_value = f32::from_bits(7);
+        assert!(!s.on_set_test(&set, &mut tx));
+        assert_eq!(
+            tx.drain_texts(),
+            ["FS_LINK_ACT refused: 7 not a whole number in [0, 3]"]
+        );
+    }
+
+    #[test]
     fn test_defaults_param_request_read_unknown_name_says_so() {
         let s = Settings::new();
         let mut tx = Outbox::new(1, 1);

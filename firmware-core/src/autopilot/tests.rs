@@ -111,15 +111,9 @@ fn acks(msgs: &[MavMessage]) -> Vec<(MavCmd, MavResult)> {
         .collect()
 }
 
+/// The STATUSTEXTs, chunks joined.
 fn texts(msgs: &[MavMessage]) -> Vec<std::string::String> {
-    msgs.iter()
-        .filter_map(|m| match m {
-            MavMessage::STATUSTEXT(t) => {
-                Some(std::string::String::from(t.text.to_str().unwrap_or("")))
-            }
-            _ => None,
-        })
-        .collect()
+    crate::link::outbox::join_texts(msgs)
 }
 
 /// Asserts that some STATUSTEXT in `msgs` is `what` it should be (all texts shown if none is).

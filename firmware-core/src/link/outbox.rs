@@ -3,7 +3,7 @@
 //! `poll_transmit` call. When full, new frames are refused and counted, so a slow host never makes
 //! the firmware block or allocate. The autopilot's parts receive it as `&mut Outbox`.
 
-use super::text::Text;
+use super::text::{Text, STATUSTEXT_LEN};
 use super::wire;
 use mavlink::dialects::common::{MavMessage, MavSeverity, STATUSTEXT_DATA};
 use mavlink::{MAVLinkV2MessageRaw, MavHeader};
@@ -62,6 +62,8 @@ pub struct Outbox {
     component_id: u8,
     sent: u32,
     not_sent: u32,
+    /// Id of the last chunked STATUSTEXT (never 0: 0 means "one chunk only").
+    text_id: u16,
 }
 
 impl Outbox {
@@ -74,6 +76,7 @@ impl Outbox {
             component_id,
             sent: 0,
             not_sent: 0,
+            text_id: 0,
         }
     }
 
@@ -120,14 +123,23 @@ impl Outbox {
         }
     }
 
-    /// Queue a STATUSTEXT (one frame: texts are at most 50 characters).
+    /// Queue a STATUSTEXT: one frame (id 0) for a text of up to 50 bytes, else one frame per
+    /// chunk under a fresh id, `chunk_seq` from 0 (see [`Text::chunks`]).
     pub fn statustext(&mut self, severity: MavSeverity, text: Text) {
-        self.send(&MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-            severity,
-            text: text.to_field().into(),
-            id: 0,
-            chunk_seq: 0,
-        }));
+        let id = if text.len() > STATUSTEXT_LEN {
+            self.text_id = self.text_id.checked_add(1).unwrap_or(1);
+            self.text_id
+        } else {
+            0
+        };
+        for (seq, field) in text.chunks().enumerate() {
+            self.send(&MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                severity,
+                text: field.into(),
+                id,
+                chunk_seq: seq as u8,
+            }));
+        }
     }
 
     /// The next frame for the host, written into `out` (at least [`wire::MAX_FRAME_LEN`] bytes);
@@ -174,17 +186,32 @@ impl Outbox {
         out
     }
 
-    /// The texts of every queued STATUSTEXT, drained (tests of the parts that send).
+    /// The texts of every queued STATUSTEXT, chunks joined, drained (tests of the parts that
+    /// send).
     #[cfg(test)]
     pub fn drain_texts(&mut self) -> std::vec::Vec<std::string::String> {
-        self.drain_messages()
-            .into_iter()
-            .filter_map(|m| match m {
-                MavMessage::STATUSTEXT(t) => Some(t.text.to_str().unwrap_or("").into()),
-                _ => None,
-            })
-            .collect()
+        join_texts(&self.drain_messages())
     }
+}
+
+/// The texts of the STATUSTEXTs among `msgs`, chunks (same non-zero id, in order) joined.
+#[cfg(test)]
+pub fn join_texts(msgs: &[MavMessage]) -> std::vec::Vec<std::string::String> {
+    let mut out: std::vec::Vec<std::string::String> = std::vec::Vec::new();
+    let mut open: Option<u16> = None;
+    for m in msgs {
+        if let MavMessage::STATUSTEXT(t) = m {
+            let bytes: [u8; STATUSTEXT_LEN] = t.text.into();
+            let end = bytes.iter().position(|b| *b == 0).unwrap_or(STATUSTEXT_LEN);
+            let part = core::str::from_utf8(&bytes[..end]).unwrap_or("");
+            match open {
+                Some(id) if t.id == id && t.chunk_seq > 0 => out.last_mut().unwrap().push_str(part),
+                _ => out.push(part.into()),
+            }
+            open = (t.id != 0 && end == STATUSTEXT_LEN).then_some(t.id);
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -270,6 +297,40 @@ mod tests {
         assert_eq!(ids.len(), CAPACITY + 1);
         assert!(ids[..CAPACITY].iter().all(|&id| id == 0));
         assert_eq!(ids[CAPACITY], 253);
+    }
+
+    #[test]
+    fn test_long_statustext_goes_out_in_chunks_under_fresh_ids() {
+        // GIVEN texts of 30, 120 and 60 bytes
+        let mut tx = Outbox::new(1, 1);
+        let long = "x".repeat(120);
+        tx.statustext(MavSeverity::MAV_SEVERITY_INFO, Text::of(&"s".repeat(30)));
+        tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, Text::of(&long));
+        tx.statustext(MavSeverity::MAV_SEVERITY_INFO, Text::of(&"y".repeat(60)));
+        // WHEN they go out
+        let out = tx.drain_messages();
+        let parts: std::vec::Vec<_> = out
+            .iter()
+            .map(|m| match m {
+                MavMessage::STATUSTEXT(t) => (t.id, t.chunk_seq, t.severity),
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        // THEN the short one is a single id-0 frame, each long one chunks under its own id
+        use MavSeverity::*;
+        assert_eq!(
+            parts,
+            [
+                (0, 0, MAV_SEVERITY_INFO),
+                (1, 0, MAV_SEVERITY_WARNING),
+                (1, 1, MAV_SEVERITY_WARNING),
+                (1, 2, MAV_SEVERITY_WARNING),
+                (2, 0, MAV_SEVERITY_INFO),
+                (2, 1, MAV_SEVERITY_INFO),
+            ]
+        );
+        // AND they join to the texts
+        assert_eq!(join_texts(&out), ["s".repeat(30), long, "y".repeat(60)]);
     }
 
     #[test]
