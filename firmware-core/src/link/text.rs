@@ -7,14 +7,16 @@ use core::fmt;
 
 /// Bytes of one STATUSTEXT.text field (one chunk).
 pub const STATUSTEXT_LEN: usize = 50;
-/// Longest text [bytes]: three chunks.
-pub const TEXT_MAX_LEN: usize = 3 * STATUSTEXT_LEN;
+/// Longest text [bytes]: three chunks, the last one short (a [`Text`] stays small enough to be
+/// passed and returned by value).
+pub const TEXT_MAX_LEN: usize = 120;
+const _: () = assert!(TEXT_MAX_LEN <= u8::MAX as usize, "Text::len is a u8");
 
 /// A text of at most [`TEXT_MAX_LEN`] bytes.
 #[derive(Clone, Copy, PartialEq, Eq)]
 pub struct Text {
     bytes: [u8; TEXT_MAX_LEN],
-    len: usize,
+    len: u8,
 }
 
 impl Default for Text {
@@ -41,12 +43,12 @@ impl Text {
 
     /// The text.
     pub fn as_str(&self) -> &str {
-        core::str::from_utf8(&self.bytes[..self.len]).unwrap_or("")
+        core::str::from_utf8(&self.bytes[..self.len()]).unwrap_or("")
     }
 
     /// Length [bytes].
     pub fn len(&self) -> usize {
-        self.len
+        usize::from(self.len)
     }
 
     /// True when empty.
@@ -59,15 +61,16 @@ impl Text {
     /// an empty one when the text fills its chunks (a receiver knows the last chunk by its
     /// terminating zero).
     pub fn chunks(&self) -> impl Iterator<Item = [u8; STATUSTEXT_LEN]> + '_ {
-        let n = if self.len <= STATUSTEXT_LEN {
+        let len = self.len();
+        let n = if len <= STATUSTEXT_LEN {
             1
         } else {
-            self.len / STATUSTEXT_LEN + 1
+            len / STATUSTEXT_LEN + 1
         };
         (0..n).map(move |i| {
             let mut field = [0u8; STATUSTEXT_LEN];
-            let start = (i * STATUSTEXT_LEN).min(self.len);
-            let end = (start + STATUSTEXT_LEN).min(self.len);
+            let start = (i * STATUSTEXT_LEN).min(len);
+            let end = (start + STATUSTEXT_LEN).min(len);
             field[..end - start].copy_from_slice(&self.bytes[start..end]);
             field
         })
@@ -77,7 +80,7 @@ impl Text {
     /// single STATUSTEXT message.
     pub fn to_field(&self) -> [u8; STATUSTEXT_LEN] {
         let mut field = [0u8; STATUSTEXT_LEN];
-        let n = self.len.min(STATUSTEXT_LEN);
+        let n = self.len().min(STATUSTEXT_LEN);
         field[..n].copy_from_slice(&self.bytes[..n]);
         field
     }
@@ -88,11 +91,13 @@ impl fmt::Write for Text {
         for c in s.chars() {
             let mut utf8 = [0u8; 4];
             let enc = c.encode_utf8(&mut utf8).as_bytes();
-            if self.len + enc.len() > TEXT_MAX_LEN {
+            let len = self.len();
+            if len + enc.len() > TEXT_MAX_LEN {
                 return Ok(());
             }
-            self.bytes[self.len..self.len + enc.len()].copy_from_slice(enc);
-            self.len += enc.len();
+            self.bytes[len..len + enc.len()].copy_from_slice(enc);
+            // At most TEXT_MAX_LEN (< 256): fits.
+            self.len = (len + enc.len()) as u8;
         }
         Ok(())
     }
@@ -153,7 +158,7 @@ mod tests {
 
     #[test]
     fn test_long_text_chunks_are_full_but_the_last_and_join_to_the_text() {
-        for len in [51, 99, 100, 101, 150] {
+        for len in [51, 99, 100, 101, TEXT_MAX_LEN] {
             let s: std::string::String =
                 (0..len).map(|i| (b'a' + (i % 26) as u8) as char).collect();
             let t = Text::of(&s);
