@@ -23,7 +23,8 @@
 //!
 //! Every outgoing frame goes through one [`Outbox`], which the parts receive as an argument.
 //! Glue that reads several parts: `receive` (datagrams in, frame checks, dispatch), `commands`
-//! (the command microservice), `faults` (SIM_* fault injection).
+//! (the command microservice), `faults` (SIM_* fault injection). MAVLink FTP is
+//! [`crate::link::ftp`]'s server, over the parameter store.
 //!
 //! [`Autopilot::step`] is the recipe: sense (time, feedback, battery model), link health,
 //! failsafes, the mission sequencer in Mission mode, the navigator (task -> setpoint), the
@@ -59,6 +60,7 @@ pub use telemetry::medium_event_text;
 use crate::feedback::{Actuators, Feedback};
 use crate::flight::{FlightController, MediumMode, Setpoint};
 use crate::frames::GeoOrigin;
+use crate::link::ftp::FtpServer;
 use crate::link::outbox::Outbox;
 use crate::link::telemetry::BatteryState;
 use crate::mission::MissionService;
@@ -196,6 +198,8 @@ pub struct Autopilot {
     fc: FlightController,
     /// HEARTBEAT and stream schedule.
     telemetry: Telemetry,
+    /// MAVLink FTP: the read-only `@PARAM/param.pck`.
+    ftp: FtpServer,
     /// Time, feedback, battery, actuators.
     vehicle: VehicleState,
 }
@@ -221,6 +225,7 @@ impl Autopilot {
             mission: MissionRun::new(),
             guidance: Guidance::new(),
             telemetry: Telemetry::new(),
+            ftp: FtpServer::new(),
             vehicle: VehicleState {
                 now_us: 0,
                 fb: None,

@@ -1,7 +1,7 @@
 //! The receive side, in three stages: the wire view (a datagram split into frames whose length
 //! and CRC check out, [`Frames`]), the frame checks (a known id, addressed to us, not our own
 //! frame looped back; a check on who sent it, such as a signature, belongs here too), and
-//! dispatch to the microservices (commands, parameters, missions, offboard setpoints,
+//! dispatch to the microservices (commands, parameters, FTP, missions, offboard setpoints,
 //! TIMESYNC/PING, ground-station HEARTBEATs for link health). What fails a check is dropped and
 //! counted in [`super::LinkStats`]; nothing else changes.
 
@@ -145,6 +145,11 @@ impl Autopilot {
                 if self.settings.on_set(p, from, &mut self.tx) {
                     self.params_changed();
                 }
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                let from = (from.sysid, from.compid);
+                self.ftp
+                    .handle(f, from, self.settings.store(), &mut self.tx);
             }
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
                 let fb = self.vehicle.feedback();

@@ -539,6 +539,60 @@ fn test_disarmed_standard_modes_listed_current_and_settable() {
 }
 
 #[test]
+fn test_disarmed_ftp_requests_are_answered_to_the_sender() {
+    // GIVEN a vehicle; WHEN a ground station opens @PARAM/param.pck, then asks for a file
+    // there is none of
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let ftp = |opcode: u8, path: &[u8]| {
+        let mut payload = [0u8; 251];
+        payload[2] = 7; // session
+        payload[3] = opcode;
+        payload[4] = path.len() as u8;
+        payload[12..12 + path.len()].copy_from_slice(path);
+        MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {
+            target_network: 0,
+            target_system: 1,
+            target_component: 1,
+            payload,
+        })
+    };
+    let now = ap.vehicle.now_us;
+    gcs.send(&mut ap, now, &ftp(4, b"@PARAM/param.pck"));
+    gcs.send(&mut ap, now, &ftp(4, b"@SYS/nothing"));
+    // THEN an ACK with the file's size, then a NAK (file not found), both to the sender
+    let replies: Vec<_> = drain(&mut ap)
+        .into_iter()
+        .filter_map(|m| match m {
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => Some(f),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(replies.len(), 2);
+    for f in &replies {
+        assert_eq!(
+            (f.target_system, f.target_component),
+            (GCS_SYS, gcs::COMPONENT_ID)
+        );
+        assert_eq!(f.payload[2], 7);
+    }
+    let size = u32::from_le_bytes([
+        replies[0].payload[12],
+        replies[0].payload[13],
+        replies[0].payload[14],
+        replies[0].payload[15],
+    ]);
+    let pck = param_protocol::ParamPck {
+        with_defaults: false,
+    };
+    assert_eq!(
+        (replies[0].payload[3], size as usize),
+        (128, pck.len(ap.params()))
+    );
+    assert_eq!((replies[1].payload[3], replies[1].payload[12]), (129, 10));
+}
+
+#[test]
 fn test_land_start_without_landing_sequence_lands_here() {
     // GIVEN an armed hover with no mission
     let mut ap = armed_hover();

@@ -7,6 +7,7 @@
 //! ones encoded ([`telemetry`]), through [`crate::frames`]. The autopilot aggregate wires them to
 //! the vehicle state.
 pub mod command;
+pub mod ftp;
 pub mod mission_item;
 pub mod mission_messages;
 pub mod mission_protocol;

@@ -170,6 +170,111 @@ fn type_name(t: MavParamType) -> &'static str {
     }
 }
 
+/// The whole table as the file `@PARAM/param.pck` that MAVProxy and QGroundControl download
+/// over MAVLink FTP instead of PARAM_REQUEST_LIST (ArduPilot's packed format, as MAVProxy's
+/// `param_ftp` decodes it): a header (magic, count, total: u16 each, little-endian), then one
+/// entry per parameter in index order: type (low nibble: 3 int32, 4 float; high nibble bit 0:
+/// a default follows), `(suffix length - 1) << 4 | length of the prefix shared with the previous
+/// name`, the name's suffix, the value and, with defaults asked for, the default when it differs
+/// from the value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ParamPck {
+    /// `?withdefaults=1`: carry the defaults too.
+    pub with_defaults: bool,
+}
+
+/// `param.pck` magic without defaults.
+pub const PCK_MAGIC: u16 = 0x671b;
+/// `param.pck` magic with defaults.
+pub const PCK_MAGIC_DEFAULTS: u16 = 0x671c;
+/// Longest entry [bytes]: type, lengths, a 16-character name, value and default.
+const PCK_ENTRY_MAX: usize = 2 + 16 + 8;
+
+impl ParamPck {
+    /// Size of the file [bytes] for the values in `store`.
+    pub fn len(&self, store: &ParamStore) -> usize {
+        let mut n = 6;
+        self.for_each_entry(store, &mut |e| {
+            n += e.len();
+            true
+        });
+        n
+    }
+
+    /// Copy the file's bytes from `offset` into `out`; returns how many (0 at or past the end).
+    pub fn read(&self, store: &ParamStore, offset: usize, out: &mut [u8]) -> usize {
+        let mut copied = 0;
+        let mut at = 0; // file offset of the chunk below
+        let mut copy = |chunk: &[u8], copied: &mut usize| {
+            let end = at + chunk.len();
+            let want = offset + *copied;
+            if want < end && *copied < out.len() {
+                let from = want.max(at) - at;
+                let n = (chunk.len() - from).min(out.len() - *copied);
+                out[*copied..*copied + n].copy_from_slice(&chunk[from..from + n]);
+                *copied += n;
+            }
+            at = end;
+            *copied < out.len()
+        };
+        let magic = if self.with_defaults {
+            PCK_MAGIC_DEFAULTS
+        } else {
+            PCK_MAGIC
+        };
+        let mut header = [0u8; 6];
+        header[..2].copy_from_slice(&magic.to_le_bytes());
+        header[2..4].copy_from_slice(&(COUNT as u16).to_le_bytes());
+        header[4..].copy_from_slice(&(COUNT as u16).to_le_bytes());
+        if copy(&header, &mut copied) {
+            self.for_each_entry(store, &mut |e| copy(e, &mut copied));
+        }
+        copied
+    }
+
+    /// Every entry's bytes in file order, until `f` returns false.
+    fn for_each_entry(&self, store: &ParamStore, f: &mut dyn FnMut(&[u8]) -> bool) {
+        let mut prev: &[u8] = &[];
+        for p in Param::ALL {
+            let def = p.def();
+            let name = def.name.as_bytes();
+            let shared = name
+                .iter()
+                .zip(prev)
+                .take_while(|(a, b)| a == b)
+                .count()
+                .min(name.len() - 1)
+                .min(15);
+            let suffix = &name[shared..];
+            let value = store.get(p);
+            let with_default = self.with_defaults && value != def.default;
+            let mut e = [0u8; PCK_ENTRY_MAX];
+            let kind = match def.kind {
+                ParamKind::Int32 => 3u8,
+                ParamKind::Real32 => 4u8,
+            };
+            e[0] = kind | if with_default { 0x10 } else { 0 };
+            e[1] = (((suffix.len() - 1) as u8) << 4) | shared as u8;
+            e[2..2 + suffix.len()].copy_from_slice(suffix);
+            let mut n = 2 + suffix.len();
+            let bytes = |v: f32| match def.kind {
+                ParamKind::Int32 => (v as i32).to_le_bytes(),
+                ParamKind::Real32 => v.to_le_bytes(),
+            };
+            e[n..n + 4].copy_from_slice(&bytes(value));
+            n += 4;
+            if with_default {
+                e[n..n + 4].copy_from_slice(&bytes(def.default));
+                n += 4;
+            }
+            if !f(&e[..n]) {
+                return;
+            }
+            prev = name;
+        }
+    }
+}
+
 /// The PARAM_REQUEST_LIST in progress: the next index to send, if any.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ParamList {
@@ -200,6 +305,9 @@ impl ParamList {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::string::String;
+    use std::vec;
+    use std::vec::Vec;
 
     fn value_of(m: &MavMessage) -> (f32, u16, u16, MavParamType) {
         match m {
@@ -330,6 +438,95 @@ mod tests {
             why.as_str().starts_with("RTL_RETURN_ALT refused"),
             "{why:?}"
         );
+    }
+
+    /// MAVProxy's `param_ftp.ftp_param_decode`, in Rust: (name, value as f64, type) per entry,
+    /// and the defaults.
+    fn decode_pck(data: &[u8]) -> (Vec<(String, f64, u8)>, Vec<f64>) {
+        let magic = u16::from_le_bytes([data[0], data[1]]);
+        let total = u16::from_le_bytes([data[4], data[5]]) as usize;
+        let with_defaults = magic == PCK_MAGIC_DEFAULTS;
+        assert!(with_defaults || magic == PCK_MAGIC);
+        let mut d = &data[6..];
+        let (mut params, mut defaults) = (Vec::new(), Vec::new());
+        let mut last = Vec::new();
+        while !d.is_empty() {
+            let (ptype, plen) = (d[0] & 0x0F, d[1]);
+            let has_default = with_defaults && d[0] & 0x10 != 0;
+            let name_len = ((plen >> 4) & 0x0F) as usize + 1;
+            let common = (plen & 0x0F) as usize;
+            let mut name = last[..common].to_vec();
+            name.extend_from_slice(&d[2..2 + name_len]);
+            let v = &d[2 + name_len..];
+            let num = |b: &[u8]| match ptype {
+                3 => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+                4 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+                t => panic!("type {t}"),
+            };
+            let value = num(v);
+            defaults.push(if has_default { num(&v[4..]) } else { value });
+            params.push((String::from_utf8(name.clone()).unwrap(), value, ptype));
+            d = &d[2 + name_len + 4 + if has_default { 4 } else { 0 }..];
+            last = name;
+        }
+        assert_eq!(params.len(), total);
+        (params, defaults)
+    }
+
+    #[test]
+    fn test_param_pck_decodes_as_mavproxy_does_to_every_parameter() {
+        // GIVEN a store with one REAL32 and one INT32 value changed
+        let mut store = ParamStore::new();
+        store.set(Param::NAV_RTL_ALT, 12.5).unwrap();
+        store.set(Param::FS_LINK_ACT, 3.0).unwrap();
+        for with_defaults in [false, true] {
+            let pck = ParamPck { with_defaults };
+            let len = pck.len(&store);
+            // WHEN the file is read whole, and in 239-byte reads as FTP does
+            let mut whole = vec![0u8; len + 10];
+            assert_eq!(pck.read(&store, 0, &mut whole), len);
+            whole.truncate(len);
+            let mut pieces = Vec::new();
+            let mut buf = [0u8; 239];
+            loop {
+                let n = pck.read(&store, pieces.len(), &mut buf);
+                if n == 0 {
+                    break;
+                }
+                pieces.extend_from_slice(&buf[..n]);
+            }
+            assert_eq!(pieces, whole);
+            // THEN it decodes to every parameter, in index order, with its value and type
+            let (params, defaults) = decode_pck(&whole);
+            assert_eq!(params.len(), COUNT);
+            for (i, (name, value, ptype)) in params.iter().enumerate() {
+                let p = Param::from_index(i).unwrap();
+                assert_eq!(name, p.name());
+                assert_eq!(*value, store.get(p) as f64, "{name}");
+                assert_eq!(
+                    *ptype,
+                    if p.def().kind == ParamKind::Int32 {
+                        3
+                    } else {
+                        4
+                    }
+                );
+                if with_defaults {
+                    assert_eq!(defaults[i], p.default_value() as f64, "{name}");
+                }
+            }
+        }
+        assert_eq!(
+            ParamPck {
+                with_defaults: false
+            }
+            .read(&store, 100_000, &mut buf_of(8)),
+            0
+        );
+    }
+
+    fn buf_of(n: usize) -> Vec<u8> {
+        vec![0; n]
     }
 
     #[test]
