@@ -16,6 +16,8 @@ if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r gcs-scripts/requirements.txt
+# MAVProxy without its GUI dependencies (gcs-scripts/requirements.txt says why).
+.venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -r gcs-scripts/requirements-mavproxy.txt
 
 step "cargo fmt --check"
 cargo fmt --all -- --check

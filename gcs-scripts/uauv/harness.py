@@ -24,6 +24,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -988,3 +989,108 @@ async def mavsdk_connect(url: str, timeout_s: float = 30.0):
         sdk.destroy()
         raise HarnessError("MAVSDK found no autopilot at %s within %.0f s" % (url, timeout_s))
     return sdk, system
+
+
+# -------------------------------------------------------------------------------------------------
+# MAVProxy
+# -------------------------------------------------------------------------------------------------
+
+def mavproxy_binary() -> Path:
+    """`mavproxy.py`: $UAUV_MAVPROXY, else the one beside this Python (the .venv's), else on PATH."""
+    if "UAUV_MAVPROXY" in os.environ:
+        return Path(os.environ["UAUV_MAVPROXY"])
+    beside = Path(sys.executable).parent / "mavproxy.py"
+    if beside.exists():
+        return beside
+    found = shutil.which("mavproxy.py")
+    if found is None:
+        raise HarnessError("mavproxy.py not found: pip install --no-deps -r gcs-scripts/requirements-mavproxy.txt "
+                           "(see gcs-scripts/README.md) or point UAUV_MAVPROXY at it")
+    return Path(found)
+
+
+class MavProxy:
+    """Stock MAVProxy driven through its console (pexpect), as a new user runs it: a fresh HOME
+    (no ~/.pymavlink/custom_mode_map.json, no ~/.mavinit.scr), its own working directory (where
+    it writes mav.tlog and mav.parm), no MAVLINK20 in the environment, and
+    `--master udpin:127.0.0.1:<port>` on the port the SITL sends its ground-station stream to.
+
+    Waits here are wall-clock (MAVProxy lives in wall time) with generous limits that only guard
+    against a hang; `transcript` is everything MAVProxy printed, also in <workdir>/console.txt.
+    """
+
+    def __init__(self, master_port: int, workdir: Path, args: Sequence[str] = (),
+                 binary: Optional[Path] = None):
+        self.master_port = master_port
+        self.workdir = Path(workdir)
+        self.args = list(args)
+        self.binary = Path(binary) if binary else mavproxy_binary()
+        self.proc = None
+        self._console = None
+        self._parts: List[str] = []
+
+    def start(self) -> "MavProxy":
+        import pexpect
+
+        home = self.workdir / "home"
+        home.mkdir(parents=True, exist_ok=True)
+        env = {k: v for k, v in os.environ.items() if k != "MAVLINK20"}
+        env["HOME"] = str(home)
+        self._console = open(self.workdir / "console.txt", "w", encoding="utf-8")
+        parts, console = self._parts, self._console
+
+        class _Log:
+            def write(self, s):
+                parts.append(s)
+                console.write(s)
+
+            def flush(self):
+                console.flush()
+
+        self.proc = pexpect.spawn(str(self.binary), ["--master", "udpin:127.0.0.1:%d" % self.master_port]
+                                  + self.args, env=env, cwd=str(self.workdir), encoding="utf-8",
+                                  codec_errors="replace", timeout=30, dimensions=(60, 250))
+        self.proc.logfile_read = _Log()
+        return self
+
+    @property
+    def transcript(self) -> str:
+        return "".join(self._parts)
+
+    def send(self, line: str) -> None:
+        """Type a console command."""
+        self.proc.sendline(line)
+
+    def expect(self, pattern: str, timeout_wall_s: float = 30.0) -> "re.Match":
+        """Read MAVProxy's output until the regex `pattern` appears (after what earlier expects
+        consumed); returns the match. HarnessError with the transcript's end otherwise."""
+        import pexpect
+
+        i = self.proc.expect([pattern, pexpect.EOF, pexpect.TIMEOUT], timeout=timeout_wall_s)
+        if i != 0:
+            why = "exited" if i == 1 else "did not print it within %.0f s" % timeout_wall_s
+            raise HarnessError("MAVProxy %s waiting for /%s/; its last output:\n%s"
+                               % (why, pattern, self.transcript[-3000:]))
+        return self.proc.match
+
+    def command(self, line: str, pattern: str, timeout_wall_s: float = 30.0) -> "re.Match":
+        """`send(line)`, then `expect(pattern)`."""
+        self.send(line)
+        return self.expect(pattern, timeout_wall_s)
+
+    def read_for(self, wall_s: float) -> str:
+        """Whatever MAVProxy prints during the next wall_s seconds."""
+        import pexpect
+
+        n = len(self._parts)
+        self.proc.expect([pexpect.TIMEOUT, pexpect.EOF], timeout=wall_s)
+        return "".join(self._parts[n:])
+
+    def close(self) -> None:
+        """Stop MAVProxy (SIGHUP, SIGINT, then SIGKILL: its console has no exit command)."""
+        if self.proc is not None:
+            self.proc.terminate(force=True)
+            self.proc = None
+        if self._console is not None:
+            self._console.close()
+            self._console = None

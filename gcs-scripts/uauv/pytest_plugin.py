@@ -9,6 +9,9 @@ Fixtures
   sitl_factory   start more SITLs yourself: sitl_factory(speedup=5, args=[...]) -> Sitl.
   mavsdk_sitl    a fresh SITL plus `.url` ("udpin://0.0.0.0:<free port>") for MAVSDK and
                  `.vehicle` (a pymavlink Vehicle pumped in the background, for simulated time).
+  mavproxy_sitl  a fresh SITL with stock MAVProxy on its ground-station port (`.mavproxy`, a
+                 `uauv.harness.MavProxy`: fresh HOME, no mode map) and `.vehicle` (pymavlink on
+                 the SDK port, pumped in the background: an independent view of the vehicle).
 
 Logs: each SITL writes its .tlog/.csv (and stdout/stderr) under $UAUV_LOG_ROOT (default
 <repo>/target/flight-tests)/<run start time>-<pid>/<test name>/. They are deleted when the test passes and kept when it
@@ -28,7 +31,7 @@ from typing import List
 
 import pytest
 
-from .harness import REPO_ROOT, Sitl, Vehicle, default_speedup, free_udp_port
+from .harness import REPO_ROOT, MavProxy, Sitl, Vehicle, default_speedup, free_udp_port
 
 _LOGS_KEY = pytest.StashKey[List[Path]]()
 _KEPT_KEY = pytest.StashKey[List[str]]()
@@ -198,4 +201,38 @@ def mavsdk_sitl(request, tmp_path_factory) -> MavsdkSitl:
         v.start_background_pump()
         yield MavsdkSitl(sitl, "udpin://0.0.0.0:%d" % port, port, v)
     finally:
+        box.close(keep=_failed(request.node))
+
+
+@dataclass
+class MavProxySitl:
+    """A SITL driven by stock MAVProxy (`mavproxy`), watched by `vehicle` (pymavlink)."""
+
+    sitl: Sitl
+    mavproxy: MavProxy
+    vehicle: Vehicle
+
+
+@pytest.fixture
+def mavproxy_sitl(request, tmp_path_factory) -> MavProxySitl:
+    """MAVProxy started once the vehicle streams; the test waits for what it needs (e.g.
+    `mavproxy.expect("Received \\d+ parameters")`). MAVProxy's console transcript is kept with
+    the flight logs of a failed test."""
+    speedup, args = _marker_opts(request)
+    box = _SitlSet(request.node.name, tmp_path_factory)
+    request.node.stash[_LOGS_KEY] = box.dirs
+    sitl = box.new(speedup=speedup, args=args)
+    sitl.gcs_port = free_udp_port()
+    mp = None
+    try:
+        v = sitl.connect(side="sdk")
+        v.start_background_pump()
+        workdir = sitl.log_dir / "mavproxy"
+        workdir.mkdir(parents=True, exist_ok=True)
+        mp = MavProxy(sitl.gcs_port, workdir).start()
+        mp.expect(r"Detected vehicle")
+        yield MavProxySitl(sitl, mp, v)
+    finally:
+        if mp is not None:
+            mp.close()
         box.close(keep=_failed(request.node))
