@@ -10,8 +10,8 @@ import pytest
 import mavsdk_mission
 
 
-# MAVSDK 4.1.0 flies this at 1x to 100x (its timeouts are wall-clock, the vehicle answers in
-# simulated time); at --speedup inf the upload times out. 20x keeps CI short with margin.
+# MAVSDK 4.1.0 flies this at any speedup (its timeouts are wall-clock, and so are the vehicle's
+# link timers); 1000x and inf are in test_stock_mavsdk.py. 20x here: the speed of a user's run.
 @pytest.mark.sitl(speedup=20)
 def test_mavsdk_cross_surface_mission(mavsdk_sitl):
     v = mavsdk_sitl.vehicle  # pymavlink on the GCS port: simulated clock and an independent view

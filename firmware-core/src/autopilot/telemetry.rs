@@ -20,6 +20,11 @@ use mavlink::MessageData;
 
 /// Most messages due at once: HEARTBEAT and every stream.
 pub(super) const MAX_DUE: usize = STREAMS.len() + 1;
+/// Shortest interval of link time between two periodic sends of one message [us] (200 a second):
+/// the rates are in simulated time, so far above real time they would flood ground stations
+/// with more than they can read (their sockets overflow and replies are lost). Below 50x no
+/// stream of the default table comes near it; a host without a link clock never reaches it.
+pub(super) const MIN_LINK_INTERVAL_US: u64 = 5_000;
 /// AVAILABLE_MODES (435).
 pub(super) const AVAILABLE_MODES_ID: u32 = AVAILABLE_MODES_DATA::ID;
 /// CURRENT_MODE (436).
@@ -40,6 +45,11 @@ pub(super) struct Telemetry {
     /// AVAILABLE_MODES asked for by MAV_CMD_REQUEST_MESSAGE, sent with the next step (after the
     /// request's COMMAND_ACK): 0 every mode, else that index (from 1).
     modes_requested: Option<u8>,
+    /// A HEARTBEAT was asked for now (a mode or arming change): exempt from the link-time floor.
+    heartbeat_forced: bool,
+    /// Link time each stream (in [`STREAMS`] order) was last sent, and the HEARTBEAT [us].
+    last_sent_link_us: [Option<u64>; STREAMS.len()],
+    last_heartbeat_link_us: Option<u64>,
 }
 
 impl Telemetry {
@@ -50,6 +60,9 @@ impl Telemetry {
             next_heartbeat_us: 0,
             next_heartbeat_link_us: 0,
             modes_requested: None,
+            heartbeat_forced: false,
+            last_sent_link_us: [None; STREAMS.len()],
+            last_heartbeat_link_us: None,
         }
     }
 
@@ -66,23 +79,39 @@ impl Telemetry {
     /// Send a HEARTBEAT with the step at `now_us` (a mode or arming change shows at once).
     pub(super) fn heartbeat_now(&mut self, now_us: u64) {
         self.next_heartbeat_us = now_us;
+        self.heartbeat_forced = true;
     }
 
     /// Message ids due at simulated time `now_us`, link time `link_us`, written to `out` (0,
     /// HEARTBEAT, first: once a second of either; then the streams in table order, by simulated
-    /// time); returns how many. Each is rescheduled.
+    /// time); returns how many. Each is rescheduled. A periodic message whose last send is less
+    /// than [`MIN_LINK_INTERVAL_US`] of link time ago is skipped this time.
     pub(super) fn due(&mut self, now_us: u64, link_us: u64, out: &mut [u32; MAX_DUE]) -> usize {
+        let soon = |last: Option<u64>| last.is_some_and(|t| link_us < t + MIN_LINK_INTERVAL_US);
         let mut n = 0;
         if now_us >= self.next_heartbeat_us || link_us >= self.next_heartbeat_link_us {
-            out[0] = 0;
-            n = 1;
             self.next_heartbeat_us = now_us.saturating_add(HEARTBEAT_INTERVAL_US);
             self.next_heartbeat_link_us = link_us.saturating_add(HEARTBEAT_INTERVAL_US);
+            if self.heartbeat_forced || !soon(self.last_heartbeat_link_us) {
+                out[0] = 0;
+                n = 1;
+                self.last_heartbeat_link_us = Some(link_us);
+            }
+            self.heartbeat_forced = false;
         }
         let mut streams = [0u32; STREAMS.len()];
         let k = self.streams.due(now_us, &mut streams);
-        out[n..n + k].copy_from_slice(&streams[..k]);
-        n + k
+        for &msg_id in &streams[..k] {
+            let Some(i) = StreamScheduler::index_of(msg_id) else {
+                continue;
+            };
+            if !soon(self.last_sent_link_us[i]) {
+                self.last_sent_link_us[i] = Some(link_us);
+                out[n] = msg_id;
+                n += 1;
+            }
+        }
+        n
     }
 
     /// MAV_CMD_SET_MESSAGE_INTERVAL (see [`StreamScheduler::set_interval`]).
@@ -305,6 +334,38 @@ mod tests {
         let mut out = [0; MAX_DUE];
         let n = t.due(now_us, link_us, &mut out);
         out[..n].to_vec()
+    }
+
+    #[test]
+    fn test_far_above_real_time_periodic_messages_keep_a_floor_of_link_time() {
+        // GIVEN a host at 1000x: 10 ms of simulated time is 10 us of link time
+        let mut t = Telemetry::new();
+        let mut sent = std::vec::Vec::new();
+        for k in 0..=2_000u64 {
+            let sim = k * 10_000;
+            sent.extend(due_at_link(&mut t, sim, sim / 1000));
+        }
+        // WHEN 20 s of simulated time pass in 20 ms of link time
+        // THEN no message went out more often than once per MIN_LINK_INTERVAL_US (5 of each in
+        // 20 ms), though HEARTBEAT is due 20 times and ATTITUDE 200 times by simulated time
+        let count = |id: u32| sent.iter().filter(|&&m| m == id).count();
+        assert!(count(0) >= 4 && count(0) <= 5, "{}", count(0));
+        assert!(count(id::ATTITUDE) >= 4 && count(id::ATTITUDE) <= 5);
+        // AND a forced HEARTBEAT (a mode change) goes at once anyway
+        t.heartbeat_now(20_010_000);
+        assert_eq!(due_at_link(&mut t, 20_010_000, 20_010)[0], 0);
+        // AND at real time nothing is skipped
+        let mut t = Telemetry::new();
+        let n: usize = (0..=100u64)
+            .map(|k| {
+                let sim = k * 10_000;
+                due_at_link(&mut t, sim, sim)
+                    .iter()
+                    .filter(|&&m| m == id::ATTITUDE)
+                    .count()
+            })
+            .sum();
+        assert_eq!(n, 10);
     }
 
     #[test]

@@ -482,15 +482,18 @@ mod tests {
         }
     }
 
+    /// The scripted run with link time = simulated time: the link clock is an input like the
+    /// datagrams (what ground stations see of a fast run depends on it on purpose, see
+    /// `Telemetry`), so a scripted one keeps the run a function of its inputs.
     fn run_with(pacer: &mut dyn Pacer, until_us: u64) -> Outcome {
-        run_with_clock(pacer, until_us, None).0
+        run_with_clock(pacer, until_us, Box::new(ScaledLinkClock(1.0))).0
     }
 
-    /// The scripted run, with the wall clock or `clock` as the link clock; also the final status.
+    /// The scripted run with `clock` as the link clock; also the final status.
     fn run_with_clock(
         pacer: &mut dyn Pacer,
         until_us: u64,
-        clock: Option<Box<dyn LinkClock>>,
+        clock: Box<dyn LinkClock>,
     ) -> (Outcome, firmware_core::autopilot::AutopilotStatus) {
         let params = VehicleParams::chen2019();
         let plant = Plant::new(params.clone(), floating_at_home(&params));
@@ -511,10 +514,8 @@ mod tests {
             None,
             1_700_000_000_000_000,
             10,
-        );
-        if let Some(c) = clock {
-            runner = runner.with_link_clock(c);
-        }
+        )
+        .with_link_clock(clock);
         let stop = AtomicBool::new(false);
         assert_eq!(
             runner.run(pacer, &stop, Some(until_us)),
@@ -535,12 +536,12 @@ mod tests {
         let until = 15_000_000;
         // WHEN the loop runs unpaced with a link clock at 1/1000 of simulated time (a run at
         // 1000x, or at inf from its first step: 15 ms of wall time)
-        let (_, fast) = run_with_clock(&mut Unpaced, until, Some(Box::new(ScaledLinkClock(1e-3))));
+        let (_, fast) = run_with_clock(&mut Unpaced, until, Box::new(ScaledLinkClock(1e-3)));
         // THEN the ground station is not lost
         assert!(fast.armed);
         assert!(!fast.link_lost, "{fast:?}");
         // WHEN the link clock runs with simulated time (a run at 1x)
-        let (_, real) = run_with_clock(&mut Unpaced, until, Some(Box::new(ScaledLinkClock(1.0))));
+        let (_, real) = run_with_clock(&mut Unpaced, until, Box::new(ScaledLinkClock(1.0)));
         // THEN it is, and the failsafe acts (FS_LINK_ACT 2: RTL)
         assert!(real.link_lost, "{real:?}");
         assert_eq!(
