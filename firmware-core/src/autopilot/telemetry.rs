@@ -20,11 +20,27 @@ use mavlink::MessageData;
 
 /// Most messages due at once: HEARTBEAT and every stream.
 pub(super) const MAX_DUE: usize = STREAMS.len() + 1;
-/// Shortest interval of link time between two periodic sends of one message [us] (200 a second):
-/// the rates are in simulated time, so far above real time they would flood ground stations
-/// with more than they can read (their sockets overflow and replies are lost). Below 50x no
-/// stream of the default table comes near it; a host without a link clock never reaches it.
-pub(super) const MIN_LINK_INTERVAL_US: u64 = 5_000;
+/// Average interval of link time between periodic sends of one message, at least [us]: 250 a
+/// second. The rates are in simulated time, so far above real time they would flood ground
+/// stations with more than they can read (their sockets overflow and replies are lost); beyond
+/// this a stream is thinned. Up to 25x no stream of the default table (10 Hz at most) reaches
+/// it; a host without a link clock (link time = simulated time, streams at most 100 Hz) never
+/// does.
+pub(super) const LINK_INTERVAL_US: u64 = 4_000;
+/// Sends of one message that may come faster than that in a burst (a host catching up after a
+/// stall runs many steps in little wall time).
+pub(super) const LINK_BURST: u64 = 10;
+
+/// Generic cell rate algorithm over link time: true (and the allowance used) if a send at
+/// `now_us` keeps to one per [`LINK_INTERVAL_US`] on average with bursts of [`LINK_BURST`].
+/// `tat_us` is the theoretical arrival time of the next send.
+fn admit(tat_us: &mut u64, now_us: u64) -> bool {
+    if *tat_us > now_us + LINK_BURST * LINK_INTERVAL_US {
+        return false;
+    }
+    *tat_us = (*tat_us).max(now_us) + LINK_INTERVAL_US;
+    true
+}
 /// AVAILABLE_MODES (435).
 pub(super) const AVAILABLE_MODES_ID: u32 = AVAILABLE_MODES_DATA::ID;
 /// CURRENT_MODE (436).
@@ -45,11 +61,11 @@ pub(super) struct Telemetry {
     /// AVAILABLE_MODES asked for by MAV_CMD_REQUEST_MESSAGE, sent with the next step (after the
     /// request's COMMAND_ACK): 0 every mode, else that index (from 1).
     modes_requested: Option<u8>,
-    /// A HEARTBEAT was asked for now (a mode or arming change): exempt from the link-time floor.
+    /// A HEARTBEAT was asked for now (a mode or arming change): exempt from the link-time rate.
     heartbeat_forced: bool,
-    /// Link time each stream (in [`STREAMS`] order) was last sent, and the HEARTBEAT [us].
-    last_sent_link_us: [Option<u64>; STREAMS.len()],
-    last_heartbeat_link_us: Option<u64>,
+    /// [`admit`]'s state of each stream (in [`STREAMS`] order) and of the HEARTBEAT [us].
+    stream_tat_us: [u64; STREAMS.len()],
+    heartbeat_tat_us: u64,
 }
 
 impl Telemetry {
@@ -61,8 +77,8 @@ impl Telemetry {
             next_heartbeat_link_us: 0,
             modes_requested: None,
             heartbeat_forced: false,
-            last_sent_link_us: [None; STREAMS.len()],
-            last_heartbeat_link_us: None,
+            stream_tat_us: [0; STREAMS.len()],
+            heartbeat_tat_us: 0,
         }
     }
 
@@ -84,18 +100,17 @@ impl Telemetry {
 
     /// Message ids due at simulated time `now_us`, link time `link_us`, written to `out` (0,
     /// HEARTBEAT, first: once a second of either; then the streams in table order, by simulated
-    /// time); returns how many. Each is rescheduled. A periodic message whose last send is less
-    /// than [`MIN_LINK_INTERVAL_US`] of link time ago is skipped this time.
+    /// time); returns how many. Each is rescheduled. A periodic message over its rate in link
+    /// time ([`admit`]) is skipped this time.
     pub(super) fn due(&mut self, now_us: u64, link_us: u64, out: &mut [u32; MAX_DUE]) -> usize {
-        let soon = |last: Option<u64>| last.is_some_and(|t| link_us < t + MIN_LINK_INTERVAL_US);
         let mut n = 0;
         if now_us >= self.next_heartbeat_us || link_us >= self.next_heartbeat_link_us {
             self.next_heartbeat_us = now_us.saturating_add(HEARTBEAT_INTERVAL_US);
             self.next_heartbeat_link_us = link_us.saturating_add(HEARTBEAT_INTERVAL_US);
-            if self.heartbeat_forced || !soon(self.last_heartbeat_link_us) {
+            let admitted = admit(&mut self.heartbeat_tat_us, link_us);
+            if self.heartbeat_forced || admitted {
                 out[0] = 0;
                 n = 1;
-                self.last_heartbeat_link_us = Some(link_us);
             }
             self.heartbeat_forced = false;
         }
@@ -105,8 +120,7 @@ impl Telemetry {
             let Some(i) = StreamScheduler::index_of(msg_id) else {
                 continue;
             };
-            if !soon(self.last_sent_link_us[i]) {
-                self.last_sent_link_us[i] = Some(link_us);
+            if admit(&mut self.stream_tat_us[i], link_us) {
                 out[n] = msg_id;
                 n += 1;
             }
@@ -336,36 +350,39 @@ mod tests {
         out[..n].to_vec()
     }
 
-    #[test]
-    fn test_far_above_real_time_periodic_messages_keep_a_floor_of_link_time() {
-        // GIVEN a host at 1000x: 10 ms of simulated time is 10 us of link time
+    /// ATTITUDE (10 Hz simulated) and HEARTBEAT sent over `sim_s` of simulated time in 10 ms
+    /// steps, link time running `link_per_sim` as fast.
+    fn attitude_and_heartbeats(sim_s: u64, link_per_sim: f64) -> (usize, usize) {
         let mut t = Telemetry::new();
         let mut sent = std::vec::Vec::new();
-        for k in 0..=2_000u64 {
+        for k in 0..=sim_s * 100 {
             let sim = k * 10_000;
-            sent.extend(due_at_link(&mut t, sim, sim / 1000));
+            sent.extend(due_at_link(&mut t, sim, (sim as f64 * link_per_sim) as u64));
         }
-        // WHEN 20 s of simulated time pass in 20 ms of link time
-        // THEN no message went out more often than once per MIN_LINK_INTERVAL_US (5 of each in
-        // 20 ms), though HEARTBEAT is due 20 times and ATTITUDE 200 times by simulated time
         let count = |id: u32| sent.iter().filter(|&&m| m == id).count();
-        assert!(count(0) >= 4 && count(0) <= 5, "{}", count(0));
-        assert!(count(id::ATTITUDE) >= 4 && count(id::ATTITUDE) <= 5);
-        // AND a forced HEARTBEAT (a mode change) goes at once anyway
-        t.heartbeat_now(20_010_000);
-        assert_eq!(due_at_link(&mut t, 20_010_000, 20_010)[0], 0);
-        // AND at real time nothing is skipped
+        (count(id::ATTITUDE), count(0))
+    }
+
+    #[test]
+    fn test_far_above_real_time_periodic_messages_are_thinned_to_their_link_rate() {
+        // GIVEN a host at 1000x: 100 s of simulated time in 100 ms of link time
+        // WHEN ATTITUDE is due 1000 times and HEARTBEAT 100 times by simulated time
+        let (att, hb) = attitude_and_heartbeats(100, 1e-3);
+        // THEN each goes out at most once per LINK_INTERVAL_US of link time, plus a burst
+        let most = (100_000 / LINK_INTERVAL_US + LINK_BURST + 1) as usize;
+        assert!(att <= most && att >= most - 2, "{att} of at most {most}");
+        assert!(hb <= most, "{hb}");
+        // AND at 20x (ATTITUDE 200 a second of link time) nothing is skipped
+        let all = attitude_and_heartbeats(100, 1.0);
+        assert_eq!(all, (1000, 101));
+        assert_eq!(attitude_and_heartbeats(100, 1.0 / 20.0), all);
+        // AND a forced HEARTBEAT (a mode change) goes at once, over the rate or not
         let mut t = Telemetry::new();
-        let n: usize = (0..=100u64)
-            .map(|k| {
-                let sim = k * 10_000;
-                due_at_link(&mut t, sim, sim)
-                    .iter()
-                    .filter(|&&m| m == id::ATTITUDE)
-                    .count()
-            })
-            .sum();
-        assert_eq!(n, 10);
+        for k in 0..100u64 {
+            due_at_link(&mut t, k * 1_000_000, k);
+        }
+        t.heartbeat_now(100_000_000);
+        assert_eq!(due_at_link(&mut t, 100_000_000, 100)[0], 0);
     }
 
     #[test]
