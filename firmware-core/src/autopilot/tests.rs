@@ -539,6 +539,32 @@ fn test_disarmed_standard_modes_listed_current_and_settable() {
 }
 
 #[test]
+fn test_land_start_with_landing_sequence_flies_it_in_mission_mode() {
+    // GIVEN an armed hover with a mission: a waypoint, then the landing sequence (DO_LAND_START
+    // marker, a waypoint, NAV_LAND)
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    upload_items(
+        &mut ap,
+        &mut gcs,
+        &[
+            (MavCmd::MAV_CMD_NAV_WAYPOINT, 38.86705, 121.531, 5.0),
+            (MavCmd::MAV_CMD_DO_LAND_START, 0.0, 0.0, 0.0),
+            (MavCmd::MAV_CMD_NAV_WAYPOINT, 38.86702, 121.531, 3.0),
+            (MavCmd::MAV_CMD_NAV_LAND, 38.86702, 121.531, 0.0),
+        ],
+    );
+    // WHEN DO_LAND_START is commanded
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_LAND_START, [0.0; 7]);
+    // THEN Mission mode from the marker, saying why
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(ap.flight_mode(), FlightMode::Mission);
+    assert_said(&out, |t| t == "Mode MISSION: landing sequence");
+    run(&mut ap, &fb_at(HOVER, 0.0), 0.5);
+    assert!(ap.mission().executor().current_seq() >= 1);
+}
+
+#[test]
 fn test_disarmed_ftp_requests_are_answered_to_the_sender() {
     // GIVEN a vehicle; WHEN a ground station opens @PARAM/param.pck, then asks for a file
     // there is none of

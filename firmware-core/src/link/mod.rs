@@ -1,5 +1,5 @@
 //! MAVLink microservices, onboard side: bytes in and out ([`wire`], [`outbox`]), and one module
-//! per microservice (commands, parameters, missions, offboard setpoints, streams, telemetry
+//! per microservice (commands, parameters, FTP, missions, offboard setpoints, streams, telemetry
 //! contents, peers). This is the boundary where MAVLink's frames (NED / FRD, latitude/longitude,
 //! AMSL, yaw from north) meet the firmware's (ENU / FLU from the origin, heights above the
 //! surface, yaw from east): incoming messages are decoded into the firmware's own typed requests

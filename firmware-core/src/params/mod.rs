@@ -15,7 +15,8 @@
 //!   longer than 16 characters or a default outside its range does not compile).
 //!
 //! Values live in [`ParamStore`], read and written by id in O(1). A name is looked up only where
-//! one comes in: MAVLink PARAM_* messages and the host's TOML files. Each owner reads its group
+//! one comes in: MAVLink PARAM_* messages (where PX4's names of a few parameters resolve too,
+//! [`aliases`]) and the host's TOML files. Each owner reads its group
 //! with one `from_params(&ParamStore)` into a typed config ([`nav::NavConfig`],
 //! [`sim::SimSettings`], `flight::FlightConfig`).
 //!
