@@ -1,5 +1,5 @@
 """Geofence and rally points over real UDP with the pinned stock tools: MAVProxy's `fence` and
-`rally` modules (driven with pexpect, no mode map), MAVSDK's Geofence plugin, pymavlink; and what
+`rally` modules (driven with pexpect through `uauv.harness.MavProxy`, no mode map), MAVSDK's Geofence plugin, pymavlink; and what
 the vehicle does with them: a breach answered with FENCE_ACTION (RTL, surface) and shown in
 FENCE_STATUS and the SYS_STATUS geofence bits, RTL to the nearest rally point (in the air or
 under water), MAVProxy's `guided` go-to (MISSION_ITEM_INT with current = 2)."""
@@ -7,14 +7,10 @@ under water), MAVProxy's `guided` go-to (MISSION_ITEM_INT with current = 2)."""
 from __future__ import annotations
 
 import asyncio
-import io
 import math
-import os
 import re
-import sys
 from pathlib import Path
 
-import pexpect
 import pytest
 
 from uauv import mission as ml
@@ -23,53 +19,6 @@ from uauv.harness import mavlink, mavsdk_connect
 FENCE = mavlink.MAV_MISSION_TYPE_FENCE
 RALLY = mavlink.MAV_MISSION_TYPE_RALLY
 GEOFENCE_BIT = mavlink.MAV_SYS_STATUS_GEOFENCE
-
-
-class MavProxy:
-    """A stock MAVProxy (no mode map: its own HOME) on `port`, driven through its console."""
-
-    def __init__(self, port: int, workdir: Path):
-        env = dict(os.environ, HOME=str(workdir))
-        exe = Path(sys.executable).parent / "mavproxy.py"
-        self.out = io.StringIO()
-        self.p = pexpect.spawn(str(exe), ["--master", "udpin:127.0.0.1:%d" % port, "--source-system", "255",
-                                          "--no-state"], encoding="utf-8", timeout=30, env=env, cwd=str(workdir))
-        self.p.logfile_read = self.out
-        self.expect("online system")
-
-    def expect(self, pattern: str, timeout: float = 30.0) -> str:
-        """Wait (wall clock: MAVProxy's console) for `pattern` (a regex); the matched text."""
-        try:
-            self.p.expect(pattern, timeout=timeout)
-        except (pexpect.TIMEOUT, pexpect.EOF):
-            raise AssertionError("MAVProxy never printed /%s/; it printed:\n%s" % (pattern, self.text()[-3000:]))
-        return self.p.after
-
-    def cmd(self, line: str, expect: str = None, timeout: float = 30.0) -> None:
-        self.p.sendline(line)
-        if expect:
-            self.expect(expect, timeout)
-
-    def text(self) -> str:
-        return self.out.getvalue().replace("\r", "")
-
-    def close(self) -> None:
-        if self.p.isalive():
-            self.p.sendline("exit")
-            self.p.expect([pexpect.EOF, pexpect.TIMEOUT], timeout=5)
-            self.p.terminate(force=True)
-
-
-@pytest.fixture
-def mavproxy_sitl(sitl_factory, tmp_path):
-    """A SITL with MAVProxy on its ground-station port and the harness on the SDK port."""
-    sitl = sitl_factory(speedup=10)
-    v = sitl.connect(side="sdk")
-    mp = MavProxy(sitl.gcs_port, tmp_path)
-    try:
-        yield v, mp, tmp_path
-    finally:
-        mp.close()
 
 
 def wpl(path: Path, rows) -> Path:
@@ -86,53 +35,55 @@ def at(v, north_m, east_m):
     return ml.offset_to_latlon(home[0], home[1], north_m, east_m)
 
 
-def test_mavproxy_fence_and_rally_load_list_enable_disable(mavproxy_sitl):
-    v, mp, tmp = mavproxy_sitl
+@pytest.mark.sitl(speedup=10)
+def test_mavproxy_fence_and_rally_load_list_enable_disable(mavproxy_sitl, tmp_path):
+    v, mp, tmp = mavproxy_sitl.vehicle, mavproxy_sitl.mavproxy, tmp_path
     # No fence: after several SYS_STATUS, MAVProxy has said nothing about a breach.
     v.wait_time(3.0)
-    mp.cmd("fence list", "Requesting 0 fence items")
-    assert "fence breach" not in mp.text(), mp.text()
+    mp.command("fence list", "Requesting 0 fence items")
+    assert "fence breach" not in mp.transcript, mp.transcript
     # `fence load`: a 40 m square (inclusion) with a 5 m exclusion circle, as MAVProxy sends them.
     square = [at(v, n, e) for n, e in ((20, -20), (20, 20), (-20, 20), (-20, -20))]
     hole = at(v, 10, 10)
     rows = [(0, ml.FENCE_POLYGON_INCLUSION, 4, lat, lon, 0) for lat, lon in square]
     rows.append((0, ml.FENCE_CIRCLE_EXCLUSION, 5, hole[0], hole[1], 0))
-    mp.cmd("fence load %s" % wpl(tmp / "fence.txt", rows), "Got MISSION_ACK: TYPE_FENCE: ACCEPTED")
+    mp.command("fence load %s" % wpl(tmp / "fence.txt", rows), "Got MISSION_ACK: TYPE_FENCE: ACCEPTED")
     # The SYS_STATUS bits, as MAVProxy reads them.
     mp.expect("fence present")
     mp.expect("fence enabled")
     got = v._locked(ml.download, mission_type=FENCE)
     assert [(it.command, it.params[0]) for it in got] == [(r[1], r[2]) for r in rows]
     assert abs(got[4].lat_deg - hole[0]) < 2e-7 and abs(got[4].lon_deg - hole[1]) < 2e-7
-    mp.cmd("fence list", "Requesting 5 fence items")
+    mp.command("fence list", "Requesting 5 fence items")
     mp.expect(r"5004 0 %s" % re.escape("%.7f" % got[4].lat_deg))
     # `rally load` / `rally list`.
     rp = at(v, 12, 0)
-    mp.cmd("rally load %s" % wpl(tmp / "rally.txt", [(3, ml.RALLY_POINT, 0, rp[0], rp[1], 3)]),
+    mp.command("rally load %s" % wpl(tmp / "rally.txt", [(3, ml.RALLY_POINT, 0, rp[0], rp[1], 3)]),
            "Got MISSION_ACK: TYPE_RALLY: ACCEPTED")
     rally = v._locked(ml.download, mission_type=RALLY)
     assert len(rally) == 1 and rally[0].command == ml.RALLY_POINT and rally[0].z == 3.0
-    mp.cmd("rally list", r"5100 3 %s" % re.escape("%.7f" % rally[0].lat_deg))
+    mp.command("rally list", r"5100 3 %s" % re.escape("%.7f" % rally[0].lat_deg))
     # `fence disable` / `fence enable`: DO_FENCE_ENABLE, FENCE_ENABLE follows.
-    mp.cmd("fence disable", "DO_FENCE_ENABLE: ACCEPTED")
+    mp.command("fence disable", "DO_FENCE_ENABLE: ACCEPTED")
     mp.expect("fence disabled")
     assert v.get_param("FENCE_ENABLE") == 0
-    mp.cmd("fence enable", "DO_FENCE_ENABLE: ACCEPTED")
+    mp.command("fence enable", "DO_FENCE_ENABLE: ACCEPTED")
     assert v.get_param("FENCE_ENABLE") == 1
-    assert "fence breach" not in mp.text()
+    assert "fence breach" not in mp.transcript
 
 
+@pytest.mark.sitl(speedup=10)
 def test_mavproxy_guided_falls_back_to_mission_item_current_2(mavproxy_sitl):
-    v, mp, _ = mavproxy_sitl
+    v, mp = mavproxy_sitl.vehicle, mavproxy_sitl.mavproxy
     v.wait_armable(30.0)
     v.arm()
     v.takeoff(3.0)
     v.wait_altitude(2.7, 3.3, 30.0)
     # Without DO_REPOSITION MAVProxy sends MISSION_ITEM_INT seq 0, current 2.
-    mp.cmd("set guided_use_reposition 0")
+    mp.send("set guided_use_reposition 0")
     lat, lon = at(v, 6.0, 0.0)
     acks = v.collect("MISSION_ACK")  # the vehicle sends every frame to the harness's port too
-    mp.cmd("guided %.7f %.7f 3" % (lat, lon), "Guided")
+    mp.command("guided %.7f %.7f 3" % (lat, lon), "Guided")
     ack = v.wait_message("MISSION_ACK", 5.0, box=acks)
     assert (ack.type, ack.mission_type) == (mavlink.MAV_MISSION_ACCEPTED, mavlink.MAV_MISSION_TYPE_MISSION)
     assert v.mode == "HOLD"
@@ -141,7 +92,7 @@ def test_mavproxy_guided_falls_back_to_mission_item_current_2(mavproxy_sitl):
     assert v.armed
     assert v.download_mission() == [], "a guided target is not stored as a mission"
     # It was the MISSION_ITEM_INT, answered with MISSION_ACK (not DO_REPOSITION).
-    assert "DO_REPOSITION" not in mp.text(), mp.text()
+    assert "DO_REPOSITION" not in mp.transcript, mp.transcript
 
 
 def test_mavsdk_geofence_upload_and_download(mavsdk_sitl):

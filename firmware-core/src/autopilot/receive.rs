@@ -1,7 +1,7 @@
 //! The receive side, in three stages: the wire view (a datagram split into frames whose length
 //! and CRC check out, [`Frames`]), the frame checks (a known id, addressed to us, the signature
 //! check of `link_signing`, not our own frame looped back), and dispatch to the microservices
-//! (commands, parameters, missions, offboard setpoints, TIMESYNC/PING, SETUP_SIGNING,
+//! (commands, parameters, FTP, missions, offboard setpoints, TIMESYNC/PING, SETUP_SIGNING,
 //! ground-station HEARTBEATs for link health). What fails a check is dropped and
 //! counted in [`super::LinkStats`]; nothing else changes.
 
@@ -155,11 +155,18 @@ impl Autopilot {
             }
             MavMessage::SETUP_SIGNING(s) => self.on_setup_signing(s),
             MavMessage::PARAM_REQUEST_LIST(_) => self.settings.start_list(),
-            MavMessage::PARAM_REQUEST_READ(r) => self.settings.on_request_read(r, &mut self.tx),
+            MavMessage::PARAM_REQUEST_READ(r) => {
+                self.settings.on_request_read(r, from, &mut self.tx)
+            }
             MavMessage::PARAM_SET(p) => {
-                if self.settings.on_set(p, &mut self.tx) {
+                if self.settings.on_set(p, from, &mut self.tx) {
                     self.params_changed();
                 }
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                let from = (from.sysid, from.compid);
+                self.ftp
+                    .handle(f, from, self.settings.store(), &mut self.tx);
             }
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
                 let fb = self.vehicle.feedback();

@@ -102,6 +102,10 @@ const ROWS: &[Row] = &[
     row(C::MAV_CMD_DO_SET_MODE, S::Hover, p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]), 1, "ADDDDAAD"),
     row(C::MAV_CMD_DO_SET_MODE, S::Hover, p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]), 2, "DDDDDDDD"),
     row(C::MAV_CMD_DO_SET_MODE, S::Hover, p([1.0, 4.0, 6.0, NAN, NAN, NAN, NAN]), 3, "DDDDDDDD"),
+    // p1 standard mode (LAND is 7): no special value names one of ours (FAILED, as the standard asks).
+    row(C::MAV_CMD_DO_SET_STANDARD_MODE, S::Hover, p([7.0, NAN, NAN, NAN, NAN, NAN, NAN]), 1, "FDDFFFFF"),
+    // No landing sequence in the mission: LAND where the vehicle is.
+    row(C::MAV_CMD_DO_LAND_START, S::HoverWithMission, p([NAN; 7]), 0, "A"),
     // p7 altitude: NaN is NAV_TKO_ALT; 0, -0 and the denormal are below the 0.5 m minimum.
     row(C::MAV_CMD_NAV_TAKEOFF, S::ArmedSurface, p([NAN; 7]), 7, "ADDDDDDD"),
     // p5/p6 where: both NaN is here; one alone is ambiguous; 0 is a real, far place.
@@ -235,7 +239,9 @@ fn carried_out(
     let sent = |mid: u32| out.iter().any(|m| m.message_id() == mid);
     match cmd {
         C::MAV_CMD_COMPONENT_ARM_DISARM => check(ap.modes.armed() == (p1 == 1.0), "armed"),
-        C::MAV_CMD_DO_SET_MODE => check(ap.modes.mode() == FlightMode::Land, "mode LAND"),
+        C::MAV_CMD_DO_SET_MODE | C::MAV_CMD_DO_SET_STANDARD_MODE | C::MAV_CMD_DO_LAND_START => {
+            check(ap.modes.mode() == FlightMode::Land, "mode LAND")
+        }
         C::MAV_CMD_NAV_TAKEOFF => {
             let want = if p7.is_nan() { 2.5 } else { p7 };
             let Task::Takeoff { altitude_m, .. } = ap.guidance.task() else {
@@ -382,6 +388,7 @@ fn run_case(row: &Row, value: Option<f32>, expect: char, via: Via) -> Result<(),
         'A' => MavResult::MAV_RESULT_ACCEPTED,
         'D' => MavResult::MAV_RESULT_DENIED,
         'U' => MavResult::MAV_RESULT_UNSUPPORTED,
+        'F' => MavResult::MAV_RESULT_FAILED,
         _ => return Err(format!("bad letter {expect}")),
     };
     if got != [(row.cmd, want)] {
