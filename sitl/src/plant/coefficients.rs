@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 
 use super::params::VehicleParams;
+use super::rotors::lag_decay;
 
 /// Derived, ready-to-use model constants (SI units throughout).
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +27,8 @@ pub struct Coefficients {
     pub water_drag_kg_m: Vector3<f64>,
     /// 0.5 rho_air Cda (Sx, Sy, Sz) [kg/m].
     pub air_drag_kg_m: Vector3<f64>,
+    /// Whether there is air drag at all (Cda S > 0 on some axis; Cda = 0 by default).
+    pub air_drag: bool,
     /// (kx, ky, kz) [N m s^2].
     pub rot_drag_n_m_s2: Vector3<f64>,
     /// k_wp [N m/rad], waterplane restoring stiffness at the surface.
@@ -48,6 +51,9 @@ pub struct Coefficients {
     pub eps_m: f64,
     /// tau_m [s].
     pub motor_lag_s: f64,
+    /// exp(-t / tau_m) at the RK4 stage times t = 0, h/2, h (`rotors::lag_decay`; all 0 for
+    /// tau_m = 0): the motor lag's share of the speed error left at each stage.
+    pub motor_decay: [f64; 3],
     /// Arm servo rate [rad/s].
     pub arm_rate_rad_s: f64,
     /// RK4 step [s].
@@ -76,6 +82,7 @@ impl Coefficients {
         let added_mass = Vector3::new(a.m_u_kg, a.m_v_kg, a.m_w_kg);
         let added_inertia = Vector3::new(a.m_p_kg_m2, a.m_q_kg_m2, a.m_r_kg_m2);
         let inertia_water = inertia + added_inertia;
+        let air_drag_kg_m = 0.5 * m.rho_air_kg_m3 * m.cd_air * s;
         Coefficients {
             mass_kg: b.mass_kg,
             weight_n: b.mass_kg * g,
@@ -85,7 +92,8 @@ impl Coefficients {
             added_inertia_kg_m2: added_inertia,
             buoyancy_centre_m: Vector3::new(b.buoyancy_x_m, b.buoyancy_y_m, b.buoyancy_z_m),
             water_drag_kg_m: 0.5 * m.rho_water_kg_m3 * m.cd_water * s,
-            air_drag_kg_m: 0.5 * m.rho_air_kg_m3 * m.cd_air * s,
+            air_drag_kg_m,
+            air_drag: air_drag_kg_m != Vector3::zeros(),
             rot_drag_n_m_s2: Vector3::new(m.kx_n_m_s2, m.ky_n_m_s2, m.kz_n_m_s2),
             waterplane_stiffness_n_m_rad: m.waterplane_stiffness_n_m_rad,
             kt_air: p.kt_air(),
@@ -97,6 +105,7 @@ impl Coefficients {
             omega_max_rad_s: p.omega_max_rad_s(),
             eps_m: m.eps_m,
             motor_lag_s: p.rotor.motor_lag_s,
+            motor_decay: [0.0, 0.5 * p.dt_s(), p.dt_s()].map(|t| lag_decay(t, p.rotor.motor_lag_s)),
             arm_rate_rad_s: p.arm_rate_rad_s(),
             dt_s: p.dt_s(),
             inertia_water_kg_m2: inertia_water,

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Quaternion, Vector3};
 
 use super::coefficients::Coefficients;
-use super::forces::{body_forces, Forces};
+use super::forces::{body_forces, relative_velocity, Forces};
 use super::medium::{blend, ks};
 use super::moments::{body_moments, Moments};
 use super::rotors::{control_effort, gyro_moment, rotor_wrench};
@@ -150,16 +150,15 @@ fn loads_in(
     ];
     let effort = control_effort(kt, kq, c.moment_arm_m, &omega_sq); // eqs. (3)-(4)
     let (thrust, rotor_moment) = rotor_wrench(&effort, act.cos_arm); // eq. (18)
-    let up_body = r_eb * Vector3::z();
+                                                                     // R_eb (0, 0, 1) is the third row of R_be (R_eb = R_be^T).
+    let up_body = Vector3::new(r_be[(2, 0)], r_be[(2, 1)], r_be[(2, 2)]);
     let v = &body.velocity_body_m_s;
-    let rel_water = v - r_eb * sur.water_enu_m_s;
-    let rel_air = v - r_eb * sur.air_enu_m_s;
     let forces = body_forces(
         c,
         k,
         &up_body,
-        &rel_water,
-        &rel_air,
+        || relative_velocity(&r_eb, v, &sur.water_enu_m_s),
+        || relative_velocity(&r_eb, v, &sur.air_enu_m_s),
         thrust,
         sur.force_body_n,
     );

@@ -1,8 +1,9 @@
 //! Body-frame forces (spec "Forces"; paper eqs. 13-15 with the spec's deviations).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use super::coefficients::Coefficients;
+use super::medium::acting;
 
 /// Each force on the vehicle, body frame [N].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,23 +41,40 @@ pub fn quadratic_drag(k: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     -k.component_mul(&v.abs().component_mul(v))
 }
 
-/// All forces. `up_body` is the inertial z axis in the body frame, R_eb (0, 0, 1); the relative
-/// velocities are the body velocity minus the medium's velocity, both in the body frame.
+/// The body's velocity relative to a medium moving at `medium_enu_m_s`, body frame:
+/// v_b - R_eb v_medium.
 #[inline]
+pub fn relative_velocity(
+    r_eb: &Matrix3<f64>,
+    velocity_body_m_s: &Vector3<f64>,
+    medium_enu_m_s: &Vector3<f64>,
+) -> Vector3<f64> {
+    velocity_body_m_s - r_eb * medium_enu_m_s
+}
+
+/// All forces. `up_body` is the inertial z axis in the body frame, R_eb (0, 0, 1); the relative
+/// velocities ([`relative_velocity`]) are asked for only where their drag acts (water: ks > 0;
+/// air: ks < 1 with Cda > 0).
+#[inline(always)] // once per derivative: a call would cost more than the body
 pub fn body_forces(
     c: &Coefficients,
     ks: f64,
     up_body: &Vector3<f64>,
-    rel_water_body_m_s: &Vector3<f64>,
-    rel_air_body_m_s: &Vector3<f64>,
+    rel_water_body_m_s: impl FnOnce() -> Vector3<f64>,
+    rel_air_body_m_s: impl FnOnce() -> Vector3<f64>,
     thrust: Vector3<f64>,
     disturbance: Vector3<f64>,
 ) -> Forces {
+    let air_share = if c.air_drag { 1.0 - ks } else { 0.0 };
     Forces {
         gravity: -c.weight_n * up_body,
-        buoyancy: (ks * c.buoyancy_full_n) * up_body,
-        water_drag: ks * quadratic_drag(&c.water_drag_kg_m, rel_water_body_m_s),
-        air_drag: (1.0 - ks) * quadratic_drag(&c.air_drag_kg_m, rel_air_body_m_s),
+        buoyancy: acting(ks, || (ks * c.buoyancy_full_n) * up_body),
+        water_drag: acting(ks, || {
+            ks * quadratic_drag(&c.water_drag_kg_m, &rel_water_body_m_s())
+        }),
+        air_drag: acting(air_share, || {
+            (1.0 - ks) * quadratic_drag(&c.air_drag_kg_m, &rel_air_body_m_s())
+        }),
         thrust,
         disturbance,
     }
@@ -82,8 +100,8 @@ mod tests {
             &c,
             1.0,
             &Vector3::z(),
-            &v,
-            &v,
+            || v,
+            || v,
             Vector3::zeros(),
             Vector3::zeros(),
         );
@@ -98,7 +116,7 @@ mod tests {
     fn gravity_uses_m_and_buoyancy_scales_with_ks() {
         let c = Coefficients::new(&VehicleParams::chen2019());
         let z = Vector3::zeros();
-        let f = body_forces(&c, 0.5, &Vector3::z(), &z, &z, z, z);
+        let f = body_forces(&c, 0.5, &Vector3::z(), || z, || z, z, z);
         assert!((f.gravity.z + 1.2 * 9.81).abs() < 1e-12);
         assert!((f.buoyancy.z - 0.5 * 1000.0 * 9.81 * 2e-3).abs() < 1e-12);
     }

@@ -1,5 +1,7 @@
 //! The medium blend: the critical coefficient ks of eq. (20) and the coefficients it blends.
 
+use nalgebra::Vector3;
+
 /// ks(h), eq. (20): 0 above the layer (h > eps), 1 below it (h < -eps), linear in between.
 /// Continuous in h, so every ks-scaled water term is continuous across the layer.
 #[inline]
@@ -19,6 +21,19 @@ pub fn ks(h_m: f64, eps_m: f64) -> f64 {
 #[inline]
 pub fn waterplane_weight(ks: f64) -> f64 {
     4.0 * ks * (1.0 - ks)
+}
+
+/// `term()` where a medium's share (ks, 1 - ks or a weight of them) is non-zero, else zero
+/// without computing it: every term the share scales is +-0 there (in air, all water terms).
+/// Only the sign of such a zero can differ from computing it, and each resultant ends with
+/// the disturbance (+0 unless set), whose addition makes any zero +0.
+#[inline]
+pub fn acting(share: f64, term: impl FnOnce() -> Vector3<f64>) -> Vector3<f64> {
+    if share == 0.0 {
+        Vector3::zeros()
+    } else {
+        term()
+    }
 }
 
 /// (1 - ks) air + ks water: the blend of kT and kQ across the layer (spec, "Rotors").

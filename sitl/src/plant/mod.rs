@@ -99,13 +99,18 @@ pub fn floating_altitude_m(p: &VehicleParams) -> f64 {
 
 /// n h, computed as n / rate when the rate 1/h is a whole number of hertz (1 kHz: 16141 steps
 /// give 16.141 s, not 16.141000000000002): the correctly rounded time for the usual steps.
-fn step_time_s(n: u64, h: f64) -> f64 {
-    let rate_hz = (1.0 / h).round();
-    if (rate_hz * h - 1.0).abs() < 1e-12 {
-        n as f64 / rate_hz
-    } else {
-        n as f64 * h
+/// `rate_hz` is [`whole_rate_hz`] of h, found once per plant.
+fn step_time_s(n: u64, h: f64, rate_hz: Option<f64>) -> f64 {
+    match rate_hz {
+        Some(rate_hz) => n as f64 / rate_hz,
+        None => n as f64 * h,
     }
+}
+
+/// 1/h when it is a whole number of hertz (to 1e-12), else `None`.
+fn whole_rate_hz(h: f64) -> Option<f64> {
+    let rate_hz = (1.0 / h).round();
+    ((rate_hz * h - 1.0).abs() < 1e-12).then_some(rate_hz)
 }
 
 /// What the firmware commands: rotor speeds and the arm angle.
@@ -127,6 +132,8 @@ pub struct Plant {
     state: PlantState,
     steps: u64,
     t0_s: f64,
+    /// [`whole_rate_hz`] of the step.
+    rate_hz: Option<f64>,
     /// (alpha, cos alpha) of the last step: the arms rest most of the time.
     cos_arm_cache: (f64, f64),
 }
@@ -136,6 +143,7 @@ impl Plant {
     /// the arm angle to [0, pi]; the environment starts as `params.environment`.
     pub fn new(params: VehicleParams, init: PlantState) -> Plant {
         let coeffs = Coefficients::new(&params);
+        let rate_hz = whole_rate_hz(coeffs.dt_s);
         let env = params.environment.sanitized();
         let mut state = init;
         state.attitude = UnitQuaternion::new_normalize(init.attitude.into_inner());
@@ -151,6 +159,7 @@ impl Plant {
             state,
             steps: 0,
             t0_s: init.t_s,
+            rate_hz,
             cos_arm_cache: (state.arm_angle_rad, state.arm_angle_rad.cos()),
         }
     }
@@ -159,12 +168,16 @@ impl Plant {
     pub fn step(&mut self, input: &PlantInput) {
         let c = &self.coeffs;
         let h = c.dt_s;
-        let s0 = self.state;
+        let s0 = &self.state;
 
         // 1. Commands, limited (eqs. 2-4 assume 0 <= Omega <= Omega_max).
-        let cmd = input
-            .rotor_omega_cmd_rad_s
-            .map(|o| rotors::clamp_omega(o, c.omega_max_rad_s));
+        let o = &input.rotor_omega_cmd_rad_s;
+        let cmd = [
+            rotors::clamp_omega(o[0], c.omega_max_rad_s),
+            rotors::clamp_omega(o[1], c.omega_max_rad_s),
+            rotors::clamp_omega(o[2], c.omega_max_rad_s),
+            rotors::clamp_omega(o[3], c.omega_max_rad_s),
+        ];
         let arm_cmd = rotors::clamp_arm(input.arm_angle_cmd_rad, s0.arm_angle_rad);
 
         // 2. Turbulence: drawn once per step, outside the force computation.
@@ -178,20 +191,24 @@ impl Plant {
         };
 
         // 3. Motor lag and arm servo, solved exactly over the step at the RK4 stage times
-        //    (tau_m = 0: the speed is the command from the start of the step).
+        //    0, h/2, h (the decays exp(-t / tau_m) are the coefficients' `motor_decay`).
+        let o0 = &s0.rotor_omega_rad_s;
+        let omega_at = |d: f64| {
+            if d == 0.0 {
+                // tau_m = 0: lagged_omega(o0, cmd, 0) is cmd exactly (cmd in [0, Omega_max]).
+                cmd
+            } else {
+                let lag = |i: usize| {
+                    rotors::clamp_omega(rotors::lagged_omega(o0[i], cmd[i], d), c.omega_max_rad_s)
+                };
+                [lag(0), lag(1), lag(2), lag(3)]
+            }
+        };
+        let [d0, d_mid, d_end] = c.motor_decay;
         let arm_rate = if self.env.arm_stuck {
             0.0
         } else {
             c.arm_rate_rad_s * self.env.arm_rate_factor
-        };
-        let omega_at = |t: f64| {
-            let d = rotors::lag_decay(t, c.motor_lag_s);
-            [0, 1, 2, 3].map(|i| {
-                rotors::clamp_omega(
-                    rotors::lagged_omega(s0.rotor_omega_rad_s[i], cmd[i], d),
-                    c.omega_max_rad_s,
-                )
-            })
         };
         let arm_at = |t: f64| rotors::arm_toward(s0.arm_angle_rad, arm_cmd, arm_rate * t);
         let (arm_mid, arm_end) = (arm_at(0.5 * h), arm_at(h));
@@ -201,26 +218,26 @@ impl Plant {
                 self.cos_arm_cache = (s0.arm_angle_rad, s0.arm_angle_rad.cos());
             }
             let a = Actuation {
-                omega_rad_s: omega_at(0.0),
+                omega_rad_s: omega_at(d0),
                 arm_angle_rad: s0.arm_angle_rad,
                 cos_arm: self.cos_arm_cache.1,
             };
             [
                 a,
                 Actuation {
-                    omega_rad_s: omega_at(0.5 * h),
+                    omega_rad_s: omega_at(d_mid),
                     ..a
                 },
                 Actuation {
-                    omega_rad_s: omega_at(h),
+                    omega_rad_s: omega_at(d_end),
                     ..a
                 },
             ]
         } else {
             [
-                Actuation::new(omega_at(0.0), s0.arm_angle_rad),
-                Actuation::new(omega_at(0.5 * h), arm_mid),
-                Actuation::new(omega_at(h), arm_end),
+                Actuation::new(omega_at(d0), s0.arm_angle_rad),
+                Actuation::new(omega_at(d_mid), arm_mid),
+                Actuation::new(omega_at(d_end), arm_end),
             ]
         };
 
@@ -236,7 +253,7 @@ impl Plant {
         // 5. Normalise, store, advance the clock (t = t0 + n h, no accumulated rounding).
         self.steps += 1;
         self.state = PlantState {
-            t_s: self.t0_s + step_time_s(self.steps, h),
+            t_s: self.t0_s + step_time_s(self.steps, h, self.rate_hz),
             position_enu_m: y1.position_enu_m,
             attitude: UnitQuaternion::new_normalize(y1.attitude),
             velocity_body_m_s: y1.velocity_body_m_s,
@@ -319,10 +336,12 @@ mod tests {
 
     #[test]
     fn step_time_is_correctly_rounded_on_whole_rates() {
-        assert_eq!(step_time_s(16141, 0.001), 16.141);
-        assert_eq!(step_time_s(3, 0.002), 0.006);
-        assert_eq!(step_time_s(60_000, 0.001), 60.0);
+        let t = |n: u64, h: f64| step_time_s(n, h, whole_rate_hz(h));
+        assert_eq!(t(16141, 0.001), 16.141);
+        assert_eq!(t(3, 0.002), 0.006);
+        assert_eq!(t(60_000, 0.001), 60.0);
         // Not a whole rate: plain n h.
-        assert_eq!(step_time_s(3, 0.0015), 3.0 * 0.0015);
+        assert_eq!(whole_rate_hz(0.0015), None);
+        assert_eq!(t(3, 0.0015), 3.0 * 0.0015);
     }
 }

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 use super::coefficients::Coefficients;
-use super::medium::waterplane_weight;
+use super::medium::{acting, waterplane_weight};
 
 /// Each moment on the vehicle, body frame, about the CG [N m].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,15 +37,18 @@ impl Moments {
 /// body, it turns the "up" axis of the body toward the inertial up.
 #[inline]
 pub fn waterplane_moment(c: &Coefficients, ks: f64, up_body: &Vector3<f64>) -> Vector3<f64> {
-    let k = c.waterplane_stiffness_n_m_rad * waterplane_weight(ks);
-    // e_z x u = (-u_y, u_x, 0).
-    Vector3::new(-k * up_body.y, k * up_body.x, 0.0)
+    let w = waterplane_weight(ks);
+    acting(w, || {
+        let k = c.waterplane_stiffness_n_m_rad * w;
+        // e_z x u = (-u_y, u_x, 0).
+        Vector3::new(-k * up_body.y, k * up_body.x, 0.0)
+    })
 }
 
 /// All moments; `up_body` is R_eb (0, 0, 1), `buoyancy_force` is F_b in the body frame (already
-/// ks-scaled).
+/// ks-scaled). The water's terms are not computed in air (ks = 0, [`acting`]).
 #[allow(clippy::too_many_arguments)] // one input per named moment; a bundle would only rename them
-#[inline]
+#[inline(always)] // once per derivative: a call would cost more than the body
 pub fn body_moments(
     c: &Coefficients,
     ks: f64,
@@ -58,9 +61,11 @@ pub fn body_moments(
 ) -> Moments {
     let w = rates_body_rad_s;
     Moments {
-        buoyancy: c.buoyancy_centre_m.cross(buoyancy_force),
+        buoyancy: acting(ks, || c.buoyancy_centre_m.cross(buoyancy_force)),
         waterplane: waterplane_moment(c, ks, up_body),
-        rot_drag: -ks * c.rot_drag_n_m_s2.component_mul(&w.abs().component_mul(w)),
+        rot_drag: acting(ks, || {
+            -ks * c.rot_drag_n_m_s2.component_mul(&w.abs().component_mul(w))
+        }),
         rotor,
         gyro,
         disturbance,

@@ -70,7 +70,9 @@ pub fn gyro_moment(
     cos_arm: f64,
 ) -> Vector3<f64> {
     let h = cos_arm * jr_kg_m2 * net_rotor_speed(omega_rad_s);
-    rates_body_rad_s.cross(&Vector3::new(0.0, 0.0, h))
+    // w x (0, 0, h) = (q h, -p h, 0), without the products with the zeros.
+    let w = rates_body_rad_s;
+    Vector3::new(w.y * h, -(w.x * h), 0.0)
 }
 
 /// A rotor speed command limited to [0, Omega_max]; NaN counts as 0 (never poisons the state).
