@@ -184,7 +184,7 @@ fn loads_in(
 /// d/dt of the rigid-body state:
 /// dv_b = m_k^-1 F - w x v,  dw_b = J_k^-1 (M - w x J_k w),  dxi = R_be v_b,  dq = q (0, w) / 2,
 /// with m_k = m + ks (m_u, m_v, m_w) and J_k = J + ks (m_p, m_q, m_r) (eq. 12, ks-scaled).
-#[inline]
+#[inline(always)]
 pub fn derivative(
     c: &Coefficients,
     body: &RigidBody,
@@ -196,17 +196,23 @@ pub fn derivative(
     let v = &body.velocity_body_m_s;
     let w = &body.rates_body_rad_s;
     // m_k^-1 and J_k^-1 are constants outside the layer (ks = 0 or 1): no divisions there.
+    let layer: (Vector3<f64>, Vector3<f64>, Vector3<f64>);
     let (j_k, inv_m_k, inv_j_k) = if l.ks == 0.0 {
-        (c.inertia_kg_m2, c.inv_mass_air, c.inv_inertia_air)
+        (&c.inertia_kg_m2, &c.inv_mass_air, &c.inv_inertia_air)
     } else if l.ks == 1.0 {
-        (c.inertia_water_kg_m2, c.inv_mass_water, c.inv_inertia_water)
+        (
+            &c.inertia_water_kg_m2,
+            &c.inv_mass_water,
+            &c.inv_inertia_water,
+        )
     } else {
         let m_k = Vector3::repeat(c.mass_kg) + l.ks * c.added_mass_kg;
         let j_k = c.inertia_kg_m2 + l.ks * c.added_inertia_kg_m2;
-        (j_k, m_k.map(|x| 1.0 / x), j_k.map(|x| 1.0 / x))
+        layer = (j_k, m_k.map(|x| 1.0 / x), j_k.map(|x| 1.0 / x));
+        (&layer.0, &layer.1, &layer.2)
     };
-    let dv = l.forces.total().component_mul(&inv_m_k) - w.cross(v);
-    let dw = (l.moments.total() - w.cross(&j_k.component_mul(w))).component_mul(&inv_j_k);
+    let dv = l.forces.total().component_mul(inv_m_k) - w.cross(v);
+    let dw = (l.moments.total() - w.cross(&j_k.component_mul(w))).component_mul(inv_j_k);
     let dxi = r_be * v;
     let dq = body.attitude * Quaternion::from_imag(*w) * 0.5;
     RigidBody {

@@ -42,14 +42,20 @@ pub fn quadratic_drag(k: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// The body's velocity relative to a medium moving at `medium_enu_m_s`, body frame:
-/// v_b - R_eb v_medium.
+/// v_b - R_eb v_medium; v_b itself in a still medium (no rotation of a zero vector; equal but
+/// for the sign of zero components).
 #[inline]
 pub fn relative_velocity(
     r_eb: &Matrix3<f64>,
     velocity_body_m_s: &Vector3<f64>,
     medium_enu_m_s: &Vector3<f64>,
 ) -> Vector3<f64> {
-    velocity_body_m_s - r_eb * medium_enu_m_s
+    let m = medium_enu_m_s;
+    if m.x == 0.0 && m.y == 0.0 && m.z == 0.0 {
+        *velocity_body_m_s
+    } else {
+        velocity_body_m_s - r_eb * medium_enu_m_s
+    }
 }
 
 /// All forces. `up_body` is the inertial z axis in the body frame, R_eb (0, 0, 1); the relative
@@ -65,13 +71,17 @@ pub fn body_forces(
     thrust: Vector3<f64>,
     disturbance: Vector3<f64>,
 ) -> Forces {
+    let (buoyancy, water_drag) = acting(ks, || {
+        (
+            (ks * c.buoyancy_full_n) * up_body,
+            ks * quadratic_drag(&c.water_drag_kg_m, &rel_water_body_m_s()),
+        )
+    });
     let air_share = if c.air_drag { 1.0 - ks } else { 0.0 };
     Forces {
         gravity: -c.weight_n * up_body,
-        buoyancy: acting(ks, || (ks * c.buoyancy_full_n) * up_body),
-        water_drag: acting(ks, || {
-            ks * quadratic_drag(&c.water_drag_kg_m, &rel_water_body_m_s())
-        }),
+        buoyancy,
+        water_drag,
         air_drag: acting(air_share, || {
             (1.0 - ks) * quadratic_drag(&c.air_drag_kg_m, &rel_air_body_m_s())
         }),

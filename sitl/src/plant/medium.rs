@@ -1,7 +1,5 @@
 //! The medium blend: the critical coefficient ks of eq. (20) and the coefficients it blends.
 
-use nalgebra::Vector3;
-
 /// ks(h), eq. (20): 0 above the layer (h > eps), 1 below it (h < -eps), linear in between.
 /// Continuous in h, so every ks-scaled water term is continuous across the layer.
 #[inline]
@@ -23,14 +21,14 @@ pub fn waterplane_weight(ks: f64) -> f64 {
     4.0 * ks * (1.0 - ks)
 }
 
-/// `term()` where a medium's share (ks, 1 - ks or a weight of them) is non-zero, else zero
+/// `term()` where a medium's share (ks or 1 - ks) is non-zero, else zero (`T::default()`)
 /// without computing it: every term the share scales is +-0 there (in air, all water terms).
-/// Only the sign of such a zero can differ from computing it, and each resultant ends with
-/// the disturbance (+0 unless set), whose addition makes any zero +0.
-#[inline]
-pub fn acting(share: f64, term: impl FnOnce() -> Vector3<f64>) -> Vector3<f64> {
+/// Only the sign of such a zero can differ from computing it, and each resultant ends with the
+/// disturbance (+0 unless set), whose addition makes any zero +0.
+#[inline(always)]
+pub fn acting<T: Default>(share: f64, term: impl FnOnce() -> T) -> T {
     if share == 0.0 {
-        Vector3::zeros()
+        T::default()
     } else {
         term()
     }

@@ -37,12 +37,9 @@ impl Moments {
 /// body, it turns the "up" axis of the body toward the inertial up.
 #[inline]
 pub fn waterplane_moment(c: &Coefficients, ks: f64, up_body: &Vector3<f64>) -> Vector3<f64> {
-    let w = waterplane_weight(ks);
-    acting(w, || {
-        let k = c.waterplane_stiffness_n_m_rad * w;
-        // e_z x u = (-u_y, u_x, 0).
-        Vector3::new(-k * up_body.y, k * up_body.x, 0.0)
-    })
+    let k = c.waterplane_stiffness_n_m_rad * waterplane_weight(ks);
+    // e_z x u = (-u_y, u_x, 0).
+    Vector3::new(-k * up_body.y, k * up_body.x, 0.0)
 }
 
 /// All moments; `up_body` is R_eb (0, 0, 1), `buoyancy_force` is F_b in the body frame (already
@@ -60,12 +57,16 @@ pub fn body_moments(
     disturbance: Vector3<f64>,
 ) -> Moments {
     let w = rates_body_rad_s;
+    let (buoyancy, rot_drag) = acting(ks, || {
+        (
+            c.buoyancy_centre_m.cross(buoyancy_force),
+            -ks * c.rot_drag_n_m_s2.component_mul(&w.abs().component_mul(w)),
+        )
+    });
     Moments {
-        buoyancy: acting(ks, || c.buoyancy_centre_m.cross(buoyancy_force)),
+        buoyancy,
         waterplane: waterplane_moment(c, ks, up_body),
-        rot_drag: acting(ks, || {
-            -ks * c.rot_drag_n_m_s2.component_mul(&w.abs().component_mul(w))
-        }),
+        rot_drag,
         rotor,
         gyro,
         disturbance,

@@ -127,7 +127,7 @@ pub fn fly<W: std::io::Write>(
             ctrl_in = ctrl_every;
             let fb = bridge::feedback(s);
             (sp, ideal) = scenario.trajectory.setpoint(s.t_s, s.position_enu_m.z, eps);
-            let now_us = (s.t_s * 1e6).round() as u64;
+            let now_us = round_to_u64(s.t_s * 1e6);
             act = fc.step(now_us, &fb, &sp, scenario.armed);
             input = bridge::plant_input(&act);
             while let Some(e) = fc.take_event() {
@@ -182,6 +182,17 @@ pub fn fly<W: std::io::Write>(
     })
 }
 
+/// `x.round() as u64` (halves away from zero, saturating, NaN to 0) without the library call
+/// `round` is on x86-64 without SSE4.1: x - trunc(x) is exact, so its comparison with 0.5 decides.
+fn round_to_u64(x: f64) -> u64 {
+    let i = x as u64;
+    if x - i as f64 >= 0.5 {
+        i.saturating_add(1)
+    } else {
+        i
+    }
+}
+
 fn progress_bar(show: bool, steps: u64) -> indicatif::ProgressBar {
     if !show {
         return indicatif::ProgressBar::hidden();
@@ -230,6 +241,50 @@ fn sample(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_to_u64_is_round_as_u64() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            1.5,
+            2.5,
+            0.49999999999999994,
+            -0.5,
+            -0.7,
+            4503599627370495.5,
+            4503599627370497.0,
+            9007199254740993.0,
+            1.8446744073709552e19,
+            1.9e19,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+        ];
+        // Simulated times in microseconds at the usual steps, and their neighbours.
+        for n in 0..100_000u64 {
+            let t = n as f64 / 1000.0 * 1e6;
+            xs.extend([t, t + 0.5, t - 0.5, f64::from_bits(t.to_bits() + 1)]);
+            let t = n as f64 * 0.0015 * 1e6;
+            xs.extend([t, f64::from_bits(t.to_bits().saturating_sub(1))]);
+        }
+        // And arbitrary bit patterns (any sign, exponent and fraction).
+        let mut bits = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..200_000 {
+            bits = bits
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            xs.push(f64::from_bits(bits));
+            // Exponents up to 2^70, where the fractions and the saturation are.
+            xs.push(f64::from_bits((bits >> 12) | (((bits >> 3) % 1094) << 52)));
+        }
+        for x in xs {
+            assert_eq!(round_to_u64(x), x.round() as u64, "{x:e}");
+        }
+    }
 
     #[test]
     fn fly_is_a_function_of_its_inputs_with_optional_sinks() {
