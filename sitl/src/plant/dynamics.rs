@@ -25,7 +25,7 @@ pub struct RigidBody {
 
 impl RigidBody {
     /// self + s * d (one RK4 stage).
-    #[inline]
+    #[inline(always)]
     pub fn add_scaled(&self, d: &RigidBody, s: f64) -> RigidBody {
         RigidBody {
             position_enu_m: self.position_enu_m + d.position_enu_m * s,
@@ -107,7 +107,7 @@ pub fn loads(c: &Coefficients, body: &RigidBody, act: &Actuation, sur: &Surround
 
 /// R_be of the normalised stage quaternion q / |q|, without a square root: the rotation
 /// matrix of any non-zero q is the unit formula with 2 replaced by s = 2 / |q|^2.
-#[inline]
+#[inline(always)]
 pub fn attitude_matrix(body: &RigidBody) -> Matrix3<f64> {
     let q = &body.attitude;
     let (w, x, y, z) = (q.w, q.i, q.j, q.k);

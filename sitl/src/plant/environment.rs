@@ -181,6 +181,8 @@ pub(crate) struct Turbulence {
     seed: u64,
     gust_air_enu_m_s: Vector3<f64>,
     gust_water_enu_m_s: Vector3<f64>,
+    /// (dt, T, a, sqrt(1 - a^2)) of the last step: the same for every step of a run.
+    decay: (f64, f64, f64, f64),
 }
 
 impl Turbulence {
@@ -190,6 +192,7 @@ impl Turbulence {
             seed,
             gust_air_enu_m_s: Vector3::zeros(),
             gust_water_enu_m_s: Vector3::zeros(),
+            decay: (f64::NAN, f64::NAN, 0.0, 0.0),
         }
     }
 
@@ -209,8 +212,12 @@ impl Turbulence {
             self.gust_water_enu_m_s = Vector3::zeros();
             return;
         }
-        let a = (-dt_s / env.turbulence_time_s).exp();
-        let b = (1.0 - a * a).sqrt();
+        let (dt, time_s, _, _) = self.decay;
+        if dt != dt_s || time_s != env.turbulence_time_s {
+            let a = (-dt_s / env.turbulence_time_s).exp();
+            self.decay = (dt_s, env.turbulence_time_s, a, (1.0 - a * a).sqrt());
+        }
+        let (_, _, a, b) = self.decay;
         if env.wind_turbulence_m_s > 0.0 {
             let n = self.rng.normal3();
             self.gust_air_enu_m_s = a * self.gust_air_enu_m_s + (env.wind_turbulence_m_s * b) * n;

@@ -12,6 +12,10 @@
 //! - [`forces`], [`moments`]: the body-frame loads.
 //! - [`dynamics`]: the derivative; [`rk4`]: the integrator.
 //! - [`environment`]: wind, current, turbulence, d_F / d_M, faults (issue 5).
+//!
+//! Speed (docs/performance.md): the functions of one step are inlined into `Plant::step` by
+//! `#[inline(always)]`, not left to the inliner, whose choices move with unrelated code; terms a
+//! medium's share makes zero are not computed (`medium::acting`).
 
 pub mod coefficients;
 pub mod dynamics;

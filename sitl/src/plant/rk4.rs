@@ -5,7 +5,7 @@ use super::dynamics::{derivative, Actuation, RigidBody, Surroundings};
 
 /// One RK4 step of size h. `act` gives the actuators at the stage times t0, t0 + h/2 and t0 + h
 /// (the motor and arm states are solved exactly over the step, see `rotors`, and sampled here).
-#[inline]
+#[inline(always)]
 pub fn rk4_step(
     c: &Coefficients,
     y: &RigidBody,
