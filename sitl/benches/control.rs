@@ -1,6 +1,7 @@
-//! Control benchmarks: one FlightController step (air hover, water cruise), and the cross-medium
-//! scenario end to end (plant + controller, no logging), whose simulated 36 s divided by the
-//! measured time is the factor faster than real time (issue 3 target: >= 2000x on one core).
+//! Control benchmarks: one FlightController step (air hover, water cruise), the plant -> firmware
+//! feedback conversion, and the cross-medium scenario end to end (plant + controller, no
+//! logging), whose simulated 36 s divided by the measured time is the factor faster than real
+//! time (issue 3 target: >= 2000x on one core).
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -9,7 +10,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use firmware_core::feedback::Feedback;
 use firmware_core::flight::{FlightController, Setpoint};
 use firmware_core::params::ParamStore;
-use sitl::plant::VehicleParams;
+use nalgebra::Vector3;
+use sitl::plant::{PlantState, VehicleParams};
 use sitl::scenario::{run, RunOptions, Scenario};
 
 fn controller_step(c: &mut Criterion) {
@@ -46,6 +48,17 @@ fn controller_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// The plant -> firmware conversion of every control step (Euler angles, ENU velocity, f32).
+fn feedback_conversion(c: &mut Criterion) {
+    let mut s = PlantState::at_rest(Vector3::new(0.3, -0.2, 1.0), [0.05, -0.04, 2.9]);
+    s.velocity_body_m_s = Vector3::new(0.4, -0.1, 0.2);
+    s.rates_body_rad_s = Vector3::new(0.1, -0.05, 0.02);
+    s.rotor_omega_rad_s = [202.0; 4];
+    c.bench_function("bridge_feedback", |b| {
+        b.iter(|| black_box(sitl::bridge::feedback(black_box(&s))))
+    });
+}
+
 fn cross_medium_scenario(c: &mut Criterion) {
     let sc = Scenario::bundled("cross-medium").unwrap();
     let p = VehicleParams::chen2019();
@@ -74,5 +87,10 @@ fn cross_medium_scenario(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, controller_step, cross_medium_scenario);
+criterion_group!(
+    benches,
+    controller_step,
+    feedback_conversion,
+    cross_medium_scenario
+);
 criterion_main!(benches);

@@ -1,4 +1,5 @@
-//! Plant speed: one RK4 step, and a 60 s replay at 1 kHz (60,000 steps) without CSV writing.
+//! Plant speed: one RK4 step (in air, submerged, in the layer with every term), and a 60 s replay
+//! at 1 kHz (60,000 steps) without CSV writing.
 //! Target (issue 2): the replay in under 30 ms on one core. Figures go to docs/performance.md.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -21,6 +22,26 @@ fn plant_step(c: &mut Criterion) {
     c.bench_function("plant_step_air", |b| {
         b.iter(|| {
             plant.step(black_box(&input));
+            black_box(plant.state().position_enu_m.z)
+        })
+    });
+    // Submerged in the water configuration (arms flipped, thrust reversed): the water terms.
+    let hover_w = p.hover_omega_air_rad_s() * 0.5;
+    let mut init_w = PlantState::at_rest(Vector3::new(0.0, 0.0, -2.0), [0.01, -0.02, 0.3]);
+    init_w.rotor_omega_rad_s = [hover_w; 4];
+    init_w.arm_angle_rad = std::f64::consts::PI;
+    let input_w = PlantInput {
+        rotor_omega_cmd_rad_s: [hover_w + 1.0, hover_w - 1.0, hover_w + 0.5, hover_w - 0.5],
+        arm_angle_cmd_rad: std::f64::consts::PI,
+    };
+    let mut plant = Plant::new(p.clone(), init_w);
+    c.bench_function("plant_step_water", |b| {
+        b.iter(|| {
+            plant.step(black_box(&input_w));
+            // Keep it submerged so the benchmark measures the same regime throughout.
+            if plant.state().position_enu_m.z > -1.0 || plant.state().position_enu_m.z < -3.0 {
+                plant = Plant::new(plant.params().clone(), init_w);
+            }
             black_box(plant.state().position_enu_m.z)
         })
     });
