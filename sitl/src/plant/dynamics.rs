@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Quaternion, Vector3};
 
 use super::coefficients::Coefficients;
-use super::forces::{body_forces, Forces};
+use super::forces::{body_forces, relative_velocity, Forces};
 use super::medium::{blend, ks};
 use super::moments::{body_moments, Moments};
 use super::rotors::{control_effort, gyro_moment, rotor_wrench};
@@ -25,7 +25,7 @@ pub struct RigidBody {
 
 impl RigidBody {
     /// self + s * d (one RK4 stage).
-    #[inline]
+    #[inline(always)]
     pub fn add_scaled(&self, d: &RigidBody, s: f64) -> RigidBody {
         RigidBody {
             position_enu_m: self.position_enu_m + d.position_enu_m * s,
@@ -107,7 +107,7 @@ pub fn loads(c: &Coefficients, body: &RigidBody, act: &Actuation, sur: &Surround
 
 /// R_be of the normalised stage quaternion q / |q|, without a square root: the rotation
 /// matrix of any non-zero q is the unit formula with 2 replaced by s = 2 / |q|^2.
-#[inline]
+#[inline(always)]
 pub fn attitude_matrix(body: &RigidBody) -> Matrix3<f64> {
     let q = &body.attitude;
     let (w, x, y, z) = (q.w, q.i, q.j, q.k);
@@ -150,16 +150,15 @@ fn loads_in(
     ];
     let effort = control_effort(kt, kq, c.moment_arm_m, &omega_sq); // eqs. (3)-(4)
     let (thrust, rotor_moment) = rotor_wrench(&effort, act.cos_arm); // eq. (18)
-    let up_body = r_eb * Vector3::z();
+                                                                     // R_eb (0, 0, 1) is the third row of R_be (R_eb = R_be^T).
+    let up_body = Vector3::new(r_be[(2, 0)], r_be[(2, 1)], r_be[(2, 2)]);
     let v = &body.velocity_body_m_s;
-    let rel_water = v - r_eb * sur.water_enu_m_s;
-    let rel_air = v - r_eb * sur.air_enu_m_s;
     let forces = body_forces(
         c,
         k,
         &up_body,
-        &rel_water,
-        &rel_air,
+        || relative_velocity(&r_eb, v, &sur.water_enu_m_s),
+        || relative_velocity(&r_eb, v, &sur.air_enu_m_s),
         thrust,
         sur.force_body_n,
     );
@@ -185,7 +184,7 @@ fn loads_in(
 /// d/dt of the rigid-body state:
 /// dv_b = m_k^-1 F - w x v,  dw_b = J_k^-1 (M - w x J_k w),  dxi = R_be v_b,  dq = q (0, w) / 2,
 /// with m_k = m + ks (m_u, m_v, m_w) and J_k = J + ks (m_p, m_q, m_r) (eq. 12, ks-scaled).
-#[inline]
+#[inline(always)]
 pub fn derivative(
     c: &Coefficients,
     body: &RigidBody,
@@ -197,17 +196,23 @@ pub fn derivative(
     let v = &body.velocity_body_m_s;
     let w = &body.rates_body_rad_s;
     // m_k^-1 and J_k^-1 are constants outside the layer (ks = 0 or 1): no divisions there.
+    let layer: (Vector3<f64>, Vector3<f64>, Vector3<f64>);
     let (j_k, inv_m_k, inv_j_k) = if l.ks == 0.0 {
-        (c.inertia_kg_m2, c.inv_mass_air, c.inv_inertia_air)
+        (&c.inertia_kg_m2, &c.inv_mass_air, &c.inv_inertia_air)
     } else if l.ks == 1.0 {
-        (c.inertia_water_kg_m2, c.inv_mass_water, c.inv_inertia_water)
+        (
+            &c.inertia_water_kg_m2,
+            &c.inv_mass_water,
+            &c.inv_inertia_water,
+        )
     } else {
         let m_k = Vector3::repeat(c.mass_kg) + l.ks * c.added_mass_kg;
         let j_k = c.inertia_kg_m2 + l.ks * c.added_inertia_kg_m2;
-        (j_k, m_k.map(|x| 1.0 / x), j_k.map(|x| 1.0 / x))
+        layer = (j_k, m_k.map(|x| 1.0 / x), j_k.map(|x| 1.0 / x));
+        (&layer.0, &layer.1, &layer.2)
     };
-    let dv = l.forces.total().component_mul(&inv_m_k) - w.cross(v);
-    let dw = (l.moments.total() - w.cross(&j_k.component_mul(w))).component_mul(&inv_j_k);
+    let dv = l.forces.total().component_mul(inv_m_k) - w.cross(v);
+    let dw = (l.moments.total() - w.cross(&j_k.component_mul(w))).component_mul(inv_j_k);
     let dxi = r_be * v;
     let dq = body.attitude * Quaternion::from_imag(*w) * 0.5;
     RigidBody {

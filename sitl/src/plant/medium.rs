@@ -21,6 +21,19 @@ pub fn waterplane_weight(ks: f64) -> f64 {
     4.0 * ks * (1.0 - ks)
 }
 
+/// `term()` where a medium's share (ks or 1 - ks) is non-zero, else zero (`T::default()`)
+/// without computing it: every term the share scales is +-0 there (in air, all water terms).
+/// Only the sign of such a zero can differ from computing it, and each resultant ends with the
+/// disturbance (+0 unless set), whose addition makes any zero +0.
+#[inline(always)]
+pub fn acting<T: Default>(share: f64, term: impl FnOnce() -> T) -> T {
+    if share == 0.0 {
+        T::default()
+    } else {
+        term()
+    }
+}
+
 /// (1 - ks) air + ks water: the blend of kT and kQ across the layer (spec, "Rotors").
 #[inline]
 pub fn blend(air: f64, water: f64, ks: f64) -> f64 {

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 use super::coefficients::Coefficients;
-use super::medium::waterplane_weight;
+use super::medium::{acting, waterplane_weight};
 
 /// Each moment on the vehicle, body frame, about the CG [N m].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,9 +43,9 @@ pub fn waterplane_moment(c: &Coefficients, ks: f64, up_body: &Vector3<f64>) -> V
 }
 
 /// All moments; `up_body` is R_eb (0, 0, 1), `buoyancy_force` is F_b in the body frame (already
-/// ks-scaled).
+/// ks-scaled). The water's terms are not computed in air (ks = 0, [`acting`]).
 #[allow(clippy::too_many_arguments)] // one input per named moment; a bundle would only rename them
-#[inline]
+#[inline(always)] // once per derivative: a call would cost more than the body
 pub fn body_moments(
     c: &Coefficients,
     ks: f64,
@@ -57,10 +57,16 @@ pub fn body_moments(
     disturbance: Vector3<f64>,
 ) -> Moments {
     let w = rates_body_rad_s;
+    let (buoyancy, rot_drag) = acting(ks, || {
+        (
+            c.buoyancy_centre_m.cross(buoyancy_force),
+            -ks * c.rot_drag_n_m_s2.component_mul(&w.abs().component_mul(w)),
+        )
+    });
     Moments {
-        buoyancy: c.buoyancy_centre_m.cross(buoyancy_force),
+        buoyancy,
         waterplane: waterplane_moment(c, ks, up_body),
-        rot_drag: -ks * c.rot_drag_n_m_s2.component_mul(&w.abs().component_mul(w)),
+        rot_drag,
         rotor,
         gyro,
         disturbance,
