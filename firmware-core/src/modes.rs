@@ -105,6 +105,34 @@ impl MediumMode {
             MediumMode::EntryFlip | MediumMode::ExitFlip | MediumMode::Surface
         )
     }
+
+    /// What the control laws' integral states (one set per medium) may do in this mode; the laws
+    /// obey, the machine never reads them (`docs/control.md`, "Crossings").
+    pub fn integral_action(self) -> IntegralAction {
+        match self {
+            // out of the layer with a pure medium model: learn what the model misses
+            MediumMode::Air | MediumMode::Water => IntegralAction::Run,
+            // the layer and the flips: the blended model and the idle rotors teach nothing
+            MediumMode::EntryDecel
+            | MediumMode::EntryFlip
+            | MediumMode::EntryDive
+            | MediumMode::ExitFlip
+            | MediumMode::ExitAccel => IntegralAction::Hold,
+            // a crossing that timed out may have failed on a wrong estimate: start afresh
+            MediumMode::Surface => IntegralAction::Reset,
+        }
+    }
+}
+
+/// What the control laws' integral states may do ([`MediumMode::integral_action`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntegralAction {
+    /// Integrate (where nothing the integral feeds is saturated).
+    Run,
+    /// Keep the value, use it, do not integrate.
+    Hold,
+    /// Forget both media's states.
+    Reset,
 }
 
 impl fmt::Display for MediumMode {
@@ -572,6 +600,21 @@ mod tests {
             m.update(inp);
         }
         m.state()
+    }
+
+    #[test]
+    fn test_integral_action_of_every_mode() {
+        // the pure media learn, the layer and the flips hold, the fallback starts afresh
+        use IntegralAction::*;
+        for m in MediumMode::ALL {
+            let want = match m {
+                MediumMode::Air | MediumMode::Water => Run,
+                MediumMode::Surface => Reset,
+                _ => Hold,
+            };
+            assert_eq!(m.integral_action(), want, "{m}");
+            assert_eq!(m.is_critical(), want == Hold, "{m}");
+        }
     }
 
     #[test]

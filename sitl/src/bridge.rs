@@ -1,7 +1,8 @@
 //! The one crossing between the plant (f64, nalgebra) and the firmware (f32 arrays):
-//! plant state -> firmware [`Feedback`], firmware [`Actuators`] -> plant input, and the firmware's
-//! vehicle-model parameters (`VEH_*`, `MOT_OMEGA_MAX`, `MED_EPS`) set from the plant's
-//! [`VehicleParams`] so the controller's model and the plant agree, and the firmware's SIM_*
+//! plant state -> firmware [`Feedback`], firmware [`Actuators`] -> plant input, the firmware's
+//! vehicle-model parameters (`VEH_*`, `MOT_OMEGA_MAX`, `MED_EPS`) for a plant
+//! ([`firmware_vehicle_values`]: the plant's own [`VehicleParams`], so the controller's model and
+//! the plant agree, or the bundled vehicle's, [`FirmwareModel`]), and the firmware's SIM_*
 //! settings <-> the plant's [`Environment`] (the link faults among them are the host's,
 //! `sim::link_faults`).
 //!
@@ -51,6 +52,44 @@ pub fn plant_input(act: &Actuators) -> PlantInput {
         },
         arm_angle_cmd_rad: f64::from(act.arm_angle_cmd_rad),
     }
+}
+
+/// Which vehicle model the firmware flies with (`--firmware-model`, a scenario's
+/// `firmware_model`): the choice every entry point (`sitl run`, `sitl scenario`) hands to
+/// [`firmware_vehicle_values`]. See docs/sitl.md, "The firmware's model".
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FirmwareModel {
+    /// The plant's own values: the firmware knows the vehicle it flies exactly.
+    #[default]
+    Plant,
+    /// The bundled vehicle (Table A1, `params/chen2019.toml`: the firmware table's `VEH_*`
+    /// defaults), whatever overlays change the plant: a vehicle that is not its model.
+    Nominal,
+}
+
+impl FirmwareModel {
+    /// Name as on the command line and in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            FirmwareModel::Plant => "plant",
+            FirmwareModel::Nominal => "nominal",
+        }
+    }
+}
+
+/// The firmware's vehicle-model parameters (the table's `vehicle` group) for a run against the
+/// plant `p`: the one place that decides them. [`FirmwareModel::Plant`]: derived from the plant's
+/// parameters ([`vehicle_model_values`]); [`FirmwareModel::Nominal`]: the firmware's own defaults
+/// (the bundled vehicle), whatever `p` is.
+pub fn firmware_vehicle_values(p: &VehicleParams, model: FirmwareModel) -> [(Param, f32); 28] {
+    let mut values = vehicle_model_values(p);
+    if model == FirmwareModel::Nominal {
+        for (param, value) in values.iter_mut() {
+            *value = param.default_value();
+        }
+    }
+    values
 }
 
 /// The firmware's vehicle-model parameters (the table's `vehicle` group) derived from the
@@ -170,8 +209,18 @@ pub fn apply_vehicle_params(
     store: &mut ParamStore,
     p: &VehicleParams,
 ) -> Result<(), ModelParamError> {
+    apply_firmware_model(store, p, FirmwareModel::Plant)
+}
+
+/// Set the firmware's vehicle-model parameters for the plant `p` as `model` says
+/// ([`firmware_vehicle_values`]). All-or-nothing: on error the store is unchanged.
+pub fn apply_firmware_model(
+    store: &mut ParamStore,
+    p: &VehicleParams,
+    model: FirmwareModel,
+) -> Result<(), ModelParamError> {
     let mut next = store.clone();
-    for (param, value) in vehicle_model_values(p) {
+    for (param, value) in firmware_vehicle_values(p, model) {
         next.set(param, value).map_err(|error| ModelParamError {
             param,
             value,
@@ -367,6 +416,31 @@ mod tests {
             store.get(Param::VEH_KT_AIR),
             Param::VEH_KT_AIR.default_value()
         );
+    }
+
+    #[test]
+    fn test_nominal_firmware_model_ignores_the_plant() {
+        // GIVEN a plant 10 % heavier in sea water WHEN the firmware keeps the nominal model THEN
+        // every vehicle-group value is the table's default (the bundled vehicle); with the plant
+        // model it follows the plant.
+        let mut p = VehicleParams::chen2019();
+        p.vehicle.mass_kg = 1.32;
+        p.medium.rho_water_kg_m3 = 1025.0;
+        let nominal = firmware_vehicle_values(&p, FirmwareModel::Nominal);
+        for (param, value) in nominal {
+            assert_eq!(value.to_bits(), param.default_value().to_bits(), "{param}");
+        }
+        let plant = firmware_vehicle_values(&p, FirmwareModel::Plant);
+        assert_eq!(plant, vehicle_model_values(&p));
+        let mass =
+            |v: &[(Param, f32); 28]| v.iter().find(|(q, _)| *q == Param::VEH_MASS).unwrap().1;
+        assert_eq!((mass(&nominal), mass(&plant)), (1.2, 1.32));
+        let mut store = ParamStore::new();
+        apply_firmware_model(&mut store, &p, FirmwareModel::Nominal).unwrap();
+        assert_eq!(store, ParamStore::new());
+        apply_firmware_model(&mut store, &p, FirmwareModel::Plant).unwrap();
+        assert_eq!(store.get(Param::VEH_RHO_W), 1025.0);
+        assert_eq!(FirmwareModel::default(), FirmwareModel::Plant);
     }
 
     #[test]

@@ -5,7 +5,12 @@
 //! and B the known acceleration of everything but thrust (gravity; underwater also buoyancy and
 //! drag: the compound multi-model's water terms, blended by ks). U1 here is the force along the
 //! body z axis; the mixer turns it into rotor speeds and handles the arm flip (thrust along -z_b).
+//!
+//! Robust extension (issue 8, [`super::integral`]): the integral surface s = sigma + k_I int(sigma)
+//! adds -d / (cos(phi) cos(theta)) to U1, d the vertical force [N] the model misses (estimated by
+//! the conditional integrator; 0 with the integral off, which is eq. 26 exactly).
 
+use super::integral::{IntegralGains, SurfaceIntegral};
 use super::saturation::sat;
 use super::sliding_surface::SlidingSurface;
 use super::{all_finite, check_positive, GainError};
@@ -53,6 +58,8 @@ pub struct AltitudeOutput {
     pub vertical_force_n: f32,
     /// sigma_z of eq. (23) [m/s].
     pub sigma: f32,
+    /// d: the integral's vertical force, part of `thrust_n` as -d / cos(phi) cos(theta) [N].
+    pub integral_n: f32,
     /// False when the inputs were refused (non-finite or tilt too large); outputs are then 0.
     pub valid: bool,
 }
@@ -63,6 +70,9 @@ pub struct AltitudeControl {
     surface: SlidingSurface,
     lambda_n: f32,
     delta_m_s: f32,
+    integral_gains: IntegralGains,
+    integral: SurfaceIntegral,
+    integrate_dt_s: f32,
     last: AltitudeOutput,
 }
 
@@ -72,6 +82,9 @@ impl Default for AltitudeControl {
             surface: SlidingSurface::default(),
             lambda_n: 1.0,
             delta_m_s: 1.0,
+            integral_gains: IntegralGains::OFF,
+            integral: SurfaceIntegral::default(),
+            integrate_dt_s: 0.0,
             last: AltitudeOutput::default(),
         }
     }
@@ -84,6 +97,15 @@ impl AltitudeControl {
         self.surface.set_gains(g.k1, g.k2)?;
         self.lambda_n = g.lambda_n;
         self.delta_m_s = g.delta_m_s;
+        let ig = self.integral_gains;
+        self.integral.configure(&ig, g.lambda_n, g.delta_m_s)
+    }
+
+    /// Set the integral's k_I [1/s] and bound [N] (both finite and >= 0; [`IntegralGains::OFF`]:
+    /// eq. 26 as printed); on error nothing changes.
+    pub fn set_integral(&mut self, g: &IntegralGains) -> Result<(), GainError> {
+        self.integral.configure(g, self.lambda_n, self.delta_m_s)?;
+        self.integral_gains = *g;
         Ok(())
     }
 
@@ -93,10 +115,12 @@ impl AltitudeControl {
     }
 
     /// One step. `z_err_m` = z - z_d [m], `z_err_rate_m_s` = z_dot - z_d_dot [m/s],
-    /// `z_ref_accel_m_s2` = z_d_ddot [m/s^2] (feed-forward, 0 for a fixed target).
+    /// `z_ref_accel_m_s2` = z_d_ddot [m/s^2] (feed-forward, 0 for a fixed target). Afterwards the
+    /// integral takes this step's sigma over the time [`Self::set_integration`] gave.
     ///
     /// eq. (26): U1 = -(1/k2) A^-1 (k1 z_e_dot + k2 (B - z_d_ddot)) - lambda_z sat(sigma_z),
     /// the equivalent control of eq. (24) plus the switching term.
+    #[inline]
     pub fn update(
         &mut self,
         z_err_m: f32,
@@ -124,19 +148,42 @@ impl AltitudeControl {
         let u_eq = -(1.0 / k2)
             * a_inv
             * (k1 * z_err_rate_m_s + k2 * (model.accel_m_s2 - z_ref_accel_m_s2));
-        let thrust_n = u_eq - self.lambda_n * sat(sigma, self.delta_m_s); // eq. (26)
+        let mut thrust_n = u_eq - self.lambda_n * sat(sigma, self.delta_m_s); // eq. (26)
+        let mut d = 0.0;
+        if self.integral.enabled() {
+            // the integral surface's term: d is an inertial vertical force. The output uses the
+            // integral so far; this step's sigma goes into the next one's.
+            d = self.integral.value();
+            thrust_n -= d / model.tilt_cos;
+            self.integral
+                .integrate(sigma, self.delta_m_s, self.integrate_dt_s);
+        }
         self.last = AltitudeOutput {
             thrust_n,
             vertical_force_n: thrust_n * model.tilt_cos,
             sigma,
+            integral_n: d,
             valid: true,
         };
         self.last
     }
 
-    /// Forget the last output.
+    /// How long each following [`Self::update`] integrates its sigma [s]: the step's time, or 0
+    /// to hold the integral (thrust or speed limited, a mode that forbids it). Starts at 0.
+    #[inline]
+    pub fn set_integration(&mut self, dt_s: f32) {
+        self.integrate_dt_s = dt_s;
+    }
+
+    /// The integral's vertical force d [N].
+    pub fn integral_n(&self) -> f32 {
+        self.integral.value()
+    }
+
+    /// Forget the last output and the integral.
     pub fn reset(&mut self) {
         self.last = AltitudeOutput::default();
+        self.integral.reset();
     }
 
     /// The last output.
@@ -290,5 +337,110 @@ mod tests {
         }
         assert!(z.abs() < 0.01, "z = {z}");
         assert!(max_z < 0.1, "overshoot {max_z}");
+    }
+
+    /// Fly a point mass whose real mass is `real_kg` with the law's model of 1.2 kg for `secs`
+    /// from 1 m below the target; the law integrates every step when `integral` is set.
+    /// Returns the final error [m] and the integral [N].
+    fn fly_heavier(integral: Option<IntegralGains>, real_kg: f32, secs: usize) -> (f32, f32) {
+        let mut c = law();
+        if let Some(g) = integral {
+            c.set_integral(&g).unwrap();
+            c.set_integration(1e-3);
+        }
+        let (mut z, mut v) = (-1.0f32, 0.0f32);
+        for _ in 0..secs * 1000 {
+            let out = c.update(z, v, 0.0, &air_hover_model());
+            let a = out.thrust_n / real_kg - 9.81;
+            v += a * 1e-3;
+            z += v * 1e-3;
+        }
+        (z, c.integral_n())
+    }
+
+    const INTEGRAL: IntegralGains = IntegralGains {
+        ki_1_s: 1.0,
+        max: 5.0,
+    };
+
+    #[test]
+    fn test_integral_surface_removes_the_steady_error_of_a_wrong_mass() {
+        // GIVEN a vehicle 10 % heavier than the law's model (1.32 kg, 1.18 N more weight)
+        // WHEN the paper's law (no integral) flies it THEN it hangs below the target at
+        // sigma = delta (m_real - m) g / lambda, e = sigma / k1 = 0.5 * 1.1772 / 6 / 2 = 4.9 cm
+        let (z, d) = fly_heavier(None, 1.32, 20);
+        assert!((z + 0.049).abs() < 2e-3, "paper law: z = {z}");
+        assert_eq!(d, 0.0);
+        // WHEN the integral surface flies it THEN no error is left and d is the weight it missed
+        let (z, d) = fly_heavier(Some(INTEGRAL), 1.32, 20);
+        assert!(z.abs() < 1e-3, "integral: z = {z}");
+        assert!((d + 0.12 * 9.81).abs() < 0.01, "d = {d}");
+    }
+
+    #[test]
+    fn test_integral_bound_and_hold() {
+        // GIVEN a bound of 0.5 N below the 1.18 N missed: d stops at -0.5 N, an error is left
+        let (z, d) = fly_heavier(
+            Some(IntegralGains {
+                ki_1_s: 1.0,
+                max: 0.5,
+            }),
+            1.32,
+            20,
+        );
+        assert_eq!(d, -0.5);
+        assert!(z < -0.02, "z = {z}");
+        // GIVEN a hold (dt 0): nothing integrates, the output is the paper law's
+        let mut c = law();
+        c.set_integral(&INTEGRAL).unwrap();
+        let paper = law().update(-0.1, 0.05, 0.0, &air_hover_model());
+        c.set_integration(0.0);
+        for _ in 0..100 {
+            assert_eq!(c.update(-0.1, 0.05, 0.0, &air_hover_model()), paper);
+        }
+        assert_eq!(c.integral_n(), 0.0);
+        // integrating, then a reset forgets it; switched off, the bound 0 clears it
+        c.set_integration(1e-3);
+        for _ in 0..100 {
+            c.update(-0.1, 0.05, 0.0, &air_hover_model());
+        }
+        assert!(c.integral_n() < 0.0);
+        let before = c.integral_n();
+        c.update(-3.0, 0.0, 0.0, &air_hover_model()); // sigma = -6: outside the layer
+        assert_eq!(c.integral_n(), before);
+        c.reset();
+        assert_eq!(c.integral_n(), 0.0);
+        c.update(-0.1, 0.05, 0.0, &air_hover_model());
+        c.set_integral(&IntegralGains::OFF).unwrap();
+        assert_eq!(c.integral_n(), 0.0);
+        assert!(c
+            .set_integral(&IntegralGains {
+                ki_1_s: -1.0,
+                max: 1.0
+            })
+            .is_err());
+    }
+
+    #[test]
+    fn test_integral_is_a_vertical_force() {
+        // GIVEN d = -1 N (1 N of weight missed), tilted to cos 0.8 THEN U1 gets 1 / 0.8 N more
+        let mut c = law();
+        c.set_integral(&INTEGRAL).unwrap();
+        c.set_integration(1e-3);
+        let m = AltitudeModel {
+            tilt_cos: 0.8,
+            ..air_hover_model()
+        };
+        // sigma = -0.125 for 1 s: d = k_I lambda / delta * sigma * t = 1 * 12 * -0.125 * 1 = -1.5
+        for _ in 0..1000 {
+            c.update(-0.0625, 0.0, 0.0, &m);
+        }
+        let d = c.integral_n();
+        assert!((d + 1.5).abs() < 1e-3, "{d}");
+        let with = c.update(0.0, 0.0, 0.0, &m);
+        let without = law().update(0.0, 0.0, 0.0, &m);
+        assert!((with.thrust_n - without.thrust_n + d / 0.8).abs() < 1e-4);
+        assert!((with.vertical_force_n - without.vertical_force_n + d).abs() < 1e-4);
+        assert_eq!(with.integral_n, d);
     }
 }

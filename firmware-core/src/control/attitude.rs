@@ -6,9 +6,14 @@
 //! moment, rotor gyroscopic moment, w x J w) are cancelled as part of the equivalent control: the
 //! water model's buoyancy centre lies below the CG and would otherwise tip the vehicle over.
 //! Output moments are body-frame; the mixer handles the arm flip (moments reverse with the arms).
+//!
+//! Robust extension (issue 8, [`super::integral`]): the integral surface s = sigma + k_I int(sigma)
+//! per axis adds -d to the moment, d the moment [N m] the model misses (a buoyancy centre or a
+//! rotor that differs); the caller stops it while the mixer cannot give the moment asked.
 
 use libm::floorf;
 
+use super::integral::{IntegralGains, SurfaceIntegral};
 use super::saturation::sat;
 use super::sliding_surface::SlidingSurface;
 use super::{all_finite, check_positive, GainError};
@@ -33,6 +38,8 @@ pub struct AttitudeOutput {
     pub moment_n_m: [f32; 3],
     /// sigma of each axis [rad/s].
     pub sigma: [f32; 3],
+    /// d of each axis, part of `moment_n_m` as -d [N m].
+    pub integral_n_m: [f32; 3],
     /// False when the inputs were refused; the moments are then 0.
     pub valid: bool,
 }
@@ -44,6 +51,9 @@ pub struct AttitudeControl {
     lambda_n_m: [f32; 3],
     delta_rad_s: [f32; 3],
     inertia_kg_m2: [f32; 3],
+    integral_gains: [IntegralGains; 2],
+    integral: [SurfaceIntegral; 3],
+    integrate_dt_s: [f32; 3],
     last: AttitudeOutput,
 }
 
@@ -54,6 +64,9 @@ impl Default for AttitudeControl {
             lambda_n_m: [0.1; 3],
             delta_rad_s: [1.0; 3],
             inertia_kg_m2: [0.02; 3],
+            integral_gains: [IntegralGains::OFF; 2],
+            integral: [SurfaceIntegral::default(); 3],
+            integrate_dt_s: [0.0; 3],
             last: AttitudeOutput::default(),
         }
     }
@@ -90,7 +103,30 @@ impl AttitudeControl {
             self.lambda_n_m[i] = g.lambda_n_m;
             self.delta_rad_s[i] = g.delta_rad_s;
         }
+        let [rp, yw] = self.integral_gains;
+        self.set_integral(&rp, &yw)
+    }
+
+    /// Set the integrals' k_I [1/s] and bounds [N m] for roll/pitch and yaw (all finite and
+    /// >= 0; [`IntegralGains::OFF`]: eq. 28 as printed); on error nothing changes.
+    pub fn set_integral(
+        &mut self,
+        roll_pitch: &IntegralGains,
+        yaw: &IntegralGains,
+    ) -> Result<(), GainError> {
+        let mut next = self.integral;
+        for (i, g) in [roll_pitch, roll_pitch, yaw].into_iter().enumerate() {
+            next[i].configure(g, self.lambda_n_m[i], self.delta_rad_s[i])?;
+        }
+        self.integral = next;
+        self.integral_gains = [*roll_pitch, *yaw];
         Ok(())
+    }
+
+    /// The effective inertia in use [kg m^2].
+    #[inline]
+    pub fn inertia_kg_m2(&self) -> [f32; 3] {
+        self.inertia_kg_m2
     }
 
     /// Effective inertia about body x, y, z [kg m^2] (all finite and > 0).
@@ -102,6 +138,7 @@ impl AttitudeControl {
 
     /// One step. `err_rad` = eta - eta_d (the yaw error is wrapped here), `err_rate_rad_s` =
     /// eta_dot - eta_d_dot, `known_moment_n_m` = modelled body moments other than the rotors' U2-U4.
+    #[inline]
     pub fn update(
         &mut self,
         err_rad: [f32; 3],
@@ -129,13 +166,47 @@ impl AttitudeControl {
                 - known_moment_n_m[i];
             out.sigma[i] = sigma;
         }
+        if self.integral[0].enabled() || self.integral[2].enabled() {
+            for i in 0..3 {
+                // the integral surface's term; the output uses the integral so far, this step's
+                // sigma goes into the next one's
+                let d = self.integral[i].value();
+                out.moment_n_m[i] -= d;
+                out.integral_n_m[i] = d;
+                self.integral[i].integrate(
+                    out.sigma[i],
+                    self.delta_rad_s[i],
+                    self.integrate_dt_s[i],
+                );
+            }
+        }
         self.last = out;
         out
     }
 
-    /// Forget the last output.
+    /// How long each following [`Self::update`] integrates each axis' sigma [s]: the step's
+    /// time, or 0 to hold that axis' integral (the mixer cut its moment, a mode that forbids it).
+    /// Starts at 0.
+    #[inline]
+    pub fn set_integration(&mut self, dt_s: [f32; 3]) {
+        self.integrate_dt_s = dt_s;
+    }
+
+    /// The integrals' moments d (roll, pitch, yaw) [N m].
+    pub fn integral_n_m(&self) -> [f32; 3] {
+        [
+            self.integral[0].value(),
+            self.integral[1].value(),
+            self.integral[2].value(),
+        ]
+    }
+
+    /// Forget the last output and the integrals.
     pub fn reset(&mut self) {
         self.last = AttitudeOutput::default();
+        for i in self.integral.iter_mut() {
+            i.reset();
+        }
     }
 
     /// The last output.
@@ -147,6 +218,7 @@ impl AttitudeControl {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::integral::IntegralGains;
 
     fn law() -> AttitudeControl {
         let mut a = AttitudeControl::default();
@@ -246,5 +318,71 @@ mod tests {
             phi += p * 1e-3;
         }
         assert!(phi.abs() < 1e-3, "phi = {phi}");
+    }
+
+    #[test]
+    fn test_integral_surface_holds_against_an_unknown_moment() {
+        // GIVEN a roll axis with 0.02 N m the law does not know (a buoyancy centre 1 mm off)
+        // WHEN flown 5 s from level THEN the paper's law is left sigma = delta M / lambda = 0.04,
+        // e = sigma / k1 = 10 mrad off; the integral surface ends within 0.1 mrad, d = 0.02 N m.
+        let fly = |integral: bool| {
+            let mut a = law();
+            if integral {
+                let g = IntegralGains {
+                    ki_1_s: 3.0,
+                    max: 0.2,
+                };
+                a.set_integral(&g, &IntegralGains::OFF).unwrap();
+                a.set_integration([1e-3; 3]);
+            }
+            let j = 2.365e-2f32;
+            let (mut phi, mut p) = (0.0f32, 0.0f32);
+            for _ in 0..5000 {
+                let out = a.update([phi, 0.0, 0.0], [p, 0.0, 0.0], [0.0; 3]);
+                p += (out.moment_n_m[0] + 0.02) / j * 1e-3;
+                phi += p * 1e-3;
+            }
+            (phi, a.integral_n_m())
+        };
+        let (phi, d) = fly(false);
+        assert!(
+            (phi - 0.01).abs() < 5e-4 && d == [0.0; 3],
+            "paper law: {phi} {d:?}"
+        );
+        let (phi, d) = fly(true);
+        assert!(phi.abs() < 1e-4, "integral: {phi}");
+        assert!(
+            (d[0] - 0.02).abs() < 1e-3 && d[1] == 0.0 && d[2] == 0.0,
+            "{d:?}"
+        );
+    }
+
+    #[test]
+    fn test_integral_holds_per_axis() {
+        let mut a = law();
+        let g = IntegralGains {
+            ki_1_s: 1.0,
+            max: 0.1,
+        };
+        a.set_integral(&g, &g).unwrap();
+        // yaw held (the mixer cut it), roll and pitch integrate
+        a.set_integration([1e-3, 1e-3, 0.0]);
+        a.update([0.05, -0.05, 0.05], [0.0; 3], [0.0; 3]);
+        let d = a.integral_n_m();
+        assert!(d[0] > 0.0 && d[1] < 0.0 && d[2] == 0.0, "{d:?}");
+        // the output carries it: the paper law's moments minus d
+        let with = a.update([0.0; 3], [0.0; 3], [0.0; 3]);
+        assert_eq!(with.moment_n_m, [-d[0], -d[1], 0.0]);
+        assert!(a
+            .set_integral(
+                &g,
+                &IntegralGains {
+                    ki_1_s: f32::NAN,
+                    max: 0.1
+                }
+            )
+            .is_err());
+        a.reset();
+        assert_eq!(a.integral_n_m(), [0.0; 3]);
     }
 }

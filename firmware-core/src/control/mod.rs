@@ -6,12 +6,15 @@
 //!
 //! - [`saturation`]: the continuous saturation of eq. (27).
 //! - [`sliding_surface`]: the sliding manifold sigma = k1 e + k2 e_dot of eq. (23).
+//! - [`integral`]: the integral of an integral sliding surface s = sigma + k_I int(sigma) (eq. 23
+//!   extended, issue 8): the robust laws' state, one per axis and per medium's law.
 //! - [`altitude`]: the altitude SMC of eqs. (24)-(26): thrust along the body z axis.
 //! - [`position`]: x/y sliding-mode position control -> desired roll and pitch.
 //! - [`attitude`]: the attitude SMC of eq. (28): body moments.
 
 pub mod altitude;
 pub mod attitude;
+pub mod integral;
 pub mod position;
 pub mod saturation;
 pub mod sliding_surface;

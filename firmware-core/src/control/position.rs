@@ -16,9 +16,15 @@
 //! by the yaw and turned into the roll and pitch that point the thrust axis along it (eq. 7's A_xi
 //! rows), limited to a maximum tilt. With the arms flipped the thrust acts along -z_b, so the body
 //! axis points against the force.
+//!
+//! Robust extension (issue 8, [`super::integral`]): the integral surface s = sigma + k_I int(sigma)
+//! per axis adds -d to a_d, d the acceleration [m/s^2] the model misses (a current, a wind, a
+//! wrong mass). It integrates only while neither the speed limit nor the tilt limit cuts (the
+//! integral then has no say in what the vehicle does), besides what the caller forbids.
 
 use libm::{atanf, cosf, sinf, sqrtf, tanf};
 
+use super::integral::{IntegralGains, SurfaceIntegral};
 use super::saturation::sat;
 use super::sliding_surface::SlidingSurface;
 use super::{all_finite, check_positive, GainError};
@@ -86,6 +92,8 @@ pub struct PositionOutput {
     pub pitch_rad: f32,
     /// True when the tilt limit cut the horizontal force.
     pub tilt_limited: bool,
+    /// d of each axis, part of `accel_m_s2` as -d [m/s^2].
+    pub integral_m_s2: [f32; 2],
     /// False when the inputs were refused; the output is then level.
     pub valid: bool,
 }
@@ -139,6 +147,9 @@ pub struct PositionControl {
     delta_m_s: f32,
     max_tilt_rad: f32,
     tan_max_tilt: f32,
+    integral_gains: IntegralGains,
+    integral: [SurfaceIntegral; 2],
+    integrate_dt_s: f32,
     last: PositionOutput,
 }
 
@@ -150,6 +161,9 @@ impl Default for PositionControl {
             delta_m_s: 1.0,
             max_tilt_rad: 0.35,
             tan_max_tilt: tanf(0.35),
+            integral_gains: IntegralGains::OFF,
+            integral: [SurfaceIntegral::default(); 2],
+            integrate_dt_s: 0.0,
             last: PositionOutput::default(),
         }
     }
@@ -162,6 +176,22 @@ impl PositionControl {
         self.surface.set_gains(g.k1, g.k2)?;
         self.lambda_m_s2 = g.lambda_m_s2;
         self.delta_m_s = g.delta_m_s;
+        let ig = self.integral_gains;
+        for i in self.integral.iter_mut() {
+            i.configure(&ig, g.lambda_m_s2, g.delta_m_s)?;
+        }
+        Ok(())
+    }
+
+    /// Set the integrals' k_I [1/s] and bound [m/s^2] (both finite and >= 0, shared by x and y;
+    /// [`IntegralGains::OFF`]: no integral); on error nothing changes.
+    pub fn set_integral(&mut self, g: &IntegralGains) -> Result<(), GainError> {
+        let mut next = self.integral;
+        for i in next.iter_mut() {
+            i.configure(g, self.lambda_m_s2, self.delta_m_s)?;
+        }
+        self.integral = next;
+        self.integral_gains = *g;
         Ok(())
     }
 
@@ -202,6 +232,7 @@ impl PositionControl {
     /// velocity is positive velocity feedback wherever the model's drag exceeds the real one (an
     /// overestimated Cd makes the vehicle run away at the tilt limit), while drag at v_c only
     /// shifts the steady speed a little and the surface keeps the feedback negative.
+    #[inline]
     pub fn update_with(
         &mut self,
         t: &Tracking,
@@ -247,12 +278,20 @@ impl PositionControl {
             return self.last;
         }
         let mut accel = [0.0f32; 2];
+        let mut sigma = [0.0f32; 2];
         for i in 0..2 {
             // eq. (23) as a velocity error: k2 (v - v_c) = k1 e + k2 e_dot below the limit
             let v = t.ff_velocity_m_s[i] + t.err_rate_m_s[i];
-            let sigma = k2 * (v - v_cmd[i]);
+            sigma[i] = k2 * (v - v_cmd[i]);
             // equivalent control (eq. 24 form) + switching (eq. 26 form, eq. 27 sat)
-            accel[i] = dv_cmd[i] - self.lambda_m_s2 * sat(sigma, self.delta_m_s);
+            accel[i] = dv_cmd[i] - self.lambda_m_s2 * sat(sigma[i], self.delta_m_s);
+        }
+        let integral_on = self.integral[0].enabled();
+        let mut d = [0.0f32; 2];
+        if integral_on {
+            // minus the integral surface's term
+            d = [self.integral[0].value(), self.integral[1].value()];
+            accel = [accel[0] - d[0], accel[1] - d[1]];
         }
         let force = [
             ctx.mass_kg[0] * accel[0] - known[0],
@@ -273,14 +312,42 @@ impl PositionControl {
             roll_rad,
             pitch_rad,
             tilt_limited,
+            integral_m_s2: d,
             valid: true,
         };
+        if integral_on {
+            // the output used the integrals so far; this step's sigma goes into the next one's
+            let dt = if tilt_limited || speed_limited {
+                0.0
+            } else {
+                self.integrate_dt_s
+            };
+            for (int, sigma) in self.integral.iter_mut().zip(sigma) {
+                int.integrate(sigma, self.delta_m_s, dt);
+            }
+        }
         self.last
     }
 
-    /// Forget the last output.
+    /// How long each following update integrates its sigma [s]: the step's time, or 0 to hold
+    /// the integrals (a mode that forbids it). An update whose tilt limit cuts holds them too.
+    /// Starts at 0.
+    #[inline]
+    pub fn set_integration(&mut self, dt_s: f32) {
+        self.integrate_dt_s = dt_s;
+    }
+
+    /// The integrals' accelerations d (x, y) [m/s^2].
+    pub fn integral_m_s2(&self) -> [f32; 2] {
+        [self.integral[0].value(), self.integral[1].value()]
+    }
+
+    /// Forget the last output and the integrals.
     pub fn reset(&mut self) {
         self.last = PositionOutput::default();
+        for i in self.integral.iter_mut() {
+            i.reset();
+        }
     }
 
     /// The last output.
@@ -640,5 +707,81 @@ mod tests {
             assert!(!p.update(&t, &ctx(10.0, 0.0, 1.0)).valid);
         }
         assert!(p.set_max_tilt(f32::NAN).is_err());
+    }
+
+    /// Fly a 2.2 kg point mass in x under a constant push `push_n` (a current the law does not
+    /// know), reversed thrust 7.848 N as under water, from 0.3 m short of the target, 30 s.
+    /// Returns the final error [m] and the integral [m/s^2].
+    fn fly_pushed(integral: Option<IntegralGains>, push_n: f32) -> (f32, f32) {
+        let mut p = law();
+        if let Some(g) = integral {
+            p.set_integral(&g).unwrap();
+            p.set_integration(1e-3);
+        }
+        let (m, dt) = (2.2f32, 1e-3f32);
+        let (mut x, mut v) = (-0.3f32, 0.0f32);
+        let c = ThrustContext {
+            mass_kg: [m, m],
+            ..ctx(-7.848, 0.0, -1.0)
+        };
+        for _ in 0..30_000 {
+            let out = p.update(&track([x, 0.0], [v, 0.0]), &c);
+            let fx = 7.848 * libm::tanf(-out.pitch_rad);
+            v += (fx + push_n) / m * dt;
+            x += v * dt;
+        }
+        (x, p.integral_m_s2()[0])
+    }
+
+    const INTEGRAL: IntegralGains = IntegralGains {
+        ki_1_s: 0.5,
+        max: 1.0,
+    };
+
+    #[test]
+    fn test_integral_surface_holds_against_a_constant_push() {
+        // GIVEN 0.8 N along x the law does not know (a 0.3 m/s current on Sy) on 2.2 kg
+        // WHEN the paper's law holds THEN sigma = delta a / lambda = 1 * 0.364 / 2 = 0.18 m/s,
+        // e = sigma / k1 = 0.18 m downstream
+        let (x, d) = fly_pushed(None, 0.8);
+        assert!((x - 0.182).abs() < 0.01, "paper law: x = {x}");
+        assert_eq!(d, 0.0);
+        // WHEN the integral surface holds THEN no error is left and d is the push per kg
+        let (x, d) = fly_pushed(Some(INTEGRAL), 0.8);
+        assert!(x.abs() < 1e-3, "integral: x = {x}");
+        assert!((d - 0.8 / 2.2).abs() < 0.01, "d = {d}");
+    }
+
+    #[test]
+    fn test_integral_holds_at_the_speed_and_tilt_limits() {
+        let mut p = law();
+        p.set_integral(&INTEGRAL).unwrap();
+        p.set_integration(1e-3);
+        // inside the boundary layer, below both limits: it integrates
+        let c = ctx(11.772, 0.0, 1.0);
+        p.update(&track([0.1, 0.0], [0.2, 0.0]), &c);
+        let d = p.integral_m_s2();
+        assert!(d[0] != 0.0, "{d:?}");
+        // the speed limit cuts the command: held
+        let mut t = track([0.1, 0.0], [0.2, 0.0]);
+        t.max_speed_m_s = 0.05;
+        let out = p.update(&t, &c);
+        assert!(out.speed_limited);
+        assert_eq!(p.integral_m_s2(), d);
+        // the tilt limit cuts the force: held (a tiny vertical force makes any push too much)
+        let out = p.update(&track([0.1, 0.0], [0.2, 0.0]), &ctx(0.01, 0.0, 1.0));
+        assert!(out.tilt_limited && !out.speed_limited);
+        assert_eq!(p.integral_m_s2(), d);
+        // the caller's hold
+        p.set_integration(0.0);
+        p.update(&track([0.1, 0.0], [0.2, 0.0]), &c);
+        assert_eq!(p.integral_m_s2(), d);
+        // the output carries d: a_d is the paper law's minus d
+        let with = p.update(&track([0.1, 0.0], [0.2, 0.0]), &c);
+        let paper = law().update(&track([0.1, 0.0], [0.2, 0.0]), &c);
+        assert!((with.accel_m_s2[0] - paper.accel_m_s2[0] + d[0]).abs() < 1e-6);
+        assert_eq!(with.integral_m_s2, d);
+        p.reset();
+        assert_eq!(p.integral_m_s2(), [0.0; 2]);
     }
 }

@@ -3,6 +3,7 @@
 
 use crate::control::altitude::AltitudeGains;
 use crate::control::attitude::AttitudeGains;
+use crate::control::integral::IntegralGains;
 use crate::control::position::PositionGains;
 use crate::crossing::Crossing;
 use crate::mixer::RotorCoefficients;
@@ -59,16 +60,34 @@ pub struct GainSet {
     pub max_speed_up_m_s: f32,
     /// Max descent speed [m/s].
     pub max_speed_down_m_s: f32,
+    /// The robust laws (issue 8, `docs/control.md`); `None`: the paper's laws as printed.
+    pub robust: Option<RobustGains>,
+}
+
+/// One medium's robust extension: the integral of each law's integral sliding surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobustGains {
+    /// Altitude law [N].
+    pub altitude: IntegralGains,
+    /// Horizontal position law [m/s^2].
+    pub position: IntegralGains,
+    /// Roll and pitch [N m].
+    pub roll_pitch: IntegralGains,
+    /// Yaw [N m].
+    pub yaw: IntegralGains,
 }
 
 /// The parameters of one medium's [`GainSet`]: per law [k1, k2, lambda, delta], then the limits
-/// [tilt, horizontal speed, climb speed, descent speed].
+/// [tilt, horizontal speed, climb speed, descent speed], then the robust switch and per law
+/// [k_I, bound].
 struct GainSetParams {
     altitude: [Param; 4],
     position: [Param; 4],
     roll_pitch: [Param; 4],
     yaw: [Param; 4],
     limits: [Param; 4],
+    robust: Param,
+    integral: [[Param; 2]; 4],
 }
 
 /// The air gain set's parameters (arms at 0).
@@ -80,6 +99,13 @@ const AIR_GAINS: GainSetParams = {
         roll_pitch: [P::SMC_ARP_K1, P::SMC_ARP_K2, P::SMC_ARP_LAM, P::SMC_ARP_DLT],
         yaw: [P::SMC_AYW_K1, P::SMC_AYW_K2, P::SMC_AYW_LAM, P::SMC_AYW_DLT],
         limits: [P::LIM_TILT_A, P::LIM_VXY_A, P::LIM_VUP_A, P::LIM_VDN_A],
+        robust: P::SMC_A_ROBUST,
+        integral: [
+            [P::SMC_AZ_KI, P::SMC_AZ_IMAX],
+            [P::SMC_AXY_KI, P::SMC_AXY_IMAX],
+            [P::SMC_ARP_KI, P::SMC_ARP_IMAX],
+            [P::SMC_AYW_KI, P::SMC_AYW_IMAX],
+        ],
     }
 };
 
@@ -92,6 +118,13 @@ const WATER_GAINS: GainSetParams = {
         roll_pitch: [P::SMC_WRP_K1, P::SMC_WRP_K2, P::SMC_WRP_LAM, P::SMC_WRP_DLT],
         yaw: [P::SMC_WYW_K1, P::SMC_WYW_K2, P::SMC_WYW_LAM, P::SMC_WYW_DLT],
         limits: [P::LIM_TILT_W, P::LIM_VXY_W, P::LIM_VUP_W, P::LIM_VDN_W],
+        robust: P::SMC_W_ROBUST,
+        integral: [
+            [P::SMC_WZ_KI, P::SMC_WZ_IMAX],
+            [P::SMC_WXY_KI, P::SMC_WXY_IMAX],
+            [P::SMC_WRP_KI, P::SMC_WRP_IMAX],
+            [P::SMC_WYW_KI, P::SMC_WYW_IMAX],
+        ],
     }
 };
 
@@ -120,6 +153,17 @@ impl GainSet {
             delta_rad_s: v(dlt),
         };
         let [tilt, vxy, vup, vdn] = ids.limits;
+        let int = |[ki, max]: [Param; 2]| IntegralGains {
+            ki_1_s: v(ki),
+            max: v(max),
+        };
+        let [iz, ixy, irp, iyw] = ids.integral;
+        let robust = (v(ids.robust) != 0.0).then(|| RobustGains {
+            altitude: int(iz),
+            position: int(ixy),
+            roll_pitch: int(irp),
+            yaw: int(iyw),
+        });
         Self {
             altitude,
             position,
@@ -129,6 +173,7 @@ impl GainSet {
             max_speed_xy_m_s: v(vxy),
             max_speed_up_m_s: v(vup),
             max_speed_down_m_s: v(vdn),
+            robust,
         }
     }
 }

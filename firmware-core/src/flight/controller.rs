@@ -12,11 +12,17 @@ use super::shape::Shaper;
 use super::{FlightConfig, GainSet, Setpoint};
 use crate::control::altitude::{AltitudeControl, AltitudeModel};
 use crate::control::attitude::AttitudeControl;
+use crate::control::integral::IntegralGains;
 use crate::control::position::{PositionControl, ThrustContext, Tracking};
 use crate::feedback::{Actuators, Feedback};
 use crate::mixer::{effort_from_wrench, Mixer};
-use crate::modes::{MediumMode, ModeEvent, ModeInputs, ModeMachine};
+use crate::modes::{IntegralAction, MediumMode, ModeEvent, ModeInputs, ModeMachine};
 use crate::params::ParamStore;
+
+/// Largest reference acceleration the robust laws take from the setpoint's velocity, per axis
+/// [m/s^2]: a smooth path (the Section 5.3 sine: at most 0.25 m/s^2) passes whole, a velocity that
+/// jumps (a moving target stopping dead) is left to the feedback as before.
+const REF_ACCEL_MAX_M_S2: f32 = 2.0;
 
 /// Index of the air and water gain sets, and of the laws kept per set.
 const AIR: usize = 0;
@@ -38,6 +44,8 @@ fn gain_set_index(mode: MediumMode) -> usize {
 struct Derived {
     /// Horizontal surface slope k1/k2 of the x/y law [1/s].
     slope_xy_1_s: f32,
+    /// Vertical surface slope k1/k2 of the altitude law [1/s].
+    slope_z_1_s: f32,
     /// 1 / (k1/k2) of the altitude surface [s].
     z_surface_time_s: f32,
     /// delta / (lambda k2) of the altitude law [s/kg]: times m_k, 1 / eta_z.
@@ -52,11 +60,23 @@ impl Derived {
         let (a, p) = (&g.altitude, &g.position);
         Self {
             slope_xy_1_s: p.k1 / p.k2,
+            slope_z_1_s: a.k1 / a.k2,
             z_surface_time_s: a.k2 / a.k1,
             z_switch_time_s_kg: a.delta_m_s / (a.lambda_n * a.k2),
             force_xy_max_n: tanf(g.max_tilt_rad.min(1.4)) * vertical_force_n,
         }
     }
+}
+
+/// The channels the mixer could not give as asked (saturation priority), for the anti-windup.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct MixerCut {
+    /// U1.
+    thrust: bool,
+    /// U2 or U3.
+    roll_pitch: bool,
+    /// U4.
+    yaw: bool,
 }
 
 /// The tracking errors the laws get, limited so the closed loop stays within the speed limits.
@@ -70,6 +90,8 @@ struct LimitedErrors {
     max_speed_xy_m_s: f32,
     /// Limit of the x/y law's position-error speed [m/s] (x/y arrive when z does).
     max_err_speed_xy_m_s: f32,
+    /// z's error was scaled down: the vertical speed limit holds the altitude law back.
+    z_speed_limited: bool,
 }
 
 /// What the last step did, for logs, plots and telemetry.
@@ -91,6 +113,20 @@ pub struct FlightStatus {
     pub motors_on: bool,
     /// The feedback was usable (all finite).
     pub feedback_valid: bool,
+    /// The robust laws' integrals in use (the gain set's): altitude [N] (the vertical force the
+    /// model misses), x/y [m/s^2], roll/pitch/yaw [N m]; 0 with the robust laws off.
+    pub integral: Integrals,
+}
+
+/// The integrals of one medium's robust laws ([`FlightStatus::integral`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Integrals {
+    /// Altitude law: the vertical force the model misses [N].
+    pub altitude_n: f32,
+    /// x/y law: the horizontal acceleration the model misses, ENU [m/s^2].
+    pub position_m_s2: [f32; 2],
+    /// Attitude law: the body moments the model misses [N m].
+    pub attitude_n_m: [f32; 3],
 }
 
 /// The flight controller: modes, sliding-mode laws and mixer.
@@ -106,6 +142,12 @@ pub struct FlightController {
     last_us: Option<u64>,
     last_setpoint: Option<Setpoint>,
     shaper: Shaper,
+    /// The shaped feed-forward velocity of the last step [m/s] (for the reference acceleration).
+    last_vff_m_s: [f32; 3],
+    /// What the mixer could not give at the last step.
+    mixer_cut: MixerCut,
+    /// The last arm angle [rad] and its cosine.
+    arm_cos: (f32, f32),
     effort: [f32; 4],
     status: FlightStatus,
 }
@@ -125,6 +167,9 @@ impl FlightController {
             last_us: None,
             last_setpoint: None,
             shaper: Shaper::default(),
+            last_vff_m_s: [0.0; 3],
+            mixer_cut: MixerCut::default(),
+            arm_cos: (0.0, 1.0),
             effort: [0.0; 4],
             status: FlightStatus::default(),
         };
@@ -145,16 +190,48 @@ impl FlightController {
             let _ = self.position[i].set_gains(&g.position);
             let _ = self.position[i].set_max_tilt(g.max_tilt_rad);
             let _ = self.attitude[i].set_gains(&g.roll_pitch, &g.yaw);
+            // Robust off: every integral's bound is 0, which also clears what it held.
+            let off = IntegralGains::OFF;
+            let r = g.robust;
+            let _ = self.altitude[i].set_integral(r.as_ref().map_or(&off, |r| &r.altitude));
+            let _ = self.position[i].set_integral(r.as_ref().map_or(&off, |r| &r.position));
+            let _ = self.attitude[i].set_integral(
+                r.as_ref().map_or(&off, |r| &r.roll_pitch),
+                r.as_ref().map_or(&off, |r| &r.yaw),
+            );
         }
         if let Some(m) = Mixer::new(cfg.arm_length_m, cfg.omega_max_rad_s) {
             self.mixer = m;
         }
         self.modes.set_config(cfg.modes);
+        self.status.integral = Integrals::default(); // the next step reports what is left
         self.cfg = cfg;
         self.derived = [
             Derived::new(&cfg.air, cfg.vehicle.steady_vertical_force_n(false)),
             Derived::new(&cfg.water, cfg.vehicle.steady_vertical_force_n(true)),
         ];
+    }
+
+    /// cos(arm angle), computed again only when the angle changed (it rests at 0 or pi but while
+    /// the arms turn).
+    #[inline]
+    fn cos_arm(&mut self, arm_angle_rad: f32) -> f32 {
+        let (a, c) = self.arm_cos;
+        if a.to_bits() == arm_angle_rad.to_bits() {
+            return c;
+        }
+        let c = cosf(arm_angle_rad);
+        self.arm_cos = (arm_angle_rad, c);
+        c
+    }
+
+    /// Gain set `gi` (AIR or WATER).
+    fn gains(&self, gi: usize) -> &GainSet {
+        if gi == WATER {
+            &self.cfg.water
+        } else {
+            &self.cfg.air
+        }
     }
 
     /// The configuration in use.
@@ -183,19 +260,43 @@ impl FlightController {
         &self.status
     }
 
-    /// Forget the control laws' state and the layer hold (the mode is kept).
+    /// Forget the control laws' state (the robust laws' integrals of both media among it) and the
+    /// layer hold (the mode is kept). The autopilot calls it at arming: a new flight may carry
+    /// another load.
     pub fn reset(&mut self) {
+        self.reset_laws();
+        self.shaper.reset();
+        self.effort = [0.0; 4];
+    }
+
+    /// How long the robust laws' integrals of gain set `gi` may integrate this step: `dt_s`
+    /// where the mode lets them (`action`) and the medium model is pure (out of the layer: ks = 0
+    /// in air, 1 in water), else 0 (hold). What they feed being saturated holds them too (the
+    /// caller, the laws).
+    #[inline]
+    fn integration_time(gi: usize, action: IntegralAction, ks: f32, dt_s: f32) -> f32 {
+        // ks is in [0, 1]: 0 out of the layer above it (air), 1 below it (water)
+        let pure_medium = ks == gi as f32;
+        if action == IntegralAction::Run && pure_medium {
+            dt_s
+        } else {
+            0.0
+        }
+    }
+
+    fn reset_laws(&mut self) {
         for i in 0..2 {
             self.altitude[i].reset();
             self.position[i].reset();
             self.attitude[i].reset();
         }
-        self.shaper.reset();
-        self.effort = [0.0; 4];
+        self.status.integral = Integrals::default();
+        self.mixer_cut = MixerCut::default();
     }
 
     fn idle(&mut self, feedback_valid: bool) -> Actuators {
         self.effort = [0.0; 4];
+        self.mixer_cut = MixerCut::default();
         self.status.motors_on = false;
         self.status.saturated = false;
         self.status.feedback_valid = feedback_valid;
@@ -269,7 +370,7 @@ impl FlightController {
         trig: &AttitudeTrig,
     ) -> LimitedErrors {
         let cfg = &self.cfg;
-        let gains = if gi == WATER { &cfg.water } else { &cfg.air };
+        let gains = self.gains(gi);
         let der = self.derived[gi];
         let [x, y, h] = fb.position_enu_m;
         let v = fb.velocity_enu_m_s;
@@ -310,6 +411,7 @@ impl FlightController {
             err_rate_m_s: [v[0] - vff[0], v[1] - vff[1], v[2] - vff[2]],
             max_speed_xy_m_s: v_xy,
             max_err_speed_xy_m_s: if t_go > 0.0 { exy / t_go } else { v_xy },
+            z_speed_limited: k_z < 1.0,
         }
     }
 
@@ -323,12 +425,18 @@ impl FlightController {
         }
         let sp = self.usable_setpoint(sp, fb);
         let mode = self.update_mode(dt_s, fb, &sp, armed);
+        let integral_action = mode.integral_action();
+        if integral_action == IntegralAction::Reset {
+            self.reset_laws();
+        }
         let ks = medium_ks(fb.position_enu_m[2], self.cfg.modes.eps_m);
         self.status.ks = ks;
         self.status.feedback_valid = true;
 
         // --- setpoint shaping for the mode: layer hold, crossing approach ---
         let (target, vff) = self.shaper.shape(&self.cfg.crossing, mode, fb, &sp);
+        let last_vff = self.last_vff_m_s;
+        self.last_vff_m_s = vff;
         let yaw_sp = sp.yaw_rad;
         self.status.target_enu_m = target;
 
@@ -340,27 +448,58 @@ impl FlightController {
         // --- compound multi-model: gain set by arm configuration, model terms blended by ks ---
         let gi = gain_set_index(mode);
         let thrust_sign = if gi == WATER { -1.0 } else { 1.0 };
+        let robust = self.gains(gi).robust.is_some();
+        let cos_arm = self.cos_arm(fb.arm_angle_rad);
         let veh = &self.cfg.vehicle;
         let terms = MediumTerms::at(veh, ks);
         let v = fb.velocity_enu_m_s;
         // The trigonometry of the attitude, once, from the quaternion (no libm calls).
         let rot = rotation_body_to_enu(fb.attitude_q);
         let trig = AttitudeTrig::new(&rot, fb.euler_rad);
-        // Water drag as the plant has it (spec: body frame, per axis), turned into ENU.
-        let (drag_coeff, area) = (terms.drag_coeff, veh.area_m2);
-        let drag_z_n = drag_enu_z(&rot, v, drag_coeff, area);
 
         // --- errors, limited so the closed loop stays within the speed limits ---
         let lim = self.limited_errors(gi, mode.is_critical(), fb, target, vff, &terms, &trig);
         let (e, e_dot) = (lim.err_m, lim.err_rate_m_s);
 
+        // Water drag as the plant has it (spec: body frame, per axis), turned into ENU. The
+        // paper's law cancels it at the measured velocity (eq. 24's B); the robust law feeds it
+        // forward at the commanded vertical velocity v_cz = v_ff - (k1/k2) e_z (on the surface),
+        // as the x/y law does: cancelling it from the measured velocity is positive feedback
+        // wherever the model's drag exceeds the real one.
+        let (drag_coeff, area) = (terms.drag_coeff, veh.area_m2);
+        let v_drag = if robust {
+            [v[0], v[1], vff[2] - self.derived[gi].slope_z_1_s * e[2]]
+        } else {
+            v
+        };
+        let drag_z_n = drag_enu_z(&rot, v_drag, drag_coeff, area);
+
+        // The reference acceleration of eq. (24) (z_d_ddot) and of the x/y law: the robust laws
+        // take it from the setpoint's velocity; the paper's laws as ported had none (0).
+        let a_ref = if robust {
+            reference_accel(vff, last_vff, dt_s)
+        } else {
+            [0.0; 3]
+        };
+
+        if robust {
+            // --- anti-windup: what each integral feeds, cut at the last mix or by a limit now,
+            // holds it (the x/y law checks its own speed and tilt limits) ---
+            let dt = Self::integration_time(gi, integral_action, ks, dt_s);
+            let c = self.mixer_cut;
+            let hold = |cut: bool| if cut { 0.0 } else { dt };
+            self.altitude[gi].set_integration(hold(c.thrust || lim.z_speed_limited));
+            self.position[gi].set_integration(dt);
+            let rp = hold(c.roll_pitch);
+            self.attitude[gi].set_integration([rp, rp, hold(c.yaw)]);
+        }
         // --- altitude SMC, eqs. (23)-(26) ---
         let accel_z =
             (terms.buoyancy_n - veh.mass_kg * veh.gravity_m_s2 + drag_z_n) / terms.mass_kg[2];
         let alt = self.altitude[gi].update(
             e[2],
             e_dot[2],
-            0.0,
+            a_ref[2],
             &AltitudeModel {
                 tilt_cos: trig.tilt_cos,
                 mass_kg: terms.mass_kg[2],
@@ -375,7 +514,7 @@ impl FlightController {
                 err_m: [e[0], e[1]],
                 err_rate_m_s: [e_dot[0], e_dot[1]],
                 ff_velocity_m_s: [vff[0], vff[1]],
-                ff_accel_m_s2: [0.0, 0.0],
+                ff_accel_m_s2: [a_ref[0], a_ref[1]],
                 max_speed_m_s: lim.max_speed_xy_m_s,
                 max_err_speed_m_s: lim.max_err_speed_xy_m_s,
             },
@@ -397,11 +536,13 @@ impl FlightController {
 
         // --- attitude SMC, eq. (28) ---
         let j_k = terms.inertia_kg_m2;
-        let _ = self.attitude[gi].set_inertia(j_k);
+        if self.attitude[gi].inertia_kg_m2() != j_k {
+            // changes only with ks (in the layer); out of it the check is not repeated
+            let _ = self.attitude[gi].set_inertia(j_k);
+        }
         let euler_rates = euler_rates_sc(&trig, fb.rates_body_rad_s);
         let [roll, pitch, yaw] = fb.euler_rad;
         let err = [roll - att_sp[0], pitch - att_sp[1], yaw - att_sp[2]];
-        let cos_arm = cosf(fb.arm_angle_rad);
         let known = known_moments(fb, &rot, cos_arm, veh, terms.buoyancy_n, j_k);
         let att = self.attitude[gi].update(err, euler_rates, known);
 
@@ -413,6 +554,24 @@ impl FlightController {
         if !(alt.valid && pos.valid && att.valid && mix.valid) {
             return self.idle(true);
         }
+        if robust {
+            // what the mixer cut this step holds the integrals it feeds at the next
+            self.mixer_cut = if mix.saturated {
+                let cut = |j: usize| saturated_channel(effort[j], mix.effort[j]);
+                MixerCut {
+                    thrust: cut(0),
+                    roll_pitch: cut(1) || cut(2),
+                    yaw: cut(3),
+                }
+            } else {
+                MixerCut::default()
+            };
+            self.status.integral = Integrals {
+                altitude_n: alt.integral_n,
+                position_m_s2: pos.integral_m_s2,
+                attitude_n_m: att.integral_n_m,
+            };
+        }
         self.effort = mix.effort;
         self.status.thrust_body_z_n = alt.thrust_n;
         self.status.moment_n_m = att.moment_n_m;
@@ -423,6 +582,23 @@ impl FlightController {
             arm_angle_cmd_rad: self.modes.arm_command_rad(),
         }
     }
+}
+
+/// The reference acceleration [m/s^2]: the feed-forward velocity's change since the last step,
+/// each axis limited to [`REF_ACCEL_MAX_M_S2`]; 0 at the first step.
+fn reference_accel(vff: [f32; 3], last_vff: [f32; 3], dt_s: f32) -> [f32; 3] {
+    if dt_s <= 0.0 {
+        return [0.0; 3];
+    }
+    let k = 1.0 / dt_s;
+    let a = |i: usize| ((vff[i] - last_vff[i]) * k).clamp(-REF_ACCEL_MAX_M_S2, REF_ACCEL_MAX_M_S2);
+    [a(0), a(1), a(2)]
+}
+
+/// Whether the mixer gave less (or other) than asked on one channel of U1..U4: beyond f32
+/// round-off of the square-and-root trip.
+fn saturated_channel(asked: f32, got: f32) -> bool {
+    (asked - got).abs() > 1e-3 * (1.0 + asked.abs())
 }
 
 fn feedback_is_finite(fb: &Feedback) -> bool {
@@ -578,5 +754,187 @@ mod tests {
         fb.velocity_enu_m_s[1] = 1.2;
         fc.step(1000, &fb, &sp, true);
         assert!(fc.status().attitude_sp_rad[1] > 0.0, "{:?}", fc.status());
+    }
+
+    /// A controller on `p` and a clock: each call is one 1 ms step.
+    struct Flight {
+        fc: FlightController,
+        now_us: u64,
+    }
+
+    impl Flight {
+        fn new(p: &ParamStore) -> Self {
+            Self {
+                fc: FlightController::new(p),
+                now_us: 0,
+            }
+        }
+
+        fn steps(&mut self, n: usize, fb: &Feedback, target: [f32; 3]) -> Actuators {
+            let mut out = Actuators::idle(0.0);
+            for _ in 0..n {
+                self.now_us += 1000;
+                out = self.fc.step(self.now_us, fb, &Setpoint::hold(target), true);
+            }
+            out
+        }
+    }
+
+    fn robust_off() -> ParamStore {
+        let mut p = params();
+        p.set(Param::SMC_A_ROBUST, 0.0).unwrap();
+        p.set(Param::SMC_W_ROBUST, 0.0).unwrap();
+        p
+    }
+
+    #[test]
+    fn test_robust_laws_are_on_by_default_and_off_is_the_paper_law() {
+        // GIVEN a hover 5 cm below the target WHEN flown 0.5 s THEN with the defaults the air
+        // altitude integral has learnt a missing lift; with the switch off nothing integrates and
+        // the step is the paper law's
+        let fb = fb_at([0.0, 0.0, 1.95], 0.0);
+        let mut on = Flight::new(&params());
+        let mut off = Flight::new(&robust_off());
+        assert!(on.fc.config().air.robust.is_some() && off.fc.config().water.robust.is_none());
+        let first = (
+            on.steps(1, &fb, [0.0, 0.0, 2.0]),
+            off.steps(1, &fb, [0.0, 0.0, 2.0]),
+        );
+        assert_eq!(
+            first.0, first.1,
+            "no integral yet, no feed-forward: the same step"
+        );
+        on.steps(500, &fb, [0.0, 0.0, 2.0]);
+        let b = off.steps(500, &fb, [0.0, 0.0, 2.0]);
+        assert!(
+            on.fc.status().integral.altitude_n < -0.1,
+            "{:?}",
+            on.fc.status()
+        );
+        assert_eq!(off.fc.status().integral, Integrals::default());
+        assert_eq!(
+            b, first.1,
+            "the paper law has no state: the same output every step"
+        );
+    }
+
+    #[test]
+    fn test_each_medium_keeps_its_own_integrals_across_a_crossing() {
+        use MediumMode as M;
+        let mut f = Flight::new(&params());
+        // GIVEN the air altitude integral learnt in a hover below the target
+        f.steps(500, &fb_at([0.0, 0.0, 1.95], 0.0), [0.0, 0.0, 2.0]);
+        let d_air = f.fc.altitude[AIR].integral_n();
+        assert!(d_air < 0.0);
+        // WHEN the vehicle crosses (target below: ENTRY_DECEL, ENTRY_FLIP, arms at pi: ENTRY_DIVE)
+        let below = [0.0, 0.0, -1.0];
+        f.steps(2, &fb_at([0.0, 0.0, -0.05], 0.0), below);
+        assert_eq!(f.fc.medium(), M::EntryFlip);
+        f.steps(1, &fb_at([0.0, 0.0, -0.05], PI), below);
+        assert_eq!(f.fc.medium(), M::EntryDive);
+        // THEN the dive through the layer uses the water set, holding it (nothing learnt yet)
+        f.steps(200, &fb_at([0.0, 0.0, -0.2], PI), below);
+        assert_eq!(f.fc.status().integral.altitude_n, 0.0);
+        // and in WATER the water set learns on its own; the air estimate is kept, not used
+        f.steps(500, &fb_at([0.0, 0.0, -1.05], PI), below);
+        assert_eq!(f.fc.medium(), M::Water);
+        let d_water = f.fc.altitude[WATER].integral_n();
+        let used = f.fc.status().integral.altitude_n; // what the last output used: a step older
+        assert!(
+            d_water < 0.0 && (used - d_water).abs() < 2e-3,
+            "{d_water} {used}"
+        );
+        assert_eq!(f.fc.altitude[AIR].integral_n(), d_air);
+    }
+
+    #[test]
+    fn test_layer_surface_mode_and_arming_hold_or_reset() {
+        // GIVEN AIR inside the layer (taking off from the surface: ks > 0) THEN no integration
+        let mut f = Flight::new(&params());
+        f.steps(500, &fb_at([0.0, 0.0, 0.1], 0.0), [0.0, 0.0, 0.15]);
+        assert_eq!(f.fc.medium(), MediumMode::Air);
+        assert_eq!(f.fc.status().integral, Integrals::default());
+        // out of it, it learns; a reset (the autopilot's, at arming) forgets both media's
+        f.steps(500, &fb_at([0.0, 0.0, 1.95], 0.0), [0.0, 0.0, 2.0]);
+        assert!(f.fc.altitude[AIR].integral_n() < 0.0);
+        f.fc.reset();
+        assert_eq!(f.fc.altitude[AIR].integral_n(), 0.0);
+        assert_eq!(f.fc.status().integral, Integrals::default());
+        // GIVEN learnt integrals WHEN the machine falls back to SURFACE THEN both sets are reset
+        f.steps(500, &fb_at([0.0, 0.0, 1.95], 0.0), [0.0, 0.0, 2.0]);
+        f.fc.modes = ModeMachine::in_state(f.fc.cfg.modes, MediumMode::Surface);
+        f.steps(1, &fb_at([0.0, 0.0, 1.95], 0.0), [0.0, 0.0, 2.0]);
+        assert_eq!(f.fc.altitude[AIR].integral_n(), 0.0);
+        assert_eq!(f.fc.position[AIR].integral_m_s2(), [0.0; 2]);
+        assert_eq!(f.fc.attitude[WATER].integral_n_m(), [0.0; 3]);
+    }
+
+    #[test]
+    fn test_a_saturated_thrust_holds_the_altitude_integral() {
+        // GIVEN rotors that cannot lift the vehicle (MOT_OMEGA_MAX 150 rad/s, hover needs 202)
+        // WHEN hovering 5 cm below the target THEN the mixer cuts U1 every step: no integration
+        let mut p = params();
+        p.set(Param::MOT_OMEGA_MAX, 150.0).unwrap();
+        let mut f = Flight::new(&p);
+        f.steps(500, &fb_at([0.0, 0.0, 1.95], 0.0), [0.0, 0.0, 2.0]);
+        assert!(f.fc.status().saturated);
+        assert_eq!(f.fc.altitude[AIR].integral_n(), 0.0);
+        // the same with the rotors able to: it integrates
+        let mut f = Flight::new(&params());
+        f.steps(500, &fb_at([0.0, 0.0, 1.95], 0.0), [0.0, 0.0, 2.0]);
+        assert!(!f.fc.status().saturated && f.fc.altitude[AIR].integral_n() < 0.0);
+    }
+
+    #[test]
+    fn test_switching_the_robust_laws_off_in_flight_clears_them() {
+        let mut p = params();
+        let mut f = Flight::new(&p);
+        let fb = fb_at([0.0, 0.0, 1.95], 0.0);
+        f.steps(500, &fb, [0.0, 0.0, 2.0]);
+        assert!(f.fc.altitude[AIR].integral_n() < 0.0);
+        p.set(Param::SMC_A_ROBUST, 0.0).unwrap();
+        f.fc.apply_params(&p);
+        let a = f.steps(1, &fb, [0.0, 0.0, 2.0]);
+        assert_eq!(f.fc.altitude[AIR].integral_n(), 0.0);
+        assert_eq!(a, Flight::new(&robust_off()).steps(1, &fb, [0.0, 0.0, 2.0]));
+    }
+
+    #[test]
+    fn test_reference_acceleration_from_the_setpoint_velocity() {
+        // GIVEN on target, moving up with the setpoint, whose velocity grows 1 m/s^2
+        // THEN the robust law asks U1 = m (g + 1) = 12.972 N; the paper's law m g = 11.772 N
+        let mut fb = fb_at([0.0, 0.0, 2.0], 0.0);
+        for (p, want) in [(params(), 12.972), (robust_off(), 11.772)] {
+            let mut fc = FlightController::new(&p);
+            for k in 0..3u64 {
+                let v = 0.5 + 1e-3 * k as f32;
+                fb.velocity_enu_m_s = [0.0, 0.0, v];
+                let sp = Setpoint {
+                    velocity_enu_m_s: [0.0, 0.0, v],
+                    ..Setpoint::hold([0.0, 0.0, 2.0])
+                };
+                fc.step(k * 1000, &fb, &sp, true);
+            }
+            let u1 = fc.status().thrust_body_z_n;
+            assert!((u1 - want).abs() < 0.01, "U1 {u1}, want {want}");
+        }
+    }
+
+    #[test]
+    fn test_vertical_drag_is_fed_forward_at_the_commanded_velocity() {
+        // GIVEN deep, level, on the target but sinking at 0.5 m/s (arms at pi, thrust along -z_b)
+        // THEN the paper's law counts the drag of the measured 0.5 m/s (up, 0.5 rho Cd Sz v^2 =
+        // 450 * 4.2e-2 * 0.25 = 4.725 N) as help and pushes down harder by that; the robust law
+        // takes the drag at the commanded velocity (0 on target) and does not
+        let mut fb = fb_at([0.0, 0.0, -2.0], PI);
+        fb.velocity_enu_m_s = [0.0, 0.0, -0.5];
+        let sp = Setpoint::hold([0.0, 0.0, -2.0]);
+        let u1 = |p: &ParamStore| {
+            let mut fc = FlightController::new(p);
+            fc.step(0, &fb, &sp, true);
+            fc.status().thrust_body_z_n
+        };
+        let (robust, paper) = (u1(&params()), u1(&robust_off()));
+        assert!((paper - robust + 4.725).abs() < 1e-3, "{paper} {robust}");
     }
 }

@@ -14,7 +14,12 @@
 //! 3. the compound multi-model: the air or water gain set by arm configuration, the model terms
 //!    (kT, kQ, buoyancy, added mass, drag) blended by ks(h) of eq. (20);
 //! 4. altitude SMC (eqs. 23-26) -> U1; x/y law -> desired roll/pitch; attitude SMC (eq. 28) ->
-//!    moments; mixer (inverse of eq. 4, arm-flip sign) -> rotor speeds.
+//!    moments; mixer (inverse of eq. 4, arm-flip sign) -> rotor speeds;
+//! 5. with a medium's robust laws on (`SMC_A_ROBUST`, `SMC_W_ROBUST`, `docs/control.md`): the
+//!    integral sliding surfaces of [`crate::control::integral`], one set per medium, told by the
+//!    mode ([`crate::modes::IntegralAction`]), the layer and the limits when to hold; the water
+//!    drag fed forward at the commanded vertical velocity; the reference acceleration from the
+//!    setpoint's velocity. Off, each law is the paper's as printed (today's scenario CSVs).
 //!
 //! Files: `config` (parameters -> [`FlightConfig`]), `setpoint` ([`Setpoint`]), `shape` (step 2),
 //! `model` (step 3's terms, the drag, the known moments, the speed limit), `kinematics`
@@ -30,8 +35,8 @@ mod setpoint;
 mod shape;
 
 pub use crate::modes::{MediumMode, ModeEvent};
-pub use config::{FlightConfig, GainSet, VehicleModel};
-pub use controller::{FlightController, FlightStatus};
+pub use config::{FlightConfig, GainSet, RobustGains, VehicleModel};
+pub use controller::{FlightController, FlightStatus, Integrals};
 pub use kinematics::{euler_rates, euler_rates_sc, rotation_body_to_enu, AttitudeTrig};
 pub use model::{
     drag_enu, drag_enu_z, medium_ks, speed_limit_xy_m_s, CRUISE_FORCE_SHARE, MIN_SPEED_XY_M_S,

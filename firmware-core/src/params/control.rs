@@ -6,6 +6,10 @@
 //!   `DLT` boundary layer of eq. (27).
 //! - `LIM_*`: tilt and speed limits per medium (`_A` air, `_W` water).
 //! - `MOD_*`: the Figure 5 mode machine's guards, timeouts and layer behaviour.
+//! - `SMC_A_ROBUST` / `SMC_W_ROBUST`, `SMC_*_KI`, `SMC_*_IMAX`: the robust laws per medium (issue
+//!   8, `docs/control.md`): integral sliding surfaces (k_I, and the bound of each integral in the
+//!   law's output unit) and the water drag fed forward at the commanded vertical velocity. With
+//!   the switch at 0 the medium flies the paper's laws as printed (today's scenario CSVs).
 //!
 //! The controller's model of the vehicle is the [`super::vehicle`] group. `params/controller.toml`
 //! lists this group's defaults (not the vehicle's); a test keeps the two equal.
@@ -72,6 +76,25 @@ macro_rules! control_rows {
             MOD_DIVE_TMO: real(6.0, 0.5, 120.0, "s", "ENTRY_DIVE timeout (fallback SURFACE)"),
             MOD_EXIT_TMO: real(6.0, 0.5, 120.0, "s", "EXIT_ACCEL timeout (fallback SURFACE)"),
             MOD_RETRY_S: real(5.0, 0.0, 600.0, "s", "Wait in SURFACE before retrying"),
+            // --- robust laws (issue 8): integral sliding surfaces, drag fed forward ---
+            SMC_A_ROBUST: int(1, 0, 1, "", "Air: robust laws on (1) or the paper's as printed (0)"),
+            SMC_AZ_KI: real(1.0, 0.0, 50.0, "1/s", "Air altitude integral pole k_I"),
+            SMC_AZ_IMAX: real(5.0, 0.0, 50.0, "N", "Air altitude integral bound"),
+            SMC_AXY_KI: real(0.5, 0.0, 50.0, "1/s", "Air x/y integral pole k_I"),
+            SMC_AXY_IMAX: real(1.5, 0.0, 20.0, "m/s^2", "Air x/y integral bound"),
+            SMC_ARP_KI: real(3.0, 0.0, 50.0, "1/s", "Air roll/pitch integral pole k_I"),
+            SMC_ARP_IMAX: real(0.2, 0.0, 10.0, "N m", "Air roll/pitch integral bound"),
+            SMC_AYW_KI: real(1.0, 0.0, 50.0, "1/s", "Air yaw integral pole k_I"),
+            SMC_AYW_IMAX: real(0.03, 0.0, 10.0, "N m", "Air yaw integral bound"),
+            SMC_W_ROBUST: int(1, 0, 1, "", "Water: robust laws on (1) or the paper's as printed (0)"),
+            SMC_WZ_KI: real(1.5, 0.0, 50.0, "1/s", "Water altitude integral pole k_I"),
+            SMC_WZ_IMAX: real(6.0, 0.0, 50.0, "N", "Water altitude integral bound"),
+            SMC_WXY_KI: real(0.5, 0.0, 50.0, "1/s", "Water x/y integral pole k_I"),
+            SMC_WXY_IMAX: real(1.0, 0.0, 20.0, "m/s^2", "Water x/y integral bound"),
+            SMC_WRP_KI: real(1.0, 0.0, 50.0, "1/s", "Water roll/pitch integral pole k_I"),
+            SMC_WRP_IMAX: real(0.2, 0.0, 10.0, "N m", "Water roll/pitch integral bound"),
+            SMC_WYW_KI: real(1.0, 0.0, 50.0, "1/s", "Water yaw integral pole k_I"),
+            SMC_WYW_IMAX: real(0.1, 0.0, 10.0, "N m", "Water yaw integral bound"),
         } }
     };
 }

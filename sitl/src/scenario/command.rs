@@ -26,11 +26,19 @@ pub struct ScenarioArgs {
     pub no_plots: bool,
     #[command(flatten)]
     pub params: crate::cli::ParamArgs,
+    /// The vehicle model the firmware flies with: `plant` (from the plant's parameters, after the
+    /// scenario's `[plant]` and the flags) or `nominal` (the bundled vehicle's) [default: the
+    /// scenario's `firmware_model`, else plant]. The scenario's `[params]` VEH_* keys still win.
+    #[arg(long, value_enum)]
+    pub firmware_model: Option<crate::bridge::FirmwareModel>,
 }
 
 /// Run `sitl scenario`.
 pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
-    let scenario = Scenario::load(&args.scenario)?;
+    let mut scenario = Scenario::load(&args.scenario)?;
+    if let Some(m) = args.firmware_model {
+        scenario.firmware_model = m;
+    }
     let base = VehicleParams::load(&args.params)?;
     let out = args
         .out

@@ -1,6 +1,7 @@
 //! The scenario file (`params/scenarios/NAME.toml`) and its validation, the bundled scenarios, and
 //! what a scenario sets up for a run: the plant parameters (its `[plant]` overlay), the firmware
-//! parameters (its `[params]`) and the start state.
+//! parameters (the vehicle model its `firmware_model` names, then its `[params]`) and the start
+//! state.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -11,7 +12,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 
 use super::trajectory::{yes, Trajectory};
-use crate::bridge;
+use crate::bridge::{self, FirmwareModel};
 use crate::plant::{PlantState, VehicleParams};
 
 /// The scenarios shipped in `params/scenarios/`, compiled in so tests and benches need no files.
@@ -55,6 +56,8 @@ struct ScenarioFile {
     log_rate_hz: Option<f64>,
     start: StartFile,
     trajectory: Trajectory,
+    #[serde(default)]
+    firmware_model: FirmwareModel,
     #[serde(default)]
     params: BTreeMap<String, f64>,
     #[serde(default)]
@@ -100,6 +103,9 @@ pub struct Scenario {
     pub armed: bool,
     /// Setpoints.
     pub trajectory: Trajectory,
+    /// The vehicle model the firmware starts from (`firmware_model = "plant" | "nominal"`; `sitl
+    /// scenario --firmware-model` replaces it); `[params]` VEH_* keys still go on top.
+    pub firmware_model: FirmwareModel,
     /// Firmware parameter overrides (name -> value).
     pub params: BTreeMap<String, f64>,
     /// Plant overlay as TOML text (sections of params/chen2019.toml).
@@ -152,6 +158,7 @@ impl Scenario {
             start_arm_angle_rad: f.start.arm_angle_rad,
             armed: f.start.armed,
             trajectory: f.trajectory,
+            firmware_model: f.firmware_model,
             params: f.params,
             plant_overlay: f.plant.map(|t| toml::to_string(&t).unwrap_or_default()),
             origin: origin.to_string(),
@@ -202,10 +209,12 @@ impl Scenario {
         }
     }
 
-    /// The firmware parameters: defaults, the vehicle model from the plant, the scenario's [params].
+    /// The firmware parameters: defaults, the vehicle model `firmware_model` gives for the plant
+    /// `vehicle` ([`bridge::firmware_vehicle_values`]), then the scenario's `[params]` (which
+    /// win, VEH_* keys among them).
     pub fn firmware_params(&self, vehicle: &VehicleParams) -> anyhow::Result<ParamStore> {
         let mut store = ParamStore::new();
-        bridge::apply_vehicle_params(&mut store, vehicle)?;
+        bridge::apply_firmware_model(&mut store, vehicle, self.firmware_model)?;
         for (k, v) in &self.params {
             let p = Param::from_name(k).ok_or_else(|| {
                 anyhow::anyhow!("{}: [params] {k}: no such parameter", self.origin)
@@ -252,6 +261,34 @@ mod tests {
         assert!(format!("{e:#}").contains("NOPE_PARAM"), "{e:#}");
         let e = Scenario::from_toml_str("name = 1", "t").unwrap_err();
         assert!(format!("{e:#}").contains("invalid scenario"));
+    }
+
+    #[test]
+    fn test_firmware_model_key_keeps_the_model_nominal_and_params_win() {
+        // GIVEN the water step with a plant 10 % heavier
+        let base = BUNDLED[1].1;
+        let plant = "\n[plant.vehicle]\nmass_kg = 1.32\n";
+        let p = VehicleParams::chen2019();
+        let fly = |head: &str, tail: &str| {
+            let s = Scenario::from_toml_str(&format!("{head}{base}{plant}{tail}"), "t").unwrap();
+            let v = s.vehicle(&p).unwrap();
+            assert_eq!(v.vehicle.mass_kg, 1.32);
+            (
+                s.firmware_model,
+                s.firmware_params(&v).unwrap().get(Param::VEH_MASS),
+            )
+        };
+        // THEN by default the firmware gets the plant's mass, with the key the bundled one, and
+        // a [params] VEH_MASS wins over both
+        assert_eq!(fly("", ""), (FirmwareModel::Plant, 1.32));
+        let nominal = "firmware_model = \"nominal\"\n";
+        assert_eq!(fly(nominal, ""), (FirmwareModel::Nominal, 1.2));
+        let params = "\n[params]\nVEH_MASS = 1.25\n";
+        assert_eq!(fly(nominal, params).1, 1.25);
+        assert_eq!(fly("", params).1, 1.25);
+        let e = Scenario::from_toml_str(&format!("firmware_model = \"exact\"\n{base}"), "t")
+            .unwrap_err();
+        assert!(format!("{e:#}").contains("exact"), "{e:#}");
     }
 
     #[test]

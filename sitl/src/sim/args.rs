@@ -73,6 +73,12 @@ pub struct RunArgs {
     /// params/controller.toml if present, else the firmware's built-in defaults it lists].
     #[arg(long, value_name = "FILE")]
     pub controller: Option<PathBuf>,
+    /// The vehicle model the firmware flies with: `plant` (VEH_* from the plant's parameters,
+    /// after --params, --overlay and --set) or `nominal` (the bundled vehicle's, whatever the
+    /// overlays change: a vehicle that is not its model). Persisted VEH_* values still apply on
+    /// top.
+    #[arg(long, value_enum, default_value_t = crate::bridge::FirmwareModel::Plant)]
+    pub firmware_model: crate::bridge::FirmwareModel,
 }
 
 /// Home position on the water surface.
@@ -261,6 +267,22 @@ mod tests {
         assert_eq!(c.data_dir, PathBuf::from("sitl-data/0"));
         assert_eq!(c.log_dir, PathBuf::from("sitl-data/0/logs"));
         assert_eq!((c.speedup, c.duration_us), (1.0, None));
+    }
+
+    #[test]
+    fn test_firmware_model_flag() {
+        use crate::bridge::FirmwareModel;
+        let args = |a: &[&str]| {
+            Wrap::try_parse_from(std::iter::once("sitl").chain(a.iter().copied()))
+                .map(|w| w.run.firmware_model)
+                .map_err(|e| e.to_string())
+        };
+        assert_eq!(args(&[]), Ok(FirmwareModel::Plant));
+        assert_eq!(
+            args(&["--firmware-model", "nominal"]),
+            Ok(FirmwareModel::Nominal)
+        );
+        assert!(args(&["--firmware-model", "table"]).is_err());
     }
 
     #[test]

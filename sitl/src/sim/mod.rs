@@ -54,7 +54,12 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
             cfg.home.alt_amsl_m,
         )
     });
-    apply_boot_defaults(&mut autopilot, &vehicle_params, args.controller.as_deref())?;
+    apply_boot_defaults(
+        &mut autopilot,
+        &vehicle_params,
+        args.firmware_model,
+        args.controller.as_deref(),
+    )?;
 
     // Persisted user parameters go on top of the boot defaults; only differences are stored.
     let mut store = ParamFile::new(&cfg.data_dir, autopilot.params().clone());
@@ -114,6 +119,14 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     say(format_args!(
         "params {} ({applied} persisted values applied)",
         store.path().display()
+    ));
+    say(format_args!(
+        "firmware vehicle model: {}",
+        match args.firmware_model {
+            crate::bridge::FirmwareModel::Plant => "the plant's (--firmware-model plant)",
+            crate::bridge::FirmwareModel::Nominal =>
+                "the bundled vehicle (--firmware-model nominal)",
+        }
     ));
     say(format_args!("tlog {}", tlog_path.display()));
     say(format_args!("csv {}", csv_path.display()));
@@ -198,12 +211,14 @@ pub const DEFAULT_CONTROLLER_FILE: &str = "params/controller.toml";
 
 /// Firmware defaults before any persisted value: the controller's defaults (`--controller`, or
 /// `params/controller.toml` if it exists, else the firmware table's own defaults, which that file
-/// lists), then the vehicle-model parameters derived from the plant's so the controller's model
-/// and the plant agree, then the SIM_* parameters from the vehicle file's `[environment]`. A
-/// value the firmware refuses stops the start: the files are wrong.
+/// lists), then the vehicle-model parameters `model` gives for the plant
+/// ([`crate::bridge::firmware_vehicle_values`]: the plant's own, so the controller's model and the
+/// plant agree, or the bundled vehicle's), then the SIM_* parameters from the vehicle file's
+/// `[environment]`. A value the firmware refuses stops the start: the files are wrong.
 fn apply_boot_defaults(
     autopilot: &mut Autopilot,
     vehicle: &VehicleParams,
+    model: crate::bridge::FirmwareModel,
     controller: Option<&Path>,
 ) -> anyhow::Result<()> {
     let default = Path::new(DEFAULT_CONTROLLER_FILE);
@@ -224,7 +239,7 @@ fn apply_boot_defaults(
             })?;
         }
     }
-    for (param, value) in crate::bridge::vehicle_model_values(vehicle) {
+    for (param, value) in crate::bridge::firmware_vehicle_values(vehicle, model) {
         autopilot
             .set_param(param, value)
             .map_err(|error| crate::bridge::ModelParamError {
