@@ -10,6 +10,7 @@
 
 use crate::frames::{ned_to_enu, yaw_ned_to_enu, GeoOrigin};
 use crate::mission::{BadCoordinate, Location, MissionItem, NavItem, Place, StoredItem};
+use crate::number::heading_ok;
 use mavlink::dialects::common::{
     MavCmd, MavFrame, MavMissionResult, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
 };
@@ -226,7 +227,6 @@ pub fn decode(item: &MissionItem, origin: &GeoOrigin) -> NavItem {
                     item.z
                 },
                 horizontal_unset: item.x == 0 && item.y == 0,
-                x_is_east: false,
             })
         }
         FrameKind::LocalNed => {
@@ -235,19 +235,25 @@ pub fn decode(item: &MissionItem, origin: &GeoOrigin) -> NavItem {
                 horizontal_enu_m: Ok([enu[0], enu[1]]),
                 up_m: enu[2],
                 horizontal_unset: false,
-                x_is_east: false,
             })
         }
         FrameKind::LocalEnu => Place::At(Location {
             horizontal_enu_m: Ok([local(item.x), local(item.y)]),
             up_m: item.z,
             horizontal_unset: false,
-            x_is_east: true,
         }),
     };
-    // NAV_WAYPOINT param4: yaw [deg], NED (from north, clockwise); NaN: not set.
-    let yaw_rad = (item.command == MavCmd::MAV_CMD_NAV_WAYPOINT && item.param4.is_finite())
-        .then(|| yaw_ned_to_enu(item.param4.to_radians()));
+    // NAV_WAYPOINT param4: yaw [deg], NED (from north, clockwise); NaN: not set. A value that
+    // is no heading (+-Inf, beyond a turn) decodes as +Inf, which upload validation refuses.
+    let yaw_rad =
+        (item.command == MavCmd::MAV_CMD_NAV_WAYPOINT && !item.param4.is_nan()).then(|| {
+            let rad = item.param4.to_radians();
+            if heading_ok(rad) {
+                yaw_ned_to_enu(rad)
+            } else {
+                f32::INFINITY
+            }
+        });
     NavItem {
         command: item.command,
         param1: item.param1,
@@ -327,10 +333,6 @@ mod tests {
             ..wp
         };
         assert_eq!(pos(&enu), Some([10.0, 5.0, 2.0]));
-        assert_eq!(
-            decode(&enu, &HOME).location().map(|l| l.x_is_east),
-            Some(true)
-        );
         let cmd = command_item(MavCmd::MAV_CMD_DO_CHANGE_SPEED, [1.0, 2.0, -1.0, 0.0]);
         assert_eq!(pos(&cmd), None);
         assert_eq!(decode(&cmd, &HOME).place, Place::NoPosition);
@@ -424,6 +426,67 @@ mod tests {
         waypoint_relative(lat, lon, up_m)
     }
 
+    /// NaN, +Inf, -Inf, 1e38, -1e38, 0, -0, a denormal: the letters of the table below.
+    const SPECIAL: [f32; 8] = crate::number::SPECIAL_VALUES;
+
+    #[test]
+    fn test_special_values_in_every_float_field_of_the_items_flown() {
+        use MavCmd as C;
+        let w = wp(1.0, 1.0, 2.0);
+        let speed = command_item(C::MAV_CMD_DO_CHANGE_SPEED, [1.0, 2.0, -1.0, 0.0]);
+        let delay = command_item(C::MAV_CMD_NAV_DELAY, [5.0, -1.0, -1.0, -1.0]);
+        let takeoff = MissionItem {
+            command: C::MAV_CMD_NAV_TAKEOFF,
+            x: 0,
+            y: 0,
+            ..w
+        };
+        let loiter = MissionItem {
+            command: C::MAV_CMD_NAV_LOITER_TIME,
+            ..w
+        };
+        type Set = fn(&mut MissionItem, f32);
+        // (item, field, setter, A accepted / 1, 2, 4, 7 refused as INVALID_PARAMn)
+        let rows: [(&str, MissionItem, Set, &str); 9] = [
+            // hold time [s]: NaN none; a day at most; a denormal is no time.
+            ("wp hold", w, |m, v| m.param1 = v, "A1111AAA"),
+            // acceptance radius [m]: NaN / 0 default; within MIS_MAX_DIST.
+            ("wp radius", w, |m, v| m.param2 = v, "A2222AAA"),
+            // yaw [deg]: NaN not set; within a turn.
+            ("wp yaw", w, |m, v| m.param4 = v, "A4444AAA"),
+            // z: required; within MIS_MAX_DEPTH / MIS_CEILING.
+            ("wp z", w, |m, v| m.z = v, "77777AAA"),
+            ("loiter time", loiter, |m, v| m.param1 = v, "A1111AAA"),
+            // takeoff altitude: at least 0.5 m.
+            ("takeoff z", takeoff, |m, v| m.z = v, "77777777"),
+            // speed type 0/1; speed NaN no change, else 0.05 .. 20 m/s.
+            ("speed type", speed, |m, v| m.param1 = v, "11111AA1"),
+            ("speed", speed, |m, v| m.param2 = v, "A2222222"),
+            // delay [s]: 0 .. a day, or -1.
+            ("delay", delay, |m, v| m.param1 = v, "11111AAA"),
+        ];
+        let mut bad = std::vec::Vec::new();
+        for (name, item, set, expect) in rows.iter() {
+            assert_eq!(expect.len(), SPECIAL.len(), "{name}");
+            for (v, e) in SPECIAL.iter().zip(expect.chars()) {
+                let mut m = *item;
+                set(&mut m, *v);
+                let want = match e {
+                    'A' => Ok(()),
+                    '1' => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM1),
+                    '2' => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM2),
+                    '4' => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM4),
+                    _ => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7),
+                };
+                let got = check(m);
+                if got != want {
+                    bad.push(std::format!("{name} = {v:?}: {got:?}, expected {want:?}"));
+                }
+            }
+        }
+        assert!(bad.is_empty(), "{bad:#?}");
+    }
+
     #[test]
     fn test_validated_altitude_per_frame() {
         assert_eq!(check(wp(10.0, 5.0, -6.0)), Ok(()));
@@ -488,39 +551,23 @@ mod tests {
             ..w
         };
         let far = 50_000_000; // 5 km
-        for (item, result) in [
-            (
-                wp(5_000.0, 0.0, 1.0),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
-            ),
-            (
-                wp(0.0, 5_000.0, 1.0),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
-            ),
-            (
-                local(MavFrame::MAV_FRAME_LOCAL_ENU, far, 0),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
-            ),
-            (
-                local(MavFrame::MAV_FRAME_LOCAL_ENU, 0, far),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
-            ),
-            (
-                local(MavFrame::MAV_FRAME_LOCAL_NED, 0, far),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
-            ),
-            (
-                local(MavFrame::MAV_FRAME_LOCAL_NED, far, 0),
-                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
-            ),
+                              // Beyond MIS_MAX_DIST in every frame: the position is refused as a whole (INVALID),
+                              // and a waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
+        for item in [
+            wp(5_000.0, 0.0, 1.0),
+            wp(0.0, 5_000.0, 1.0),
+            local(MavFrame::MAV_FRAME_LOCAL_ENU, far, 0),
+            local(MavFrame::MAV_FRAME_LOCAL_ENU, 0, far),
+            local(MavFrame::MAV_FRAME_LOCAL_NED, 0, far),
+            local(MavFrame::MAV_FRAME_LOCAL_NED, far, 0),
+            MissionItem { x: 0, y: 0, ..w },
         ] {
-            assert_eq!(check(item), Err(result), "{item:?}");
+            assert_eq!(
+                check(item),
+                Err(MavMissionResult::MAV_MISSION_INVALID),
+                "{item:?}"
+            );
         }
-        // A waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
-        assert_eq!(
-            check(MissionItem { x: 0, y: 0, ..w }),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
-        );
     }
 
     #[test]

@@ -7,7 +7,11 @@
 //! - [`clock`]: simulated time (one fixed step, advanced in one place) and wall-clock pacing.
 //! - [`vehicle`]: plant + autopilot, the deterministic core.
 //! - [`runner`]: the loop: datagrams in and out, tlog, state CSV, parameter persistence.
-//! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`).
+//! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`), checked and
+//!   repaired at load; [`param_writer`]: the thread that writes them while PARAM_VALUE replies
+//!   wait.
+//! - [`signing_store`]: the persisted MAVLink 2 signing key and timestamps
+//!   (`<data-dir>/signing.bin`).
 //! - [`state_csv`]: the state CSV (also the one `sitl scenario` writes).
 //! - [`link_faults`]: the SIM_LINK_* datagram loss and blackouts (the plant's SIM_* environment is
 //!   converted in [`crate::bridge`]).
@@ -16,7 +20,9 @@ pub mod args;
 pub mod clock;
 pub mod link_faults;
 pub mod param_store;
+pub mod param_writer;
 pub mod runner;
+pub mod signing_store;
 pub mod state_csv;
 pub mod vehicle;
 
@@ -71,6 +77,10 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         say(format_args!("wiped {}", store.path().display()));
     }
     let loaded = store.load()?;
+    for n in &loaded.notices {
+        tracing::warn!("{n}");
+        say(format_args!("params notice: {n}"));
+    }
     for w in &loaded.warnings {
         tracing::warn!("{w}");
     }
@@ -88,6 +98,13 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     }
     // Loading is not a change a ground station made.
     let _ = autopilot.take_params_dirty();
+    let signing = signing_store::SigningFile::new(&cfg.data_dir);
+    let signing_line = signing_store::provision(
+        &mut autopilot,
+        &signing,
+        args.wipe || args.clear_signing_key,
+        args.signing_key_file.as_deref(),
+    )?;
 
     let plant = Plant::new(
         vehicle_params.clone(),
@@ -116,8 +133,13 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
             ep.name, local, ep.default_remote
         ));
     }
+    let loaded_from = match loaded.source {
+        param_store::Source::Fresh => "none yet",
+        param_store::Source::Store => "loaded",
+        param_store::Source::Backup => "loaded from the last good copy",
+    };
     say(format_args!(
-        "params {} ({applied} persisted values applied)",
+        "params {} ({loaded_from}; {applied} persisted values applied)",
         store.path().display()
     ));
     say(format_args!(
@@ -128,6 +150,7 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
                 "the bundled vehicle (--firmware-model nominal)",
         }
     ));
+    say(format_args!("{signing_line}"));
     say(format_args!("tlog {}", tlog_path.display()));
     say(format_args!("csv {}", csv_path.display()));
     say(format_args!("ready"));
@@ -145,9 +168,12 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         csv_every_steps,
     );
     runner.report_speedup(cfg.speedup);
+    runner.set_signing_store(signing);
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
+    runner.finish_params();
     runner.flush();
+    runner.save_signing();
 
     let t_s = runner.vehicle().clock().now_s();
     let s = runner.stats();
@@ -163,6 +189,14 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         s.datagrams_in, s.frames_in, s.datagrams_malformed, s.datagrams_no_peer_slot,
         fw.frames_received, fw.frames_dropped
     ));
+    let sg = fw.signing;
+    if runner.vehicle().autopilot().signing_on() || sg.dropped() + sg.allowed_unsigned > 0 {
+        say(format_args!(
+            "signing: dropped {} unsigned, {} bad signature, {} replayed, {} stale; {} allow-listed unsigned accepted; {} saves, {} failed",
+            sg.unsigned, sg.bad_signature, sg.replay, sg.stale, sg.allowed_unsigned,
+            s.signing_saves, s.signing_save_errors
+        ));
+    }
     if s.sim_lost_in + s.sim_lost_out + s.environment_changes > 0 {
         say(format_args!(
             "simulated faults: {} inbound and {} outbound datagrams lost (SIM_LINK_*), {} environment changes",
@@ -180,6 +214,15 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         net_stats.tx_queue_full,
         net_stats.tx_errors
     ));
+    say(format_args!("drops: {}", runner.drops()));
+    if let Some((sim_s, wall_s)) = runner.real_time() {
+        say(format_args!(
+            "real time: {sim_s:.3} s simulated in {wall_s:.3} s wall ({:.4} simulated s per wall s, --speedup {}); peak memory {}",
+            sim_s / wall_s.max(1e-9),
+            cfg.speedup,
+            peak_rss().map_or_else(|| String::from("not measured"), |kb| format!("{:.1} MB", kb as f64 / 1024.0))
+        ));
+    }
     if pacer.resyncs() > 0 {
         say(format_args!(
             "could not keep up with --speedup {} ({} schedule restarts)",
@@ -187,6 +230,15 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
             pacer.resyncs()
         ));
     }
+    let s = runner.stats();
+    say(format_args!(
+        "parameters: {} saves, {} failed; {} PARAM_VALUE datagrams waited for a save (longest {:.1} ms), {} dropped unsaved",
+        s.param_saves,
+        s.param_save_errors,
+        s.param_acks_held,
+        runner.longest_param_ack_wait().as_secs_f64() * 1e3,
+        s.param_acks_dropped
+    ));
     say(format_args!(
         "wrote {} ({} frames), {} ({} rows); {} parameter saves, {} failed",
         tlog_path.display(),
@@ -264,6 +316,13 @@ fn say(args: std::fmt::Arguments<'_>) {
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "sitl: {args}");
     let _ = out.flush();
+}
+
+/// Peak resident memory of this process [kB] (Linux `VmHWM`).
+fn peak_rss() -> Option<u64> {
+    let status = fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 fn unix_now_us() -> u64 {
