@@ -462,13 +462,16 @@ impl FlightController {
         let (e, e_dot) = (lim.err_m, lim.err_rate_m_s);
 
         // Water drag as the plant has it (spec: body frame, per axis), turned into ENU. The
-        // paper's law cancels it at the measured velocity (eq. 24's B); the robust law feeds it
-        // forward at the commanded vertical velocity v_cz = v_ff - (k1/k2) e_z (on the surface),
-        // as the x/y law does: cancelling it from the measured velocity is positive feedback
-        // wherever the model's drag exceeds the real one.
+        // paper's law cancels it at the measured velocity (eq. 24's B); cancelling all of it is
+        // positive feedback wherever the model's drag exceeds the real one (issue 8's runaway).
+        // The robust law cancels it only up to the commanded vertical velocity v_cz = v_ff -
+        // (k1/k2) e_z (on the surface), as the x/y law feeds it forward: at the smaller of the
+        // two where they agree in sign, else not at all. Faster than asked, the drag is not
+        // cancelled any further; at rest nothing is cancelled that is not there.
         let (drag_coeff, area) = (terms.drag_coeff, veh.area_m2);
         let v_drag = if robust {
-            [v[0], v[1], vff[2] - self.derived[gi].slope_z_1_s * e[2]]
+            let v_cz = vff[2] - self.derived[gi].slope_z_1_s * e[2];
+            [v[0], v[1], drag_velocity(v[2], v_cz)]
         } else {
             v
         };
@@ -593,6 +596,19 @@ fn reference_accel(vff: [f32; 3], last_vff: [f32; 3], dt_s: f32) -> [f32; 3] {
     let k = 1.0 / dt_s;
     let a = |i: usize| ((vff[i] - last_vff[i]) * k).clamp(-REF_ACCEL_MAX_M_S2, REF_ACCEL_MAX_M_S2);
     [a(0), a(1), a(2)]
+}
+
+/// The vertical velocity the robust altitude law cancels drag at [m/s]: the measured `v`, but no
+/// faster than the commanded `v_c`, and 0 where they differ in sign.
+#[inline]
+fn drag_velocity(v: f32, v_c: f32) -> f32 {
+    if v * v_c <= 0.0 {
+        0.0
+    } else if v > 0.0 {
+        v.min(v_c)
+    } else {
+        v.max(v_c)
+    }
 }
 
 /// Whether the mixer gave less (or other) than asked on one channel of U1..U4: beyond f32
@@ -845,6 +861,18 @@ mod tests {
             "{d_water} {used}"
         );
         assert_eq!(f.fc.altitude[AIR].integral_n(), d_air);
+    }
+
+    #[test]
+    fn test_drag_is_cancelled_no_faster_than_commanded() {
+        // measured and commanded agree in sign: the smaller; faster than asked (the runaway of
+        // a model whose drag exceeds the real one): the commanded; at rest or opposite: none
+        assert_eq!(drag_velocity(0.3, 0.5), 0.3);
+        assert_eq!(drag_velocity(2.0, 0.5), 0.5);
+        assert_eq!(drag_velocity(-2.0, -0.6), -0.6);
+        assert_eq!(drag_velocity(-0.2, -0.6), -0.2);
+        assert_eq!(drag_velocity(0.0, 0.5), 0.0);
+        assert_eq!(drag_velocity(0.4, -0.5), 0.0);
     }
 
     #[test]

@@ -32,6 +32,10 @@ pub struct ScenarioArgs {
     /// scenario's `firmware_model`, else plant]. The scenario's `[params]` VEH_* keys still win.
     #[arg(long, value_enum)]
     pub firmware_model: Option<crate::bridge::FirmwareModel>,
+    /// Fly the paper's laws as printed (SMC_A_ROBUST = SMC_W_ROBUST = 0, over the scenario's
+    /// `[params]`): the robust extension off in both media (docs/control.md).
+    #[arg(long)]
+    pub paper_laws: bool,
 }
 
 /// Run `sitl scenario`.
@@ -39,6 +43,9 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
     let mut scenario = Scenario::load(&args.scenario)?;
     if let Some(m) = args.firmware_model {
         scenario.firmware_model = m;
+    }
+    if args.paper_laws {
+        scenario.use_paper_laws();
     }
     let base = VehicleParams::load(&args.params)?;
     let out = args

@@ -209,6 +209,15 @@ impl Scenario {
         }
     }
 
+    /// Switch the robust laws off in both media (`SMC_A_ROBUST = SMC_W_ROBUST = 0` over the
+    /// `[params]`): the paper's laws as printed, which reproduce the pre-issue-8 runs byte for
+    /// byte (`sitl scenario --paper-laws`; checked by sitl/tests/robust_paper_laws.rs).
+    pub fn use_paper_laws(&mut self) {
+        for p in [Param::SMC_A_ROBUST, Param::SMC_W_ROBUST] {
+            self.params.insert(p.name().to_string(), 0.0);
+        }
+    }
+
     /// The firmware parameters: defaults, the vehicle model `firmware_model` gives for the plant
     /// `vehicle` ([`bridge::firmware_vehicle_values`]), then the scenario's `[params]` (which
     /// win, VEH_* keys among them).
