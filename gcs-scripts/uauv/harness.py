@@ -124,12 +124,16 @@ class Sitl:
     speedup: --speedup; data_dir: the parameter store (fresh temp dir by default); log_dir: where
     the .tlog/.csv and the process's stdout/stderr go; args: extra `sitl run` flags (e.g.
     ["--home", "38.867,121.531,0"]); wipe: pass -w; cwd: the directory the process runs in (its
-    default --params / --controller files are relative to it; default: this repository).
+    default --params / --controller files are relative to it; default: this repository);
+    overlays: plant overlay files (--overlay, e.g. params/overlays/seawater.toml); firmware_model:
+    "plant" or "nominal" (--firmware-model: the firmware keeps the bundled vehicle's model while
+    the overlays change the plant; docs/control.md), None for sitl's default (plant).
     """
 
     def __init__(self, speedup: Optional[float] = None, data_dir: Optional[Path] = None,
                  log_dir: Optional[Path] = None, args: Sequence[str] = (), binary: Optional[Path] = None,
-                 wipe: bool = False, sysid: int = 1, cwd: Optional[Path] = None):
+                 wipe: bool = False, sysid: int = 1, cwd: Optional[Path] = None,
+                 overlays: Sequence[Path] = (), firmware_model: Optional[str] = None):
         self.cwd = Path(cwd) if cwd else REPO_ROOT
         self.speedup = default_speedup() if speedup is None else speedup
         self.binary = Path(binary) if binary else sitl_binary()
@@ -141,6 +145,10 @@ class Sitl:
         self.data_dir.mkdir(parents=True, exist_ok=True)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.args = list(args)
+        for o in overlays:
+            self.args += ["--overlay", str(o)]
+        if firmware_model is not None:
+            self.args += ["--firmware-model", firmware_model]
         self.wipe = wipe
         self.sysid = sysid
         self.proc: Optional[subprocess.Popen] = None

@@ -56,7 +56,7 @@ pub fn plant_input(act: &Actuators) -> PlantInput {
 
 /// Which vehicle model the firmware flies with (`--firmware-model`, a scenario's
 /// `firmware_model`): the choice every entry point (`sitl run`, `sitl scenario`) hands to
-/// [`firmware_vehicle_values`]. See docs/sitl.md, "The firmware's model".
+/// [`firmware_vehicle_values`]. See docs/control.md, "The firmware's model and the plant".
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FirmwareModel {

@@ -96,10 +96,10 @@ impl Measured {
                 if !reached {
                     m.push("not reached in time".to_string());
                 }
-                if !(overshoot_m <= MAX_OVERSHOOT_M) {
+                if !within(overshoot_m, MAX_OVERSHOOT_M) {
                     m.push(format!("overshoot {overshoot_m:.3} m"));
                 }
-                if !(hold_error_m <= MAX_HOLD_ERROR_M) {
+                if !within(hold_error_m, MAX_HOLD_ERROR_M) {
                     m.push(format!("hold error {hold_error_m:.3} m"));
                 }
             }
@@ -113,16 +113,19 @@ impl Measured {
                 if !flips_both_ways {
                     m.push("no flip both ways".to_string());
                 }
-                if !(peak_tilt_rad < MAX_TILT_RAD) {
+                if !below(peak_tilt_rad, MAX_TILT_RAD) {
                     m.push(format!("tilt {peak_tilt_rad:.3} rad"));
                 }
-                if !(rms_air_m <= MAX_TRACKING_RMS_M) {
+                if !within(rms_air_m, MAX_TRACKING_RMS_M) {
                     m.push(format!("air RMS {rms_air_m:.3} m"));
                 }
-                if !(rms_water_m <= water_rms_m.unwrap_or(MAX_WATER_TRACKING_RMS_3S_M)) {
+                if !within(
+                    rms_water_m,
+                    water_rms_m.unwrap_or(MAX_WATER_TRACKING_RMS_3S_M),
+                ) {
                     m.push(format!("water RMS {rms_water_m:.3} m"));
                 }
-                if !(rms_water_5s_m <= water_rms_m.unwrap_or(MAX_TRACKING_RMS_M)) {
+                if !within(rms_water_5s_m, water_rms_m.unwrap_or(MAX_TRACKING_RMS_M)) {
                     m.push(format!("water RMS from 5 s {rms_water_5s_m:.3} m"));
                 }
             }
@@ -152,6 +155,16 @@ impl Measured {
             ),
         }
     }
+}
+
+/// v <= max, false for NaN (a run that went wrong misses).
+fn within(v: f64, max: f64) -> bool {
+    v <= max
+}
+
+/// v < max, false for NaN.
+fn below(v: f64, max: f64) -> bool {
+    v < max
 }
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -295,7 +308,9 @@ fn fly(case: &Case, name: &str, robust: bool) -> Measured {
 #[test]
 fn robust_laws_hold_the_targets_on_a_vehicle_that_is_not_their_model() {
     let cases: CaseFile = toml::from_str(CASES).unwrap();
-    let mut table = String::from("| plant differs by | scenario | paper laws | robust laws |\n|---|---|---|---|\n");
+    let mut table = String::from(
+        "| plant differs by | scenario | paper laws | robust laws |\n|---|---|---|---|\n",
+    );
     let mut failures = Vec::new();
     for case in &cases.case {
         for name in &case.scenarios {
@@ -303,7 +318,10 @@ fn robust_laws_hold_the_targets_on_a_vehicle_that_is_not_their_model() {
             let on = fly(case, name, true);
             let misses = on.misses(case.max_water_rms_m.filter(|_| name == "cross-medium"));
             let note = match (&case.why, name.as_str()) {
-                (Some(why), "cross-medium") => format!(" (bound {:.2} m: {why})", case.max_water_rms_m.unwrap_or(f64::NAN)),
+                (Some(why), "cross-medium") => format!(
+                    " (bound {:.2} m: {why})",
+                    case.max_water_rms_m.unwrap_or(f64::NAN)
+                ),
                 _ => String::new(),
             };
             let _ = writeln!(
@@ -320,5 +338,9 @@ fn robust_laws_hold_the_targets_on_a_vehicle_that_is_not_their_model() {
         }
     }
     println!("{table}");
-    assert!(failures.is_empty(), "targets missed:\n{}", failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "targets missed:\n{}",
+        failures.join("\n")
+    );
 }
