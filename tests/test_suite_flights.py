@@ -203,8 +203,10 @@ def test_gains_changed_in_flight_take_effect(vehicle):
     switching term is lam * s / delta (eq. (27)), so s = delta d / lam and, with de/dt = 0, the
     altitude error is e = s / k1 = delta d / (lam k1). Changing SMC_AZ_K1 to k1/4 in flight must
     make the sag about 4 times larger (asserted: 2.5x to 6x), and restoring it must bring the
-    sag back (within 30 %)."""
+    sag back (within 30 %). That is the paper's law (SMC_A_ROBUST = 0); switched back on in
+    flight, the robust law's integral takes the sag away (docs/control.md)."""
     v = vehicle
+    v.set_params({"SMC_A_ROBUST": 0})
     v.wait_armable(30)
     v.arm()
     v.takeoff(3.0)
@@ -216,6 +218,8 @@ def test_gains_changed_in_flight_take_effect(vehicle):
     sag_soft = 3.0 - _mean_altitude(v)
     v.set_params({"SMC_AZ_K1": k1})
     sag_back = 3.0 - _mean_altitude(v)
+    v.set_params({"SMC_A_ROBUST": 1})
+    sag_robust = 3.0 - _mean_altitude(v)
     v.set_params({"SIM_DF_Z": 0.0})
     assert sag_default > 0.02, "a 3 N push made no measurable sag (%.3f m): disturbance not applied?" % sag_default
     ratio = sag_soft / sag_default
@@ -223,6 +227,7 @@ def test_gains_changed_in_flight_take_effect(vehicle):
         sag_default, k1, sag_soft, k1 / 4, ratio)
     assert abs(sag_back - sag_default) <= 0.3 * sag_default, "sag %.3f m after restoring k1, %.3f m before" % (
         sag_back, sag_default)
+    assert abs(sag_robust) <= 0.02, "sag %.3f m with the robust law, %.3f m without" % (sag_robust, sag_default)
     v.land()
     _landed_on_surface(v, 90)
 
