@@ -1,6 +1,8 @@
 //! Which vehicle the firmware's model (VEH_*, MOT_OMEGA_MAX, MED_EPS) describes: the nominal one
 //! (the autopilot does not know the dispersed vehicle: the point of a campaign) or the plant it
-//! flies (a perfectly identified vehicle). Kept apart so `run` and `scenario` can share it.
+//! flies (a perfectly identified vehicle). Not `bridge::FirmwareModel` (`run`, `scenario`):
+//! there "nominal" is the bundled vehicle; here it is the campaign's undispersed base, which a
+//! base scenario's `[plant]` may already have changed.
 
 use firmware_core::params::ParamStore;
 use serde::{Deserialize, Serialize};
