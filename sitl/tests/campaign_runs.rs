@@ -270,3 +270,59 @@ fn missions_are_flown_by_the_firmware_from_arming_to_disarming() {
     let out = ok(&["--rerun", s(&dir), "--run", "0", "--no-plots"]);
     assert!(out.contains("Disarmed: landed on the surface"), "{out}");
 }
+
+/// The bundled plan with `geo_fence` and `rally` as its geoFence and rallyPoints sections.
+fn fenced_plan(dir: &std::path::Path, name: &str, fence: serde_json::Value) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(root().join("gcs-scripts/cross_surface.plan")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    doc["geoFence"] = fence;
+    doc["rallyPoints"] = serde_json::json!({"version": 2, "points": [[38.86699, 121.531, 0.0]]});
+    file(dir, name, &serde_json::to_string_pretty(&doc).unwrap())
+}
+
+#[test]
+fn a_plans_fence_and_rally_points_are_flown_with_it() {
+    let t = tempfile::tempdir().unwrap();
+    // A fence around the whole route (it goes 18 m north), and one whose north edge is 5.5 m
+    // from home: the mission is uploaded (missions are not checked against the fence) and
+    // flown until the breach, which the vehicle answers with RTL (FENCE_ACTION 2).
+    let square = |north_deg: f64| {
+        serde_json::json!({"version": 2, "circles": [], "polygons": [{"inclusion": true, "polygon": [
+            [38.86695, 121.5309], [north_deg, 121.5309], [north_deg, 121.5311], [38.86695, 121.5311]]}]})
+    };
+    for (name, north_deg, expect) in [
+        ("wide", 38.8673, None),
+        (
+            "tight",
+            38.86705,
+            Some("failsafe: Fence breach (boundary): RTL"),
+        ),
+    ] {
+        let plan = fenced_plan(t.path(), &format!("{name}.plan"), square(north_deg));
+        let listing = ok(&["--print-plan", s(&plan)]);
+        assert!(
+            listing.contains("section fence 4\nitem 1 0 5001 0 4 0 0 0 388669500"),
+            "{listing}"
+        );
+        assert!(
+            listing.contains("section rally 1\nitem 2 0 5100 6"),
+            "{listing}"
+        );
+        let c = file(
+            t.path(),
+            &format!("{name}.toml"),
+            &format!(
+                "plan = \"{}\"\nruns = 1\nseed = 1\ntime_limit_s = 150.0\n",
+                plan.display()
+            ),
+        );
+        let dir = t.path().join(name);
+        ok(&[s(&c), "--out", s(&dir), "--no-plots"]);
+        let text = rows(&dir);
+        let row = text.lines().nth(1).unwrap();
+        match expect {
+            None => assert!(row.starts_with("0,1,,"), "{row}"),
+            Some(why) => assert!(row.starts_with(&format!("0,0,{why} (t = ")), "{row}"),
+        }
+    }
+}

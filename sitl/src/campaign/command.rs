@@ -6,6 +6,7 @@
 //!               [--resume] [--keep-logs] [--no-plots] [--params F --overlay F --set K=V]
 //! sitl campaign --rerun DIR --run I [--out DIR2] [--no-plots]
 //! sitl campaign --merge SHARD_DIR... --out DIR [--no-plots]
+//! sitl campaign --print-plan FILE.plan
 //! ```
 //!
 //! Rows are appended to `DIR/runs.csv` as runs finish (and flushed), so Ctrl-C keeps every
@@ -67,6 +68,10 @@ pub struct CampaignArgs {
     /// run writes them).
     #[arg(long)]
     pub merge: bool,
+    /// Print the items a QGroundControl .plan gives a mission base (mission, geofence, rally
+    /// points, home, notes; as gcs-scripts' `uauv.mission.load_plan` reads them) and exit.
+    #[arg(long, value_name = "FILE.plan")]
+    pub print_plan: Option<PathBuf>,
     #[command(flatten)]
     pub params: crate::cli::ParamArgs,
 }
@@ -127,6 +132,13 @@ pub fn main(args: CampaignArgs) -> anyhow::Result<()> {
 
 /// `sitl campaign` with an external stop flag (tests set it to interrupt a campaign).
 pub fn execute(args: &CampaignArgs, stop: &AtomicBool) -> anyhow::Result<()> {
+    if let Some(path) = &args.print_plan {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("{origin}: cannot read the plan: {e}"))?;
+        print!("{}", super::plan::read_plan(&text, &origin)?.listing());
+        return Ok(());
+    }
     if let Some(dir) = &args.rerun {
         let run = args.run.context("--rerun needs --run I")?;
         return rerun(dir, run, args.out.as_deref(), args.no_plots);

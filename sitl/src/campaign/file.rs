@@ -324,10 +324,16 @@ impl Campaign {
                 (Base::Scenario(Box::new(sc)), v)
             }
             (None, Some(_), None) => {
-                let (items, home) = plan::read_plan(&inputs.base_text, &inputs.base_origin)?;
-                let home = home.unwrap_or(DEFAULT_HOME);
-                let items = plan::with_takeoff(items, (home.0, home.1));
-                (Base::Mission(Mission { items, home }), base_vehicle)
+                let plan = plan::read_plan(&inputs.base_text, &inputs.base_origin)?;
+                let home = plan.home.unwrap_or(DEFAULT_HOME);
+                let items = plan::with_takeoff(plan.mission, (home.0, home.1))?;
+                let mission = Mission {
+                    items,
+                    fence: plan.fence,
+                    rally: plan.rally,
+                    home,
+                };
+                (Base::Mission(mission), base_vehicle)
             }
             (None, None, Some(_)) => {
                 let home = f
@@ -342,8 +348,14 @@ impl Campaign {
                     &inputs.base_origin,
                     (home.0, home.1),
                 )?;
-                let items = plan::with_takeoff(items, (home.0, home.1));
-                (Base::Mission(Mission { items, home }), base_vehicle)
+                let items = plan::with_takeoff(items, (home.0, home.1))?;
+                let mission = Mission {
+                    items,
+                    fence: None,
+                    rally: None,
+                    home,
+                };
+                (Base::Mission(mission), base_vehicle)
             }
             _ => bail!("{origin}: give exactly one base: scenario, plan or waypoints"),
         };

@@ -1,22 +1,24 @@
-//! The in-process ground station's frames: what it sends (HEARTBEAT, COMMAND_LONG, the mission
-//! upload) encoded as MAVLink 2 from system 255 / component 190 as QGroundControl would, and the
-//! autopilot's frames decoded. Real frames through the real parser: no shortcut into the
-//! firmware.
+//! The in-process ground station's frames: what it sends (HEARTBEAT, COMMAND_LONG, the mission,
+//! geofence and rally uploads) encoded as MAVLink 2 from system 255 / component 190 as
+//! QGroundControl would, and the autopilot's frames decoded. Real frames through the real parser:
+//! no shortcut into the firmware. The generic ground-station frames (HEARTBEAT, COMMAND_LONG, the
+//! frame encoding) are the shared builders of `firmware_core::link::wire::gcs`; the mission
+//! upload's are here.
 
 #![allow(deprecated)]
 
+use firmware_core::link::wire::gcs as shared;
 use mavlink::dialects::common::*;
-use mavlink::MavHeader;
 use num_traits::FromPrimitive;
 
 use super::plan::Item;
 
-/// Our system id (a ground station's).
-pub const GCS_SYSID: u8 = 255;
-/// MAV_COMP_ID_MISSIONPLANNER.
-pub const GCS_COMPID: u8 = 190;
+pub use shared::heartbeat;
+
 /// The vehicle's system id.
 pub const VEHICLE_SYSID: u8 = 1;
+/// The autopilot's component id (MAV_COMP_ID_AUTOPILOT1).
+const VEHICLE_COMPID: u8 = 1;
 
 /// Encodes our messages with our sequence numbers.
 #[derive(Debug, Default)]
@@ -27,61 +29,32 @@ pub struct Encoder {
 impl Encoder {
     /// One MAVLink 2 frame of `msg`.
     pub fn frame(&mut self, msg: &MavMessage) -> Vec<u8> {
-        let header = MavHeader {
-            system_id: u32::from(GCS_SYSID),
-            component_id: GCS_COMPID,
-            sequence: self.seq,
-        };
+        let raw = shared::frame(self.seq, msg);
         self.seq = self.seq.wrapping_add(1);
-        let mut out = Vec::with_capacity(64);
-        // Writing into a Vec cannot fail.
-        let _ = mavlink::write_v2_msg(&mut out, header, msg);
-        out
+        raw.raw_bytes().to_vec()
     }
-}
-
-/// A ground station's HEARTBEAT.
-pub fn heartbeat() -> MavMessage {
-    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: MavType::MAV_TYPE_GCS,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-        base_mode: MavModeFlag::empty(),
-        system_status: MavState::MAV_STATE_ACTIVE,
-        mavlink_version: 3,
-    })
 }
 
 /// COMMAND_LONG to the autopilot.
 pub fn command(cmd: MavCmd, p: [f32; 7]) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p[0],
-        param2: p[1],
-        param3: p[2],
-        param4: p[3],
-        param5: p[4],
-        param6: p[5],
-        param7: p[6],
-        command: cmd,
-        target_system: VEHICLE_SYSID,
-        target_component: 1,
-        confirmation: 0,
-    })
+    shared::command_long(cmd, p, VEHICLE_SYSID, VEHICLE_COMPID)
 }
 
-/// MISSION_COUNT of a mission of `n` items.
-pub fn mission_count(n: u16) -> MavMessage {
-    MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+/// MISSION_COUNT of an upload of `n` items of `mission_type` (MAV_MISSION_TYPE), or None when
+/// the dialect lacks that type.
+pub fn mission_count(n: u16, mission_type: u8) -> Option<MavMessage> {
+    Some(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
         count: n,
         target_system: VEHICLE_SYSID,
-        target_component: 1,
-        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        target_component: VEHICLE_COMPID,
+        mission_type: MavMissionType::from_u8(mission_type)?,
         opaque_id: 0,
-    })
+    }))
 }
 
-/// MISSION_ITEM_INT of `item` at `seq`, or None when its command or frame is not in the dialect
-/// (the upload then sends nothing, and the vehicle's own timeout answers).
+/// MISSION_ITEM_INT of `item` at `seq` (of its own mission type), or None when its command,
+/// frame or mission type is not in the dialect (the upload then sends nothing, and the
+/// vehicle's own timeout answers).
 pub fn mission_item(seq: u16, item: &Item) -> Option<MavMessage> {
     Some(MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
         param1: item.params[0],
@@ -94,11 +67,11 @@ pub fn mission_item(seq: u16, item: &Item) -> Option<MavMessage> {
         seq,
         command: MavCmd::from_u16(item.command)?,
         target_system: VEHICLE_SYSID,
-        target_component: 1,
+        target_component: VEHICLE_COMPID,
         frame: MavFrame::from_u8(item.frame)?,
         current: u8::from(seq == 0),
         autocontinue: item.autocontinue,
-        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        mission_type: MavMissionType::from_u8(item.mission_type)?,
     }))
 }
 
@@ -163,12 +136,26 @@ mod tests {
             y: 1_215_310_000,
             z: -2.0,
             autocontinue: 1,
+            mission_type: 0,
         };
         let Some(MavMessage::MISSION_ITEM_INT(m)) = mission_item(0, &item) else {
             panic!()
         };
         assert_eq!(m.command, MavCmd::MAV_CMD_NAV_WAYPOINT);
         assert_eq!(m.frame, MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT);
+        assert_eq!(m.mission_type, MavMissionType::MAV_MISSION_TYPE_MISSION);
+        let Some(MavMessage::MISSION_ITEM_INT(m)) = mission_item(
+            0,
+            &Item {
+                command: 5100,
+                mission_type: 2,
+                ..item
+            },
+        ) else {
+            panic!()
+        };
+        assert_eq!(m.mission_type, MavMissionType::MAV_MISSION_TYPE_RALLY);
+        assert!(mission_count(3, 1).is_some() && mission_count(3, 9).is_none());
         assert!(mission_item(
             0,
             &Item {

@@ -82,12 +82,14 @@ const HOLD_MOVE_M: f64 = 0.01;
 /// for a second).
 const HOLD_STILL_S: f64 = 1.0;
 
-/// Texts of the firmware's failsafes (STATUSTEXT, docs/mavlink.md).
-const FAILSAFE_TEXTS: [&str; 4] = [
+/// Texts of the firmware's failsafes (STATUSTEXT, docs/mavlink.md), a geofence breach among
+/// them (`Fence breach (boundary): RTL`, whatever FENCE_ACTION does about it).
+const FAILSAFE_TEXTS: [&str; 5] = [
     "Link lost",
     "Offboard setpoints lost",
     "Loss of control",
     "Crossing failed",
+    "Fence breach",
 ];
 
 /// The hold error's bookkeeping.
@@ -472,6 +474,16 @@ mod tests {
         bad.euler_rad = [1.2, 0.0, 0.0];
         let (m, v) = evaluate(&[s[0], bad], &[], (0.0, 3.5), &Goal::Reach(t), &p, RULES);
         assert!(v.failure.starts_with("tilt-limit: tilt 68.8 deg"), "{v:?}");
+        // A geofence breach is a failsafe; the vehicle's "inside again" is not.
+        let ev = vec![
+            (1.5, "Fence breach (boundary): RTL".to_string()),
+            (2.5, "Fence: inside again".to_string()),
+        ];
+        let (_, v) = evaluate(&s, &ev, (0.0, 3.5), &Goal::Reach(t), &p, RULES);
+        assert_eq!(
+            v.failure,
+            "failsafe: Fence breach (boundary): RTL (t = 1.500 s)"
+        );
         assert!((m.peak_tilt_deg - 1.2f64.to_degrees()).abs() < 1e-9);
     }
 }

@@ -1,6 +1,8 @@
 //! A mission flown in-process by the real firmware: `firmware_core::autopilot::Autopilot`
 //! against the plant in lock-step, with a ground station that talks to it in real MAVLink frames
-//! (no UDP): it uploads the mission through the mission protocol, arms, starts the mission, sends
+//! (no UDP): it uploads the plan's geofence and rally points (each only if the plan has that
+//! section, as `fly_mission.py --plan` does) and the mission through the mission protocol, arms,
+//! starts the mission, sends
 //! HEARTBEATs at 1 Hz, lands the vehicle after the mission if the mission does not end on the
 //! surface by itself (as `gcs-scripts/fly_mission.py` does), and stops when the vehicle disarms
 //! or at the time limit. The step boundary is the host's (`sim::vehicle`): datagrams in, the
@@ -16,7 +18,7 @@ use mavlink::dialects::common::*;
 
 use super::gcs::{self, Encoder};
 use super::metrics::MissionLog;
-use super::plan::Mission;
+use super::plan::{Item, Mission, MISSION_TYPE_MISSION};
 use crate::bridge;
 use crate::plant::{Plant, PlantState, VehicleParams};
 use crate::scenario::{self, Sample};
@@ -46,14 +48,71 @@ pub struct MissionRun {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     Boot,
-    Uploading,
-    Arming { next_s: f64 },
+    /// Uploading `uploads()[k]`.
+    Uploading(usize),
+    Arming {
+        next_s: f64,
+    },
     WaitArmAck,
     Starting,
     WaitStartAck,
     Flying,
     Landing,
     Done,
+}
+
+/// One upload of the ground station: what it is called in messages, its MAV_MISSION_TYPE and
+/// its items.
+struct Upload<'a> {
+    what: &'static str,
+    mission_type: u8,
+    items: &'a [Item],
+}
+
+/// The uploads in order: geofence, rally points (each if the plan has that section; an empty one
+/// clears the vehicle's), then the mission.
+fn uploads(mission: &Mission) -> Vec<Upload<'_>> {
+    let extra = [
+        ("geofence", super::plan::MISSION_TYPE_FENCE, &mission.fence),
+        (
+            "rally points",
+            super::plan::MISSION_TYPE_RALLY,
+            &mission.rally,
+        ),
+    ];
+    extra
+        .into_iter()
+        .filter_map(|(what, mission_type, items)| {
+            items.as_deref().map(|items| Upload {
+                what,
+                mission_type,
+                items,
+            })
+        })
+        .chain(std::iter::once(Upload {
+            what: "mission",
+            mission_type: MISSION_TYPE_MISSION,
+            items: &mission.items,
+        }))
+        .collect()
+}
+
+/// MISSION_COUNT of `up`, or why it cannot be sent.
+fn count_frame(enc: &mut Encoder, up: &Upload<'_>) -> Result<Vec<u8>, String> {
+    let n = u16::try_from(up.items.len()).map_err(|_| {
+        format!(
+            "{}: {} items do not fit MISSION_COUNT",
+            up.what,
+            up.items.len()
+        )
+    })?;
+    let msg = gcs::mission_count(n, up.mission_type).ok_or_else(|| {
+        format!(
+            "{}: mission type {} not in MAVLink",
+            up.what, up.mission_type
+        )
+    })?;
+    Ok(enc.frame(&msg))
 }
 
 /// Fly `mission` from `start` with plant parameters `vehicle` and firmware parameters
@@ -92,7 +151,7 @@ pub fn fly<W: std::io::Write>(
     let mut next_hb_s = 0.0;
     let mut last_mode = None;
     let mut last_text = String::new();
-    let n_items = mission.items.len() as u16;
+    let uploads = uploads(mission);
     for n in 0..steps {
         let s = *plant.state();
         let t = s.t_s;
@@ -108,10 +167,16 @@ pub fn fly<W: std::io::Write>(
             gcs::command(c, a)
         };
         match phase {
-            Phase::Boot if t >= UPLOAD_AT_S => {
-                inbox.push(enc.frame(&gcs::mission_count(n_items)));
-                phase = Phase::Uploading;
-            }
+            Phase::Boot if t >= UPLOAD_AT_S => match count_frame(&mut enc, &uploads[0]) {
+                Ok(f) => {
+                    inbox.push(f);
+                    phase = Phase::Uploading(0);
+                }
+                Err(why) => {
+                    log.setup_failure = Some((t, why));
+                    phase = Phase::Done;
+                }
+            },
             Phase::Arming { next_s } if t >= next_s => {
                 inbox.push(enc.frame(&cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, &[1.0])));
                 phase = Phase::WaitArmAck;
@@ -155,31 +220,62 @@ pub fn fly<W: std::io::Write>(
                         log.completed_s.get_or_insert(t);
                     }
                 }
-                MavMessage::MISSION_REQUEST_INT(r) if phase == Phase::Uploading => {
-                    match mission.items.get(usize::from(r.seq)) {
+                MavMessage::MISSION_REQUEST_INT(r) => {
+                    let Phase::Uploading(k) = phase else { continue };
+                    let up = &uploads[k];
+                    if r.mission_type as u8 != up.mission_type {
+                        continue;
+                    }
+                    let n_items = up.items.len();
+                    match up.items.get(usize::from(r.seq)) {
                         Some(item) => match gcs::mission_item(r.seq, item) {
                             Some(m) => inbox.push(enc.frame(&m)),
                             None => {
                                 log.setup_failure = Some((
                                     t,
-                                    format!("item {} has a command or frame MAVLink lacks", r.seq),
+                                    format!(
+                                        "{} item {} has a command or frame MAVLink lacks",
+                                        up.what, r.seq
+                                    ),
                                 ));
                                 phase = Phase::Done;
                             }
                         },
                         None => {
-                            log.setup_failure =
-                                Some((t, format!("vehicle asked for item {} of {n_items}", r.seq)));
+                            log.setup_failure = Some((
+                                t,
+                                format!(
+                                    "vehicle asked for {} item {} of {n_items}",
+                                    up.what, r.seq
+                                ),
+                            ));
                             phase = Phase::Done;
                         }
                     }
                 }
-                MavMessage::MISSION_ACK(a) if phase == Phase::Uploading => {
-                    if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED {
-                        phase = Phase::Arming { next_s: t };
-                    } else {
-                        log.setup_failure = Some((t, format!("mission refused: {:?}", a.mavtype)));
+                MavMessage::MISSION_ACK(a) => {
+                    let Phase::Uploading(k) = phase else { continue };
+                    let up = &uploads[k];
+                    if a.mission_type as u8 != up.mission_type {
+                        continue;
+                    }
+                    if a.mavtype != MavMissionResult::MAV_MISSION_ACCEPTED {
+                        log.setup_failure =
+                            Some((t, format!("{} refused: {:?}", up.what, a.mavtype)));
                         phase = Phase::Done;
+                    } else if let Some(next) = uploads.get(k + 1) {
+                        match count_frame(&mut enc, next) {
+                            Ok(f) => {
+                                inbox.push(f);
+                                phase = Phase::Uploading(k + 1);
+                            }
+                            Err(why) => {
+                                log.setup_failure = Some((t, why));
+                                phase = Phase::Done;
+                            }
+                        }
+                    } else {
+                        phase = Phase::Arming { next_s: t };
                     }
                 }
                 MavMessage::COMMAND_ACK(a) => match (a.command, phase) {
