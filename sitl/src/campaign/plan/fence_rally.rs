@@ -51,6 +51,11 @@ fn polygon(
         .collect()
 }
 
+/// A shape's `inclusion` (true when not given).
+fn inclusion(shape: &Map<String, Value>) -> bool {
+    !shape.contains_key("inclusion") || truthy(shape.get("inclusion"))
+}
+
 /// The `geoFence` section: version 2 polygons (vertices consecutive, param1 the count) then
 /// circles (param1 the radius); version 1's single polygon is an inclusion one. `breachReturn`
 /// is not uploaded and goes to `notes`.
@@ -83,8 +88,7 @@ pub fn fence_items(
         let Some(pg) = pg.as_object() else {
             bail!("{origin}: {what} is not an object");
         };
-        let inclusion = !pg.contains_key("inclusion") || truthy(pg.get("inclusion"));
-        let cmd = if inclusion {
+        let cmd = if inclusion(pg) {
             FENCE_POLYGON_INCLUSION
         } else {
             FENCE_POLYGON_EXCLUSION
@@ -101,14 +105,14 @@ pub fn fence_items(
         };
         let circle = object_or_empty(c, "circle");
         let radius = circle.and_then(|o| o.get("radius"));
-        if matches!(radius, None | Some(Value::Null))
-            || num(radius, &format!("{origin}: {what}"))? <= 0.0
-        {
+        let r = match radius {
+            None | Some(Value::Null) => f64::NAN,
+            _ => num(radius, &format!("{origin}: {what}"))?,
+        };
+        if r.is_nan() || r <= 0.0 {
             bail!("{origin}: {what} radius {}", repr(radius));
         }
-        let r = num(radius, &what)?;
-        let inclusion = !c.contains_key("inclusion") || truthy(c.get("inclusion"));
-        let cmd = if inclusion {
+        let cmd = if inclusion(c) {
             FENCE_CIRCLE_INCLUSION
         } else {
             FENCE_CIRCLE_EXCLUSION
