@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every test of the project on a fresh machine, installing what it needs first:
 # the Cortex-M target (rustup), the pinned Python packages (a local .venv), then
-#   fmt, clippy, the Rust tests, the no_std firmware build, and the flight tests over real UDP.
+#   fmt, clippy, the Rust tests, the no_std firmware build, the fuzz smoke (nightly and cargo-fuzz,
+#   installed if missing), and the flight tests over real UDP.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -32,6 +33,9 @@ cargo test --workspace --release
 
 step "benchmarks compile (run them with: cargo bench)"
 cargo bench --workspace --no-run
+
+step "fuzz smoke: every fuzz target on its committed seeds, then 3 s of mutation (scripts/fuzz.sh --smoke)"
+./scripts/fuzz.sh --smoke
 
 step "flight tests over real UDP (pytest, pymavlink, MAVSDK)"
 cargo build --release -p sitl

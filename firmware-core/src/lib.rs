@@ -22,7 +22,8 @@
 #![no_std]
 #![deny(unsafe_code)]
 
-#[cfg(test)]
+// Host builds (tests, the fuzz targets) get the invariant checker and GCS helpers, which allocate.
+#[cfg(any(test, feature = "std"))]
 extern crate std;
 
 pub mod autopilot;

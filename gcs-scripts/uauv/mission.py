@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -221,7 +222,29 @@ def read_plan(path) -> List[Item]:
     """Mission items of a QGroundControl .plan file (JSON, "fileType": "Plan"), as QGroundControl
     uploads them: SimpleItems in order, DO_JUMP targets converted from doJumpId to sequence
     numbers, null parameters as NaN. ComplexItems (surveys, corridor scans) are refused: QGC
-    expands them itself and this reader does not."""
+    expands them itself and this reader does not. Anything else wrong with the file (not JSON,
+    the wrong shape, a value no MISSION_ITEM_INT can carry) raises MissionError naming it."""
+    try:
+        return _read_plan(path)
+    except MissionError:
+        raise
+    except (ValueError, TypeError, KeyError, AttributeError, OverflowError) as e:
+        # Found by fuzzing (tests/test_plan_fuzz.py): e.g. "mission": null, a string for
+        # "params", a NaN DO_JUMP target, bytes that are not UTF-8.
+        raise MissionError("%s: not a valid plan: %s: %s" % (path, type(e).__name__, e)) from None
+
+
+def _whole(v, what: str) -> int:
+    """A JSON integer (not a bool, not a fraction)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or v != int(v):
+        raise ValueError("%s must be an integer, not %r" % (what, v))
+    return int(v)
+
+
+_wire_check = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+
+
+def _read_plan(path) -> List[Item]:
     doc = json.loads(Path(path).read_text())
     if doc.get("fileType") != "Plan":
         raise MissionError("%s: not a QGroundControl plan (fileType %r)" % (path, doc.get("fileType")))
@@ -234,13 +257,13 @@ def read_plan(path) -> List[Item]:
             raise MissionError("%s: item %d is a %s; only SimpleItem is supported (save the plan "
                                "after QGC has converted complex items)" % (path, i, kind))
         p = list(it.get("params", [])) + [None] * 7
-        cmd = int(it["command"])
-        frame = int(it.get("frame", FRAME_GLOBAL_RELATIVE_ALT))
+        cmd = _whole(it["command"], "command")
+        frame = _whole(it.get("frame", FRAME_GLOBAL_RELATIVE_ALT), "frame")
         # QGC stores frame 3/0 in plans; upload uses the _INT twin with the same meaning.
         frame = {FRAME_GLOBAL_RELATIVE_ALT: FRAME_GLOBAL_RELATIVE_ALT_INT,
                  FRAME_GLOBAL: FRAME_GLOBAL_INT}.get(frame, frame)
         if "doJumpId" in it:
-            jump_ids[int(it["doJumpId"])] = len(items)
+            jump_ids[_whole(it["doJumpId"], "doJumpId")] = len(items)
         items.append(Item(cmd, frame, (_nan(p[0]), _nan(p[1]), _nan(p[2]), _nan(p[3])),
                           _nan(p[4]) if p[4] is not None else 0.0,
                           _nan(p[5]) if p[5] is not None else 0.0,
@@ -252,6 +275,12 @@ def read_plan(path) -> List[Item]:
             if target not in jump_ids:
                 raise MissionError("%s: DO_JUMP to unknown doJumpId %d" % (path, target))
             item.params = (float(jump_ids[target]),) + tuple(item.params[1:])
+    for seq, item in enumerate(items):
+        try:
+            item.encode(0, 0, seq).pack(_wire_check)
+        except (struct.error, OverflowError, ValueError) as e:
+            raise MissionError("%s: item %d (command %d) does not fit a MISSION_ITEM_INT: %s"
+                               % (path, seq, item.command, e)) from None
     if not items:
         raise MissionError("%s: the plan has no mission items" % path)
     return items

@@ -41,6 +41,8 @@ mod failsafe;
 mod faults;
 pub mod flight_mode;
 mod guidance;
+#[cfg(any(test, feature = "std"))]
+pub mod invariants;
 mod link_clock;
 mod link_health;
 mod mission_run;

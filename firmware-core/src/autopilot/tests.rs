@@ -2,12 +2,12 @@
 //! `armed_hover()`, ...), datagrams from a ground station made with the mavlink crate, frames
 //! out decoded (and one golden frame). Named test_<state>_<event>.
 
+use super::invariants::{download, drain, stored_bits, Gcs, Watch};
 use super::*;
 use crate::link::param_protocol;
 use crate::link::streams::STREAMS;
 use crate::link::telemetry;
 use crate::link::wire::{self, gcs};
-use crate::mission::MissionItem;
 use crate::params::Param;
 use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
@@ -31,63 +31,12 @@ fn fb_at(p: [f32; 3], arm_angle_rad: f32) -> Feedback {
     }
 }
 
-/// A ground station: encodes messages as datagrams with its own sequence numbers.
-struct Gcs {
-    seq: u8,
-}
-
-impl Gcs {
-    fn new() -> Self {
-        Self { seq: 0 }
-    }
-
-    fn datagram(&mut self, msg: &MavMessage) -> Vec<u8> {
-        let frame = gcs::frame(self.seq, msg);
-        self.seq = self.seq.wrapping_add(1);
-        Vec::from(frame.raw_bytes())
-    }
-
-    fn send(&mut self, ap: &mut Autopilot, now_us: u64, msg: &MavMessage) {
-        let d = self.datagram(msg);
-        ap.handle_datagram(now_us, 0, &d);
-    }
-
-    fn command(&mut self, ap: &mut Autopilot, cmd: MavCmd, p: [f32; 7]) -> Vec<MavMessage> {
-        let now = ap.vehicle.now_us;
-        self.send(ap, now, &gcs::command_long(cmd, p, 1, 1));
-        drain(ap)
-    }
-
-    fn heartbeat(&mut self, ap: &mut Autopilot, now_us: u64) {
-        self.send(ap, now_us, &gcs::heartbeat());
-    }
-}
-
 const NAN7: [f32; 7] = [f32::NAN; 7];
 
 fn p7(first: &[f32]) -> [f32; 7] {
     let mut p = NAN7;
     p[..first.len()].copy_from_slice(first);
     p
-}
-
-/// Every frame the autopilot has queued, decoded.
-fn drain(ap: &mut Autopilot) -> Vec<MavMessage> {
-    let mut out = Vec::new();
-    let mut buf = [0u8; 280];
-    while let Some(n) = ap.poll_transmit(&mut buf) {
-        for f in wire::Frames::new(&buf[..n]) {
-            let f = f.expect("autopilot frames are well formed");
-            assert_eq!((f.sysid, f.compid), (1, 1));
-            match f.parse() {
-                Ok(m) => out.push(m),
-                // The acknowledgement of a command id the dialect lacks (raw frame).
-                Err(_) if f.msgid == 77 => {}
-                Err(e) => panic!("autopilot frame {} does not parse: {e:?}", f.msgid),
-            }
-        }
-    }
-    out
 }
 
 /// Step for `seconds` with constant feedback; returns every frame sent.
@@ -1441,205 +1390,6 @@ fn test_any_time_jumps_never_panic() {
             })),
         );
         drain(&mut ap);
-    }
-}
-
-/// A mission item as bits (NaN parameters compare equal to themselves).
-fn item_bits(m: &MissionItem) -> [u32; 10] {
-    [
-        m.command as u32,
-        m.frame as u32,
-        m.param1.to_bits(),
-        m.param2.to_bits(),
-        m.param3.to_bits(),
-        m.param4.to_bits(),
-        m.x as u32,
-        m.y as u32,
-        m.z.to_bits(),
-        m.autocontinue as u32,
-    ]
-}
-
-/// The stored mission as uploaded.
-fn stored_bits(ap: &Autopilot) -> Vec<[u32; 10]> {
-    ap.mission()
-        .store()
-        .items()
-        .iter()
-        .map(|i| item_bits(&i.uploaded))
-        .collect()
-}
-
-/// The mission as a ground station downloads it (MISSION_REQUEST_LIST, MISSION_REQUEST_INT for
-/// each item, MISSION_ACK).
-fn download(ap: &mut Autopilot, gcs: &mut Gcs) -> Vec<[u32; 10]> {
-    let now = ap.vehicle.now_us;
-    let (target_system, target_component) = (1, 1);
-    let mission_type = MavMissionType::MAV_MISSION_TYPE_MISSION;
-    gcs.send(
-        ap,
-        now,
-        &MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
-            target_system,
-            target_component,
-            mission_type,
-        }),
-    );
-    let count = drain(ap)
-        .iter()
-        .find_map(|m| match m {
-            MavMessage::MISSION_COUNT(c) => Some(c.count),
-            _ => None,
-        })
-        .expect("MISSION_COUNT");
-    let mut items = Vec::new();
-    for seq in 0..count {
-        gcs.send(
-            ap,
-            now,
-            &MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
-                seq,
-                target_system,
-                target_component,
-                mission_type,
-            }),
-        );
-        let item = drain(ap)
-            .iter()
-            .find_map(|m| match m {
-                MavMessage::MISSION_ITEM_INT(i) if i.seq == seq => {
-                    Some(crate::link::mission_item::from_item_int(i))
-                }
-                _ => None,
-            })
-            .unwrap_or_else(|| panic!("item {seq} of {count}"));
-        items.push(item_bits(&item));
-    }
-    gcs.send(
-        ap,
-        now,
-        &MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-            target_system,
-            target_component,
-            mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
-            mission_type,
-            opaque_id: 0,
-        }),
-    );
-    drain(ap);
-    items
-}
-
-/// One step of the medium machine (Figure 5) that may be seen between two observations:
-/// into a critical mode only from the one before it, into SURFACE only from a critical mode.
-fn medium_step_legal(from: MediumMode, to: MediumMode) -> bool {
-    use MediumMode as M;
-    from == to
-        || match to {
-            M::EntryDecel => from == M::Air,
-            M::EntryFlip => from == M::EntryDecel,
-            M::EntryDive => from == M::EntryFlip,
-            M::ExitFlip => from == M::Water,
-            M::ExitAccel => from == M::ExitFlip,
-            M::Surface => from.is_critical(),
-            M::Air | M::Water => true,
-        }
-}
-
-/// What the random-input test knows between two observations.
-struct Watch {
-    medium: MediumMode,
-    /// The mission last accepted (MISSION_ACK ACCEPTED), as uploaded.
-    accepted: Vec<[u32; 10]>,
-}
-
-impl Watch {
-    fn new(ap: &Autopilot) -> Self {
-        Self {
-            medium: ap.status().medium,
-            accepted: stored_bits(ap),
-        }
-    }
-
-    /// The autopilot's invariants after a datagram or a step (`out`: the frames it sent,
-    /// `act`: a step's actuator commands).
-    #[track_caller]
-    fn check(&mut self, ap: &Autopilot, out: &[MavMessage], act: Option<&Actuators>, at: &str) {
-        // Every parameter in its range.
-        for p in Param::ALL {
-            let v = ap.params().get(p);
-            assert!(p.def().accepts(v), "{at}: {p} = {v}");
-        }
-        // Outputs finite and within their limits.
-        if let Some(a) = act {
-            let omega_max = ap.params().get(Param::MOT_OMEGA_MAX);
-            for w in a.rotor_omega_cmd_rad_s {
-                assert!((0.0..=omega_max).contains(&w), "{at}: rotor {w}");
-            }
-            let arm = a.arm_angle_cmd_rad;
-            assert!(
-                (-1e-3..=core::f32::consts::PI + 1e-3).contains(&arm),
-                "{at}: arm {arm}"
-            );
-        }
-        let s = ap.status();
-        if let Some(sp) = s.setpoint {
-            let finite = sp
-                .position_enu_m
-                .iter()
-                .chain(sp.velocity_enu_m_s.iter())
-                .all(|v| v.is_finite())
-                && sp.yaw_rad.is_finite();
-            assert!(finite, "{at}: {sp:?}");
-        }
-        // The medium moves along the Figure 5 machine.
-        assert!(
-            medium_step_legal(self.medium, s.medium),
-            "{at}: {:?} -> {:?}",
-            self.medium,
-            s.medium
-        );
-        self.medium = s.medium;
-        // Motors only armed; disarmed, no task; armed, a task that fits the mode.
-        assert!(!s.motors_on || s.armed, "{at}: motors on disarmed");
-        let task = ap.guidance.task();
-        let fits = match (s.armed, s.mode) {
-            (false, _) => task == Task::Idle,
-            (true, FlightMode::Takeoff) => matches!(task, Task::Takeoff { .. }),
-            (true, FlightMode::Land) => matches!(task, Task::Land { .. }),
-            (true, FlightMode::Rtl) => matches!(task, Task::Rtl { .. }),
-            (true, FlightMode::Hold) => matches!(task, Task::Goto { .. } | Task::Idle),
-            (true, FlightMode::Offboard) => {
-                matches!(task, Task::Goto { .. } | Task::Velocity { .. } | Task::Idle)
-            }
-            (true, FlightMode::Mission) => true,
-        };
-        assert!(fits, "{at}: {} armed {} with {task:?}", s.mode, s.armed);
-        // A HEARTBEAT says the mode and armed state as they are.
-        if let Some(hb) = out.iter().rev().find_map(|m| match m {
-            MavMessage::HEARTBEAT(h) => Some(h),
-            _ => None,
-        }) {
-            assert_eq!(
-                FlightMode::from_custom_mode(hb.custom_mode),
-                Some(s.mode),
-                "{at}"
-            );
-            let armed = hb
-                .base_mode
-                .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
-            assert_eq!(armed, s.armed, "{at}");
-        }
-        // The stored mission changes only with an accepted transfer.
-        let stored = stored_bits(ap);
-        if stored != self.accepted {
-            let acked = out.iter().any(|m| {
-                matches!(m, MavMessage::MISSION_ACK(a)
-                    if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED)
-            });
-            assert!(acked, "{at}: mission changed without MISSION_ACK ACCEPTED");
-            self.accepted = stored;
-        }
     }
 }
 

@@ -95,6 +95,10 @@ fn default_cross_time() -> f64 {
     20.0
 }
 
+/// Largest magnitude of any number of a trajectory (1000 km, 10^6 rad/s, 10^6 s): far beyond any
+/// scenario, and small enough that its setpoints stay finite in the controller's f32.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
 /// One leg of a [`Trajectory::Legs`] path, with its timing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Leg {
@@ -267,6 +271,57 @@ impl Trajectory {
 
     /// Refuse a trajectory that cannot be flown; `origin` names the file in the error.
     pub(super) fn validate(&self, origin: &str) -> anyhow::Result<()> {
+        // Every number finite and of a sane size, or the f32 setpoints (and sin(w t)) are not.
+        let numbers: Vec<f64> = match self {
+            Trajectory::Step {
+                target_enu_m,
+                yaw_rad,
+                tolerance_m,
+            } => [target_enu_m.as_slice(), &[*yaw_rad, *tolerance_m]].concat(),
+            Trajectory::Sine {
+                amplitude_m,
+                omega_rad_s,
+                phase_rad,
+                offset_m,
+                surface_offset_m,
+                yaw_rad,
+            } => [
+                amplitude_m.as_slice(),
+                omega_rad_s,
+                phase_rad,
+                offset_m,
+                &[*surface_offset_m, *yaw_rad],
+            ]
+            .concat(),
+            Trajectory::Legs {
+                waypoints_enu_m,
+                speed_m_s,
+                vertical_speed_m_s,
+                dwell_s,
+                cross_time_s,
+                yaw_rad,
+                tolerance_m,
+                ..
+            } => waypoints_enu_m
+                .iter()
+                .flatten()
+                .copied()
+                .chain([
+                    *speed_m_s,
+                    *vertical_speed_m_s,
+                    *dwell_s,
+                    *cross_time_s,
+                    *yaw_rad,
+                    *tolerance_m,
+                ])
+                .collect(),
+        };
+        if !numbers
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= MAX_MAGNITUDE)
+        {
+            bail!("{origin}: trajectory values must be finite and within +-{MAX_MAGNITUDE:e}");
+        }
         if let Trajectory::Legs {
             waypoints_enu_m,
             speed_m_s,
@@ -305,6 +360,41 @@ impl Trajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn non_finite_or_huge_trajectory_values_are_refused() {
+        // Found by fuzz/fuzz_targets/scenario_toml.rs: a step target of -1e308 (finite in f64)
+        // was accepted and became an infinite f32 setpoint; NaN and inf were not checked at all.
+        let step = |v: f64| Trajectory::Step {
+            target_enu_m: [-1.0, v, -1.0],
+            yaw_rad: 0.0,
+            tolerance_m: 0.1,
+        };
+        let sine = |v: f64| Trajectory::Sine {
+            amplitude_m: [1.0; 3],
+            omega_rad_s: [0.5, v, 0.25],
+            phase_rad: [0.0; 3],
+            offset_m: [0.0; 3],
+            surface_offset_m: 0.25,
+            yaw_rad: 0.0,
+        };
+        for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1e308, 1e7] {
+            for t in [step(v), sine(v)] {
+                let e = t.validate("t.toml").unwrap_err().to_string();
+                assert!(e.contains("finite and within"), "{v}: {e}");
+            }
+        }
+        assert!(step(-1e6).validate("t.toml").is_ok());
+        assert!(sine(1e6).validate("t.toml").is_ok());
+        let mut far = legs(true);
+        if let Trajectory::Legs {
+            waypoints_enu_m, ..
+        } = &mut far
+        {
+            waypoints_enu_m[1][0] = 1e300;
+        }
+        assert!(far.validate("t.toml").is_err());
+    }
 
     #[test]
     fn sine_trajectory_takes_the_side_of_z() {

@@ -1,0 +1,43 @@
+#!/usr/bin/env python3
+"""Coverage-guided fuzzing (atheris, libFuzzer) of the QGroundControl .plan reader,
+gcs-scripts/uauv/mission.py `read_plan`, on any file content: it returns items that all encode to
+a MISSION_ITEM_INT the wire can carry, or raises MissionError naming the file; any other
+exception is a finding. libFuzzer flags follow (scripts/fuzz.sh passes them); the property test
+tests/test_plan_fuzz.py checks the same in the pytest pass."""
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import atheris
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "gcs-scripts"))
+with atheris.instrument_imports():
+    from uauv import mission as ml
+
+_dir = tempfile.mkdtemp(prefix="uauv-fuzz-plan-")
+_path = Path(_dir) / "f.plan"
+_mav = ml.mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+
+
+def one(data: bytes) -> None:
+    _path.write_bytes(data)
+    try:
+        items = ml.read_plan(_path)
+    except ml.MissionError as e:
+        if str(_path) not in str(e):
+            raise AssertionError("MissionError does not name the file: %s" % e)
+        return
+    if not items:
+        raise AssertionError("no items and no error")
+    for seq, it in enumerate(items):
+        it.encode(1, 1, seq).pack(_mav)
+        if not (0 <= it.command <= 65535 and 0 <= it.frame <= 255):
+            raise AssertionError("item %d: command %r frame %r" % (seq, it.command, it.frame))
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MAVLINK20", "1")
+    atheris.Setup(sys.argv, one)
+    atheris.Fuzz()
