@@ -12,8 +12,13 @@ from pathlib import Path
 
 import atheris
 
+os.environ.setdefault("MAVLINK20", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "gcs-scripts"))
-with atheris.instrument_imports():
+# pymavlink uninstrumented (its generated dialects are huge and not under test); the reader and
+# the json module it parses with, instrumented.
+from pymavlink import mavutil  # noqa: E402,F401
+
+with atheris.instrument_imports(include=["uauv", "json"]):
     from uauv import mission as ml
 
 _dir = tempfile.mkdtemp(prefix="uauv-fuzz-plan-")
@@ -38,6 +43,5 @@ def one(data: bytes) -> None:
 
 
 if __name__ == "__main__":
-    os.environ.setdefault("MAVLINK20", "1")
     atheris.Setup(sys.argv, one)
     atheris.Fuzz()

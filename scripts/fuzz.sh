@@ -57,7 +57,7 @@ if ! rustup run nightly rustc --version >/dev/null 2>&1; then
 fi
 rustup run nightly rustc --version
 if ! cargo fuzz --version >/dev/null 2>&1; then
-  cargo install cargo-fuzz --locked
+  cargo install cargo-fuzz --version 0.13.2 --locked
 fi
 cargo fuzz --version
 

@@ -77,7 +77,7 @@ impl Run {
             unix_time_at_boot_us: 1_700_000_000_000_000,
             ..BootConfig::new(1, 38.867, 121.531, 0.0)
         };
-        let mut ap = Autopilot::new(boot);
+        let ap = Autopilot::new(boot);
         let fb = match start % 3 {
             0 => preset(3, [0; 3]),
             1 => preset(0, [0; 3]),

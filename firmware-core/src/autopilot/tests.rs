@@ -1376,6 +1376,41 @@ fn test_armed_on_surface_stuck_arms_flip_abandoned_then_floats_motors_off() {
 // ---------------------------------------------------------------- robustness
 
 #[test]
+fn test_armed_hover_heartbeat_request_then_takeoff_in_one_datagram() {
+    // From the autopilot fuzz target (fuzz/corpus/autopilot/regress-heartbeat-request-then-
+    // takeoff): one datagram asks for a HEARTBEAT, then commands NAV_TAKEOFF (to 5 m). The HEARTBEAT says
+    // Hold, as the vehicle was when it answered; the mode is then Takeoff, and the next step's
+    // HEARTBEAT says so. The invariant checker held the datagram's HEARTBEAT to the state after
+    // the whole datagram; it now checks a step's.
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    let mut watch = Watch::new(&ap);
+    let request = gcs::command_long(MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[0.0]), 1, 1);
+    let mut d = gcs.datagram(&request);
+    let mut to_5m = NAN7;
+    to_5m[6] = 5.0;
+    d.extend(gcs.datagram(&gcs::command_long(MavCmd::MAV_CMD_NAV_TAKEOFF, to_5m, 1, 1)));
+    ap.handle_datagram(ap.vehicle.now_us, 0, &d);
+    let out = drain(&mut ap);
+    let hb = last_heartbeat(&out);
+    assert_eq!(
+        FlightMode::from_custom_mode(hb.custom_mode),
+        Some(FlightMode::Hold)
+    );
+    assert_eq!(ap.status().mode, FlightMode::Takeoff);
+    watch.check(&ap, &out, None, "datagram");
+    let t = ap.vehicle.now_us + STEP_US;
+    let act = ap.step(t, &fb_at(HOVER, 0.0));
+    let out = drain(&mut ap);
+    let hb = last_heartbeat(&out);
+    assert_eq!(
+        FlightMode::from_custom_mode(hb.custom_mode),
+        Some(FlightMode::Takeoff)
+    );
+    watch.check(&ap, &out, Some(&act), "step");
+}
+
+#[test]
 fn test_any_time_jumps_never_panic() {
     let mut ap = armed_hover();
     let fb = fb_at(HOVER, 0.0);
