@@ -302,56 +302,44 @@ impl Trajectory {
                 yaw_rad,
                 tolerance_m,
                 ..
-            } => waypoints_enu_m
-                .iter()
-                .flatten()
-                .copied()
-                .chain([
+            } => {
+                if waypoints_enu_m.len() < 2 || waypoints_enu_m.len() > 1000 {
+                    bail!("{origin}: legs need 2 to 1000 waypoints");
+                }
+                if !waypoints_enu_m.iter().flatten().all(|v| v.is_finite()) {
+                    bail!("{origin}: waypoints must be finite");
+                }
+                for (k, v) in [
+                    ("speed_m_s", speed_m_s),
+                    ("vertical_speed_m_s", vertical_speed_m_s),
+                    ("cross_time_s", cross_time_s),
+                    ("tolerance_m", tolerance_m),
+                ] {
+                    if !(v.is_finite() && *v > 0.0) {
+                        bail!("{origin}: {k} must be finite and > 0");
+                    }
+                }
+                if !(dwell_s.is_finite() && *dwell_s >= 0.0 && yaw_rad.is_finite()) {
+                    bail!("{origin}: dwell_s must be finite and >= 0, yaw_rad finite");
+                }
+                let scalars = [
                     *speed_m_s,
                     *vertical_speed_m_s,
                     *dwell_s,
                     *cross_time_s,
                     *yaw_rad,
                     *tolerance_m,
-                ])
-                .collect(),
+                ];
+                let mut all: Vec<f64> = waypoints_enu_m.iter().flatten().copied().collect();
+                all.extend(scalars);
+                all
+            }
         };
         if !numbers
             .iter()
             .all(|v| v.is_finite() && v.abs() <= MAX_MAGNITUDE)
         {
             bail!("{origin}: trajectory values must be finite and within +-{MAX_MAGNITUDE:e}");
-        }
-        if let Trajectory::Legs {
-            waypoints_enu_m,
-            speed_m_s,
-            vertical_speed_m_s,
-            dwell_s,
-            cross_time_s,
-            yaw_rad,
-            tolerance_m,
-            ..
-        } = self
-        {
-            if waypoints_enu_m.len() < 2 || waypoints_enu_m.len() > 1000 {
-                bail!("{origin}: legs need 2 to 1000 waypoints");
-            }
-            if !waypoints_enu_m.iter().flatten().all(|v| v.is_finite()) {
-                bail!("{origin}: waypoints must be finite");
-            }
-            for (k, v) in [
-                ("speed_m_s", speed_m_s),
-                ("vertical_speed_m_s", vertical_speed_m_s),
-                ("cross_time_s", cross_time_s),
-                ("tolerance_m", tolerance_m),
-            ] {
-                if !(v.is_finite() && *v > 0.0) {
-                    bail!("{origin}: {k} must be finite and > 0");
-                }
-            }
-            if !(dwell_s.is_finite() && *dwell_s >= 0.0 && yaw_rad.is_finite()) {
-                bail!("{origin}: dwell_s must be finite and >= 0, yaw_rad finite");
-            }
         }
         Ok(())
     }
