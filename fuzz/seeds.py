@@ -2,7 +2,10 @@
 """Write the seed corpora of the fuzz targets (fuzz/corpus/<target>/) and their dictionaries
 (fuzz/dict/<target>.dict). Deterministic: the same inputs give the same files.
 
-    .venv/bin/python fuzz/seeds.py [--tlog FILE ...]
+    .venv/bin/python fuzz/seeds.py [--tlog FILE ...] [--only TARGET ...]
+
+--only rewrites just those targets' corpora and dictionaries (the others, e.g. the ones made
+from tlogs, stay as they are).
 
 Seeds come from real telemetry logs (--tlog, pymavlink's .tlog format; the committed seeds were
 made from a cross-surface mission flown with gcs-scripts/fly_mission.py and a param_tool.py
@@ -37,7 +40,11 @@ AP_SYS, AP_COMP = 1, 1
 
 # Messages the autopilot handles (receive.rs, the mission and parameter services).
 HANDLED = [0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66, 73, 75, 76, 84,
-           86, 111, 243, 69, 256]
+           86, 110, 111, 243, 69, 256]
+# The message ids a framed autopilot record picks from (FRAMED_IDS in fuzz_targets/autopilot.rs).
+FRAMED_IDS = [0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66, 69, 73, 75, 76,
+              84, 86, 109, 110, 111, 256]
+ONLY: set = set()
 FLOATS = [float("nan"), float("inf"), float("-inf"), 1e38, -1e38, -0.0, 1e-45]
 MAX_SEED = 4096  # bytes of one seed (libFuzzer's -max_len is set from the largest)
 
@@ -215,6 +222,12 @@ def rec_datagram(d: bytes, peer: int = 0) -> bytes:
     return bytes([(peer % 3) << 2 | 0]) + struct.pack("<H", len(d)) + d
 
 
+def rec_framed(msg, peer: int = 0) -> bytes:
+    """A framed record: the harness frames (and, while signing is on, signs) the message."""
+    body = bytes([FRAMED_IDS.index(msg.id)]) + (full_payload(msg).rstrip(b"\0") or b"\0")
+    return bytes([0x80 | (peer % 3) << 2 | 0]) + struct.pack("<H", len(body)) + body
+
+
 def rec_steps(n: int) -> bytes:
     out = b""
     while n > 0:
@@ -309,6 +322,14 @@ def cuts(text: str, n: int = 6):
     return out
 
 
+def seal(body: str) -> str:
+    """`body` with the end line of a persisted parameter store (sitl/src/sim/param_store.rs)."""
+    h = 0xCBF29CE484222325
+    for b in body.encode():
+        h = ((h ^ b) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return "%s# end of store, fnv1a64 %016x\n" % (body, h)
+
+
 def param_names():
     import subprocess
     sitl = ROOT / "target" / "release" / "sitl"
@@ -321,6 +342,8 @@ def param_names():
 # -------------------------------------------------------------------------------- writing
 
 def write_corpus(target: str, seeds):
+    if ONLY and target not in ONLY:
+        return
     d = FUZZ / "corpus" / target
     d.mkdir(parents=True, exist_ok=True)
     for old in d.iterdir():
@@ -341,6 +364,8 @@ def write_corpus(target: str, seeds):
 
 
 def write_dict(target: str, tokens):
+    if ONLY and target not in ONLY:
+        return
     d = FUZZ / "dict"
     d.mkdir(exist_ok=True)
     lines = []
@@ -355,7 +380,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tlog", type=Path, action="append", default=[],
                     help="pymavlink .tlog to take real frames from (repeatable)")
+    ap.add_argument("--only", action="append", default=[],
+                    help="rewrite only this target's corpus and dictionary (repeatable)")
     args = ap.parse_args(argv)
+    ONLY.update(args.only)
 
     bugs = bug_class_frames()
     chunks = vehicle_chunks(args.tlog)
@@ -391,6 +419,52 @@ def main(argv=None):
     for k in range(8):
         moves += rec_feedback(k) + rec_steps(50) + rec_jump(k * 2)
     apc.append(("feedback-moves", moves + REC_DOWNLOAD))
+    # Framed records (good CRCs under mutation): signing on, then signed commands, a signed
+    # mission, fence and rally upload, FTP, and signing off again; the same unsigned.
+    key = bytes(range(7, 39))
+    sign_on = make(mav.MAVLink_setup_signing_message, target_system=1, target_component=1,
+                   secret_key=key, initial_timestamp=0)
+    sign_off = make(mav.MAVLink_setup_signing_message, target_system=1, target_component=1,
+                    secret_key=bytes(32), initial_timestamp=0)
+    cmd = lambda c, *p: make(mav.MAVLink_command_long_message, target_system=1,  # noqa: E731
+                             target_component=1, command=c,
+                             **{f"param{i + 1}": v for i, v in enumerate(p)})
+    def plan_upload(mtype, items):
+        recs = [rec_framed(make(mav.MAVLink_mission_count_message, target_system=1,
+                                target_component=1, count=len(items), mission_type=mtype))]
+        for s_, (c, fr, p1, x, y, z) in enumerate(items):
+            recs.append(rec_steps(1) + rec_framed(make(
+                mav.MAVLink_mission_item_int_message, target_system=1, target_component=1,
+                seq=s_, command=c, frame=fr, param1=p1, x=x, y=y, z=z, autocontinue=1,
+                mission_type=mtype)))
+        return b"".join(recs) + rec_steps(2)
+    lat, lon = 388670000, 1215310000
+    fence = plan_upload(1, [(5003, 5, 30.0, lat, lon, 0.0)])
+    poly = plan_upload(1, [(5001, 5, 4.0, lat + dy, lon + dx, 0.0)
+                           for dy, dx in ((300, 300), (300, -300), (-300, -300), (-300, 300))])
+    rally = plan_upload(2, [(5100, 6, 0.0, lat + 100, lon, 2.0), (5100, 6, 0.0, lat, lon + 90, -1.0)])
+    mission = plan_upload(0, [(22, 6, 0.0, lat, lon, 2.5), (16, 6, 0.0, lat + 50, lon, 2.5),
+                              (16, 6, 0.0, lat + 50, lon, -1.5), (21, 6, 0.0, lat + 50, lon, 0.0)])
+    ftp_open = bytearray(251)
+    ftp_open[3] = 4  # OpenFileRO
+    path = b"@PARAM/param.pck"
+    ftp_open[4] = len(path)
+    ftp_open[12:12 + len(path)] = path
+    ftp_read = bytearray(251)
+    ftp_read[0], ftp_read[3], ftp_read[4] = 1, 15, 239  # BurstReadFile session 0
+    ftp = b"".join(rec_framed(make(mav.MAVLink_file_transfer_protocol_message, target_network=0,
+                                   target_system=1, target_component=1, payload=bytes(p_)))
+                   + rec_steps(2) for p_ in (ftp_open, ftp_read))
+    arm = rec_framed(cmd(400, 1.0)) + rec_steps(5)
+    takeoff = rec_framed(cmd(22, 0, 0, 0, float("nan"), float("nan"), float("nan"), 2.5))
+    start = rec_framed(cmd(300, 0, 3)) + rec_steps(16) * 8
+    for start_state in range(3):
+        body = fence + poly + rally + mission + ftp + start
+        apc.append((f"framed-plans-s{start_state}", bytes([start_state]) + body + REC_DOWNLOAD))
+        apc.append((f"framed-signed-s{start_state}", bytes([start_state]) + rec_framed(sign_on)
+                    + rec_steps(2) + fence + rally + mission + ftp + arm + takeoff
+                    + rec_steps(16) * 4 + rec_framed(sign_off) + rec_steps(2) + REC_DOWNLOAD))
+    apc.append(("framed-arm-takeoff", bytes([0]) + arm + takeoff + rec_steps(16) * 10 + REC_DOWNLOAD))
     write_corpus("autopilot", apc)
     write_dict("autopilot", ["\x00\x0c\x00\xfd", "\x01", "\x05", "\x03", "\xfd", "\x00\x00\x00"])
 
@@ -434,6 +508,15 @@ def main(argv=None):
         ps.append((f"max-{n}", f"{n} = {hi}\n"))
     ps += [(f"bad{n}", t) for n, t in number_variants(store, 1)]
     ps += [(f"cut{n}", t) for n, t in cuts(store)]
+    # The target's first byte picks the files (fuzz_targets/param_store_toml.rs): 1, 3 seal the
+    # text, 2 puts it sealed beside a damaged store; 0 takes it as it is, so whole stores and
+    # their damaged copies (cut, a changed bit, an empty file) go in as they are.
+    whole = [(n, seal(t)) for n, t in ps[:3]]
+    damaged = [("empty", ""), ("cut", whole[0][1][:-9]), ("bit", whole[0][1].replace("=", "<", 1)),
+               ("nl", whole[0][1].rstrip("\n")), ("dup-end", whole[0][1] + whole[0][1])]
+    ps = ([(f"m1-{n}", "\x01" + t) for n, t in ps] + [(f"m2-{n}", "\x02" + t) for n, t in ps[:6]]
+          + [(f"m3-{n}", "\x03" + t) for n, t in ps[:3]]
+          + [(f"m0-{n}", "\x00" + t) for n, t in whole + damaged])
     write_corpus("param_store_toml", ps)
     write_dict("param_store_toml", [n for n, *_ in names] + BAD_NUMBERS + [" = ", "\n", "#"])
 
@@ -485,7 +568,8 @@ def main(argv=None):
                 "null", '"x"', "[]", "{}", "true", "1.5"]
     item = ('{"type": "SimpleItem", "command": %s, "frame": %s, "doJumpId": %s, '
             '"autoContinue": %s, "params": [%s]}')
-    small = lambda items: '{"fileType": "Plan", "mission": {"items": [%s]}}' % ", ".join(items)  # noqa: E731
+    small = lambda items: ('{"fileType": "Plan", "version": 1, "mission": {"version": 2, '  # noqa: E731
+                           '"items": [%s]}}' % ", ".join(items))
     pr = [("cross_surface", cs), ("empty", ""), ("not-json", "{"), ("list", "[]"),
           ("no-items", '{"fileType": "Plan", "mission": {}}'),
           ("other-type", '{"fileType": "Mission"}'),
@@ -502,12 +586,104 @@ def main(argv=None):
         pr.append((f"param-{k}", small([item % (16, 3, 1, "true", f"{bad}, 0, 0, {bad}, {bad}, 121.5, {bad}")])))
         pr.append((f"jumpid-{k}", small([item % (177, 2, bad, "true", f"{bad}, 1")])))
     pr += [(f"cut{n}", t) for n, t in cuts(cs, 4)]
+    # The real plans of tests/data (surveys, corridor and structure scans, geofence, rally,
+    # legacy items, null altitudes), each also with bad numbers; fence and rally shapes.
+    for f in sorted((ROOT / "tests" / "data").glob("*.plan")):
+        t = f.read_text()
+        pr.append((f.stem, t))
+        pr += [(f"{f.stem}-bad{n}", v) for n, v in number_variants(t, values=bad_json[:6])]
+    sections = lambda rest: small([item % (16, 3, 1, "true", "0, 0, 0, null, 38.8, 121.5, 2")])[:-1] + rest + "}"  # noqa: E731
+    pr += [("fence-v2", sections(', "geoFence": {"version": 2, "polygons": [{"inclusion": true, '
+                                 '"polygon": [[38.8, 121.5], [38.9, 121.5], [38.9, 121.6]]}], '
+                                 '"circles": [{"inclusion": false, "circle": {"center": [38.8, 121.5], '
+                                 '"radius": 20}}]}')),
+           ("fence-v1", sections(', "geoFence": {"version": 1, "polygon": [[38.8, 121.5], [38.9, 121.5], '
+                                 '[38.9, 121.6]]}')),
+           ("rally", sections(', "rallyPoints": {"version": 2, "points": [[38.8, 121.5, 2], '
+                              '[38.8, 121.5, -1]]}')),
+           ("scan-layers", sections('').replace('"items": [', '"items": [{"type": "ComplexItem", '
+                                                '"complexItemType": "StructureScan", "version": 3, '
+                                                '"polygon": [[38.8, 121.5], [38.8001, 121.5], '
+                                                '[38.8001, 121.5001]], "CameraCalc": '
+                                                '{"DistanceToSurface": 5, "AdjustedFootprintFrontal": 2, '
+                                                '"AdjustedFootprintSide": 2}, "Layers": 1e9, '
+                                                '"EntranceAltitude": 10, "ScanBottomAlt": 2, '
+                                                '"StructureHeight": 10, "GimbalPitch": 0, '
+                                                '"StartFromTop": true}, '))]
     write_corpus("plan_reader", pr)
     write_dict("plan_reader", ['"fileType"', '"Plan"', '"mission"', '"items"', '"type"',
                                '"SimpleItem"', '"ComplexItem"', '"command"', '"frame"',
                                '"params"', '"doJumpId"', '"autoContinue"', '"plannedHomePosition"',
+                               '"version"', '"coordinate"', '"complexItemType"', '"survey"',
+                               '"CorridorScan"', '"StructureScan"', '"TransectStyleComplexItem"',
+                               '"Items"', '"Layers"', '"CameraCalc"', '"polygon"', '"geoFence"',
+                               '"polygons"', '"circles"', '"circle"', '"center"', '"radius"',
+                               '"inclusion"', '"rallyPoints"', '"points"', '"breachReturn"',
                                "null", "true", "false", "NaN", "Infinity", "-Infinity", "1e400",
                                "{", "}", "[", "]", ":", ","])
+
+    # campaign_toml: the bundled campaigns and variants of every distribution form, bad values,
+    # cut files; some with their base inline after a line %% (the target reads either).
+    camp = []
+    cdir = ROOT / "params" / "campaigns"
+    for f in sorted(cdir.glob("*.toml")):
+        t = f.read_text()
+        camp.append((f.stem, t))
+        camp += [(f"{f.stem}-bad{n}", v) for n, v in number_variants(t, 2, values=BAD_NUMBERS)]
+        camp += [(f"{f.stem}-{n}", v) for n, v in cuts(t, 4)]
+    head = 'scenario = "water-step"\nruns = 20\nseed = 7\n'
+    forms = [
+        '"vehicle.mass_kg" = { uniform = [1.1, 1.3] }',
+        '"vehicle.mass_kg" = { normal = [1.2, 0.5] }',
+        '"vehicle.mass_kg" = { normal = [1.2, 0.5], truncate = [0.5, 2.0] }',
+        '"vehicle.mass_kg" = { uniform = [-0.5, 0.5], relative = true }',
+        '"vehicle.mass_kg" = { choice = [1.0, 1.2, 1.4] }',
+        '"vehicle.mass_kg" = 1.25',
+        '"vehicle.mass_kg" = { uniform = [1.3, 1.1] }',
+        '"vehicle.mass_kg" = { uniform = [-5.0, 5.0] }',
+        '"vehicle.mass_kg" = { normal = [0.0, 1e308] }',
+        '"environment.current_enu_m_s" = { speed = 0.2, toward_deg = { uniform = [0.0, 360.0] } }',
+        '"environment.current_enu_m_s" = { uniform = [[-0.1, 0.1], [-0.1, 0.1], [0.0, 0.0]] }',
+        '"environment.current_enu_m_s" = [0.1, 0.0, 0.0]',
+        '[plant.vehicle]\nmass_kg = { uniform = [1.1, 1.3] }',
+        '"rotor.n_rotors" = { integer = [2, 6] }',
+    ]
+    for k, form in enumerate(forms):
+        camp.append((f"plant-{k}", head + "[plant]\n" + form + "\n"))
+    params = ['"SMC_WZ_LAM" = { uniform = [3.0, 5.0] }', '"SMC_WZ_LAM" = { uniform = [-1.0, 1e9] }',
+              '"NAV_ACC_RAD" = { choice = [0.1, 0.5] }', '"NO_SUCH" = 1.0',
+              '"VEH_MASS" = { normal = [1.2, 0.1] }']
+    for k, form in enumerate(params):
+        camp.append((f"params-{k}", head + "[params]\n" + form + "\n"))
+    starts = ['position_enu_m = { uniform = [[-1.0, 1.0], [-1.0, 1.0], [-2.0, -1.0]] }',
+              'euler_rad = { normal = [[0.0, 0.1], [0.0, 0.1], [0.0, 0.1]] }',
+              'position_enu_m = [nan, 0.0, 0.0]']
+    for k, form in enumerate(starts):
+        camp.append((f"start-{k}", head + "[start]\n" + form + "\n"))
+    camp += [("runs-0", head.replace("20", "0")), ("runs-huge", head.replace("20", "10000001")),
+             ("two-bases", head + 'plan = "x.plan"\n'), ("no-base", "runs = 3\n"),
+             ("metrics", head + "[metrics]\nhold_capture_m = 0.3\n"),
+             ("unknown-key", head + "colour = 1\n")]
+    plan_text = (ROOT / "gcs-scripts" / "cross_surface.plan").read_text()
+    mission = (cdir / "mission-dispersed.toml").read_text()
+    camp.append(("inline-plan", mission + "\n%%\n" + plan_text))
+    camp.append(("inline-plan-bad", mission + "\n%%\n" + plan_text.replace("2.5", "1e400", 1)))
+    wp = 'waypoints = "w.txt"\nruns = 5\nseed = 1\n'
+    camp.append(("inline-waypoints", wp + "\n%%\n0 0 2.5\n5 0 2.5\n5 0 -1.5\n"))
+    camp.append(("inline-waypoints-bad", wp + "\n%%\n0 0 nan\n5 inf 2.5\n"))
+    for f in sorted((ROOT / "params" / "scenarios").glob("*.toml"))[:3]:
+        camp.append((f"inline-{f.stem}", head + "\n%%\n" + f.read_text()))
+    write_corpus("campaign_toml", camp)
+    ck = set()
+    for f in cdir.glob("*.toml"):
+        t = f.read_text()
+        ck |= set(re.findall(r'(?m)^"?([\w.]+)"?\s*=', t)) | set(re.findall(r"(?m)^\[([\w.]+)\]", t))
+    write_dict("campaign_toml", sorted(ck) + [
+        "scenario", "plan", "waypoints", "runs", "seed", "firmware_model", "time_limit_s",
+        "log_rate_hz", "max_tilt_deg", "final_error_m", "hold_capture_m", "[plant]", "[params]",
+        "[start]", "[metrics]", "uniform", "normal", "truncate", "relative", "choice", "integer",
+        "speed", "toward_deg", "position_enu_m", "euler_rad", '"nominal"', '"dispersed"',
+        "\n%%\n", "{", "}", "[", "]", " = "] + [n for n, *_ in names[::3]] + BAD_NUMBERS)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -325,11 +326,11 @@ class Vehicle:
     """
 
     def __init__(self, conn, sitl: Optional[Sitl] = None, silence_wall_s: float = 15.0,
-                 heartbeat_sim_period_s: float = 0.5, record_trajectory: bool = True):
+                 heartbeat_wall_period_s: float = 0.25, record_trajectory: bool = True):
         self.conn = conn
         self.sitl = sitl
         self.silence_wall_s = silence_wall_s
-        self.heartbeat_sim_period_s = heartbeat_sim_period_s
+        self.heartbeat_wall_period_s = heartbeat_wall_period_s
         self.send_heartbeats = True  # False simulates losing the ground station
         self.state = State()
         self.trajectory: List[Sample] = []
@@ -337,12 +338,12 @@ class Vehicle:
         self.acks: Deque = deque(maxlen=200)
         self.vehicle_addr = None
         self._last_rx_wall = time.monotonic()
-        self._last_hb_sim: Optional[float] = None
         self._last_hb_wall = 0.0
         self._lock = threading.RLock()
         self._bg: Optional[threading.Thread] = None
         self._bg_stop = threading.Event()
         self._collectors: List[Tuple[set, list]] = []
+        self._text_chunks: Dict[int, Dict[int, str]] = {}  # STATUSTEXT id -> chunk_seq -> text
         conn.message_hooks.append(self._on_message)
 
     # -- receiving --------------------------------------------------------------------------------
@@ -400,6 +401,16 @@ class Vehicle:
         elif t == "STATUSTEXT":
             txt = m.text if isinstance(m.text, str) else m.text.decode("utf-8", "replace")
             txt = txt.rstrip("\x00")
+            # A text longer than 50 bytes comes in chunks under one non-zero id; the last one is
+            # shorter than 50 bytes (empty if the text filled its chunks).
+            mid = getattr(m, "id", 0)
+            if mid:
+                parts = self._text_chunks.setdefault(mid, {})
+                parts[getattr(m, "chunk_seq", 0)] = txt
+                if len(txt.encode("utf-8")) >= 50:
+                    return
+                txt = "".join(parts[k] for k in sorted(parts))
+                del self._text_chunks[mid]
             s.statustexts.append((s.sim_time_s or 0.0, m.severity, txt))
             mm = _MEDIUM_RX.search(txt)
             if mm:
@@ -410,19 +421,15 @@ class Vehicle:
             s.home = (m.latitude * 1e-7, m.longitude * 1e-7, m.altitude / 1000.0)
 
     def _maybe_heartbeat(self) -> None:
-        """GCS heartbeat once per heartbeat_sim_period_s of SIMULATED time (a real GCS sends 1 Hz of
-        real time; at a speedup the vehicle must still see one per simulated second)."""
+        """GCS heartbeat once per heartbeat_wall_period_s of WALL time, as a real ground station
+        paces it: the vehicle times ground-station liveness by the host's wall clock at any
+        --speedup (docs/mavlink.md, "Time")."""
         if not self.send_heartbeats:
             return
-        now_sim = self.state.sim_time_s
         now_wall = time.monotonic()
-        due = (self._last_hb_sim is None or now_sim is None
-               or now_sim - self._last_hb_sim >= self.heartbeat_sim_period_s
-               or now_sim < self._last_hb_sim)
-        if due and now_wall - self._last_hb_wall > 0.01:
+        if now_wall - self._last_hb_wall >= self.heartbeat_wall_period_s:
             self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
                                          mavlink.MAV_STATE_ACTIVE)
-            self._last_hb_sim = now_sim
             self._last_hb_wall = now_wall
 
     def pump(self, wall_timeout_s: float = 0.05) -> int:
@@ -633,8 +640,8 @@ class Vehicle:
         self.wait_until(lambda: self.state.counts.get("HEARTBEAT", 0) > n, timeout_s, "a HEARTBEAT")
 
     def wait_mode(self, name: str, timeout_s: float = 10.0) -> None:
-        want = name.upper()
-        modes.number_of(want)  # KeyError for a typo
+        """The HEARTBEAT shows mode `name` (the vehicle's name or pymavlink's: LOITER is HOLD)."""
+        want = modes.mode(name).name  # KeyError for a typo
         seen: List[str] = []
 
         def pred():
@@ -826,7 +833,7 @@ class Vehicle:
 
     def set_mode(self, name: str, timeout_s: float = 5.0) -> None:
         """MAV_CMD_DO_SET_MODE with (main, sub) and wait for the HEARTBEAT to show it."""
-        m = modes.BY_NAME[name.upper()]
+        m = modes.mode(name)
         self.command_ok(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, m.main, m.sub)
         self.wait_mode(m.name, timeout_s)
 
@@ -982,3 +989,108 @@ async def mavsdk_connect(url: str, timeout_s: float = 30.0):
         sdk.destroy()
         raise HarnessError("MAVSDK found no autopilot at %s within %.0f s" % (url, timeout_s))
     return sdk, system
+
+
+# -------------------------------------------------------------------------------------------------
+# MAVProxy
+# -------------------------------------------------------------------------------------------------
+
+def mavproxy_binary() -> Path:
+    """`mavproxy.py`: $UAUV_MAVPROXY, else the one beside this Python (the .venv's), else on PATH."""
+    if "UAUV_MAVPROXY" in os.environ:
+        return Path(os.environ["UAUV_MAVPROXY"])
+    beside = Path(sys.executable).parent / "mavproxy.py"
+    if beside.exists():
+        return beside
+    found = shutil.which("mavproxy.py")
+    if found is None:
+        raise HarnessError("mavproxy.py not found: pip install --no-deps -r gcs-scripts/requirements-mavproxy.txt "
+                           "(see gcs-scripts/README.md) or point UAUV_MAVPROXY at it")
+    return Path(found)
+
+
+class MavProxy:
+    """Stock MAVProxy driven through its console (pexpect), as a new user runs it: a fresh HOME
+    (no ~/.pymavlink/custom_mode_map.json, no ~/.mavinit.scr), its own working directory (where
+    it writes mav.tlog and mav.parm), no MAVLINK20 in the environment, and
+    `--master udpin:127.0.0.1:<port>` on the port the SITL sends its ground-station stream to.
+
+    Waits here are wall-clock (MAVProxy lives in wall time) with generous limits that only guard
+    against a hang; `transcript` is everything MAVProxy printed, also in <workdir>/console.txt.
+    """
+
+    def __init__(self, master_port: int, workdir: Path, args: Sequence[str] = (),
+                 binary: Optional[Path] = None):
+        self.master_port = master_port
+        self.workdir = Path(workdir)
+        self.args = list(args)
+        self.binary = Path(binary) if binary else mavproxy_binary()
+        self.proc = None
+        self._console = None
+        self._parts: List[str] = []
+
+    def start(self) -> "MavProxy":
+        import pexpect
+
+        home = self.workdir / "home"
+        home.mkdir(parents=True, exist_ok=True)
+        env = {k: v for k, v in os.environ.items() if k != "MAVLINK20"}
+        env["HOME"] = str(home)
+        self._console = open(self.workdir / "console.txt", "w", encoding="utf-8")
+        parts, console = self._parts, self._console
+
+        class _Log:
+            def write(self, s):
+                parts.append(s)
+                console.write(s)
+
+            def flush(self):
+                console.flush()
+
+        self.proc = pexpect.spawn(str(self.binary), ["--master", "udpin:127.0.0.1:%d" % self.master_port]
+                                  + self.args, env=env, cwd=str(self.workdir), encoding="utf-8",
+                                  codec_errors="replace", timeout=30, dimensions=(60, 250))
+        self.proc.logfile_read = _Log()
+        return self
+
+    @property
+    def transcript(self) -> str:
+        return "".join(self._parts)
+
+    def send(self, line: str) -> None:
+        """Type a console command."""
+        self.proc.sendline(line)
+
+    def expect(self, pattern: str, timeout_wall_s: float = 30.0) -> "re.Match":
+        """Read MAVProxy's output until the regex `pattern` appears (after what earlier expects
+        consumed); returns the match. HarnessError with the transcript's end otherwise."""
+        import pexpect
+
+        i = self.proc.expect([pattern, pexpect.EOF, pexpect.TIMEOUT], timeout=timeout_wall_s)
+        if i != 0:
+            why = "exited" if i == 1 else "did not print it within %.0f s" % timeout_wall_s
+            raise HarnessError("MAVProxy %s waiting for /%s/; its last output:\n%s"
+                               % (why, pattern, self.transcript[-3000:]))
+        return self.proc.match
+
+    def command(self, line: str, pattern: str, timeout_wall_s: float = 30.0) -> "re.Match":
+        """`send(line)`, then `expect(pattern)`."""
+        self.send(line)
+        return self.expect(pattern, timeout_wall_s)
+
+    def read_for(self, wall_s: float) -> str:
+        """Whatever MAVProxy prints during the next wall_s seconds."""
+        import pexpect
+
+        n = len(self._parts)
+        self.proc.expect([pexpect.TIMEOUT, pexpect.EOF], timeout=wall_s)
+        return "".join(self._parts[n:])
+
+    def close(self) -> None:
+        """Stop MAVProxy (SIGHUP, SIGINT, then SIGKILL: its console has no exit command)."""
+        if self.proc is not None:
+            self.proc.terminate(force=True)
+            self.proc = None
+        if self._console is not None:
+            self._console.close()
+            self._console = None

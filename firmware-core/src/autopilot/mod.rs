@@ -11,22 +11,29 @@
 //!   leaving Mission, the mode's task) and the task each mode starts with;
 //! - `failsafe`: link loss, offboard setpoint loss, loss of control, failed crossings; each asks
 //!   the funnel for a change and never sets a mode itself;
-//! - `mission_run`: the sequencer glue around the [`MissionService`];
+//! - `mission_run`: the sequencer glue around the [`MissionService`], and what a mission message
+//!   asks of the vehicle (a guided go-to, a mission cleared in flight);
+//! - `geofence`: the fence check of every step (a breach asks the funnel for FENCE_ACTION),
+//!   the fence telemetry, DO_FENCE_ENABLE, and the RTL destination (nearest rally point or
+//!   home);
 //! - `guidance`: the [`navigator`] and what it is told (home, speed override, takeoff
 //!   altitude), the tasks a situation calls for, the target limits;
 //! - `offboard`: SET_POSITION_TARGET_* into tasks, and the stream's timing;
 //! - `telemetry`: the HEARTBEAT and stream schedule, the state the telemetry builders read,
 //!   the STATUSTEXT of medium changes;
 //! - `parameters`: the store, what is derived from it, the PARAM microservice;
+//! - `link_signing`: MAVLink 2 signing (the check before dispatch, SETUP_SIGNING, the host's
+//!   API to persist the key and timestamps);
 //! - [`battery`], [`flight_mode`] (modes and their PX4 encoding), the flight controller
 //!   ([`crate::flight`]).
 //!
 //! Every outgoing frame goes through one [`Outbox`], which the parts receive as an argument.
 //! Glue that reads several parts: `receive` (datagrams in, frame checks, dispatch), `commands`
-//! (the command microservice), `faults` (SIM_* fault injection).
+//! (the command microservice), `faults` (SIM_* fault injection). MAVLink FTP is
+//! [`crate::link::ftp`]'s server, over the parameter store.
 //!
 //! [`Autopilot::step`] is the recipe: sense (time, feedback, battery model), link health,
-//! failsafes, the mission sequencer in Mission mode, the navigator (task -> setpoint), the
+//! failsafes, the geofence, the mission sequencer in Mission mode, the navigator (task -> setpoint), the
 //! flight controller (setpoint -> actuators) and its medium events, the mission's events and
 //! transfers, telemetry. [`Autopilot::handle_datagram`] dispatches; replies wait in the outbox
 //! for [`Autopilot::poll_transmit`].
@@ -40,11 +47,13 @@ mod commands;
 mod failsafe;
 mod faults;
 pub mod flight_mode;
+mod geofence;
 mod guidance;
 #[cfg(any(test, feature = "std"))]
 pub mod invariants;
 mod link_clock;
 mod link_health;
+mod link_signing;
 mod mission_run;
 mod mode_arming;
 mod mode_switch;
@@ -61,15 +70,19 @@ pub use telemetry::medium_event_text;
 use crate::feedback::{Actuators, Feedback};
 use crate::flight::{FlightController, MediumMode, Setpoint};
 use crate::frames::GeoOrigin;
+use crate::link::ftp::FtpServer;
 use crate::link::outbox::Outbox;
+use crate::link::signing::SigningCounts;
 use crate::link::telemetry::BatteryState;
 use crate::mission::MissionService;
 use crate::params::Param;
 use battery::Battery;
 use failsafe::Failsafes;
 use flight_mode::FlightMode;
+use geofence::FenceMonitor;
 use guidance::{Guidance, Situation};
 use link_health::LinkHealth;
+use link_signing::LinkSigning;
 use mission_run::{MissionRun, NavUpdate};
 use mode_arming::ModeArming;
 use navigator::{Crossing, Task};
@@ -97,13 +110,6 @@ pub struct BootConfig {
     pub home_alt_amsl_m: f32,
     /// UNIX time at boot [us] (SYSTEM_TIME is this plus the simulated time since boot).
     pub unix_time_at_boot_us: u64,
-    /// Simulated seconds per wall-clock second (1 = real time). Ground stations pace their
-    /// HEARTBEATs, offboard setpoints and mission-transfer retries by the wall clock, so the
-    /// timeouts that watch them (FS_LINK_TIMEOUT, FS_OFFB_TIMEOUT, mission upload retries) run
-    /// on simulated time divided by this. Everything else is simulated time. Not finite or not
-    /// positive: 1. A host running "as fast as possible" passes the measured ratio through
-    /// [`Autopilot::set_speedup`] instead.
-    pub speedup: f32,
 }
 
 impl BootConfig {
@@ -116,7 +122,6 @@ impl BootConfig {
             home_lon_deg,
             home_alt_amsl_m,
             unix_time_at_boot_us: 0,
-            speedup: 1.0,
         }
     }
 }
@@ -126,13 +131,16 @@ impl BootConfig {
 pub struct LinkStats {
     /// Frames parsed and accepted.
     pub frames_received: u32,
-    /// Datagram bytes or frames dropped: garbage, truncated, bad CRC, unknown id, wrong target
-    /// (a run of unreadable bytes between good frames counts once).
+    /// Datagram bytes or frames dropped: garbage, truncated, bad CRC, unknown id, wrong target,
+    /// refused by the signing check (a run of unreadable bytes between good frames counts once).
     pub frames_dropped: u32,
     /// Frames queued for sending.
     pub frames_sent: u32,
     /// Frames not sent because the transmit queue was full or the host's buffer too small.
     pub frames_not_sent: u32,
+    /// Of the dropped frames, those the signing check refused, per reason (and the allow-listed
+    /// frames it let through).
+    pub signing: SigningCounts,
 }
 
 /// A snapshot of the autopilot's state for the host's logs.
@@ -192,10 +200,14 @@ pub struct Autopilot {
     link: LinkHealth,
     /// The one way out.
     tx: Outbox,
+    /// MAVLink 2 signing: key, timestamps, drop counts.
+    signing: LinkSigning,
     /// Flight mode and armed state.
     modes: ModeArming,
     /// Failed crossings, the tilt timer.
     failsafes: Failsafes,
+    /// The geofence's breach state.
+    fence: FenceMonitor,
     /// The offboard setpoint stream.
     offboard: Offboard,
     /// The mission service and its run.
@@ -206,6 +218,8 @@ pub struct Autopilot {
     fc: FlightController,
     /// HEARTBEAT and stream schedule.
     telemetry: Telemetry,
+    /// MAVLink FTP: the read-only `@PARAM/param.pck`.
+    ftp: FtpServer,
     /// Time, feedback, battery, actuators.
     vehicle: VehicleState,
 }
@@ -223,14 +237,17 @@ impl Autopilot {
             },
             fc: FlightController::new(settings.store()),
             settings,
-            link: LinkHealth::new(boot.speedup),
+            link: LinkHealth::new(),
             tx: Outbox::new(boot.system_id, COMPONENT_ID),
+            signing: LinkSigning::new(),
             modes: ModeArming::new(),
             failsafes: Failsafes::new(),
+            fence: FenceMonitor::new(),
             offboard: Offboard::new(),
             mission: MissionRun::new(),
             guidance: Guidance::new(),
             telemetry: Telemetry::new(),
+            ftp: FtpServer::new(),
             vehicle: VehicleState {
                 now_us: 0,
                 fb: None,
@@ -255,6 +272,7 @@ impl Autopilot {
             let _ = self.settings.set(Param::SIM_LINK_OUT, 0.0);
         }
         self.run_failsafes(link_now);
+        self.run_fence();
         if self.modes.flying(FlightMode::Mission) {
             self.run_mission();
         }
@@ -369,16 +387,20 @@ impl Autopilot {
 
     /// Next outgoing MAVLink frame, written into `out` (at least 280 bytes); returns its length.
     /// The host sends every frame to every known peer. A requested parameter list is paced out
-    /// behind the queue.
+    /// behind the queue. While signing is on the frame is signed for link 0; a host with more
+    /// links signs it again for each ([`Self::sign_for_link`]).
     pub fn poll_transmit(&mut self, out: &mut [u8]) -> Option<usize> {
-        let settings = &mut self.settings;
-        self.tx.poll(out, &mut || settings.next_listed())
+        self.poll_signed(out)
     }
 
-    /// Change the ratio of simulated to wall-clock time (the host may pass the measured ratio
-    /// when it runs as fast as it can). Non-finite or non-positive values are ignored.
-    pub fn set_speedup(&mut self, speedup: f32) {
-        self.link.set_speedup(self.vehicle.now_us, speedup);
+    /// The host's link clock reads `link_us` [us]: the clock ground stations live in (the wall
+    /// clock in the SITL, at any speedup), which times the link protocols (link loss, offboard
+    /// setpoint loss, transfer timeouts, the injected blackout, a HEARTBEAT at least once a
+    /// second). Call it before the datagrams and the step of each step boundary. A host that
+    /// never calls it has link time = the time passed to `step` and `handle_datagram` (a
+    /// flight controller whose control loop runs on the wall clock). Never backwards.
+    pub fn set_link_time(&mut self, link_us: u64) {
+        self.link.set_link_time(link_us);
     }
 
     /// Link-layer counters.
@@ -390,6 +412,7 @@ impl Autopilot {
             frames_dropped,
             frames_sent,
             frames_not_sent,
+            signing: self.signing_counts(),
         }
     }
 

@@ -1,8 +1,8 @@
 //! The receive side, in three stages: the wire view (a datagram split into frames whose length
-//! and CRC check out, [`Frames`]), the frame checks (a known id, addressed to us, not our own
-//! frame looped back; a check on who sent it, such as a signature, belongs here too), and
-//! dispatch to the microservices (commands, parameters, missions, offboard setpoints,
-//! TIMESYNC/PING, ground-station HEARTBEATs for link health). What fails a check is dropped and
+//! and CRC check out, [`Frames`]), the frame checks (a known id, addressed to us, the signature
+//! check of `link_signing`, not our own frame looped back), and dispatch to the microservices
+//! (commands, parameters, FTP, missions, offboard setpoints, TIMESYNC/PING, SETUP_SIGNING,
+//! ground-station HEARTBEATs for link health). What fails a check is dropped and
 //! counted in [`super::LinkStats`]; nothing else changes.
 
 // Ground stations still send the legacy commands, frames and messages (SET_MODE, PING,
@@ -12,6 +12,7 @@
 use super::flight_mode::FlightMode;
 use super::{Autopilot, COMPONENT_ID};
 use crate::link::command::{self, CommandRequest, RawCommand, Sender};
+use crate::link::mission_raw::RawMission;
 use crate::link::setpoint::{self, Setpoint};
 use crate::link::text::Text;
 use crate::link::wire::{Frames, RawFrame};
@@ -44,7 +45,8 @@ impl Autopilot {
     }
 
     /// The checks a frame passes before dispatch: a message of the dialect (commands it lacks
-    /// are still answered), addressed to us, not our own frame looped back.
+    /// are still answered), addressed to us, admitted by the signing check, not our own frame
+    /// looped back.
     fn handle_frame(&mut self, now_us: u64, peer: u8, frame: &RawFrame<'_>) {
         let from = Sender {
             sysid: frame.sysid,
@@ -57,6 +59,9 @@ impl Autopilot {
         };
         if !self.is_for_us(msg.target_system_id(), msg.target_component_id()) {
             self.link.count_dropped();
+            return;
+        }
+        if !self.signing_admits(frame) {
             return;
         }
         self.link.count_received();
@@ -72,15 +77,26 @@ impl Autopilot {
     }
 
     /// A frame the dialect cannot parse: a COMMAND_LONG / COMMAND_INT for us (a command id the
-    /// dialect lacks, or a known one with a bad field) still gets its COMMAND_ACK; anything else
-    /// is dropped.
+    /// dialect lacks, or a known one with a bad field) still gets its COMMAND_ACK, a mission
+    /// message (an unknown mission type, command or frame) its MISSION_ACK; anything else is
+    /// dropped.
     fn answer_unparsed(&mut self, frame: &RawFrame<'_>, from: Sender) {
+        if let Some(raw) = RawMission::from_frame(frame)
+            .filter(|r| self.is_for_us(Some(r.target_system), Some(r.target_component)))
+        {
+            self.link.count_received();
+            self.on_mission_raw(from, &raw);
+            return;
+        }
         let Some(raw) = RawCommand::from_frame(frame)
             .filter(|raw| self.is_for_us(Some(raw.target_system), Some(raw.target_component)))
         else {
             self.link.count_dropped();
             return;
         };
+        if !self.signing_admits(frame) {
+            return;
+        }
         self.link.count_received();
         let result = if raw.is_known() {
             self.tx.statustext(
@@ -137,12 +153,20 @@ impl Autopilot {
                 };
                 self.handle_command(&req);
             }
+            MavMessage::SETUP_SIGNING(s) => self.on_setup_signing(s),
             MavMessage::PARAM_REQUEST_LIST(_) => self.settings.start_list(),
-            MavMessage::PARAM_REQUEST_READ(r) => self.settings.on_request_read(r, &mut self.tx),
+            MavMessage::PARAM_REQUEST_READ(r) => {
+                self.settings.on_request_read(r, from, &mut self.tx)
+            }
             MavMessage::PARAM_SET(p) => {
-                if self.settings.on_set(p, &mut self.tx) {
+                if self.settings.on_set(p, from, &mut self.tx) {
                     self.params_changed();
                 }
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                let from = (from.sysid, from.compid);
+                self.ftp
+                    .handle(f, from, self.settings.store(), &mut self.tx);
             }
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
                 let fb = self.vehicle.feedback();
@@ -173,10 +197,7 @@ impl Autopilot {
                     }));
                 }
             }
-            _ => {
-                self.mission
-                    .handle(link_now, header, msg, &self.origin, &mut self.tx);
-            }
+            _ => self.on_mission_message(link_now, header, msg),
         }
     }
 

@@ -13,6 +13,9 @@ use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
 use std::vec::Vec;
 
+/// Geofence, rally points, guided go-tos and mission safety (issues 10 and 11).
+mod plans;
+
 const GCS_SYS: u8 = gcs::SYSTEM_ID;
 const STEP_US: u64 = 10_000;
 
@@ -60,15 +63,9 @@ fn acks(msgs: &[MavMessage]) -> Vec<(MavCmd, MavResult)> {
         .collect()
 }
 
+/// The STATUSTEXTs, chunks joined.
 fn texts(msgs: &[MavMessage]) -> Vec<std::string::String> {
-    msgs.iter()
-        .filter_map(|m| match m {
-            MavMessage::STATUSTEXT(t) => {
-                Some(std::string::String::from(t.text.to_str().unwrap_or("")))
-            }
-            _ => None,
-        })
-        .collect()
+    crate::link::outbox::join_texts(msgs)
 }
 
 /// Asserts that some STATUSTEXT in `msgs` is `what` it should be (all texts shown if none is).
@@ -148,11 +145,11 @@ fn test_boot_first_frame_is_golden_heartbeat() {
     ap.step(0, &fb_at(FLOAT, 0.0));
     let mut buf = [0u8; 280];
     let n = ap.poll_transmit(&mut buf).unwrap();
-    // HEARTBEAT seq 0 from 1/1: custom_mode HOLD (4<<16 | 3<<24), QUADROTOR, GENERIC,
+    // HEARTBEAT seq 0 from 1/1: custom_mode HOLD (4<<16 | 3<<24), QUADROTOR, PX4 (12),
     // base_mode CUSTOM|STABILIZE|GUIDED|AUTO, STANDBY, MAVLink 3; CRC computed independently.
     let golden = [
         0xFD, 0x09, 0x00, 0x00, 0x00, 0x01, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x04, 0x03, 0x02,
-        0x00, 0x1D, 0x03, 0x03, 0x1D, 0xB0,
+        0x0C, 0x1D, 0x03, 0x03, 0x2D, 0xC7,
     ];
     assert_eq!(&buf[..n], &golden);
 }
@@ -170,7 +167,7 @@ fn test_disarmed_on_surface_heartbeat_at_1hz_and_default_streams() {
         .collect();
     assert_eq!(hb.len(), 5);
     let h = &hb[0];
-    assert_eq!(h.autopilot, MavAutopilot::MAV_AUTOPILOT_GENERIC);
+    assert_eq!(h.autopilot, MavAutopilot::MAV_AUTOPILOT_PX4);
     assert_eq!(h.mavtype, telemetry::MAV_TYPE);
     assert!(h
         .base_mode
@@ -365,6 +362,237 @@ fn test_disarmed_do_set_mode_px4_encoding() {
         assert_eq!(texts(&out).len(), 1);
     }
     assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+}
+
+/// The (base_mode, main, sub) pymavlink 2.4.50's `px4_map` sends for each PX4 mode name
+/// (MAVProxy's `mode NAME` and pymavlink's `set_mode(NAME)` with a MAV_AUTOPILOT_PX4 vehicle).
+const PX4_MAP: [(&str, f32, f32, f32); 14] = [
+    ("MANUAL", 81.0, 1.0, 0.0),
+    ("STABILIZED", 81.0, 7.0, 0.0),
+    ("ACRO", 65.0, 5.0, 0.0),
+    ("RATTITUDE", 65.0, 8.0, 0.0),
+    ("ALTCTL", 81.0, 2.0, 0.0),
+    ("POSCTL", 81.0, 3.0, 0.0),
+    ("LOITER", 29.0, 4.0, 3.0),
+    ("MISSION", 29.0, 4.0, 4.0),
+    ("RTL", 29.0, 4.0, 5.0),
+    ("LAND", 29.0, 4.0, 6.0),
+    ("RTGS", 29.0, 4.0, 7.0),
+    ("FOLLOWME", 29.0, 4.0, 8.0),
+    ("OFFBOARD", 29.0, 6.0, 0.0),
+    ("TAKEOFF", 29.0, 4.0, 2.0),
+];
+
+#[test]
+fn test_disarmed_every_stock_px4_name_selects_its_mode_or_is_refused_by_name() {
+    let mut ap = disarmed_on_surface();
+    // A mission, so that MISSION is selectable.
+    upload(&mut ap, &mut Gcs::new(), &[(38.86701, 121.53101, 5.0)]);
+    let mut gcs = Gcs::new();
+    let ours = [
+        ("LOITER", FlightMode::Hold),
+        ("MISSION", FlightMode::Mission),
+        ("RTL", FlightMode::Rtl),
+        ("LAND", FlightMode::Land),
+        ("OFFBOARD", FlightMode::Offboard),
+        ("TAKEOFF", FlightMode::Takeoff),
+    ];
+    for (name, base, main, sub) in PX4_MAP {
+        let before = ap.flight_mode();
+        let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[base, main, sub]));
+        match ours.iter().find(|(n, _)| *n == name) {
+            Some((_, mode)) => {
+                assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED, "{name}");
+                assert_eq!(ap.flight_mode(), *mode, "{name}");
+                // The HEARTBEAT says it with the next step, decoding to the same PX4 name.
+                let hb = last_heartbeat(&run(&mut ap, &fb_at(FLOAT, 0.0), 1.0));
+                assert_eq!(hb.autopilot, MavAutopilot::MAV_AUTOPILOT_PX4);
+                let (m, s) = ((hb.custom_mode >> 16) as u8, (hb.custom_mode >> 24) as u8);
+                assert_eq!(flight_mode::px4_name(m, s), Some(name));
+            }
+            None => {
+                // Refused, naming the mode; the mode stays.
+                assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED, "{name}");
+                assert_eq!(
+                    texts(&out),
+                    [std::format!("Mode {name} not supported")],
+                    "{name}"
+                );
+                assert_eq!(ap.flight_mode(), before, "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn test_disarmed_standard_modes_listed_current_and_settable() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    // CURRENT_MODE follows every HEARTBEAT.
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 1.0);
+    let cm = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::CURRENT_MODE(c) => Some(c.clone()),
+            _ => None,
+        })
+        .expect("CURRENT_MODE");
+    assert_eq!(cm.custom_mode, FlightMode::Hold.custom_mode());
+    assert_eq!(
+        cm.standard_mode,
+        MavStandardMode::MAV_STANDARD_MODE_NON_STANDARD
+    );
+    // REQUEST_MESSAGE AVAILABLE_MODES (param2 0: all): ACK, then every mode once.
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[435.0, 0.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 0.02);
+    let modes: Vec<_> = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::AVAILABLE_MODES(a) => Some(a.clone()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(modes.len(), FlightMode::ALL.len());
+    for (i, a) in modes.iter().enumerate() {
+        assert_eq!(a.mode_index as usize, i + 1);
+        assert_eq!(a.number_modes as usize, FlightMode::ALL.len());
+        let m = FlightMode::from_custom_mode(a.custom_mode).expect("one of ours");
+        assert_eq!(a.standard_mode, m.standard_mode());
+    }
+    let named = |name: &str| modes.iter().any(|a| a.mode_name.to_str() == Ok(name));
+    assert!(named("Hold") && named("Offboard"));
+    // One by index; an index out of range is denied.
+    gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[435.0, 3.0]));
+    let out = run(&mut ap, &fb_at(FLOAT, 0.0), 0.02);
+    let n = out
+        .iter()
+        .filter(|m| matches!(m, MavMessage::AVAILABLE_MODES(a) if a.mode_index == 3))
+        .count();
+    assert_eq!(n, 1);
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[435.0, 7.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    // DO_SET_STANDARD_MODE: SAFE_RECOVERY is RTL; ALTITUDE_HOLD fails with a reason.
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_STANDARD_MODE, p7(&[5.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_STANDARD_MODE, p7(&[4.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_FAILED);
+    assert_said(&out, |t| t == "Standard mode 4 not supported");
+    assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+    // CURRENT_MODE on request, and with the HEARTBEAT of the change.
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[436.0]));
+    assert!(out.iter().any(|m| matches!(m,
+        MavMessage::CURRENT_MODE(c) if c.standard_mode == MavStandardMode::MAV_STANDARD_MODE_SAFE_RECOVERY)));
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(&[437.0]));
+    assert!(out
+        .iter()
+        .any(|m| matches!(m, MavMessage::AVAILABLE_MODES_MONITOR(_))));
+}
+
+#[test]
+fn test_land_start_with_landing_sequence_flies_it_in_mission_mode() {
+    // GIVEN an armed hover with a mission: a waypoint, then the landing sequence (DO_LAND_START
+    // marker, a waypoint, NAV_LAND)
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    upload_items(
+        &mut ap,
+        &mut gcs,
+        &[
+            (MavCmd::MAV_CMD_NAV_WAYPOINT, 38.86705, 121.531, 5.0),
+            (MavCmd::MAV_CMD_DO_LAND_START, 0.0, 0.0, 0.0),
+            (MavCmd::MAV_CMD_NAV_WAYPOINT, 38.86702, 121.531, 3.0),
+            (MavCmd::MAV_CMD_NAV_LAND, 38.86702, 121.531, 0.0),
+        ],
+    );
+    // WHEN DO_LAND_START is commanded
+    let out = gcs.command(&mut ap, MavCmd::MAV_CMD_DO_LAND_START, [0.0; 7]);
+    // THEN Mission mode from the marker, saying why
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(ap.flight_mode(), FlightMode::Mission);
+    assert_said(&out, |t| t == "Mode MISSION: landing sequence");
+    run(&mut ap, &fb_at(HOVER, 0.0), 0.5);
+    assert!(ap.mission().executor().current_seq() >= 1);
+}
+
+#[test]
+fn test_disarmed_ftp_requests_are_answered_to_the_sender() {
+    // GIVEN a vehicle; WHEN a ground station opens @PARAM/param.pck, then asks for a file
+    // there is none of
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let ftp = |opcode: u8, path: &[u8]| {
+        let mut payload = [0u8; 251];
+        payload[2] = 7; // session
+        payload[3] = opcode;
+        payload[4] = path.len() as u8;
+        payload[12..12 + path.len()].copy_from_slice(path);
+        MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {
+            target_network: 0,
+            target_system: 1,
+            target_component: 1,
+            payload,
+        })
+    };
+    let now = ap.vehicle.now_us;
+    gcs.send(&mut ap, now, &ftp(4, b"@PARAM/param.pck"));
+    gcs.send(&mut ap, now, &ftp(4, b"@SYS/nothing"));
+    // THEN an ACK with the file's size, then a NAK (file not found), both to the sender
+    let replies: Vec<_> = drain(&mut ap)
+        .into_iter()
+        .filter_map(|m| match m {
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => Some(f),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(replies.len(), 2);
+    for f in &replies {
+        assert_eq!(
+            (f.target_system, f.target_component),
+            (GCS_SYS, gcs::COMPONENT_ID)
+        );
+        assert_eq!(f.payload[2], 7);
+    }
+    let size = u32::from_le_bytes([
+        replies[0].payload[12],
+        replies[0].payload[13],
+        replies[0].payload[14],
+        replies[0].payload[15],
+    ]);
+    let pck = param_protocol::ParamPck {
+        with_defaults: false,
+    };
+    assert_eq!(
+        (replies[0].payload[3], size as usize),
+        (128, pck.len(ap.params()))
+    );
+    assert_eq!((replies[1].payload[3], replies[1].payload[12]), (129, 10));
+}
+
+#[test]
+fn test_land_start_without_landing_sequence_lands_here() {
+    // GIVEN an armed hover with no mission
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    // WHEN MAVProxy's `land` sends DO_LAND_START (target component 0)
+    let now = ap.vehicle.now_us;
+    gcs.send(
+        &mut ap,
+        now,
+        &gcs::command_long(MavCmd::MAV_CMD_DO_LAND_START, [0.0; 7], 1, 0),
+    );
+    let out = drain(&mut ap);
+    // THEN accepted: Land where it is, saying why
+    assert_eq!(
+        acks(&out),
+        [(
+            MavCmd::MAV_CMD_DO_LAND_START,
+            MavResult::MAV_RESULT_ACCEPTED
+        )]
+    );
+    assert_eq!(ap.flight_mode(), FlightMode::Land);
+    assert_said(&out, |t| t == "Mode LAND: no landing sequence");
 }
 
 #[test]
@@ -841,22 +1069,50 @@ fn test_armed_hover_link_loss_triggers_rtl() {
     assert!(texts(&drain(&mut ap)).iter().any(|t| t == "Link regained"));
 }
 
+/// Step for `seconds` of simulated time while the host's link clock advances `link_per_sim` as
+/// fast (1e-2: a SITL at 100x).
+fn run_with_link_clock(ap: &mut Autopilot, fb: &Feedback, seconds: f32, link_per_sim: f64) {
+    let n = (seconds * 1e6 / STEP_US as f32) as u64;
+    for _ in 0..n {
+        let t = ap.vehicle.now_us + STEP_US;
+        ap.set_link_time((t as f64 * link_per_sim) as u64);
+        ap.step(t, fb);
+        drain(ap);
+    }
+}
+
 #[test]
-fn test_armed_hover_link_loss_timeout_scales_with_speedup() {
-    let mut ap = Autopilot::new(BootConfig {
-        speedup: 20.0,
-        ..boot()
-    });
-    run(&mut ap, &fb_at(HOVER, 0.0), 0.2);
+fn test_armed_hover_link_loss_is_timed_by_the_host_link_clock() {
+    // GIVEN an armed hover whose host runs at 100x, a ground station heard once
+    let mut ap = armed_hover();
     let mut gcs = Gcs::new();
-    gcs.command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
     let t = ap.vehicle.now_us;
+    ap.set_link_time(t / 100);
     gcs.heartbeat(&mut ap, t);
-    // 20 s of simulated time is 1 s of wall-clock time for the ground station: link kept.
-    run(&mut ap, &fb_at(HOVER, 0.0), 20.0);
+    // WHEN 9 s of link time pass (900 s simulated): THEN the link is kept
+    run_with_link_clock(&mut ap, &fb_at(HOVER, 0.0), 900.0, 1e-2);
     assert_eq!(ap.flight_mode(), FlightMode::Hold);
-    run(&mut ap, &fb_at(HOVER, 0.0), 190.0);
+    assert!(!ap.status().link_lost);
+    // WHEN link time passes FS_LINK_TIMEOUT (10 s): THEN link loss, RTL
+    run_with_link_clock(&mut ap, &fb_at(HOVER, 0.0), 200.0, 1e-2);
     assert_eq!(ap.flight_mode(), FlightMode::Rtl);
+    assert!(ap.status().link_lost);
+}
+
+#[test]
+fn test_armed_hover_host_link_clock_stalled_never_loses_the_link() {
+    // GIVEN an armed hover, a ground station heard once, and a host clock that stands still
+    // (an infinite speedup: no wall time passes between steps)
+    let mut ap = armed_hover();
+    ap.set_link_time(5_000_000);
+    let t = ap.vehicle.now_us;
+    Gcs::new().heartbeat(&mut ap, t);
+    // WHEN a long simulated time passes
+    run_with_link_clock(&mut ap, &fb_at(HOVER, 0.0), 60.0, 0.0);
+    // THEN the link is kept: simulated time never counts as link time once the host gives one
+    run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
+    assert!(!ap.status().link_lost);
+    assert_eq!(ap.flight_mode(), FlightMode::Hold);
 }
 
 #[test]
@@ -1636,3 +1892,5 @@ fn test_any_random_payloads_of_handled_messages_keep_the_invariants() {
     // The walk went through many states (modes armed and disarmed, both sides of the surface).
     assert!(seen.len() > 15, "{seen:?}");
 }
+
+mod strict_numbers;

@@ -19,6 +19,12 @@ pub const SURFACE_PRESSURE_HPA: f32 = 1013.25;
 pub const OMEGA_MAX_RAD_S: f32 = 8500.0 * 2.0 * core::f32::consts::PI / 60.0;
 /// MAV_TYPE sent in HEARTBEAT: a quadrotor (QGroundControl and MAVSDK treat it as a multicopter).
 pub const MAV_TYPE: MavType = MavType::MAV_TYPE_QUADROTOR;
+/// MAV_AUTOPILOT sent in HEARTBEAT: PX4, whose custom_mode layout and byte-wise parameter
+/// encoding the vehicle speaks, so stock pymavlink, MAVProxy, MAVSDK and QGroundControl decode
+/// both (docs/mavlink.md, "Identity").
+pub const MAV_AUTOPILOT: MavAutopilot = MavAutopilot::MAV_AUTOPILOT_PX4;
+/// AVAILABLE_MODES_MONITOR.seq: the set of modes never changes after boot.
+pub const MODES_SEQ: u8 = 0;
 /// Firmware version in AUTOPILOT_VERSION (major.minor.patch, dev build).
 pub const FLIGHT_SW_VERSION: u32 = 1 << 16;
 
@@ -30,6 +36,7 @@ pub fn capabilities() -> MavProtocolCapability {
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_FTP
 }
 
 /// State of the simple battery model.
@@ -45,6 +52,19 @@ pub struct BatteryState {
     pub remaining_pct: f32,
     /// Series cells.
     pub cells: u8,
+}
+
+/// The geofence as the telemetry shows it: FENCE_STATUS and the SYS_STATUS geofence bits.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FenceTelemetry {
+    /// Something to enforce: fence items or a vertical limit.
+    pub present: bool,
+    /// FENCE_ENABLE.
+    pub enabled: bool,
+    /// Breached now.
+    pub breached: bool,
+    /// FENCE_STATUS as it should be sent.
+    pub status: FENCE_STATUS_DATA,
 }
 
 /// The navigation target the controller tracks, for POSITION_TARGET_LOCAL_NED.
@@ -77,6 +97,8 @@ pub struct Snapshot<'a> {
     pub custom_mode: u32,
     /// Extra base-mode flags of the flight mode (AUTO/GUIDED).
     pub mode_flags: MavModeFlag,
+    /// MAVLink standard mode of the flight mode (CURRENT_MODE).
+    pub standard_mode: MavStandardMode,
     /// MAV_STATE.
     pub system_status: MavState,
     /// Landed state.
@@ -95,6 +117,8 @@ pub struct Snapshot<'a> {
     pub frames_received: u32,
     /// Frames (or runs of unreadable bytes) the link layer dropped since boot.
     pub frames_dropped: u32,
+    /// The geofence.
+    pub fence: FenceTelemetry,
 }
 
 impl Snapshot<'_> {
@@ -178,6 +202,14 @@ fn drop_rate_c_pct(received: u32, dropped: u32) -> u16 {
     (dropped as u64 * 10_000 / total) as u16
 }
 
+/// The SYS_STATUS geofence bits (present, enabled, healthy) as ArduPilot sets them: present
+/// with something to enforce, enabled when also FENCE_ENABLE, healthy unless enabled and
+/// breached (so a vehicle without a fence is healthy: no "fence breach" in MAVProxy).
+fn geofence_bits(f: &FenceTelemetry) -> [bool; 3] {
+    let enabled = f.present && f.enabled;
+    [f.present, enabled, !(enabled && f.breached)]
+}
+
 /// Sensor bits present, enabled and healthy in SYS_STATUS.
 fn sensors() -> MavSysStatusSensor {
     MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
@@ -205,11 +237,51 @@ pub fn heartbeat(s: &Snapshot<'_>) -> MavMessage {
     MavMessage::HEARTBEAT(HEARTBEAT_DATA {
         custom_mode: s.custom_mode,
         mavtype: MAV_TYPE,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_GENERIC,
+        autopilot: MAV_AUTOPILOT,
         base_mode: base,
         system_status: s.system_status,
         mavlink_version: 3,
     })
+}
+
+/// CURRENT_MODE (sent with every HEARTBEAT). The intended mode is not tracked apart from the
+/// current one: 0, "unknown".
+pub fn current_mode(s: &Snapshot<'_>) -> MavMessage {
+    MavMessage::CURRENT_MODE(CURRENT_MODE_DATA {
+        custom_mode: s.custom_mode,
+        intended_custom_mode: 0,
+        standard_mode: s.standard_mode,
+    })
+}
+
+/// One mode of the vehicle's list, for AVAILABLE_MODES.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeInfo {
+    /// HEARTBEAT.custom_mode of the mode.
+    pub custom_mode: u32,
+    /// Its standard mode (NON_STANDARD when it has none).
+    pub standard_mode: MavStandardMode,
+    /// Properties.
+    pub properties: MavModeProperty,
+    /// Name of a non-standard mode ("" for standard ones).
+    pub name: &'static str,
+}
+
+/// AVAILABLE_MODES of `mode`, number `index` (from 1) of `count` modes.
+pub fn available_mode(mode: &ModeInfo, index: u8, count: u8) -> MavMessage {
+    MavMessage::AVAILABLE_MODES(AVAILABLE_MODES_DATA {
+        custom_mode: mode.custom_mode,
+        properties: mode.properties,
+        number_modes: count,
+        mode_index: index,
+        standard_mode: mode.standard_mode,
+        mode_name: mode.name.into(),
+    })
+}
+
+/// AVAILABLE_MODES_MONITOR.
+pub fn available_modes_monitor() -> MavMessage {
+    MavMessage::AVAILABLE_MODES_MONITOR(AVAILABLE_MODES_MONITOR_DATA { seq: MODES_SEQ })
 }
 
 /// AUTOPILOT_VERSION.
@@ -256,9 +328,15 @@ pub fn build(msg_id: u32, s: &Snapshot<'_>) -> Option<MavMessage> {
                 health.remove(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS);
                 health.remove(MavSysStatusSensor::MAV_SYS_STATUS_AHRS);
             }
+            let (mut present, mut enabled) = (all, all);
+            let g = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+            let [p, e, h] = geofence_bits(&s.fence);
+            present.set(g, p);
+            enabled.set(g, e);
+            health.set(g, h);
             MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-                onboard_control_sensors_present: all,
-                onboard_control_sensors_enabled: all,
+                onboard_control_sensors_present: present,
+                onboard_control_sensors_enabled: enabled,
                 onboard_control_sensors_health: health,
                 load: 0,
                 voltage_battery: (s.battery.voltage_v * 1000.0) as u16,
@@ -484,6 +562,7 @@ pub fn build(msg_id: u32, s: &Snapshot<'_>) -> Option<MavMessage> {
                 index: 0,
             })
         }
+        id::FENCE_STATUS => MavMessage::FENCE_STATUS(s.fence.status.clone()),
         _ => return None,
     };
     Some(msg)
@@ -521,6 +600,7 @@ mod tests {
             armed: false,
             custom_mode: 0x0304_0000,
             mode_flags: MavModeFlag::empty(),
+            standard_mode: MavStandardMode::MAV_STANDARD_MODE_NON_STANDARD,
             system_status: MavState::MAV_STATE_STANDBY,
             landed_state: MavLandedState::MAV_LANDED_STATE_ON_GROUND,
             armable: true,
@@ -530,6 +610,7 @@ mod tests {
             target: None,
             frames_received: 0,
             frames_dropped: 0,
+            fence: FenceTelemetry::default(),
         }
     }
 
@@ -580,6 +661,41 @@ mod tests {
         s.armable = false;
         let (_, h) = health(&s);
         assert!(!h.contains(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK));
+    }
+
+    #[test]
+    fn test_sys_status_geofence_bits_as_ardupilot() {
+        let g = |f: &FenceTelemetry| geofence_bits(f);
+        let none = FenceTelemetry::default();
+        // No fence: not present, not enabled, healthy (MAVProxy then says nothing).
+        assert_eq!(g(&none), [false, false, true]);
+        let fence = FenceTelemetry {
+            present: true,
+            enabled: true,
+            ..none.clone()
+        };
+        assert_eq!(g(&fence), [true, true, true]);
+        let breached = FenceTelemetry {
+            breached: true,
+            ..fence.clone()
+        };
+        assert_eq!(g(&breached), [true, true, false]);
+        // Disabled: present, not enabled, healthy whatever the position.
+        let off = FenceTelemetry {
+            enabled: false,
+            ..breached.clone()
+        };
+        assert_eq!(g(&off), [true, false, true]);
+        let o = origin();
+        let mut s = snapshot(None, &o);
+        s.fence = breached;
+        let Some(MavMessage::SYS_STATUS(d)) = build(id::SYS_STATUS, &s) else {
+            panic!()
+        };
+        let bit = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+        assert!(d.onboard_control_sensors_present.contains(bit));
+        assert!(d.onboard_control_sensors_enabled.contains(bit));
+        assert!(!d.onboard_control_sensors_health.contains(bit));
     }
 
     #[test]

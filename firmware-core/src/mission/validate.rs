@@ -1,10 +1,26 @@
-//! Whole-mission validation: every check a mission must pass before it may replace the stored
-//! one, each failure named by the MAV_MISSION_RESULT the ground station gets back. It reads the
-//! decoded items (local ENU, heights above the surface), never MAVLink coordinates.
+//! Whole-plan validation: every check a mission (or geofence, or set of rally points) must pass
+//! before it may replace the stored one, each failure named by the MAV_MISSION_RESULT the ground
+//! station gets back. It reads the decoded items (local ENU, heights above the surface), never
+//! MAVLink coordinates. The geofence's and rally points' own checks are in [`super::fence`] and
+//! [`super::rally`]; [`validate_plan_item`] and [`validate_plan`] pick by [`PlanKind`].
 
 use super::item::{BadCoordinate, NavItem, Place};
-use super::MissionLimits;
+use super::plan::PlanKind;
+use super::{fence, rally, MissionLimits};
+use crate::number::within;
 use mavlink::dialects::common::{MavCmd, MavMissionResult};
+
+/// Lowest altitude a takeoff (item or command) climbs to [m]: NAV_TKO_ALT's minimum in the
+/// parameter table. A takeoff to less "completes" floating at the surface.
+pub const MIN_TAKEOFF_ALT_M: f32 = 0.5;
+/// Slowest horizontal speed an item or command may set [m/s]: NAV_WATER_SPD's minimum in the
+/// parameter table; slower never arrives in practice.
+pub const MIN_SPEED_M_S: f32 = 0.05;
+/// Fastest speed a DO_CHANGE_SPEED item may set [m/s]: the largest LIM_VXY_A the parameter
+/// table allows (the flight controller's LIM_VXY_A / LIM_VXY_W cap it in flight).
+pub const MAX_ITEM_SPEED_M_S: f32 = 20.0;
+/// Longest hold, loiter or delay time [s]: one day.
+pub const MAX_HOLD_S: f32 = 86_400.0;
 
 /// Why a mission was refused: the first offending item and the MISSION_ACK result.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -15,12 +31,84 @@ pub struct Refusal {
     pub result: MavMissionResult,
 }
 
-/// Check the item count announced by MISSION_COUNT.
+/// Check the item count announced by MISSION_COUNT for a mission.
 pub fn validate_count(count: u16, limits: &MissionLimits) -> Result<(), MavMissionResult> {
-    if count > limits.item_capacity() {
+    validate_plan_count(PlanKind::Mission, count, limits)
+}
+
+/// Check the item count announced by MISSION_COUNT for a plan of `kind`.
+pub fn validate_plan_count(
+    kind: PlanKind,
+    count: u16,
+    limits: &MissionLimits,
+) -> Result<(), MavMissionResult> {
+    if count > kind.capacity(limits) {
         Err(MavMissionResult::MAV_MISSION_NO_SPACE)
     } else {
         Ok(())
+    }
+}
+
+/// Check one item at position `seq` of a plan of `kind` and `count` items.
+pub fn validate_plan_item(
+    kind: PlanKind,
+    item: &NavItem,
+    seq: u16,
+    count: u16,
+    limits: &MissionLimits,
+) -> Result<(), MavMissionResult> {
+    match kind {
+        PlanKind::Mission => validate_item(item, seq, count, limits),
+        _ if seq >= count => Err(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
+        PlanKind::Fence => fence::validate_item(item, limits),
+        PlanKind::Rally => rally::validate_item(item, limits),
+    }
+}
+
+/// Check a whole plan of `kind`; the first failure is reported.
+pub fn validate_plan<I>(kind: PlanKind, items: I, limits: &MissionLimits) -> Result<(), Refusal>
+where
+    I: IntoIterator<Item = NavItem>,
+    I::IntoIter: ExactSizeIterator + Clone,
+{
+    let items = items.into_iter();
+    let count = match u16::try_from(items.len()) {
+        Ok(c) => c,
+        Err(_) => {
+            return Err(Refusal {
+                seq: 0,
+                result: MavMissionResult::MAV_MISSION_NO_SPACE,
+            })
+        }
+    };
+    validate_plan_count(kind, count, limits).map_err(|result| Refusal { seq: 0, result })?;
+    for (seq, item) in (0u16..).zip(items.clone()) {
+        validate_plan_item(kind, &item, seq, count, limits)
+            .map_err(|result| Refusal { seq, result })?;
+    }
+    match kind {
+        PlanKind::Fence => fence::validate_polygons(items),
+        PlanKind::Mission | PlanKind::Rally => Ok(()),
+    }
+}
+
+/// Why a command is refused in a mission, if it is: it would disarm the vehicle or change its
+/// mode in flight, which only a ground station or a failsafe may do (issue 11). PX4 and
+/// ArduPilot skip or run some of them; this vehicle refuses them at upload rather than skip
+/// them in the air.
+pub fn in_flight_effect(command: MavCmd) -> Option<&'static str> {
+    use MavCmd as C;
+    match command {
+        C::MAV_CMD_COMPONENT_ARM_DISARM
+        | C::MAV_CMD_DO_FLIGHTTERMINATION
+        | C::MAV_CMD_DO_PARACHUTE
+        | C::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN => Some("disarms"),
+        C::MAV_CMD_DO_SET_MODE
+        | C::MAV_CMD_DO_SET_STANDARD_MODE
+        | C::MAV_CMD_DO_PAUSE_CONTINUE
+        | C::MAV_CMD_DO_REPOSITION
+        | C::MAV_CMD_NAV_GUIDED_ENABLE => Some("changes mode"),
+        _ => None,
     }
 }
 
@@ -38,11 +126,22 @@ pub fn validate_item(
     if item.place == Place::UnsupportedFrame {
         return Err(R::MAV_MISSION_UNSUPPORTED_FRAME);
     }
+    // A waypoint's param4 that is no heading (+-Inf, beyond a turn) decodes non-finite.
+    if item.yaw_rad.is_some_and(|y| !y.is_finite()) {
+        return Err(R::MAV_MISSION_INVALID_PARAM4);
+    }
     match item.command {
         MavCmd::MAV_CMD_NAV_WAYPOINT | MavCmd::MAV_CMD_NAV_LOITER_TIME => {
             // param1: hold / loiter time [s]; NaN means none.
-            if item.param1 < 0.0 || item.param1.is_infinite() {
+            if !(item.param1.is_nan() || within(item.param1, 0.0, MAX_HOLD_S)) {
                 return Err(R::MAV_MISSION_INVALID_PARAM1);
+            }
+            // A waypoint's param2: acceptance radius [m]; NaN or 0 the default.
+            let radius = item.param2;
+            if item.command == MavCmd::MAV_CMD_NAV_WAYPOINT
+                && !(radius.is_nan() || within(radius, 0.0, limits.max_distance_m))
+            {
+                return Err(R::MAV_MISSION_INVALID_PARAM2);
             }
             // LOITER_TIME at x = y = 0 loiters where the vehicle is (PX4's convention).
             let unset_ok = item.command == MavCmd::MAV_CMD_NAV_LOITER_TIME;
@@ -54,7 +153,7 @@ pub fn validate_item(
             check_altitude(item, limits)?;
             // A takeoff must climb out of the water into the air.
             match item.up_m() {
-                Some(up) if up > 0.0 => Ok(()),
+                Some(up) if up >= MIN_TAKEOFF_ALT_M => Ok(()),
                 _ => Err(R::MAV_MISSION_INVALID_PARAM7),
             }
         }
@@ -68,16 +167,21 @@ pub fn validate_item(
         }
         MavCmd::MAV_CMD_NAV_DELAY => {
             // param1 delay [s], or -1 for a time of day (stepped over: no clock here).
-            if item.param1 >= 0.0 && item.param1.is_finite() || item.param1 == -1.0 {
+            if within(item.param1, 0.0, MAX_HOLD_S) || item.param1 == -1.0 {
                 Ok(())
             } else {
                 Err(R::MAV_MISSION_INVALID_PARAM1)
             }
         }
         MavCmd::MAV_CMD_DO_CHANGE_SPEED => {
+            // param1 speed type: 0 airspeed, 1 ground speed (the executor flies no other).
+            if !(item.param1 == 0.0 || item.param1 == 1.0) {
+                return Err(R::MAV_MISSION_INVALID_PARAM1);
+            }
             // param2 speed [m/s]; -1 no change, -2 back to default, NaN no change.
             let s = item.param2;
-            if s.is_nan() || s == -1.0 || s == -2.0 || (s >= 0.0 && s.is_finite()) {
+            if s.is_nan() || s == -1.0 || s == -2.0 || within(s, MIN_SPEED_M_S, MAX_ITEM_SPEED_M_S)
+            {
                 Ok(())
             } else {
                 Err(R::MAV_MISSION_INVALID_PARAM2)
@@ -95,6 +199,7 @@ pub fn validate_item(
             }
             Ok(())
         }
+        command if in_flight_effect(command).is_some() => Err(R::MAV_MISSION_UNSUPPORTED),
         // Stored, downloaded back and stepped over at run time.
         _ => Ok(()),
     }
@@ -104,28 +209,16 @@ pub fn validate_item(
 pub fn validate_mission<I>(items: I, limits: &MissionLimits) -> Result<(), Refusal>
 where
     I: IntoIterator<Item = NavItem>,
-    I::IntoIter: ExactSizeIterator,
+    I::IntoIter: ExactSizeIterator + Clone,
 {
-    let items = items.into_iter();
-    let count = match u16::try_from(items.len()) {
-        Ok(c) => c,
-        Err(_) => {
-            return Err(Refusal {
-                seq: 0,
-                result: MavMissionResult::MAV_MISSION_NO_SPACE,
-            })
-        }
-    };
-    validate_count(count, limits).map_err(|result| Refusal { seq: 0, result })?;
-    for (seq, item) in (0u16..).zip(items) {
-        validate_item(&item, seq, count, limits).map_err(|result| Refusal { seq, result })?;
-    }
-    Ok(())
+    validate_plan(PlanKind::Mission, items, limits)
 }
 
-/// Latitude / longitude within range and the point within `max_distance_m` of home.
-/// `unset_ok`: x = y = 0 in a global frame means "here" (TAKEOFF, LAND, LOITER_TIME).
-fn check_position(
+/// Latitude / longitude within range (else INVALID_PARAM5_X / PARAM6_Y) and the point within
+/// `max_distance_m` of home (else INVALID: the position as a whole is not one this vehicle
+/// flies to; the STATUSTEXT gives the distance). `unset_ok`: x = y = 0 in a global frame means
+/// "here" (TAKEOFF, LAND, LOITER_TIME).
+pub(super) fn check_position(
     item: &NavItem,
     unset_ok: bool,
     limits: &MissionLimits,
@@ -146,18 +239,8 @@ fn check_position(
         Err(BadCoordinate::Latitude) => return Err(R::MAV_MISSION_INVALID_PARAM5_X),
         Err(BadCoordinate::Longitude) => return Err(R::MAV_MISSION_INVALID_PARAM6_Y),
     };
-    // The distance refused along x is named PARAM5_X, along y PARAM6_Y.
-    let (along_x, along_y) = if loc.x_is_east {
-        (h[0], h[1])
-    } else {
-        (h[1], h[0])
-    };
-    let max = limits.max_distance_m;
-    if !at_most(libm::fabsf(along_x), max) {
-        return Err(R::MAV_MISSION_INVALID_PARAM5_X);
-    }
-    if !at_most(libm::fabsf(along_y), max) || !at_most(libm::hypotf(h[0], h[1]), max) {
-        return Err(R::MAV_MISSION_INVALID_PARAM6_Y);
+    if !at_most(libm::hypotf(h[0], h[1]), limits.max_distance_m) {
+        return Err(R::MAV_MISSION_INVALID);
     }
     Ok(())
 }
@@ -168,7 +251,10 @@ fn at_most(v: f32, max: f32) -> bool {
 }
 
 /// z finite, no deeper than the depth limit and no higher than the ceiling.
-fn check_altitude(item: &NavItem, limits: &MissionLimits) -> Result<(), MavMissionResult> {
+pub(super) fn check_altitude(
+    item: &NavItem,
+    limits: &MissionLimits,
+) -> Result<(), MavMissionResult> {
     match item.up_m() {
         Some(up) if up >= -limits.max_depth_m && up <= limits.ceiling_m => Ok(()),
         _ => Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7),
@@ -240,35 +326,23 @@ mod tests {
             check(bad(BadCoordinate::Longitude)),
             Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
         );
-        // In range but far from home: beyond max_distance_m, named by the field that
-        // carried it (x is north, except in LOCAL_ENU).
-        assert_eq!(
-            check(wp(5_000.0, 0.0, 1.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
-        );
-        assert_eq!(
-            check(wp(0.0, 5_000.0, 1.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
-        );
-        let east_in_x = |item| with_location(item, |l| l.x_is_east = true);
-        assert_eq!(
-            check(east_in_x(wp(0.0, 5_000.0, 1.0))),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
-        );
-        assert_eq!(
-            check(east_in_x(wp(5_000.0, 0.0, 1.0))),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
-        );
-        // Each axis inside, the diagonal beyond.
-        assert_eq!(
-            check(wp(800.0, 800.0, 1.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y)
-        );
-        // A waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
-        assert_eq!(
-            check(here(MavCmd::MAV_CMD_NAV_WAYPOINT, 1.0)),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
-        );
+        // In range but far from home: beyond max_distance_m, the position as a whole is
+        // refused (not one coordinate: the STATUSTEXT says how far and the limit).
+        for far in [
+            wp(5_000.0, 0.0, 1.0),
+            wp(0.0, 5_000.0, 1.0),
+            // Each axis inside, the diagonal beyond.
+            wp(800.0, 800.0, 1.0),
+            // A waypoint at latitude/longitude 0/0 is a real (far away) place, not "here".
+            here(MavCmd::MAV_CMD_NAV_WAYPOINT, 1.0),
+        ] {
+            assert_eq!(
+                check(far),
+                Err(MavMissionResult::MAV_MISSION_INVALID),
+                "{far:?}"
+            );
+        }
+        assert_eq!(check(wp(700.0, 700.0, 1.0)), Ok(()));
         assert_eq!(check(here(MavCmd::MAV_CMD_NAV_LOITER_TIME, 1.0)), Ok(()));
     }
 
@@ -310,7 +384,7 @@ mod tests {
         assert_eq!(check(here(land, 0.0)), Ok(()));
         assert_eq!(
             check(at(land, [0.0, 5_000.0, 0.0])),
-            Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X)
+            Err(MavMissionResult::MAV_MISSION_INVALID)
         );
     }
 
@@ -362,6 +436,51 @@ mod tests {
         // Unknown-to-the-executor commands are stored, not refused.
         let photo = command(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 0.0);
         assert_eq!(check(photo), Ok(()));
+    }
+
+    #[test]
+    fn test_items_that_disarm_or_change_mode_refused_unsupported() {
+        use MavCmd as C;
+        for cmd in [
+            C::MAV_CMD_COMPONENT_ARM_DISARM,
+            C::MAV_CMD_DO_FLIGHTTERMINATION,
+            C::MAV_CMD_DO_PARACHUTE,
+            C::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+            C::MAV_CMD_DO_SET_MODE,
+            C::MAV_CMD_DO_SET_STANDARD_MODE,
+            C::MAV_CMD_DO_PAUSE_CONTINUE,
+            C::MAV_CMD_DO_REPOSITION,
+            C::MAV_CMD_NAV_GUIDED_ENABLE,
+        ] {
+            // With or without a position, whatever the params.
+            for item in [command(cmd, 0.0, 0.0), at(cmd, [1.0, 1.0, 1.0])] {
+                assert_eq!(
+                    check(item),
+                    Err(MavMissionResult::MAV_MISSION_UNSUPPORTED),
+                    "{cmd:?}"
+                );
+            }
+        }
+        // A mission with one of them is refused whole, naming it.
+        let items = [
+            wp(0.0, 0.0, 1.0),
+            command(C::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 0.0),
+        ];
+        assert_eq!(
+            validate_mission(items, &limits()),
+            Err(Refusal {
+                seq: 1,
+                result: MavMissionResult::MAV_MISSION_UNSUPPORTED
+            })
+        );
+        // Harmless camera and marker items are still stored.
+        for cmd in [
+            C::MAV_CMD_DO_SET_CAM_TRIGG_DIST,
+            C::MAV_CMD_DO_LAND_START,
+            C::MAV_CMD_DO_SET_ROI_NONE,
+        ] {
+            assert_eq!(check(command(cmd, 0.0, 0.0)), Ok(()), "{cmd:?}");
+        }
     }
 
     #[test]
