@@ -16,11 +16,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # The cargo-fuzz targets (fuzz/Cargo.toml) and the Python one.
-RUST_TARGETS=(frame_parser autopilot vehicle_toml param_store_toml scenario_toml controller_toml replay_csv)
+RUST_TARGETS=(frame_parser autopilot vehicle_toml param_store_toml scenario_toml controller_toml
+              replay_csv campaign_toml)
 PY_TARGETS=(plan_reader)
-# Placeholder: campaign_toml (sitl::campaign, the campaign files) is written on another branch;
-# its target is added to fuzz/ and to RUST_TARGETS after that merge.
-PENDING=(campaign_toml)
 # Largest input per target (libFuzzer -max_len): a few datagrams, a file of the kind.
 declare -A MAX_LEN=([autopilot]=1024 [frame_parser]=2048)
 
@@ -138,6 +136,3 @@ done
 
 step "fuzz summary"
 printf '%s\n' "${summary[@]}"
-for t in "${PENDING[@]}"; do
-  echo "$t: pending (its loader is not on this branch yet; see docs/fuzzing.md)"
-done
