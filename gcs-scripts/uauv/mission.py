@@ -418,8 +418,9 @@ def _fence_items(path, geo: dict, notes: List[str]) -> List[Item]:
     def vertex(cmd, n, v, what):
         if not isinstance(v, list) or len(v) < 2 or v[0] is None or v[1] is None:
             raise MissionError("%s: %s: vertex %r is not [lat, lon]" % (path, what, v))
-        return Item(cmd, FRAME_GLOBAL, (float(n), 0.0, 0.0, 0.0), _num(v[0], what), _num(v[1], what), 0.0,
-                    autocontinue=0, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
+        where = "%s: %s" % (path, what)  # found by fuzzing: the error named no file
+        return Item(cmd, FRAME_GLOBAL, (float(n), 0.0, 0.0, 0.0), _num(v[0], where), _num(v[1], where),
+                    0.0, autocontinue=0, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
 
     version = geo.get("version")
     out: List[Item] = []
@@ -443,7 +444,7 @@ def _fence_items(path, geo: dict, notes: List[str]) -> List[Item]:
         what = "geoFence circle %d" % i
         circle = c.get("circle") or {}
         radius = circle.get("radius")
-        if radius is None or _num(radius, what) <= 0:
+        if radius is None or _num(radius, "%s: %s" % (path, what)) <= 0:
             raise MissionError("%s: %s radius %r" % (path, what, radius))
         cmd = FENCE_CIRCLE_INCLUSION if c.get("inclusion", True) else FENCE_CIRCLE_EXCLUSION
         item = vertex(cmd, 0, circle.get("center"), what)
