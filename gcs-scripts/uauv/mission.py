@@ -383,7 +383,10 @@ def _structure_scan_items(path, where: str, it: dict) -> List[Item]:
         # Found by fuzzing: Layers 1e9 would generate items for ever; no upload could carry them.
         raise MissionError("%s: %d layers of %d vertices are more than the %d items a mission "
                            "can have" % (what, layers, len(poly), _MAX_ITEMS))
-    flight = _offset_polygon(poly, dist)
+    try:
+        flight = _offset_polygon(poly, dist)
+    except MissionError as e:
+        raise MissionError("%s: %s" % (what, e)) from None  # found by fuzzing: named no file
     rel = FRAME_GLOBAL_RELATIVE_ALT_INT
     nan = float("nan")
 
@@ -477,8 +480,10 @@ def load_plan(path) -> Plan:
     MissionError, never another exception."""
     try:
         plan = _load_plan(path)
-    except MissionError:
-        raise
+    except MissionError as e:
+        if str(path) in str(e):
+            raise
+        raise MissionError("%s: %s" % (path, e)) from None
     except (ValueError, TypeError, KeyError, IndexError, AttributeError, OverflowError,
             RecursionError) as e:
         # Found by fuzzing (tests/test_plan_fuzz.py, fuzz/plan_reader.py): e.g. an item that is

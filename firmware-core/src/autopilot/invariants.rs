@@ -15,8 +15,8 @@ use super::navigator::Task;
 use super::{Autopilot, COMPONENT_ID};
 use crate::feedback::Actuators;
 use crate::flight::MediumMode;
-use crate::link::wire::{self, gcs};
 use crate::link::ftp::DATA_LEN as FTP_DATA_LEN;
+use crate::link::wire::{self, gcs};
 
 use crate::mission::{MissionItem, PlanKind};
 use crate::params::Param;
@@ -193,7 +193,9 @@ pub fn download_plan(ap: &mut Autopilot, gcs: &mut Gcs, kind: PlanKind) -> Vec<[
         let item = drain(ap)
             .iter()
             .find_map(|m| match m {
-                MavMessage::MISSION_ITEM_INT(i) if i.seq == seq && i.mission_type == mission_type => {
+                MavMessage::MISSION_ITEM_INT(i)
+                    if i.seq == seq && i.mission_type == mission_type =>
+                {
                     Some(crate::link::mission_item::from_item_int(i))
                 }
                 _ => None,

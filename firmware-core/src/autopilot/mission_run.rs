@@ -315,6 +315,9 @@ impl Autopilot {
     }
 
     /// The target of a guided go-to, or why not (MISSION_ACK result, STATUSTEXT).
+    // No heap to box the reason in; it is built once per guided request, and the result goes
+    // straight into the MISSION_ACK and STATUSTEXT.
+    #[allow(clippy::result_large_err)]
     fn guided_target(&self, g: &GuidedGoto) -> Result<[f32; 3], (MavMissionResult, Text)> {
         let limits = self.mission.service().limits();
         if let Err(r) = validate_item(&g.item, 0, 1, limits) {
