@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -378,7 +379,14 @@ def _structure_scan_items(path, where: str, it: dict) -> List[Item]:
         raise MissionError("%s: missing or bad field (%s)" % (what, e)) from None
     if len(poly) < 3 or layers < 1:
         raise MissionError("%s: needs a polygon of 3+ vertices and 1+ layers" % what)
-    flight = _offset_polygon(poly, dist)
+    if layers * (len(poly) + 3) + 4 > _MAX_ITEMS:
+        # Found by fuzzing: Layers 1e9 would generate items for ever; no upload could carry them.
+        raise MissionError("%s: %d layers of %d vertices are more than the %d items a mission "
+                           "can have" % (what, layers, len(poly), _MAX_ITEMS))
+    try:
+        flight = _offset_polygon(poly, dist)
+    except MissionError as e:
+        raise MissionError("%s: %s" % (what, e)) from None  # found by fuzzing: named no file
     rel = FRAME_GLOBAL_RELATIVE_ALT_INT
     nan = float("nan")
 
@@ -413,8 +421,9 @@ def _fence_items(path, geo: dict, notes: List[str]) -> List[Item]:
     def vertex(cmd, n, v, what):
         if not isinstance(v, list) or len(v) < 2 or v[0] is None or v[1] is None:
             raise MissionError("%s: %s: vertex %r is not [lat, lon]" % (path, what, v))
-        return Item(cmd, FRAME_GLOBAL, (float(n), 0.0, 0.0, 0.0), _num(v[0], what), _num(v[1], what), 0.0,
-                    autocontinue=0, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
+        where = "%s: %s" % (path, what)  # found by fuzzing: the error named no file
+        return Item(cmd, FRAME_GLOBAL, (float(n), 0.0, 0.0, 0.0), _num(v[0], where), _num(v[1], where),
+                    0.0, autocontinue=0, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
 
     version = geo.get("version")
     out: List[Item] = []
@@ -438,7 +447,7 @@ def _fence_items(path, geo: dict, notes: List[str]) -> List[Item]:
         what = "geoFence circle %d" % i
         circle = c.get("circle") or {}
         radius = circle.get("radius")
-        if radius is None or _num(radius, what) <= 0:
+        if radius is None or _num(radius, "%s: %s" % (path, what)) <= 0:
             raise MissionError("%s: %s radius %r" % (path, what, radius))
         cmd = FENCE_CIRCLE_INCLUSION if c.get("inclusion", True) else FENCE_CIRCLE_EXCLUSION
         item = vertex(cmd, 0, circle.get("center"), what)
@@ -466,7 +475,39 @@ def _rally_items(path, rally: dict) -> List[Item]:
 
 def load_plan(path) -> Plan:
     """A QGroundControl .plan file read as QGroundControl uploads it (see gcs-scripts/README.md,
-    "QGroundControl plans", for the rules); MissionError says what is wrong, naming the item."""
+    "QGroundControl plans", for the rules); MissionError says what is wrong, naming the item.
+    Every item returned encodes to a MISSION_ITEM_INT; a malformed file of any shape raises
+    MissionError, never another exception."""
+    try:
+        plan = _load_plan(path)
+    except MissionError as e:
+        if str(path) in str(e):
+            raise
+        raise MissionError("%s: %s" % (path, e)) from None
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError, OverflowError,
+            RecursionError) as e:
+        # Found by fuzzing (tests/test_plan_fuzz.py, fuzz/plan_reader.py): e.g. an item that is
+        # not an object, a string for "items", a NaN doJumpId, JSON nested past the parser's depth.
+        raise MissionError("%s: not a valid plan: %s: %s" % (path, type(e).__name__, e)) from None
+    for kind, items in (("mission", plan.mission), ("geoFence", plan.fence), ("rally", plan.rally)):
+        if items is not None and len(items) > _MAX_ITEMS:
+            raise MissionError("%s: %d %s items; MISSION_COUNT carries at most %d"
+                               % (path, len(items), kind, _MAX_ITEMS))
+        for seq, item in enumerate(items or []):
+            try:
+                item.encode(0, 0, seq).pack(_wire_check)
+            except (struct.error, OverflowError, ValueError) as e:
+                raise MissionError("%s: %s item %d (%s) does not fit a MISSION_ITEM_INT: %s"
+                                   % (path, kind, seq, _cmd_name(item.command), e)) from None
+    return plan
+
+
+# What a MISSION_COUNT can announce (uint16), and a link to pack test frames with.
+_MAX_ITEMS = 65535
+_wire_check = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+
+
+def _load_plan(path) -> Plan:
     try:
         doc = json.loads(Path(path).read_text())
     except (OSError, ValueError) as e:

@@ -49,6 +49,8 @@ mod faults;
 pub mod flight_mode;
 mod geofence;
 mod guidance;
+#[cfg(any(test, feature = "std"))]
+pub mod invariants;
 mod link_clock;
 mod link_health;
 mod link_signing;
