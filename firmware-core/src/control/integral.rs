@@ -44,8 +44,6 @@ pub struct SurfaceIntegral {
     max: f32,
     /// d [output unit].
     value: f32,
-    /// k_I and the bound both > 0.
-    on: bool,
 }
 
 impl SurfaceIntegral {
@@ -62,7 +60,6 @@ impl SurfaceIntegral {
         self.rate = g.ki_1_s * lambda / delta;
         self.max = g.max;
         self.value = self.value.clamp(-self.max, self.max);
-        self.on = self.rate > 0.0 && self.max > 0.0;
         Ok(())
     }
 
@@ -75,7 +72,7 @@ impl SurfaceIntegral {
     /// Whether the integral can act at all (k_I and the bound both > 0).
     #[inline]
     pub fn enabled(&self) -> bool {
-        self.on
+        self.rate > 0.0 && self.max > 0.0
     }
 
     /// Integrate `sigma` over `dt_s` [s] (0: hold, the caller's anti-windup) if sigma is inside
