@@ -57,7 +57,12 @@ impl SurfaceIntegral {
         delta: f32,
     ) -> Result<(), GainError> {
         check_non_negative(&[g.ki_1_s, g.max])?;
-        self.rate = g.ki_1_s * lambda / delta;
+        // a bound of 0 switches the integral off as k_I = 0 does: one test in enabled()
+        self.rate = if g.max > 0.0 {
+            g.ki_1_s * lambda / delta
+        } else {
+            0.0
+        };
         self.max = g.max;
         self.value = self.value.clamp(-self.max, self.max);
         Ok(())
@@ -72,7 +77,7 @@ impl SurfaceIntegral {
     /// Whether the integral can act at all (k_I and the bound both > 0).
     #[inline]
     pub fn enabled(&self) -> bool {
-        self.rate > 0.0 && self.max > 0.0
+        self.rate > 0.0
     }
 
     /// Integrate `sigma` over `dt_s` [s] (0: hold, the caller's anti-windup) if sigma is inside

@@ -8,12 +8,14 @@
 //! - [`sliding_surface`]: the sliding manifold sigma = k1 e + k2 e_dot of eq. (23).
 //! - [`integral`]: the integral of an integral sliding surface s = sigma + k_I int(sigma) (eq. 23
 //!   extended, issue 8): the robust laws' state, one per axis and per medium's law.
+//! - [`drag_adapt`]: the robust x/y law's adaptive water drag model (current and drag scale).
 //! - [`altitude`]: the altitude SMC of eqs. (24)-(26): thrust along the body z axis.
 //! - [`position`]: x/y sliding-mode position control -> desired roll and pitch.
 //! - [`attitude`]: the attitude SMC of eq. (28): body moments.
 
 pub mod altitude;
 pub mod attitude;
+pub mod drag_adapt;
 pub mod integral;
 pub mod position;
 pub mod saturation;

@@ -24,6 +24,7 @@
 
 use libm::{atanf, cosf, sinf, sqrtf, tanf};
 
+use super::drag_adapt::DragAdaptation;
 use super::integral::{IntegralGains, SurfaceIntegral};
 use super::saturation::sat;
 use super::sliding_surface::SlidingSurface;
@@ -149,7 +150,10 @@ pub struct PositionControl {
     tan_max_tilt: f32,
     integral_gains: IntegralGains,
     integral: [SurfaceIntegral; 2],
+    /// The adaptive drag model (robust, water): fed forward as k_hat D(v_c - c_hat).
+    drag: DragAdaptation,
     integrate_dt_s: f32,
+    adapt_dt_s: f32,
     last: PositionOutput,
 }
 
@@ -163,7 +167,9 @@ impl Default for PositionControl {
             tan_max_tilt: tanf(0.35),
             integral_gains: IntegralGains::OFF,
             integral: [SurfaceIntegral::default(); 2],
+            drag: DragAdaptation::default(),
             integrate_dt_s: 0.0,
+            adapt_dt_s: 0.0,
             last: PositionOutput::default(),
         }
     }
@@ -193,6 +199,17 @@ impl PositionControl {
         self.integral = next;
         self.integral_gains = *g;
         Ok(())
+    }
+
+    /// Set the adaptive drag model: the current estimate's gain [1/s] and bound [m/s], the drag
+    /// scale's gain [s^2/m^2] and bound [-] ([`DragAdaptation::configure`]; both
+    /// [`IntegralGains::OFF`]: the drag fed forward as modelled); on error nothing changes.
+    pub fn set_drag_adaptation(
+        &mut self,
+        current: &IntegralGains,
+        scale: &IntegralGains,
+    ) -> Result<(), GainError> {
+        self.drag.configure(current, scale)
     }
 
     /// Largest tilt of the thrust axis from the vertical [rad], in (0, 1.4].
@@ -272,7 +289,16 @@ impl PositionControl {
             t.max_err_speed_m_s,
             t.max_speed_m_s,
         );
-        let known = known_force_at(v_cmd);
+        let adapt_on = self.drag.enabled();
+        let (known, drag_model) = if adapt_on {
+            // robust: k_hat D(v_c - c_hat) (control::drag_adapt)
+            let d = known_force_at(self.drag.relative_velocity(v_cmd));
+            let k = self.drag.scale();
+            ([k * d[0], k * d[1]], d)
+        } else {
+            let d = known_force_at(v_cmd);
+            (d, d)
+        };
         if !all_finite(&known) {
             self.last = PositionOutput::default();
             return self.last;
@@ -326,6 +352,16 @@ impl PositionControl {
                 int.integrate(sigma, self.delta_m_s, dt);
             }
         }
+        if adapt_on {
+            // the drag model learns under the same anti-windup
+            let dt = if tilt_limited || speed_limited {
+                0.0
+            } else {
+                self.adapt_dt_s
+            };
+            self.drag
+                .adapt(sigma, drag_model, ctx.mass_kg, self.delta_m_s, dt);
+        }
         self.last
     }
 
@@ -337,17 +373,30 @@ impl PositionControl {
         self.integrate_dt_s = dt_s;
     }
 
+    /// How long each following update adapts the drag model [s] (as
+    /// [`Self::set_integration`]; the catch-up after a crossing holds the integrals but not this).
+    #[inline]
+    pub fn set_adaptation(&mut self, dt_s: f32) {
+        self.adapt_dt_s = dt_s;
+    }
+
     /// The integrals' accelerations d (x, y) [m/s^2].
     pub fn integral_m_s2(&self) -> [f32; 2] {
         [self.integral[0].value(), self.integral[1].value()]
     }
 
-    /// Forget the last output and the integrals.
+    /// The adaptive drag model.
+    pub fn drag_adaptation(&self) -> &DragAdaptation {
+        &self.drag
+    }
+
+    /// Forget the last output, the integrals and the drag model's adaptation.
     pub fn reset(&mut self) {
         self.last = PositionOutput::default();
         for i in self.integral.iter_mut() {
             i.reset();
         }
+        self.drag.reset();
     }
 
     /// The last output.

@@ -75,6 +75,15 @@ pub struct RobustGains {
     pub roll_pitch: IntegralGains,
     /// Yaw [N m].
     pub yaw: IntegralGains,
+    /// The x/y law's adaptive drag model (`control::drag_adapt`): the current estimate (gain
+    /// [1/s], bound [m/s]) and the drag scale (gain [s^2/m^2], bound of |k - 1|);
+    /// [`IntegralGains::OFF`] in air (no drag model there).
+    pub current: IntegralGains,
+    /// See `current`.
+    pub drag_scale: IntegralGains,
+    /// Largest change of the catch-up reference's velocity after a crossing [m/s^2] (0: no
+    /// catch-up, the laws fly the target itself).
+    pub catch_up_accel_m_s2: f32,
 }
 
 /// The parameters of one medium's [`GainSet`]: per law [k1, k2, lambda, delta], then the limits
@@ -88,6 +97,9 @@ struct GainSetParams {
     limits: [Param; 4],
     robust: Param,
     integral: [[Param; 2]; 4],
+    /// The drag model's current estimate and scale [gain, bound], if the medium has one.
+    drag_adapt: Option<[[Param; 2]; 2]>,
+    catch_up_accel: Param,
 }
 
 /// The air gain set's parameters (arms at 0).
@@ -106,6 +118,8 @@ const AIR_GAINS: GainSetParams = {
             [P::SMC_ARP_KI, P::SMC_ARP_IMAX],
             [P::SMC_AYW_KI, P::SMC_AYW_IMAX],
         ],
+        drag_adapt: None,
+        catch_up_accel: P::SMC_ACU_ACC,
     }
 };
 
@@ -125,6 +139,11 @@ const WATER_GAINS: GainSetParams = {
             [P::SMC_WRP_KI, P::SMC_WRP_IMAX],
             [P::SMC_WYW_KI, P::SMC_WYW_IMAX],
         ],
+        drag_adapt: Some([
+            [P::SMC_WCUR_KI, P::SMC_WCUR_MAX],
+            [P::SMC_WDRG_KI, P::SMC_WDRG_MAX],
+        ]),
+        catch_up_accel: P::SMC_WCU_ACC,
     }
 };
 
@@ -163,6 +182,9 @@ impl GainSet {
             position: int(ixy),
             roll_pitch: int(irp),
             yaw: int(iyw),
+            current: ids.drag_adapt.map_or(IntegralGains::OFF, |[c, _]| int(c)),
+            drag_scale: ids.drag_adapt.map_or(IntegralGains::OFF, |[_, k]| int(k)),
+            catch_up_accel_m_s2: v(ids.catch_up_accel),
         });
         Self {
             altitude,

@@ -4,6 +4,7 @@
 
 use libm::{cosf, sqrtf, tanf};
 
+use super::catch_up::{CatchUp, CatchUpLimits};
 use super::kinematics::{euler_rates_sc, rotation_body_to_enu, AttitudeTrig};
 use super::model::{
     drag_enu, drag_enu_z, known_moments, medium_ks, speed_limit_xy_m_s, MediumTerms,
@@ -144,6 +145,10 @@ pub struct FlightController {
     shaper: Shaper,
     /// The shaped feed-forward velocity of the last step [m/s] (for the reference acceleration).
     last_vff_m_s: [f32; 3],
+    /// The mode of the last step (a crossing ending starts the catch-up).
+    last_mode: Option<MediumMode>,
+    /// The robust laws' reference after a crossing (`catch_up`).
+    catch_up: CatchUp,
     /// What the mixer could not give at the last step.
     mixer_cut: MixerCut,
     /// The last arm angle [rad] and its cosine.
@@ -168,6 +173,8 @@ impl FlightController {
             last_setpoint: None,
             shaper: Shaper::default(),
             last_vff_m_s: [0.0; 3],
+            last_mode: None,
+            catch_up: CatchUp::default(),
             mixer_cut: MixerCut::default(),
             arm_cos: (0.0, 1.0),
             effort: [0.0; 4],
@@ -195,6 +202,10 @@ impl FlightController {
             let r = g.robust;
             let _ = self.altitude[i].set_integral(r.as_ref().map_or(&off, |r| &r.altitude));
             let _ = self.position[i].set_integral(r.as_ref().map_or(&off, |r| &r.position));
+            let _ = self.position[i].set_drag_adaptation(
+                r.as_ref().map_or(&off, |r| &r.current),
+                r.as_ref().map_or(&off, |r| &r.drag_scale),
+            );
             let _ = self.attitude[i].set_integral(
                 r.as_ref().map_or(&off, |r| &r.roll_pitch),
                 r.as_ref().map_or(&off, |r| &r.yaw),
@@ -266,6 +277,7 @@ impl FlightController {
     pub fn reset(&mut self) {
         self.reset_laws();
         self.shaper.reset();
+        self.catch_up.stop();
         self.effort = [0.0; 4];
     }
 
@@ -355,6 +367,39 @@ impl FlightController {
         self.modes.state()
     }
 
+    /// The catch-up reference's limits for gain set `gi`: the horizontal speed limit toward
+    /// `target` (drag and tilt, `LIM_VXY_*`), the vertical ones, and its acceleration.
+    fn catch_up_limits(
+        &self,
+        gi: usize,
+        fb: &Feedback,
+        target: [f32; 3],
+        terms: &MediumTerms,
+        trig: &AttitudeTrig,
+        accel_m_s2: f32,
+    ) -> CatchUpLimits {
+        let gains = self.gains(gi);
+        let der = &self.derived[gi];
+        let dir = [
+            target[0] - fb.position_enu_m[0],
+            target[1] - fb.position_enu_m[1],
+        ];
+        let v_xy = speed_limit_xy_m_s(
+            dir,
+            trig.sin_yaw,
+            trig.cos_yaw,
+            der.force_xy_max_n,
+            terms.drag_coeff,
+            self.cfg.vehicle.area_m2,
+            gains.max_speed_xy_m_s,
+        );
+        CatchUpLimits::within(
+            [v_xy, gains.max_speed_up_m_s, gains.max_speed_down_m_s],
+            [der.slope_xy_1_s, der.slope_z_1_s],
+            accel_m_s2,
+        )
+    }
+
     /// The errors toward `target` (with feed-forward `vff`) for gain set `gi`, limited so the
     /// closed loop stays within the speed limits (`LIM_V*`; `MOD_LYR_VZ` vertically in the
     /// critical modes) and x/y and z arrive together.
@@ -435,12 +480,16 @@ impl FlightController {
 
         // --- setpoint shaping for the mode: layer hold, crossing approach ---
         let (target, vff) = self.shaper.shape(&self.cfg.crossing, mode, fb, &sp);
-        let last_vff = self.last_vff_m_s;
+        let mut last_vff = self.last_vff_m_s;
         self.last_vff_m_s = vff;
         let yaw_sp = sp.yaw_rad;
         self.status.target_enu_m = target;
+        let pure = matches!(mode, MediumMode::Air | MediumMode::Water);
+        let crossing_ended = pure && self.last_mode.is_some_and(|m| m.is_critical());
+        self.last_mode = Some(mode);
 
         if !armed || !self.modes.motors_allowed(fb.arm_angle_rad) {
+            self.catch_up.stop();
             self.status.attitude_sp_rad = [0.0, 0.0, yaw_sp];
             return self.idle(true);
         }
@@ -456,6 +505,26 @@ impl FlightController {
         // The trigonometry of the attitude, once, from the quaternion (no libm calls).
         let rot = rotation_body_to_enu(fb.attitude_q);
         let trig = AttitudeTrig::new(&rot, fb.euler_rad);
+
+        // --- robust: after a crossing, fly a reference that catches up with the target ---
+        let cu_accel = self.gains(gi).robust.map_or(0.0, |r| r.catch_up_accel_m_s2);
+        let (target, vff) = if pure && cu_accel > 0.0 {
+            if crossing_ended {
+                self.catch_up.start(fb.position_enu_m, v);
+                last_vff = v;
+            }
+            if self.catch_up.active() {
+                let l = self.catch_up_limits(gi, fb, target, &terms, &trig, cu_accel);
+                let (r, rv) = self.catch_up.step(fb.position_enu_m, target, vff, dt_s, &l);
+                self.last_vff_m_s = rv;
+                (r, rv)
+            } else {
+                (target, vff)
+            }
+        } else {
+            self.catch_up.stop();
+            (target, vff)
+        };
 
         // --- errors, limited so the closed loop stays within the speed limits ---
         let lim = self.limited_errors(gi, mode.is_critical(), fb, target, vff, &terms, &trig);
@@ -492,7 +561,11 @@ impl FlightController {
             let c = self.mixer_cut;
             let hold = |cut: bool| if cut { 0.0 } else { dt };
             self.altitude[gi].set_integration(hold(c.thrust || lim.z_speed_limited));
-            self.position[gi].set_integration(dt);
+            // the catch-up is a transient flown near the speed limit: the x/y integral learns
+            // nothing from it, the drag model (velocity dependent) does
+            let cu = self.catch_up.active();
+            self.position[gi].set_integration(if cu { 0.0 } else { dt });
+            self.position[gi].set_adaptation(dt);
             let rp = hold(c.roll_pitch);
             self.attitude[gi].set_integration([rp, rp, hold(c.yaw)]);
         }
@@ -617,21 +690,23 @@ fn saturated_channel(asked: f32, got: f32) -> bool {
     (asked - got).abs() > 1e-3 * (1.0 + asked.abs())
 }
 
+/// Whether every feedback value is finite. One sum checks them all: a NaN or an infinity makes
+/// it NaN or infinite, finite values keep it finite unless it overflows (values beyond ~1e37,
+/// no physical state: refused as well). Half the cost of a test per value.
 fn feedback_is_finite(fb: &Feedback) -> bool {
-    // 0 x is 0 for every finite x and NaN for NaN and +-inf: one sum checks them all.
-    let mut z = fb.arm_angle_rad * 0.0;
+    let mut z = fb.arm_angle_rad;
     for a in [
         fb.position_enu_m,
         fb.velocity_enu_m_s,
         fb.euler_rad,
         fb.rates_body_rad_s,
     ] {
-        z += a[0] * 0.0 + a[1] * 0.0 + a[2] * 0.0;
+        z += a[0] + a[1] + a[2];
     }
     for a in [fb.attitude_q, fb.rotor_omega_rad_s] {
-        z += a[0] * 0.0 + a[1] * 0.0 + a[2] * 0.0 + a[3] * 0.0;
+        z += a[0] + a[1] + a[2] + a[3];
     }
-    z == 0.0
+    z.is_finite()
 }
 
 #[cfg(test)]

@@ -27,6 +27,7 @@
 //!
 //! Deterministic and pure apart from its own state; time comes in as `now_us`.
 
+mod catch_up;
 mod config;
 mod controller;
 mod kinematics;

@@ -86,6 +86,7 @@ macro_rules! control_rows {
             SMC_ARP_IMAX: real(0.2, 0.0, 10.0, "N m", "Air roll/pitch integral bound"),
             SMC_AYW_KI: real(1.0, 0.0, 50.0, "1/s", "Air yaw integral pole k_I"),
             SMC_AYW_IMAX: real(0.03, 0.0, 10.0, "N m", "Air yaw integral bound"),
+            SMC_ACU_ACC: real(0.7, 0.0, 10.0, "m/s^2", "Air catch-up after a crossing: max accel (0 off)"),
             SMC_W_ROBUST: int(1, 0, 1, "", "Water: robust laws on (1) or the paper's as printed (0)"),
             SMC_WZ_KI: real(1.5, 0.0, 50.0, "1/s", "Water altitude integral pole k_I"),
             SMC_WZ_IMAX: real(6.0, 0.0, 50.0, "N", "Water altitude integral bound"),
@@ -95,6 +96,11 @@ macro_rules! control_rows {
             SMC_WRP_IMAX: real(0.2, 0.0, 10.0, "N m", "Water roll/pitch integral bound"),
             SMC_WYW_KI: real(1.0, 0.0, 50.0, "1/s", "Water yaw integral pole k_I"),
             SMC_WYW_IMAX: real(0.1, 0.0, 10.0, "N m", "Water yaw integral bound"),
+            SMC_WCU_ACC: real(0.6, 0.0, 10.0, "m/s^2", "Water catch-up after a crossing: max accel (0 off)"),
+            SMC_WCUR_KI: real(1.0, 0.0, 50.0, "1/s", "Water current estimate gain"),
+            SMC_WCUR_MAX: real(0.5, 0.0, 2.0, "m/s", "Water current estimate bound"),
+            SMC_WDRG_KI: real(4.0, 0.0, 100.0, "s^2/m^2", "Water drag scale estimate gain"),
+            SMC_WDRG_MAX: real(0.7, 0.0, 0.9, "", "Water drag scale estimate bound of |k - 1|"),
         } }
     };
 }

@@ -1,0 +1,185 @@
+//! The catch-up after a crossing (robust laws, issue 8): the reference the laws fly from where the
+//! vehicle comes out of the layer to the moving target, instead of the step the target makes.
+//!
+//! In the layer and the flips x, y are held (vertical crossing, Section 5.3) while a moving target
+//! runs on: when the pure mode (AIR, WATER) begins, the shaped target jumps ~1.5 m on the Section
+//! 5.3 sine. The paper's surface closes such a step at the speed limit, then with its slope k1/k2
+//! (1/s in water): an exponential tail. The reference here starts at the vehicle's position and
+//! velocity, moves at most at the speed limits and changes its velocity at most by `accel`
+//! per second; its velocity toward the target is the one from which it can still stop on the
+//! target at half that rate (sqrt(a |gap|), linear with [`FINAL_TIME_S`] over the last
+//! centimetres), so it arrives in finite time without passing the target, and then hands over
+//! to the target itself. The laws get the reference's position and velocity as their target and
+//! feed-forward; the vehicle only has to follow a path it can fly.
+//!
+//! The reference keeps [`SPEED_SHARE`] of each speed limit and stays on a leash: never further
+//! from the vehicle than the rest of the limit, divided by the surface slope k1/k2, allows. So the
+//! laws' velocity command v_c = v_ref - (k1/k2) e stays within the speed limit (the x/y and
+//! altitude laws' anti-windup holds their integrals while the limit cuts), and a vehicle that
+//! cannot follow (a current at the tilt limit) holds the reference back instead of being left
+//! behind by it.
+
+use libm::sqrtf;
+
+/// Time constant of the reference's last approach [s]: the gap closes linearly below
+/// ~accel FINAL_TIME_S^2 instead of with the root, so the discrete step does not chatter.
+const FINAL_TIME_S: f32 = 0.2;
+/// The reference hands over to the target once this close [m] and this slow relative to it
+/// [m/s].
+const DONE_M: f32 = 1e-3;
+const DONE_M_S: f32 = 1e-3;
+/// Share of each speed limit the reference moves at, at most; the rest is the feedback's.
+pub(super) const SPEED_SHARE: f32 = 0.9;
+
+/// The limits the reference keeps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct CatchUpLimits {
+    /// Largest horizontal speed [m/s] (> 0).
+    pub speed_xy_m_s: f32,
+    /// Largest climb speed [m/s] (> 0).
+    pub speed_up_m_s: f32,
+    /// Largest descent speed [m/s] (> 0).
+    pub speed_down_m_s: f32,
+    /// Largest change of the reference velocity, horizontal (as a vector) and vertical [m/s^2].
+    pub accel_m_s2: [f32; 2],
+    /// Largest distance of the reference from the vehicle, horizontal and vertical [m]
+    /// (infinite: none).
+    pub leash_m: [f32; 2],
+}
+
+impl CatchUpLimits {
+    /// The limits within the laws' speed limits `speed_m_s` (horizontal, up, down [m/s]) for
+    /// surface slopes `slope_1_s` (x/y, z [1/s]) and the reference's acceleration `accel_m_s2`.
+    pub(super) fn within(speed_m_s: [f32; 3], slope_1_s: [f32; 2], accel_m_s2: f32) -> Self {
+        let [v_xy, v_up, v_dn] = speed_m_s;
+        let rest = 1.0 - SPEED_SHARE;
+        Self {
+            speed_xy_m_s: SPEED_SHARE * v_xy,
+            speed_up_m_s: SPEED_SHARE * v_up,
+            speed_down_m_s: SPEED_SHARE * v_dn,
+            accel_m_s2: [accel_m_s2; 2],
+            leash_m: [
+                rest * v_xy / slope_1_s[0],
+                rest * v_up.min(v_dn) / slope_1_s[1],
+            ],
+        }
+    }
+}
+
+/// The reference's state: inactive, or its position and velocity (ENU).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct CatchUp {
+    state: Option<([f32; 3], [f32; 3])>,
+}
+
+/// The speed toward a target `gap_m` away from which a stop on it at `accel_m_s2 / 2` is still
+/// possible, linear over the last ~accel FINAL_TIME_S^2.
+fn approach_speed(gap_m: f32, accel_m_s2: f32) -> f32 {
+    let a = 0.5 * accel_m_s2;
+    (gap_m / FINAL_TIME_S).min(sqrtf(2.0 * a * gap_m))
+}
+
+/// Move velocity `v` toward `want` by at most `max_dv` (as a vector of `N` axes).
+fn toward<const N: usize>(v: &mut [f32; N], want: [f32; N], max_dv: f32) {
+    let mut d = [0.0f32; N];
+    let mut n2 = 0.0;
+    for i in 0..N {
+        d[i] = want[i] - v[i];
+        n2 += d[i] * d[i];
+    }
+    let k = if n2 > max_dv * max_dv {
+        max_dv / sqrtf(n2)
+    } else {
+        1.0
+    };
+    for i in 0..N {
+        v[i] += k * d[i];
+    }
+}
+
+impl CatchUp {
+    /// Start at the vehicle's position and velocity.
+    pub(super) fn start(&mut self, position_enu_m: [f32; 3], velocity_enu_m_s: [f32; 3]) {
+        self.state = Some((position_enu_m, velocity_enu_m_s));
+    }
+
+    /// Stop: the laws fly the target itself.
+    pub(super) fn stop(&mut self) {
+        self.state = None;
+    }
+
+    /// Whether a catch-up is under way.
+    pub(super) fn active(&self) -> bool {
+        self.state.is_some()
+    }
+
+    /// One step of `dt_s` toward `target` moving at `target_vel`, the vehicle at
+    /// `position_enu_m`: the reference (position, velocity) the laws fly this step; the target
+    /// itself once caught up (or inactive, or non-finite limits).
+    pub(super) fn step(
+        &mut self,
+        position_enu_m: [f32; 3],
+        target: [f32; 3],
+        target_vel: [f32; 3],
+        dt_s: f32,
+        lim: &CatchUpLimits,
+    ) -> ([f32; 3], [f32; 3]) {
+        let Some((mut r, mut v)) = self.state else {
+            return (target, target_vel);
+        };
+        let gap = [target[0] - r[0], target[1] - r[1], target[2] - r[2]];
+        let gap_xy = sqrtf(gap[0] * gap[0] + gap[1] * gap[1]);
+        let rel = [
+            target_vel[0] - v[0],
+            target_vel[1] - v[1],
+            target_vel[2] - v[2],
+        ];
+        let rel2 = rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2];
+        if gap_xy <= DONE_M && gap[2].abs() <= DONE_M && rel2 <= DONE_M_S * DONE_M_S {
+            self.state = None;
+            return (target, target_vel);
+        }
+        // horizontal: the target's velocity plus the approach speed along the gap, speed limited
+        let s = approach_speed(gap_xy, lim.accel_m_s2[0]);
+        let (ux, uy) = if gap_xy > 0.0 {
+            (gap[0] / gap_xy, gap[1] / gap_xy)
+        } else {
+            (0.0, 0.0)
+        };
+        let mut want_xy = [target_vel[0] + s * ux, target_vel[1] + s * uy];
+        let n = sqrtf(want_xy[0] * want_xy[0] + want_xy[1] * want_xy[1]);
+        if n > lim.speed_xy_m_s {
+            let k = lim.speed_xy_m_s / n;
+            want_xy = [want_xy[0] * k, want_xy[1] * k];
+        }
+        let mut vxy = [v[0], v[1]];
+        toward(&mut vxy, want_xy, lim.accel_m_s2[0] * dt_s);
+        // vertical: the same on one axis
+        let sz = approach_speed(gap[2].abs(), lim.accel_m_s2[1]);
+        let want_z =
+            (target_vel[2] + sz * gap[2].signum()).clamp(-lim.speed_down_m_s, lim.speed_up_m_s);
+        let mut vz = [v[2]];
+        toward(&mut vz, [want_z], lim.accel_m_s2[1] * dt_s);
+        v = [vxy[0], vxy[1], vz[0]];
+        for i in 0..3 {
+            r[i] += v[i] * dt_s;
+        }
+        // on a leash: never further ahead of the vehicle than the laws can follow unlimited
+        let (dx, dy) = (r[0] - position_enu_m[0], r[1] - position_enu_m[1]);
+        let d2 = dx * dx + dy * dy;
+        let l = lim.leash_m[0];
+        if d2 > l * l {
+            let k = l / sqrtf(d2);
+            r[0] = position_enu_m[0] + k * dx;
+            r[1] = position_enu_m[1] + k * dy;
+        }
+        let dz = r[2] - position_enu_m[2];
+        r[2] = position_enu_m[2] + dz.clamp(-lim.leash_m[1], lim.leash_m[1]);
+        if !(r.iter().chain(v.iter()).all(|x| x.is_finite())) {
+            self.state = None;
+            return (target, target_vel);
+        }
+        self.state = Some((r, v));
+        (r, v)
+    }
+}
