@@ -7,13 +7,9 @@
 //!   0.1 m by 20 s), overshoot past T along the path <= 0.15 m, hold error 20-30 s <= 0.05 m;
 //! - cross-medium: down through the surface and back up with a full arm flip each way, tilt
 //!   < 0.6 rad, tracking RMS against the setpoint from 3 s after each crossing (pure AIR or WATER
-//!   mode, target not reshaped for a crossing) <= 0.05 m in air. In water the 0.05 m from
-//!   3 s is not met (0.056-0.098 m; the paper's laws: 0.067-8.3 m): that window still holds the
-//!   catch-up after the entry, where the target ran on ~1.2 m while the firmware held x, y for the
-//!   crossing and the water x/y surface (k1/k2 = 1/s, shared with the paper's laws) closes such a
-//!   gap to ~0.15 m in 3 s. Asserted instead, and documented in docs/control.md ("Targets"): water
-//!   RMS from 3 s <= 0.10 m, and from 5 s <= 0.05 m (a model error would leave a steady error
-//!   there; the paper's laws' water RMS grows with the later window).
+//!   mode, target not reshaped for a crossing) <= 0.05 m in air and in water, and in water from
+//!   5 s too. One combined case misses the 3 s window and has its own bound in cases.toml (with
+//!   the reason; docs/control.md, "Targets").
 //!
 //! The same cases with the paper's laws (`SMC_*_ROBUST = 0`) are flown for the before/after table
 //! of docs/control.md (`cargo test --release -p sitl --test robust_targets -- --nocapture`); those
@@ -37,8 +33,6 @@ const MAX_HOLD_ERROR_M: f64 = 0.05;
 const MAX_TILT_RAD: f64 = 0.6;
 const MAX_TRACKING_RMS_M: f64 = 0.05;
 const SETTLE_AFTER_CROSSING_S: f64 = 3.0;
-/// The documented shortfall in water (see the module comment and docs/control.md).
-const MAX_WATER_TRACKING_RMS_3S_M: f64 = 0.10;
 const LATE_SETTLE_AFTER_CROSSING_S: f64 = 5.0;
 
 #[derive(serde::Deserialize)]
@@ -55,8 +49,9 @@ struct Case {
     overlay: Option<String>,
     #[serde(default)]
     plant: Option<toml::Table>,
-    /// A documented shortfall: this case's cross-medium water RMS bound (both windows) instead of
-    /// the defaults, with the reason (`why`), printed in the table.
+    /// A documented shortfall: this case's cross-medium water RMS bound from 3 s instead of
+    /// [`MAX_TRACKING_RMS_M`], with the reason (`why`), printed in the table. (From 5 s every
+    /// case keeps [`MAX_TRACKING_RMS_M`].)
     #[serde(default)]
     max_water_rms_m: Option<f64>,
     #[serde(default)]
@@ -83,8 +78,8 @@ enum Measured {
 }
 
 impl Measured {
-    /// The targets this run misses (empty: all met); `water_rms_m` replaces both water RMS bounds
-    /// (a case's documented shortfall).
+    /// The targets this run misses (empty: all met); `water_rms_m` replaces the water RMS bound
+    /// from 3 s (a case's documented shortfall).
     fn misses(&self, water_rms_m: Option<f64>) -> Vec<String> {
         let mut m = Vec::new();
         match *self {
@@ -119,13 +114,10 @@ impl Measured {
                 if !within(rms_air_m, MAX_TRACKING_RMS_M) {
                     m.push(format!("air RMS {rms_air_m:.3} m"));
                 }
-                if !within(
-                    rms_water_m,
-                    water_rms_m.unwrap_or(MAX_WATER_TRACKING_RMS_3S_M),
-                ) {
+                if !within(rms_water_m, water_rms_m.unwrap_or(MAX_TRACKING_RMS_M)) {
                     m.push(format!("water RMS {rms_water_m:.3} m"));
                 }
-                if !within(rms_water_5s_m, water_rms_m.unwrap_or(MAX_TRACKING_RMS_M)) {
+                if !within(rms_water_5s_m, MAX_TRACKING_RMS_M) {
                     m.push(format!("water RMS from 5 s {rms_water_5s_m:.3} m"));
                 }
             }

@@ -183,3 +183,69 @@ impl CatchUp {
         (r, v)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limits() -> CatchUpLimits {
+        // water defaults: 0.6 m/s across, 0.5 up, 0.6 down; slopes 1/s; 0.6 m/s^2
+        CatchUpLimits::within([0.6, 0.5, 0.6], [1.0, 1.0], 0.6)
+    }
+
+    #[test]
+    fn test_limits_keep_a_share_of_the_speed_for_the_feedback() {
+        let l = limits();
+        assert!((l.speed_xy_m_s - 0.54).abs() < 1e-6);
+        // the leash: what is left of the limit over the slope, so v_c = v_ref - e stays within it
+        assert!((l.leash_m[0] - 0.06).abs() < 1e-6 && (l.leash_m[1] - 0.05).abs() < 1e-6);
+        assert!(l.speed_xy_m_s + l.leash_m[0] <= 0.6 + 1e-6);
+    }
+
+    #[test]
+    fn test_reference_flies_from_the_vehicle_to_a_still_target_within_its_limits() {
+        // GIVEN a vehicle following the reference exactly, 1.2 m from a target at rest
+        let l = limits();
+        let target = [1.2, 0.0, -1.0];
+        let mut c = CatchUp::default();
+        c.start([0.0, 0.0, -1.0], [0.0; 3]);
+        let (mut p, mut v_last) = ([0.0, 0.0, -1.0], [0.0f32; 3]);
+        let mut steps = 0;
+        while c.active() && steps < 20_000 {
+            let (r, v) = c.step(p, target, [0.0; 3], 1e-3, &l);
+            // THEN speed and acceleration are kept, and it never passes the target
+            assert!(v[0] <= l.speed_xy_m_s + 1e-5, "{v:?}");
+            // (the hand-over to the target may change the velocity by DONE_M_S at most)
+            let dv_max = l.accel_m_s2[0] * 1e-3 + if c.active() { 1e-6 } else { DONE_M_S };
+            assert!(
+                (v[0] - v_last[0]).abs() <= dv_max,
+                "{steps} {v:?} {v_last:?}"
+            );
+            assert!(r[0] <= target[0] + 1e-6, "{r:?}");
+            (p, v_last) = (r, v);
+            steps += 1;
+        }
+        // and it hands over to the target in finite time (about 1.2 / 0.54 + 0.54 / 0.6 s)
+        assert!(!c.active(), "still catching up after {steps} steps");
+        assert!(steps < 5000, "{steps}");
+        assert_eq!(c.step(p, target, [0.0; 3], 1e-3, &l), (target, [0.0; 3]));
+    }
+
+    #[test]
+    fn test_reference_stays_on_the_leash_of_a_vehicle_that_cannot_follow() {
+        let l = limits();
+        let mut c = CatchUp::default();
+        c.start([0.0; 3], [0.0; 3]);
+        for _ in 0..5000 {
+            let (r, _) = c.step([0.0; 3], [5.0, 5.0, -3.0], [0.0; 3], 1e-3, &l);
+            assert!(
+                (r[0] * r[0] + r[1] * r[1]).sqrt() <= l.leash_m[0] + 1e-6,
+                "{r:?}"
+            );
+            assert!(r[2].abs() <= l.leash_m[1] + 1e-6);
+        }
+        assert!(c.active());
+        c.stop();
+        assert!(!c.active());
+    }
+}

@@ -939,6 +939,42 @@ mod tests {
     }
 
     #[test]
+    fn test_after_the_entry_a_catch_up_is_flown_and_the_drag_model_learns() {
+        use MediumMode as M;
+        // GIVEN a crossing down (as above) with the target 1 m east of where x, y were held
+        let below = [1.0, 0.0, -1.0];
+        for (p, robust) in [(params(), true), (robust_off(), false)] {
+            let mut f = Flight::new(&p);
+            f.steps(2, &fb_at([0.0, 0.0, -0.05], 0.0), below);
+            f.steps(1, &fb_at([0.0, 0.0, -0.05], PI), below);
+            f.steps(200, &fb_at([0.0, 0.0, -0.2], PI), below);
+            assert_eq!(f.fc.medium(), M::EntryDive);
+            assert!(!f.fc.catch_up.active());
+            // WHEN WATER begins (a vehicle that does not follow: at rest, 5 cm below the target)
+            let fb = fb_at([0.0, 0.0, -1.05], PI);
+            f.steps(1, &fb, below);
+            assert_eq!(f.fc.medium(), M::Water);
+            // THEN robust: the laws fly the catch-up reference, not the 1 m step: the reference
+            // starts at the vehicle, so the first x/y command is small
+            assert_eq!(f.fc.catch_up.active(), robust);
+            f.steps(300, &fb, below);
+            let d = f.fc.position[WATER].integral_m_s2();
+            let c = f.fc.position[WATER].drag_adaptation().current_m_s();
+            if robust {
+                // the x/y integral holds through the catch-up; the drag model learns (the
+                // vehicle lags the reference's eastward velocity: a current against it)
+                assert_eq!(d, [0.0; 2]);
+                assert!(c[0] < 0.0 && c[1] == 0.0, "{c:?}");
+                assert!(f.fc.catch_up.active());
+            } else {
+                assert_eq!((d, c), ([0.0; 2], [0.0; 2]));
+            }
+            // air has no drag model: nothing to adapt there
+            assert!(!f.fc.position[AIR].drag_adaptation().enabled());
+        }
+    }
+
+    #[test]
     fn test_drag_is_cancelled_no_faster_than_commanded() {
         // measured and commanded agree in sign: the smaller; faster than asked (the runaway of
         // a model whose drag exceeds the real one): the commanded; at rest or opposite: none
