@@ -97,9 +97,9 @@ macro_rules! control_rows {
             SMC_WYW_KI: real(1.0, 0.0, 50.0, "1/s", "Water yaw integral pole k_I"),
             SMC_WYW_IMAX: real(0.1, 0.0, 10.0, "N m", "Water yaw integral bound"),
             SMC_WCU_ACC: real(0.6, 0.0, 10.0, "m/s^2", "Water catch-up after a crossing: max accel (0 off)"),
-            SMC_WCUR_KI: real(1.0, 0.0, 50.0, "1/s", "Water current estimate gain"),
+            SMC_WCUR_KI: real(0.5, 0.0, 50.0, "1/s", "Water current estimate gain"),
             SMC_WCUR_MAX: real(0.5, 0.0, 2.0, "m/s", "Water current estimate bound"),
-            SMC_WDRG_KI: real(4.0, 0.0, 100.0, "s^2/m^2", "Water drag scale estimate gain"),
+            SMC_WDRG_KI: real(2.0, 0.0, 100.0, "s^2/m^2", "Water drag scale estimate gain"),
             SMC_WDRG_MAX: real(0.7, 0.0, 0.9, "", "Water drag scale estimate bound of |k - 1|"),
         } }
     };
