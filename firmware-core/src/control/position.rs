@@ -20,7 +20,9 @@
 //! Robust extension (issue 8, [`super::integral`]): the integral surface s = sigma + k_I int(sigma)
 //! per axis adds -d to a_d, d the acceleration [m/s^2] the model misses (a current, a wind, a
 //! wrong mass). It integrates only while neither the speed limit nor the tilt limit cuts (the
-//! integral then has no say in what the vehicle does), besides what the caller forbids.
+//! integral then has no say in what the vehicle does), besides what the caller forbids. The
+//! known drag is then fed as k_hat D(v_c - c_hat), a current and a drag scale adapted from sigma
+//! under the same rules ([`super::drag_adapt`]; water only: air has no drag model).
 
 use libm::{atanf, cosf, sinf, sqrtf, tanf};
 

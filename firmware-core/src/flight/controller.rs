@@ -367,6 +367,27 @@ impl FlightController {
         self.modes.state()
     }
 
+    /// Gain set `gi`'s horizontal speed limit in direction `dir` (`LIM_VXY_*`, or less where the
+    /// water drag does not allow it at the tilt limit: [`speed_limit_xy_m_s`]) [m/s].
+    #[inline]
+    fn speed_limit_xy(
+        &self,
+        gi: usize,
+        dir: [f32; 2],
+        terms: &MediumTerms,
+        trig: &AttitudeTrig,
+    ) -> f32 {
+        speed_limit_xy_m_s(
+            dir,
+            trig.sin_yaw,
+            trig.cos_yaw,
+            self.derived[gi].force_xy_max_n,
+            terms.drag_coeff,
+            self.cfg.vehicle.area_m2,
+            self.gains(gi).max_speed_xy_m_s,
+        )
+    }
+
     /// The catch-up reference's limits for gain set `gi`: the horizontal speed limit toward
     /// `target` (drag and tilt, `LIM_VXY_*`), the vertical ones, and its acceleration.
     fn catch_up_limits(
@@ -384,15 +405,7 @@ impl FlightController {
             target[0] - fb.position_enu_m[0],
             target[1] - fb.position_enu_m[1],
         ];
-        let v_xy = speed_limit_xy_m_s(
-            dir,
-            trig.sin_yaw,
-            trig.cos_yaw,
-            der.force_xy_max_n,
-            terms.drag_coeff,
-            self.cfg.vehicle.area_m2,
-            gains.max_speed_xy_m_s,
-        );
+        let v_xy = self.speed_limit_xy(gi, dir, terms, trig);
         CatchUpLimits::within(
             [v_xy, gains.max_speed_up_m_s, gains.max_speed_down_m_s],
             [der.slope_xy_1_s, der.slope_z_1_s],
@@ -431,15 +444,7 @@ impl FlightController {
         let slope_xy = der.slope_xy_1_s;
         let e_full = [x - target[0], y - target[1], h - target[2]];
         let dir = [vff[0] - slope_xy * e_full[0], vff[1] - slope_xy * e_full[1]];
-        let v_xy = speed_limit_xy_m_s(
-            dir,
-            trig.sin_yaw,
-            trig.cos_yaw,
-            der.force_xy_max_n,
-            terms.drag_coeff,
-            cfg.vehicle.area_m2,
-            gains.max_speed_xy_m_s,
-        );
+        let v_xy = self.speed_limit_xy(gi, dir, terms, trig);
         let v_z = if e_full[2] > 0.0 { v_dn } else { v_up };
         // Time to go at the limits. z's error is scaled so that z arrives when x/y do, and the
         // x/y law's position-error speed is limited so that x/y arrive when z does: the commanded
@@ -692,7 +697,7 @@ fn saturated_channel(asked: f32, got: f32) -> bool {
 
 /// Whether every feedback value is finite. One sum checks them all: a NaN or an infinity makes
 /// it NaN or infinite, finite values keep it finite unless it overflows (values beyond ~1e37,
-/// no physical state: refused as well). Half the cost of a test per value.
+/// no physical state: refused as well). Cheaper than a test per value.
 fn feedback_is_finite(fb: &Feedback) -> bool {
     let mut z = fb.arm_angle_rad;
     for a in [
@@ -954,8 +959,7 @@ mod tests {
             let fb = fb_at([0.0, 0.0, -1.05], PI);
             f.steps(1, &fb, below);
             assert_eq!(f.fc.medium(), M::Water);
-            // THEN robust: the laws fly the catch-up reference, not the 1 m step: the reference
-            // starts at the vehicle, so the first x/y command is small
+            // THEN robust: the laws fly the catch-up reference, not the 1 m step
             assert_eq!(f.fc.catch_up.active(), robust);
             f.steps(300, &fb, below);
             let d = f.fc.position[WATER].integral_m_s2();

@@ -19,9 +19,13 @@
 //!    integral sliding surfaces of [`crate::control::integral`], one set per medium, told by the
 //!    mode ([`crate::modes::IntegralAction`]), the layer and the limits when to hold; the water
 //!    drag fed forward at the commanded vertical velocity; the reference acceleration from the
-//!    setpoint's velocity. Off, each law is the paper's as printed (today's scenario CSVs).
+//!    setpoint's velocity; the x/y law's adaptive water drag model
+//!    ([`crate::control::drag_adapt`]); after a crossing, a catch-up reference from the vehicle
+//!    to the moving target (`catch_up`). Off, each law is the paper's as printed (today's
+//!    scenario CSVs).
 //!
 //! Files: `config` (parameters -> [`FlightConfig`]), `setpoint` ([`Setpoint`]), `shape` (step 2),
+//! `catch_up` (step 5's reference after a crossing),
 //! `model` (step 3's terms, the drag, the known moments, the speed limit), `kinematics`
 //! (rotation, [`AttitudeTrig`], eq. 6), `controller` ([`FlightController`], the step).
 //!
