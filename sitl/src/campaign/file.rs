@@ -6,6 +6,7 @@
 //! `--merge` rebuild exactly the same [`Campaign`] even if the files have changed since.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::{bail, Context};
 use firmware_core::params::{Group, Param, ParamStore};
@@ -16,7 +17,7 @@ use super::dist::{self, Kind, Spec};
 use super::firmware_model::{self, FirmwareModel};
 use super::plan::{self, Mission};
 use crate::plant::VehicleParams;
-use crate::scenario::{Scenario, Trajectory, BUNDLED};
+use crate::scenario::{Scenario, SetpointTable, Trajectory, BUNDLED};
 
 /// Version of `campaign.json`.
 pub const MANIFEST_FORMAT: u32 = 1;
@@ -178,6 +179,9 @@ pub struct Campaign {
     pub time_limit_s: f64,
     /// Mission bases: samples per second for the metrics and the CSV.
     pub log_rate_hz: f64,
+    /// A sine scenario base: its setpoints' time-only part, computed once for every run
+    /// ([`SetpointTable`]; a run whose clock differs computes its own).
+    pub setpoints: Option<Arc<SetpointTable>>,
 }
 
 /// Read the files a campaign names and resolve the overrides: the campaign file, its base (paths
@@ -386,7 +390,16 @@ impl Campaign {
                 Some(x) => bail!("{origin}: {k} = {x}: must be finite and > 0"),
             }
         };
+        let setpoints = match &base {
+            Base::Scenario(sc) => {
+                let t0_s = sc.start_state(&vehicle).t_s;
+                SetpointTable::new(&sc.trajectory, t0_s, vehicle.dt_s(), sc.duration_s)
+                    .map(Arc::new)
+            }
+            Base::Mission(_) => None,
+        };
         let mut c = Campaign {
+            setpoints,
             name,
             description: f.description.clone(),
             base,

@@ -145,7 +145,8 @@ impl Campaign {
                     record: true,
                     progress: false,
                 };
-                let run = scenario::fly(&sc, &setup.vehicle, &setup.firmware, opts, csv)?;
+                let table = self.setpoints.as_deref();
+                let run = scenario::fly(&sc, &setup.vehicle, &setup.firmware, opts, csv, table)?;
                 let goal = match &sc.trajectory {
                     Trajectory::Step { target_enu_m, .. } => Goal::Reach(*target_enu_m),
                     Trajectory::Legs {

@@ -101,6 +101,12 @@ pub fn floating_altitude_m(p: &VehicleParams) -> f64 {
     p.medium.eps_m * (1.0 - 2.0 * ks)
 }
 
+/// The simulated time [`Plant::state`] reports after `n` steps of `h` from `t0_s`: for what is
+/// computed ahead of a run (`scenario::SetpointTable`).
+pub fn time_after_steps_s(t0_s: f64, h: f64, n: u64) -> f64 {
+    t0_s + step_time_s(n, h, whole_rate_hz(h))
+}
+
 /// n h, computed as n / rate when the rate 1/h is a whole number of hertz (1 kHz: 16141 steps
 /// give 16.141 s, not 16.141000000000002): the correctly rounded time for the usual steps.
 /// `rate_hz` is [`whole_rate_hz`] of h, found once per plant.
@@ -347,5 +353,29 @@ mod tests {
         // Not a whole rate: plain n h.
         assert_eq!(whole_rate_hz(0.0015), None);
         assert_eq!(t(3, 0.0015), 3.0 * 0.0015);
+    }
+
+    #[test]
+    fn time_after_steps_is_the_plants_clock() {
+        // What a table computed ahead of a run (scenario::SetpointTable) relies on to be used.
+        for (dt_s, t0_s) in [(1e-3, 0.0), (1.5e-3, 0.0), (1e-3, 2.5)] {
+            let mut params = VehicleParams::chen2019();
+            params.integration.dt_s = dt_s;
+            let mut init = PlantState::at_rest(Vector3::new(0.0, 0.0, 1.0), [0.0; 3]);
+            init.t_s = t0_s;
+            let mut plant = Plant::new(params, init);
+            let input = PlantInput {
+                rotor_omega_cmd_rad_s: [0.0; 4],
+                arm_angle_cmd_rad: 0.0,
+            };
+            for n in 0..5000 {
+                assert_eq!(
+                    plant.state().t_s.to_bits(),
+                    time_after_steps_s(t0_s, dt_s, n).to_bits(),
+                    "dt {dt_s}, t0 {t0_s}, step {n}"
+                );
+                plant.step(&input);
+            }
+        }
     }
 }

@@ -8,6 +8,7 @@ use firmware_core::params::ParamStore;
 
 use super::file::Scenario;
 use super::record::Sample;
+use super::setpoint_table::SetpointTable;
 use super::summary::Summary;
 use crate::bridge;
 use crate::plant::{Plant, PlantState, VehicleParams};
@@ -48,6 +49,7 @@ pub fn run(scenario: &Scenario, base: &VehicleParams, opts: RunOptions) -> anyho
         &firmware,
         opts,
         None::<&mut StateCsv<std::io::Sink>>,
+        None,
     )
 }
 
@@ -60,7 +62,7 @@ pub fn run_to_csv<W: std::io::Write>(
     csv: &mut StateCsv<W>,
 ) -> anyhow::Result<Run> {
     let (vehicle, firmware) = setup(scenario, base)?;
-    fly(scenario, &vehicle, &firmware, opts, Some(csv))
+    fly(scenario, &vehicle, &firmware, opts, Some(csv), None)
 }
 
 /// The scenario's plant parameters (`base` with its `[plant]` overlay) and firmware parameters
@@ -79,12 +81,15 @@ pub fn setup(
 /// may change either first), in lock-step, in simulated time. A function of its inputs only: the
 /// same inputs give the same [`Run`] and the same CSV bytes. `csv`, if given, gets a state CSV row
 /// at every logged sample; `opts.record` keeps the samples (and so the summary's metrics).
+/// `setpoints`, if given, is `scenario.trajectory`'s [`SetpointTable`] (a campaign's, shared by
+/// its runs): the same setpoints, fewer computed.
 pub fn fly<W: std::io::Write>(
     scenario: &Scenario,
     vehicle: &VehicleParams,
     firmware: &ParamStore,
     opts: RunOptions,
     mut csv: Option<&mut StateCsv<W>>,
+    setpoints: Option<&SetpointTable>,
 ) -> anyhow::Result<Run> {
     let mut fc = FlightController::new(firmware);
     let init = scenario.start_state(vehicle);
@@ -126,7 +131,11 @@ pub fn fly<W: std::io::Write>(
         if ctrl_in == 0 {
             ctrl_in = ctrl_every;
             let fb = bridge::feedback(s);
-            (sp, ideal) = scenario.trajectory.setpoint(s.t_s, s.position_enu_m.z, eps);
+            let (tr, z) = (&scenario.trajectory, s.position_enu_m.z);
+            (sp, ideal) = match setpoints {
+                Some(table) => table.setpoint(tr, n, s.t_s, z, eps),
+                None => tr.setpoint(s.t_s, z, eps),
+            };
             let now_us = round_to_u64(s.t_s * 1e6);
             act = fc.step(now_us, &fb, &sp, scenario.armed);
             input = bridge::plant_input(&act);
@@ -289,6 +298,23 @@ mod tests {
     }
 
     #[test]
+    fn a_setpoint_table_changes_nothing_in_a_flight() {
+        let sc = Scenario::bundled("cross-medium").unwrap();
+        let (vehicle, firmware) = setup(&sc, &VehicleParams::chen2019()).unwrap();
+        let opts = RunOptions {
+            record: true,
+            progress: false,
+        };
+        let t0 = sc.start_state(&vehicle).t_s;
+        let table = SetpointTable::new(&sc.trajectory, t0, vehicle.dt_s(), sc.duration_s).unwrap();
+        let none = None::<&mut StateCsv<std::io::Sink>>;
+        let with = fly(&sc, &vehicle, &firmware, opts, none, Some(&table)).unwrap();
+        let without = run(&sc, &VehicleParams::chen2019(), opts).unwrap();
+        assert_eq!(with.samples, without.samples);
+        assert_eq!(with.events, without.events);
+    }
+
+    #[test]
     fn fly_is_a_function_of_its_inputs_with_optional_sinks() {
         let sc = Scenario::bundled("air-step").unwrap();
         let base = VehicleParams::chen2019();
@@ -303,6 +329,7 @@ mod tests {
             &firmware,
             opts,
             None::<&mut StateCsv<std::io::Sink>>,
+            None,
         )
         .unwrap();
         assert_eq!(a.samples, run(&sc, &base, opts).unwrap().samples);
@@ -311,7 +338,7 @@ mod tests {
         let mut heavier = vehicle.clone();
         heavier.vehicle.mass_kg *= 1.1;
         let mut csv = StateCsv::new(Vec::new()).unwrap();
-        let b = fly(&sc, &heavier, &firmware, opts, Some(&mut csv)).unwrap();
+        let b = fly(&sc, &heavier, &firmware, opts, Some(&mut csv), None).unwrap();
         assert_ne!(a.samples, b.samples);
         assert_eq!(csv.rows() as usize, b.samples.len());
         assert!((b.weight_n - 1.1 * a.weight_n).abs() < 1e-9);
@@ -326,6 +353,7 @@ mod tests {
             &firmware,
             quiet,
             None::<&mut StateCsv<std::io::Sink>>,
+            None,
         )
         .unwrap();
         assert!(c.samples.is_empty());

@@ -13,6 +13,7 @@
 //! - [`fly`]: the loop, a function of (scenario, plant parameters, firmware parameters, options)
 //!   with the samples and the CSV as optional sinks.
 //! - [`record`]: what the loop records at a logged instant.
+//! - [`setpoint_table`]: a sine trajectory's time-only part computed once for a campaign's runs.
 //! - [`summary`]: the metrics of a run and `summary.txt`.
 //! - [`command`]: `sitl scenario`.
 
@@ -20,6 +21,7 @@ pub mod command;
 pub mod file;
 pub mod fly;
 pub mod record;
+pub mod setpoint_table;
 pub mod summary;
 pub mod trajectory;
 
@@ -27,5 +29,6 @@ pub use command::{main, ScenarioArgs};
 pub use file::{Scenario, BUNDLED};
 pub use fly::{fly, run, run_to_csv, setup, Run, RunOptions};
 pub use record::Sample;
+pub use setpoint_table::SetpointTable;
 pub use summary::{tilt_rad, LegSummary, Summary};
 pub use trajectory::{Leg, Trajectory};
