@@ -35,10 +35,11 @@ pub(super) const LINK_BURST: u64 = 10;
 /// `now_us` keeps to one per [`LINK_INTERVAL_US`] on average with bursts of [`LINK_BURST`].
 /// `tat_us` is the theoretical arrival time of the next send.
 fn admit(tat_us: &mut u64, now_us: u64) -> bool {
-    if *tat_us > now_us + LINK_BURST * LINK_INTERVAL_US {
+    // Saturating: a link clock near u64::MAX (a host's time jump) must not wrap and flood.
+    if *tat_us > now_us.saturating_add(LINK_BURST * LINK_INTERVAL_US) {
         return false;
     }
-    *tat_us = (*tat_us).max(now_us) + LINK_INTERVAL_US;
+    *tat_us = (*tat_us).max(now_us).saturating_add(LINK_INTERVAL_US);
     true
 }
 /// AVAILABLE_MODES (435).
