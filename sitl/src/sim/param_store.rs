@@ -5,11 +5,12 @@
 //! SIM_* parameters (the simulated world and injected faults) are never persisted: a fault
 //! injected in one run must not greet the next one.
 //!
-//! Durability. [`ParamFile::write`] writes `params.toml.tmp`, fsyncs it, renames the current
-//! `params.toml` to `params.toml.bak` (the last good copy), renames the new file into place and
-//! fsyncs the directory: a crash at any point leaves a whole store to load (the new one, or the
-//! previous one as `.bak` while the new one is not yet in place). The loop sends a PARAM_SET's
-//! PARAM_VALUE only once that write returned (`sim::param_writer`).
+//! Durability. [`ParamFile::write`] writes `params.toml.tmp` and fsyncs it, makes the current
+//! `params.toml` the last good copy `params.toml.bak` (hard-linked, or copied where links are not
+//! supported, under `params.toml.bak.tmp`, then renamed over the old copy), renames the new file
+//! over `params.toml` and fsyncs the directory. `params.toml` is never absent: a crash (SIGKILL,
+//! power loss) at any point leaves it whole, the old store or the new one. The loop sends a
+//! PARAM_SET's PARAM_VALUE only once that write returned (`sim::param_writer`).
 //!
 //! Damage is never "no values". Every store ends in a line with the FNV-1a 64 checksum of what
 //! precedes it ([`seal`]), so a 0-byte file, a file cut short (mid-number too) or one changed
@@ -36,6 +37,8 @@ pub const FILE_NAME: &str = "params.toml";
 pub const BACKUP_NAME: &str = "params.toml.bak";
 /// A write in progress.
 pub const TMP_NAME: &str = "params.toml.tmp";
+/// The last good copy in progress.
+pub const BACKUP_TMP_NAME: &str = "params.toml.bak.tmp";
 /// Where a damaged store is moved when the last good copy is loaded instead.
 pub const DAMAGED_NAME: &str = "params.toml.damaged";
 
@@ -199,6 +202,7 @@ impl ParamFile {
             self.path.clone(),
             self.sibling(BACKUP_NAME),
             self.sibling(TMP_NAME),
+            self.sibling(BACKUP_TMP_NAME),
             self.sibling(DAMAGED_NAME),
         ] {
             match fs::remove_file(&p) {
@@ -225,6 +229,11 @@ impl ParamFile {
                 "removed {}: a save that never completed (its values were never acknowledged)",
                 tmp.display()
             ));
+        }
+        let backup_tmp = self.sibling(BACKUP_TMP_NAME);
+        if backup_tmp.exists() {
+            // A copy of the store as it still is: nothing is lost with it.
+            fs::remove_file(&backup_tmp).map_err(io_err(&backup_tmp))?;
         }
         let backup = self.sibling(BACKUP_NAME);
         let table = match read_store(&self.path).map_err(io_err(&self.path))? {
@@ -352,8 +361,9 @@ impl ParamFile {
     }
 
     /// Write `text` (a rendered store) durably: the temporary file beside it, fsync, the current
-    /// store renamed to the last good copy, the new one renamed into place, fsync of the
-    /// directory. When this returns Ok the text survives a crash (SIGKILL or power loss).
+    /// store linked (or copied) as the last good copy, the new one renamed over the store, fsync
+    /// of the directory. When this returns Ok the text survives a crash (SIGKILL or power loss);
+    /// at no point is the store missing.
     pub fn write(&self, text: &str) -> io::Result<()> {
         let dir = self.path.parent().unwrap_or(Path::new("."));
         fs::create_dir_all(dir)?;
@@ -363,11 +373,20 @@ impl ParamFile {
             f.write_all(text.as_bytes())?;
             f.sync_all()?;
         }
-        match fs::rename(&self.path, self.sibling(BACKUP_NAME)) {
-            Ok(()) => {}
-            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
-            Err(e) => return Err(e),
+        if self.path.exists() {
+            let copy = self.sibling(BACKUP_TMP_NAME);
+            match fs::remove_file(&copy) {
+                Ok(()) => {}
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+                Err(e) => return Err(e),
+            }
+            if fs::hard_link(&self.path, &copy).is_err() {
+                fs::copy(&self.path, &copy)?;
+                fs::File::open(&copy)?.sync_all()?;
+            }
+            fs::rename(&copy, self.sibling(BACKUP_NAME))?;
         }
+        // rename(2) replaces the store atomically: the old one or the new one, never none.
         fs::rename(&tmp, &self.path)?;
         // Make the renames durable; not every platform can open a directory.
         if let Ok(d) = fs::File::open(dir) {
@@ -604,6 +623,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let f = ceiling_store(dir.path());
         let first = fs::read_to_string(f.path()).unwrap();
+        let ino = |p: &Path| std::os::unix::fs::MetadataExt::ino(&fs::metadata(p).unwrap());
+        let first_inode = ino(f.path());
         let mut current = ParamStore::new();
         current.set(Param::MIS_CEILING, 40.0).unwrap();
         f.save(&current).unwrap();
@@ -611,7 +632,20 @@ mod tests {
         assert!(fs::read_to_string(f.path())
             .unwrap()
             .contains("MIS_CEILING = 40.0"));
-        assert!(!f.sibling(TMP_NAME).exists());
+        // The new store replaced the old by rename (so the store was never absent), and the
+        // old file itself became the last good copy; nothing is left over.
+        assert_ne!(ino(f.path()), first_inode);
+        assert_eq!(ino(&f.sibling(BACKUP_NAME)), first_inode);
+        assert!(!f.sibling(TMP_NAME).exists() && !f.sibling(BACKUP_TMP_NAME).exists());
+        // A copy left by a crash is removed at load, silently: the store itself is whole.
+        fs::write(f.sibling(BACKUP_TMP_NAME), "partial").unwrap();
+        let loaded = ParamFile::new(dir.path(), ParamStore::new())
+            .load()
+            .unwrap();
+        assert_eq!(loaded.source, Source::Store);
+        assert_eq!(values(&loaded), [(Param::MIS_CEILING, 40.0)]);
+        assert!(loaded.notices.is_empty(), "{:?}", loaded.notices);
+        assert!(!f.sibling(BACKUP_TMP_NAME).exists());
     }
 
     #[test]
@@ -679,7 +713,8 @@ mod tests {
         assert_eq!(values(&loaded), [(Param::MIS_CEILING, 45.5)]);
         assert!(loaded.notices[0].contains(TMP_NAME), "{:?}", loaded.notices);
         assert!(!f.sibling(TMP_NAME).exists());
-        // A crash between the two renames: no store, the last good copy and the new file.
+        // No store beside the last good copy and a new file (deleted by hand, or so left by an
+        // interrupted save of an earlier version, which renamed the store away first).
         fs::rename(f.path(), f.sibling(BACKUP_NAME)).unwrap();
         fs::write(f.sibling(TMP_NAME), "x").unwrap();
         let loaded = ParamFile::new(dir.path(), ParamStore::new())
