@@ -5,11 +5,12 @@
 //! runs on: when the pure mode (AIR, WATER) begins, the shaped target jumps ~1.5 m on the Section
 //! 5.3 sine. The paper's surface closes such a step at the speed limit, then with its slope k1/k2
 //! (1/s in water): an exponential tail. The reference here starts at the vehicle's position and
-//! velocity, moves at most at the speed limits and changes its velocity at most by `accel`
-//! per second; its velocity toward the target is the one from which it can still stop on the
-//! target at half that rate (sqrt(a |gap|), linear with [`FINAL_TIME_S`] over the last
-//! centimetres), so it arrives in finite time without passing the target, and then hands over
-//! to the target itself. The laws get the reference's position and velocity as their target and
+//! velocity and is kept as the target plus an offset that closes: it moves with the target (and
+//! turns when the target turns), at most at the speed limits, while the offset's rate changes at
+//! most by `accel` per second; the offset closes at the rate from which it can still stop at 0 at
+//! half that rate (sqrt(a |gap|), linear with [`FINAL_TIME_S`] over the last centimetres), so
+//! the reference reaches the target in finite time without passing it, and then hands over to
+//! the target itself. The laws get the reference's position and velocity as their target and
 //! feed-forward; the vehicle only has to follow a path it can fly.
 //!
 //! The reference keeps [`SPEED_SHARE`] of each speed limit and stays on a leash: never further
@@ -66,10 +67,19 @@ impl CatchUpLimits {
     }
 }
 
-/// The reference's state: inactive, or its position and velocity (ENU).
+/// The reference's state: inactive; started at the vehicle's (position, velocity), ENU; or
+/// under way as its offset from the target and the offset's rate. Kept relative to the target,
+/// the reference turns with the target when the target turns (the Section 5.3 sine reverses
+/// during the catch-up): only the offset's rate is acceleration limited, not the target's.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(super) struct CatchUp {
-    state: Option<([f32; 3], [f32; 3])>,
+    state: Option<Reference>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Reference {
+    Start([f32; 3], [f32; 3]),
+    Offset([f32; 3], [f32; 3]),
 }
 
 /// The speed toward a target `gap_m` away from which a stop on it at `accel_m_s2 / 2` is still
@@ -100,7 +110,7 @@ fn toward<const N: usize>(v: &mut [f32; N], want: [f32; N], max_dv: f32) {
 impl CatchUp {
     /// Start at the vehicle's position and velocity.
     pub(super) fn start(&mut self, position_enu_m: [f32; 3], velocity_enu_m_s: [f32; 3]) {
-        self.state = Some((position_enu_m, velocity_enu_m_s));
+        self.state = Some(Reference::Start(position_enu_m, velocity_enu_m_s));
     }
 
     /// Stop: the laws fly the target itself.
@@ -124,17 +134,21 @@ impl CatchUp {
         dt_s: f32,
         lim: &CatchUpLimits,
     ) -> ([f32; 3], [f32; 3]) {
-        let Some((mut r, mut v)) = self.state else {
-            return (target, target_vel);
+        let (mut o, mut w) = match self.state {
+            None => return (target, target_vel),
+            Some(Reference::Start(p, v)) => (
+                [p[0] - target[0], p[1] - target[1], p[2] - target[2]],
+                [
+                    v[0] - target_vel[0],
+                    v[1] - target_vel[1],
+                    v[2] - target_vel[2],
+                ],
+            ),
+            Some(Reference::Offset(o, w)) => (o, w),
         };
-        let gap = [target[0] - r[0], target[1] - r[1], target[2] - r[2]];
+        let gap = [-o[0], -o[1], -o[2]];
         let gap_xy = sqrtf(gap[0] * gap[0] + gap[1] * gap[1]);
-        let rel = [
-            target_vel[0] - v[0],
-            target_vel[1] - v[1],
-            target_vel[2] - v[2],
-        ];
-        let rel2 = rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2];
+        let rel2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
         if gap_xy <= DONE_M && gap[2].abs() <= DONE_M && rel2 <= DONE_M_S * DONE_M_S {
             self.state = None;
             return (target, target_vel);
@@ -152,17 +166,21 @@ impl CatchUp {
             let k = lim.speed_xy_m_s / n;
             want_xy = [want_xy[0] * k, want_xy[1] * k];
         }
-        let mut vxy = [v[0], v[1]];
-        toward(&mut vxy, want_xy, lim.accel_m_s2[0] * dt_s);
+        // the offset's rate toward what that asks relative to the target
+        let mut wxy = [w[0], w[1]];
+        let want_rel = [want_xy[0] - target_vel[0], want_xy[1] - target_vel[1]];
+        toward(&mut wxy, want_rel, lim.accel_m_s2[0] * dt_s);
         // vertical: the same on one axis
         let sz = approach_speed(gap[2].abs(), lim.accel_m_s2[1]);
         let want_z =
             (target_vel[2] + sz * gap[2].signum()).clamp(-lim.speed_down_m_s, lim.speed_up_m_s);
-        let mut vz = [v[2]];
-        toward(&mut vz, [want_z], lim.accel_m_s2[1] * dt_s);
-        v = [vxy[0], vxy[1], vz[0]];
+        let mut wz = [w[2]];
+        toward(&mut wz, [want_z - target_vel[2]], lim.accel_m_s2[1] * dt_s);
+        w = [wxy[0], wxy[1], wz[0]];
+        let mut r = [0.0f32; 3];
         for i in 0..3 {
-            r[i] += v[i] * dt_s;
+            o[i] += w[i] * dt_s;
+            r[i] = target[i] + o[i];
         }
         // on a leash: never further ahead of the vehicle than the laws can follow unlimited
         let (dx, dy) = (r[0] - position_enu_m[0], r[1] - position_enu_m[1]);
@@ -175,11 +193,17 @@ impl CatchUp {
         }
         let dz = r[2] - position_enu_m[2];
         r[2] = position_enu_m[2] + dz.clamp(-lim.leash_m[1], lim.leash_m[1]);
+        let o = [r[0] - target[0], r[1] - target[1], r[2] - target[2]];
+        let v = [
+            target_vel[0] + w[0],
+            target_vel[1] + w[1],
+            target_vel[2] + w[2],
+        ];
         if !(r.iter().chain(v.iter()).all(|x| x.is_finite())) {
             self.state = None;
             return (target, target_vel);
         }
-        self.state = Some((r, v));
+        self.state = Some(Reference::Offset(o, w));
         (r, v)
     }
 }
@@ -229,6 +253,46 @@ mod tests {
         assert!(!c.active(), "still catching up after {steps} steps");
         assert!(steps < 5000, "{steps}");
         assert_eq!(c.step(p, target, [0.0; 3], 1e-3, &l), (target, [0.0; 3]));
+    }
+
+    #[test]
+    fn test_reference_turns_with_a_reversing_target() {
+        // GIVEN a target on x = sin(0.5 t) (Section 5.3), the reference started 0.5 m behind it
+        // at its velocity, the vehicle following the reference exactly
+        let l = limits();
+        let dt = 1e-3f32;
+        let target = |t: f32| {
+            (
+                [libm::sinf(0.5 * t), 0.0, -1.0],
+                [0.5 * libm::cosf(0.5 * t), 0.0, 0.0],
+            )
+        };
+        let mut c = CatchUp::default();
+        let (t0, v0) = target(2.0);
+        c.start([t0[0] - 0.5, 0.0, -1.0], v0);
+        let (mut p, mut rel_last) = ([t0[0] - 0.5, 0.0, -1.0], [0.0f32; 3]);
+        let mut n = 0;
+        while c.active() && n < 10_000 {
+            let t = 2.0 + n as f32 * dt;
+            let (tp, tv) = target(t);
+            let (r, v) = c.step(p, tp, tv, dt, &l);
+            // THEN only the reference's velocity relative to the target is acceleration
+            // limited: through the reversal at t = pi its velocity is the target's plus an
+            // offset rate that changes by at most accel dt a step
+            let rel = [v[0] - tv[0], v[1] - tv[1], v[2] - tv[2]];
+            if c.active() {
+                assert!(
+                    (rel[0] - rel_last[0]).abs() <= l.accel_m_s2[0] * dt + 1e-5,
+                    "{n}"
+                );
+            }
+            // and it never runs past the target: the offset only shrinks toward 0
+            assert!(r[0] <= tp[0] + 1e-4, "{n}: {r:?} {tp:?}");
+            (p, rel_last) = (r, rel);
+            n += 1;
+        }
+        // the gap closed within ~0.5 / 0.54 + 0.54 / 0.6 s, the target reversed on the way
+        assert!(!c.active() && n > 1142 && n < 4000, "{n}");
     }
 
     #[test]
