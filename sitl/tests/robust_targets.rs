@@ -8,8 +8,7 @@
 //! - cross-medium: down through the surface and back up with a full arm flip each way, tilt
 //!   < 0.6 rad, tracking RMS against the setpoint from 3 s after each crossing (pure AIR or WATER
 //!   mode, target not reshaped for a crossing) <= 0.05 m in air and in water, and in water from
-//!   5 s too. One combined case misses the 3 s window and has its own bound in cases.toml (with
-//!   the reason; docs/control.md, "Targets").
+//!   5 s too, for every case.
 //!
 //! The same cases with the paper's laws (`SMC_*_ROBUST = 0`) are flown for the before/after table
 //! of docs/control.md (`cargo test --release -p sitl --test robust_targets -- --nocapture`); those
@@ -49,13 +48,6 @@ struct Case {
     overlay: Option<String>,
     #[serde(default)]
     plant: Option<toml::Table>,
-    /// A documented shortfall: this case's cross-medium water RMS bound from 3 s instead of
-    /// [`MAX_TRACKING_RMS_M`], with the reason (`why`), printed in the table. (From 5 s every
-    /// case keeps [`MAX_TRACKING_RMS_M`].)
-    #[serde(default)]
-    max_water_rms_m: Option<f64>,
-    #[serde(default)]
-    why: Option<String>,
 }
 
 /// What one run measured.
@@ -78,9 +70,9 @@ enum Measured {
 }
 
 impl Measured {
-    /// The targets this run misses (empty: all met); `water_rms_m` replaces the water RMS bound
+    /// The targets this run misses (empty: all met).
     /// from 3 s (a case's documented shortfall).
-    fn misses(&self, water_rms_m: Option<f64>) -> Vec<String> {
+    fn misses(&self) -> Vec<String> {
         let mut m = Vec::new();
         match *self {
             Measured::Step {
@@ -114,7 +106,7 @@ impl Measured {
                 if !within(rms_air_m, MAX_TRACKING_RMS_M) {
                     m.push(format!("air RMS {rms_air_m:.3} m"));
                 }
-                if !within(rms_water_m, water_rms_m.unwrap_or(MAX_TRACKING_RMS_M)) {
+                if !within(rms_water_m, MAX_TRACKING_RMS_M) {
                     m.push(format!("water RMS {rms_water_m:.3} m"));
                 }
                 if !within(rms_water_5s_m, MAX_TRACKING_RMS_M) {
@@ -308,17 +300,10 @@ fn robust_laws_hold_the_targets_on_a_vehicle_that_is_not_their_model() {
         for name in &case.scenarios {
             let off = fly(case, name, false);
             let on = fly(case, name, true);
-            let misses = on.misses(case.max_water_rms_m.filter(|_| name == "cross-medium"));
-            let note = match (&case.why, name.as_str()) {
-                (Some(why), "cross-medium") => format!(
-                    " (bound {:.2} m: {why})",
-                    case.max_water_rms_m.unwrap_or(f64::NAN)
-                ),
-                _ => String::new(),
-            };
+            let misses = on.misses();
             let _ = writeln!(
                 table,
-                "| {} | {name} | {} | {}{}{note} |",
+                "| {} | {name} | {} | {}{} |",
                 case.name,
                 off.cells(),
                 on.cells(),
