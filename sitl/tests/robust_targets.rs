@@ -71,7 +71,6 @@ enum Measured {
 
 impl Measured {
     /// The targets this run misses (empty: all met).
-    /// from 3 s (a case's documented shortfall).
     fn misses(&self) -> Vec<String> {
         let mut m = Vec::new();
         match *self {
