@@ -30,8 +30,6 @@ pub struct DragAdaptation {
     current: [SurfaceIntegral; 2],
     /// k_hat - 1 [-].
     scale: SurfaceIntegral,
-    /// Either term can act.
-    on: bool,
 }
 
 impl DragAdaptation {
@@ -48,7 +46,6 @@ impl DragAdaptation {
             c.configure(current, 1.0, 1.0)?;
         }
         next.scale.configure(scale, 1.0, 1.0)?;
-        next.on = next.current[0].enabled() || next.scale.enabled();
         *self = next;
         Ok(())
     }
@@ -56,7 +53,8 @@ impl DragAdaptation {
     /// Whether the drag model adapts at all.
     #[inline]
     pub fn enabled(&self) -> bool {
-        self.on
+        // both axes of the current share their gains
+        self.current[0].enabled() || self.scale.enabled()
     }
 
     /// The velocity the drag is computed at for the command `v_cmd_m_s`: v_c - c_hat [m/s].

@@ -343,24 +343,18 @@ impl PositionControl {
             integral_m_s2: d,
             valid: true,
         };
+        // a limit that cuts the output holds what it learns from (the integral then has no say)
+        let hold = tilt_limited || speed_limited;
         if integral_on {
             // the output used the integrals so far; this step's sigma goes into the next one's
-            let dt = if tilt_limited || speed_limited {
-                0.0
-            } else {
-                self.integrate_dt_s
-            };
+            let dt = if hold { 0.0 } else { self.integrate_dt_s };
             for (int, sigma) in self.integral.iter_mut().zip(sigma) {
                 int.integrate(sigma, self.delta_m_s, dt);
             }
         }
         if adapt_on {
             // the drag model learns under the same anti-windup
-            let dt = if tilt_limited || speed_limited {
-                0.0
-            } else {
-                self.adapt_dt_s
-            };
+            let dt = if hold { 0.0 } else { self.adapt_dt_s };
             self.drag
                 .adapt(sigma, drag_model, ctx.mass_kg, self.delta_m_s, dt);
         }
