@@ -89,6 +89,11 @@ fn approach_speed(gap_m: f32, accel_m_s2: f32) -> f32 {
     (gap_m / FINAL_TIME_S).min(sqrtf(2.0 * a * gap_m))
 }
 
+/// a - b.
+fn sub3(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
 /// Move velocity `v` toward `want` by at most `max_dv` (as a vector of `N` axes).
 fn toward<const N: usize>(v: &mut [f32; N], want: [f32; N], max_dv: f32) {
     let mut d = [0.0f32; N];
@@ -136,14 +141,7 @@ impl CatchUp {
     ) -> ([f32; 3], [f32; 3]) {
         let (mut o, mut w) = match self.state {
             None => return (target, target_vel),
-            Some(Reference::Start(p, v)) => (
-                [p[0] - target[0], p[1] - target[1], p[2] - target[2]],
-                [
-                    v[0] - target_vel[0],
-                    v[1] - target_vel[1],
-                    v[2] - target_vel[2],
-                ],
-            ),
+            Some(Reference::Start(p, v)) => (sub3(p, target), sub3(v, target_vel)),
             Some(Reference::Offset(o, w)) => (o, w),
         };
         let gap = [-o[0], -o[1], -o[2]];
@@ -193,7 +191,7 @@ impl CatchUp {
         }
         let dz = r[2] - position_enu_m[2];
         r[2] = position_enu_m[2] + dz.clamp(-lim.leash_m[1], lim.leash_m[1]);
-        let o = [r[0] - target[0], r[1] - target[1], r[2] - target[2]];
+        let o = sub3(r, target);
         let v = [
             target_vel[0] + w[0],
             target_vel[1] + w[1],
