@@ -81,8 +81,9 @@ pub fn setup(
 /// may change either first), in lock-step, in simulated time. A function of its inputs only: the
 /// same inputs give the same [`Run`] and the same CSV bytes. `csv`, if given, gets a state CSV row
 /// at every logged sample; `opts.record` keeps the samples (and so the summary's metrics).
-/// `setpoints`, if given, is `scenario.trajectory`'s [`SetpointTable`] (a campaign's, shared by
-/// its runs): the same setpoints, fewer computed.
+/// `setpoints`, if given and made of `scenario.trajectory` (a campaign's [`SetpointTable`],
+/// shared by its runs; a table of another trajectory is not used), gives the same setpoints with
+/// fewer computed.
 pub fn fly<W: std::io::Write>(
     scenario: &Scenario,
     vehicle: &VehicleParams,
@@ -124,6 +125,7 @@ pub fn fly<W: std::io::Write>(
     };
     let mut ideal = [0.0f64; 3];
     let log = opts.record || csv.is_some();
+    let table = setpoints.filter(|t| *t.trajectory() == scenario.trajectory);
     // Countdowns instead of n % k: a 64-bit division per step costs more than the rest of the loop.
     let (mut ctrl_in, mut log_in, mut bar_in) = (0u64, 0u64, 0u64);
     for n in 0..steps {
@@ -132,8 +134,8 @@ pub fn fly<W: std::io::Write>(
             ctrl_in = ctrl_every;
             let fb = bridge::feedback(s);
             let (tr, z) = (&scenario.trajectory, s.position_enu_m.z);
-            (sp, ideal) = match setpoints {
-                Some(table) => table.setpoint(tr, n, s.t_s, z, eps),
+            (sp, ideal) = match table {
+                Some(table) => table.setpoint(n, s.t_s, z, eps),
                 None => tr.setpoint(s.t_s, z, eps),
             };
             let now_us = round_to_u64(s.t_s * 1e6);
@@ -312,6 +314,15 @@ mod tests {
         let without = run(&sc, &VehicleParams::chen2019(), opts).unwrap();
         assert_eq!(with.samples, without.samples);
         assert_eq!(with.events, without.events);
+        // A table of another trajectory is not used: the flight is the scenario's own.
+        let mut other = sc.trajectory.clone();
+        if let crate::scenario::Trajectory::Sine { amplitude_m, .. } = &mut other {
+            amplitude_m[0] = 2.0;
+        }
+        let wrong = SetpointTable::new(&other, t0, vehicle.dt_s(), sc.duration_s).unwrap();
+        let none = None::<&mut StateCsv<std::io::Sink>>;
+        let with_wrong = fly(&sc, &vehicle, &firmware, opts, none, Some(&wrong)).unwrap();
+        assert_eq!(with_wrong.samples, without.samples);
     }
 
     #[test]

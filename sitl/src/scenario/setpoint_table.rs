@@ -10,12 +10,17 @@
 
 use firmware_core::flight::Setpoint;
 
-use super::trajectory::{sine_base, Trajectory};
+use super::trajectory::{sine_base, sine_setpoint, Trajectory};
 use crate::plant::time_after_steps_s;
 
 /// The base (position, velocity) of a sine trajectory at the instants of steps 0..n.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SetpointTable {
+    /// The trajectory (a sine): what an instant outside the table is computed from.
+    trajectory: Trajectory,
+    /// Its `surface_offset_m` and `yaw_rad`.
+    surface_offset_m: f64,
+    yaw_rad: f64,
     /// (t [s], base position [m], base velocity [m/s]) of each step.
     entries: Vec<(f64, [f64; 3], [f64; 3])>,
 }
@@ -29,7 +34,8 @@ impl SetpointTable {
             omega_rad_s: w,
             phase_rad: ph,
             offset_m: o,
-            ..
+            surface_offset_m,
+            yaw_rad,
         } = trajectory
         else {
             return None;
@@ -47,25 +53,28 @@ impl SetpointTable {
                 (t, base, vel)
             })
             .collect();
-        Some(SetpointTable { entries })
+        Some(SetpointTable {
+            trajectory: trajectory.clone(),
+            surface_offset_m: *surface_offset_m,
+            yaw_rad: *yaw_rad,
+            entries,
+        })
     }
 
-    /// The setpoint and ideal position of `trajectory` (the one the table was made of) at step
-    /// `n`, instant `t_s`, altitude `z_m`: from the table when step `n` is at `t_s`, computed
-    /// otherwise. The same value as [`Trajectory::setpoint`] either way.
-    pub fn setpoint(
-        &self,
-        trajectory: &Trajectory,
-        n: u64,
-        t_s: f64,
-        z_m: f64,
-        eps_m: f64,
-    ) -> (Setpoint, [f64; 3]) {
+    /// The trajectory the table was made of.
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+
+    /// The trajectory's setpoint and ideal position at step `n`, instant `t_s`, altitude `z_m`:
+    /// from the table when step `n` is at `t_s`, computed otherwise. The same value as
+    /// [`Trajectory::setpoint`] either way.
+    pub fn setpoint(&self, n: u64, t_s: f64, z_m: f64, eps_m: f64) -> (Setpoint, [f64; 3]) {
         match self.entries.get(n as usize) {
             Some(&(t, base, vel)) if t.to_bits() == t_s.to_bits() => {
-                trajectory.sine_setpoint(base, vel, z_m, eps_m)
+                sine_setpoint(self.surface_offset_m, self.yaw_rad, base, vel, z_m, eps_m)
             }
-            _ => trajectory.setpoint(t_s, z_m, eps_m),
+            _ => self.trajectory.setpoint(t_s, z_m, eps_m),
         }
     }
 
@@ -99,7 +108,7 @@ mod tests {
             let t = time_after_steps_s(0.0, 1e-3, n);
             // Above, in and below the layer: the side term is computed from z at each call.
             for z in [1.0, 0.01, -0.01, -1.0, 0.0] {
-                assert_eq!(table.setpoint(&tr, n, t, z, eps), tr.setpoint(t, z, eps));
+                assert_eq!(table.setpoint(n, t, z, eps), tr.setpoint(t, z, eps));
             }
         }
     }
@@ -110,19 +119,16 @@ mod tests {
         let table = SetpointTable::new(&tr, 0.0, 1e-3, 1.0).unwrap();
         // Another step (dt 1.5 ms), past the end, a shifted start: each equals the trajectory's.
         for (n, t) in [(10u64, 0.015), (5000, 5.0), (3, 0.1 + 3e-3)] {
-            assert_eq!(
-                table.setpoint(&tr, n, t, 1.0, 0.05),
-                tr.setpoint(t, 1.0, 0.05)
-            );
+            assert_eq!(table.setpoint(n, t, 1.0, 0.05), tr.setpoint(t, 1.0, 0.05));
         }
         // An entry is served only at its own instant: changed, it shows at t = 0.01 (step 10),
         // not at another instant asked for as step 10.
         let mut marked = table.clone();
         marked.entries[10].1 = [9.0; 3];
-        let nine = tr.sine_setpoint([9.0; 3], marked.entries[10].2, 1.0, 0.05);
-        assert_eq!(marked.setpoint(&tr, 10, 0.01, 1.0, 0.05), nine);
+        let nine = sine_setpoint(0.25, 0.0, [9.0; 3], marked.entries[10].2, 1.0, 0.05);
+        assert_eq!(marked.setpoint(10, 0.01, 1.0, 0.05), nine);
         assert_eq!(
-            marked.setpoint(&tr, 10, 0.015, 1.0, 0.05),
+            marked.setpoint(10, 0.015, 1.0, 0.05),
             tr.setpoint(0.015, 1.0, 0.05)
         );
     }

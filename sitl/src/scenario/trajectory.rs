@@ -154,6 +154,39 @@ pub(super) fn sine_base(
     (base, vel)
 }
 
+/// The setpoint of a [`Trajectory::Sine`] (its `surface_offset_m`, `yaw_rad`) from its base
+/// position and velocity at the instant (what [`sine_base`] gives; a [`super::SetpointTable`]
+/// keeps them): the paper's 0.25 sign(z) on z, the f32 the controller takes.
+pub(super) fn sine_setpoint(
+    surface_offset_m: f64,
+    yaw_rad: f64,
+    base: [f64; 3],
+    vel: [f64; 3],
+    z_m: f64,
+    eps_m: f64,
+) -> (Setpoint, [f64; 3]) {
+    let side = if z_m.abs() >= eps_m {
+        z_m
+    } else {
+        // Inside the layer: the side the base trajectory is heading to.
+        if base[2] != 0.0 {
+            base[2]
+        } else {
+            vel[2]
+        }
+    };
+    let mut p = base;
+    p[2] += surface_offset_m * if side < 0.0 { -1.0 } else { 1.0 };
+    (
+        Setpoint {
+            position_enu_m: [p[0] as f32, p[1] as f32, p[2] as f32],
+            velocity_enu_m_s: [vel[0] as f32, vel[1] as f32, vel[2] as f32],
+            yaw_rad: yaw_rad as f32,
+        },
+        base,
+    )
+}
+
 impl Trajectory {
     /// Setpoint at `t_s` for a vehicle at altitude `z_m`, with layer half-thickness `eps_m`; also
     /// the ideal position (the base trajectory, for plots).
@@ -179,10 +212,11 @@ impl Trajectory {
                 omega_rad_s: w,
                 phase_rad: ph,
                 offset_m: o,
-                ..
+                surface_offset_m,
+                yaw_rad,
             } => {
                 let (base, vel) = sine_base(a, w, ph, o, t_s);
-                self.sine_setpoint(base, vel, z_m, eps_m)
+                sine_setpoint(*surface_offset_m, *yaw_rad, base, vel, z_m, eps_m)
             }
             Trajectory::Legs {
                 waypoints_enu_m,
@@ -219,46 +253,6 @@ impl Trajectory {
                 (sp(last, [0.0; 3]), last)
             }
         }
-    }
-
-    /// The setpoint of a [`Trajectory::Sine`] from its base position and velocity at the instant
-    /// (what [`sine_base`] gives; a [`super::SetpointTable`] keeps them): the paper's 0.25 sign(z)
-    /// on z, the f32 the controller takes. Only for the sine (other kinds: no offset, yaw 0).
-    pub(super) fn sine_setpoint(
-        &self,
-        base: [f64; 3],
-        vel: [f64; 3],
-        z_m: f64,
-        eps_m: f64,
-    ) -> (Setpoint, [f64; 3]) {
-        let (surface_offset_m, yaw_rad) = match self {
-            Trajectory::Sine {
-                surface_offset_m,
-                yaw_rad,
-                ..
-            } => (*surface_offset_m, *yaw_rad),
-            _ => (0.0, 0.0),
-        };
-        let side = if z_m.abs() >= eps_m {
-            z_m
-        } else {
-            // Inside the layer: the side the base trajectory is heading to.
-            if base[2] != 0.0 {
-                base[2]
-            } else {
-                vel[2]
-            }
-        };
-        let mut p = base;
-        p[2] += surface_offset_m * if side < 0.0 { -1.0 } else { 1.0 };
-        (
-            Setpoint {
-                position_enu_m: [p[0] as f32, p[1] as f32, p[2] as f32],
-                velocity_enu_m_s: [vel[0] as f32, vel[1] as f32, vel[2] as f32],
-                yaw_rad: yaw_rad as f32,
-            },
-            base,
-        )
     }
 
     /// The legs of a [`Trajectory::Legs`] path with their timing (empty for other kinds). Leg time
