@@ -16,6 +16,7 @@
 //! the arms back, accelerate and climb out. Every transition goes through one funnel
 //! ([`ModeMachine::set_state`]) that queues a [`ModeEvent`] (for STATUSTEXT). See `docs/modes.md`.
 
+use crate::control::all_finite;
 use core::f32::consts::PI;
 use core::fmt;
 
@@ -421,17 +422,15 @@ impl ModeMachine {
 
     /// One step of the machine; returns the mode after it.
     pub fn update(&mut self, inp: &ModeInputs) -> MediumMode {
-        let finite = [
+        let finite = all_finite(&[
             inp.altitude_m,
             inp.tilt_rad,
             inp.rate_rad_s,
             inp.rotor_max_rad_s,
             inp.arm_angle_rad,
             inp.target_altitude_m,
-        ]
-        .iter()
-        .all(|v| v.is_finite());
-        if inp.dt_s.is_finite() && inp.dt_s > 0.0 {
+        ]);
+        if inp.dt_s > 0.0 && inp.dt_s < f32::INFINITY {
             self.time_in_state_s += inp.dt_s;
         }
         if !finite {

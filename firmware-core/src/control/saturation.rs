@@ -10,7 +10,8 @@ pub fn sat(x: f32, delta: f32) -> f32 {
     if !x.is_finite() {
         return 0.0;
     }
-    if !(delta.is_finite() && delta > 0.0) {
+    // finite and positive, as two comparisons (NaN fails both)
+    if !(delta > 0.0 && delta < f32::INFINITY) {
         return if x > 0.0 {
             1.0
         } else if x < 0.0 {

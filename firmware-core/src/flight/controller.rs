@@ -140,6 +140,9 @@ pub struct FlightController {
     attitude: [AttitudeControl; 2],
     mixer: Mixer,
     derived: [Derived; 2],
+    /// The compound model's terms in air (ks = 0) and submerged (ks = 1), from the vehicle
+    /// model at configure: where the vehicle flies nearly all the time, nothing to blend.
+    pure_terms: [MediumTerms; 2],
     last_us: Option<u64>,
     last_setpoint: Option<Setpoint>,
     shaper: Shaper,
@@ -169,6 +172,10 @@ impl FlightController {
             attitude: [AttitudeControl::default(); 2],
             mixer: Mixer::default(),
             derived: [Derived::default(); 2],
+            pure_terms: [
+                MediumTerms::at(&cfg.vehicle, 0.0),
+                MediumTerms::at(&cfg.vehicle, 1.0),
+            ],
             last_us: None,
             last_setpoint: None,
             shaper: Shaper::default(),
@@ -221,6 +228,23 @@ impl FlightController {
             Derived::new(&cfg.air, cfg.vehicle.steady_vertical_force_n(false)),
             Derived::new(&cfg.water, cfg.vehicle.steady_vertical_force_n(true)),
         ];
+        self.pure_terms = [
+            MediumTerms::at(&cfg.vehicle, 0.0),
+            MediumTerms::at(&cfg.vehicle, 1.0),
+        ];
+    }
+
+    /// The compound model's terms at `ks`: the ones of configure at exactly 0 or 1 (the same
+    /// values [`MediumTerms::at`] gives there), blended only in the layer.
+    #[inline]
+    fn medium_terms(&self, ks: f32) -> MediumTerms {
+        if ks.to_bits() == 0.0f32.to_bits() {
+            self.pure_terms[AIR]
+        } else if ks.to_bits() == 1.0f32.to_bits() {
+            self.pure_terms[WATER]
+        } else {
+            MediumTerms::at(&self.cfg.vehicle, ks)
+        }
     }
 
     /// cos(arm angle), computed again only when the angle changed (it rests at 0 or pi but while
@@ -505,7 +529,7 @@ impl FlightController {
         let robust = self.gains(gi).robust.is_some();
         let cos_arm = self.cos_arm(fb.arm_angle_rad);
         let veh = &self.cfg.vehicle;
-        let terms = MediumTerms::at(veh, ks);
+        let terms = self.medium_terms(ks);
         let v = fb.velocity_enu_m_s;
         // The trigonometry of the attitude, once, from the quaternion (no libm calls).
         let rot = rotation_body_to_enu(fb.attitude_q);
@@ -667,6 +691,7 @@ impl FlightController {
 
 /// The reference acceleration [m/s^2]: the feed-forward velocity's change since the last step,
 /// each axis limited to [`REF_ACCEL_MAX_M_S2`]; 0 at the first step.
+#[inline(always)]
 fn reference_accel(vff: [f32; 3], last_vff: [f32; 3], dt_s: f32) -> [f32; 3] {
     if dt_s <= 0.0 {
         return [0.0; 3];
