@@ -848,6 +848,26 @@ mod tests {
     }
 
     #[test]
+    fn test_pure_medium_terms_follow_the_vehicle_model() {
+        // GIVEN a controller whose vehicle model changes in flight (heavier, bigger)
+        let mut p = params();
+        let mut fc = FlightController::new(&p);
+        p.set(Param::VEH_MASS, 1.5).unwrap();
+        p.set(Param::VEH_VOLUME, 2.4e-3).unwrap();
+        fc.apply_params(&p);
+        // THEN the terms in air, submerged and in the layer are the blend of the new model
+        for ks in [0.0, 1.0, 0.25] {
+            assert_eq!(
+                fc.medium_terms(ks),
+                MediumTerms::at(&fc.cfg.vehicle, ks),
+                "{ks}"
+            );
+        }
+        assert_eq!(fc.medium_terms(0.0).mass_kg, [1.5; 3]);
+        assert!(fc.medium_terms(1.0).buoyancy_n > 23.0, "rho g V of 2.4 l");
+    }
+
+    #[test]
     fn test_far_water_target_asks_for_the_speed_limit_not_the_tilt_limit() {
         // GIVEN deep, level, yaw 90 deg (north), moving north at LIM_VXY_W, target 20 m north
         // THEN the controller asks for the drag at 0.6 m/s, not more: pitch ~ -atan(1.70 / 7.85)
