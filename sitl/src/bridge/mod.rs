@@ -12,6 +12,8 @@
 //! name: the `control` group of the table, which a test keeps it equal to; the vehicle model is
 //! not in it, it comes from the vehicle file).
 
+mod euler_f32;
+
 use std::path::Path;
 
 use firmware_core::feedback::{Actuators, Feedback};
@@ -24,14 +26,13 @@ use crate::plant::{Environment, PlantInput, PlantState, VehicleParams};
 pub fn feedback(state: &PlantState) -> Feedback {
     let q = state.attitude.quaternion();
     let v = state.velocity_enu_m_s();
-    let e = state.euler_rad();
     let p = &state.position_enu_m;
     let w = &state.rates_body_rad_s;
     Feedback {
         position_enu_m: [p.x as f32, p.y as f32, p.z as f32],
         velocity_enu_m_s: [v.x as f32, v.y as f32, v.z as f32],
         attitude_q: [q.w as f32, q.i as f32, q.j as f32, q.k as f32],
-        euler_rad: [e[0] as f32, e[1] as f32, e[2] as f32],
+        euler_rad: euler_f32::euler_f32(&state.attitude),
         rates_body_rad_s: [w.x as f32, w.y as f32, w.z as f32],
         rotor_omega_rad_s: f64_to_f32_4(&state.rotor_omega_rad_s),
         arm_angle_rad: state.arm_angle_rad as f32,
