@@ -47,7 +47,8 @@ fn fast(q: &UnitQuaternion<f64>) -> Option<[f32; 3]> {
     let m = q.to_rotation_matrix();
     let m = m.matrix();
     let s = m[(2, 0)];
-    if !(s.abs() < MAX_SIN_PITCH) {
+    // NaN (a failed run's state) takes the reference too
+    if s.is_nan() || s.abs() >= MAX_SIN_PITCH {
         return None;
     }
     // Reference: pitch = -asin(m20), roll = atan2(m21 / c, m22 / c), yaw = atan2(m10 / c, m00 / c)
