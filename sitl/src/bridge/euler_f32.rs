@@ -159,6 +159,13 @@ mod tests {
     }
 
     #[test]
+    fn test_a_non_finite_attitude_takes_the_reference() {
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(f64::NAN, 0.0, 0.0, 0.0));
+        assert_eq!(fast(&q), None);
+        assert_eq!(bits(euler_f32(&q)), bits(reference(&q)));
+    }
+
+    #[test]
     fn test_the_rounding_test_refuses_an_ambiguous_angle() {
         // halfway between two f32 neighbours of 0.1: either could be the reference's
         let a = 0.1f32 as f64;
