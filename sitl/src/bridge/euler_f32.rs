@@ -7,8 +7,10 @@
 //! which cancel exactly in the mathematics. The fast angle and the reference are both within a
 //! few f64 ulps (relative) of the exact angle of that matrix, so where the interval
 //! a (1 +- 2^-40), thousands of ulps wide, rounds to one f32, the reference rounds to it too.
-//! Otherwise (about one angle in 30 000, near gimbal lock, angles below 1e-30) the reference
-//! itself is computed. Zero numerators give exactly +-0 or +-pi on both sides.
+//! Otherwise the reference itself is computed: near gimbal lock, for angles below 1e-30, and
+//! where an angle is within the interval of halfway between two f32 (rare, but tiny differences
+//! of near-equal products, with few significant bits, land there often: a pitch of ~1e-9 rad at
+//! yaw 90 deg). Zero numerators give exactly +-0 or +-pi on both sides.
 
 use nalgebra::UnitQuaternion;
 
