@@ -109,7 +109,7 @@ mod tests {
         let mut rng = Rng(7);
         let mut out = Vec::with_capacity(n);
         for i in 0..n {
-            let q = match i % 5 {
+            let q = match i % 6 {
                 0 => Quaternion::new(rng.unit(), rng.unit(), rng.unit(), rng.unit()),
                 1 => {
                     let e = [0.5 * rng.unit(), 0.5 * rng.unit(), 3.2 * rng.unit()];
@@ -125,12 +125,19 @@ mod tests {
                     UnitQuaternion::from_euler_angles(0.1 * rng.unit(), 0.1 * rng.unit(), yaw)
                         .into_inner()
                 }
+                4 => {
+                    // level at yaw 90 deg: sin(pitch) is a difference of near-equal products with
+                    // few significant bits (the air long leg's fallbacks)
+                    let yaw = std::f64::consts::FRAC_PI_2 + 1e-8 * rng.unit();
+                    UnitQuaternion::from_euler_angles(0.2 * rng.unit(), 1e-9 * rng.unit(), yaw)
+                        .into_inner()
+                }
                 _ => [
                     Quaternion::identity(),
                     Quaternion::new(0.0, 1.0, 0.0, 0.0),
                     Quaternion::new(0.0, 0.0, 0.0, 1.0),
                     Quaternion::new(-1.0, 0.0, 0.0, 0.0),
-                ][i / 5 % 4],
+                ][i / 6 % 4],
             };
             if q.norm() > 0.0 {
                 out.push(UnitQuaternion::new_normalize(q));
@@ -156,8 +163,14 @@ mod tests {
                 assert_eq!(bits(e), bits(reference(q)), "{q:?}");
             }
         }
-        // the general and small-tilt attitudes (tiny angles and gimbal lock aside) take it
+        // most take it; the few-bit pitches at yaw 90 deg often cannot, and then the reference
+        // gives the bits (checked in the test above)
         assert!(taken * 10 > qs.len() * 5, "{taken} of {}", qs.len());
+        assert!(
+            taken * 100 < qs.len() * 99,
+            "{taken} of {}: no fallback tried",
+            qs.len()
+        );
     }
 
     #[test]
