@@ -205,11 +205,7 @@ impl ParamFile {
             self.sibling(BACKUP_TMP_NAME),
             self.sibling(DAMAGED_NAME),
         ] {
-            match fs::remove_file(&p) {
-                Ok(()) => any = true,
-                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
-                Err(e) => return Err(e),
-            }
+            any |= remove_if_present(&p)?;
         }
         Ok(any)
     }
@@ -375,11 +371,7 @@ impl ParamFile {
         }
         if self.path.exists() {
             let copy = self.sibling(BACKUP_TMP_NAME);
-            match fs::remove_file(&copy) {
-                Ok(()) => {}
-                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
-                Err(e) => return Err(e),
-            }
+            remove_if_present(&copy)?;
             if fs::hard_link(&self.path, &copy).is_err() {
                 fs::copy(&self.path, &copy)?;
                 fs::File::open(&copy)?.sync_all()?;
@@ -393,6 +385,15 @@ impl ParamFile {
             d.sync_all()?;
         }
         Ok(())
+    }
+}
+
+/// Delete `p` if it is there; true if it was.
+fn remove_if_present(p: &Path) -> io::Result<bool> {
+    match fs::remove_file(p) {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(e),
     }
 }
 
