@@ -94,6 +94,11 @@ fn sub3(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
+/// a + b.
+fn add3(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
 /// Move velocity `v` toward `want` by at most `max_dv` (as a vector of `N` axes).
 fn toward<const N: usize>(v: &mut [f32; N], want: [f32; N], max_dv: f32) {
     let mut d = [0.0f32; N];
@@ -175,11 +180,10 @@ impl CatchUp {
         let mut wz = [w[2]];
         toward(&mut wz, [want_z - target_vel[2]], lim.accel_m_s2[1] * dt_s);
         w = [wxy[0], wxy[1], wz[0]];
-        let mut r = [0.0f32; 3];
         for i in 0..3 {
             o[i] += w[i] * dt_s;
-            r[i] = target[i] + o[i];
         }
+        let mut r = add3(target, o);
         // on a leash: never further ahead of the vehicle than the laws can follow unlimited
         let (dx, dy) = (r[0] - position_enu_m[0], r[1] - position_enu_m[1]);
         let d2 = dx * dx + dy * dy;
@@ -192,11 +196,7 @@ impl CatchUp {
         let dz = r[2] - position_enu_m[2];
         r[2] = position_enu_m[2] + dz.clamp(-lim.leash_m[1], lim.leash_m[1]);
         let o = sub3(r, target);
-        let v = [
-            target_vel[0] + w[0],
-            target_vel[1] + w[1],
-            target_vel[2] + w[2],
-        ];
+        let v = add3(target_vel, w);
         if !(r.iter().chain(v.iter()).all(|x| x.is_finite())) {
             self.state = None;
             return (target, target_vel);
