@@ -135,7 +135,7 @@ def fly(v: Vehicle, items, args, out=print, plan=None) -> int:
         out("uploaded")
         return 0
     out("uploaded; waiting for pre-arm checks")
-    v.wait_armable(60)
+    v.wait_armable(60, report=out)
     v.arm()
     out("armed; starting mission")
     v.mission_start()

@@ -88,7 +88,17 @@ async def fly(url: str = "udpin://0.0.0.0:14540", clock: Optional[Callable[[], f
             h = await telemetry.health()
             return h.is_armable and h.is_global_position_ok and h.is_home_position_ok
 
-        await until(healthy, "health armable with home and global position", 60.0)
+        async def watch_prearm():
+            # Why it is not armable yet: the vehicle says "PreArm: ..." every 30 s (simulated).
+            async for st in telemetry.subscribe_status_text():
+                if st.text.startswith("PreArm:"):
+                    log("waiting for pre-arm checks: %s" % st.text)
+
+        prearm = asyncio.create_task(watch_prearm())
+        try:
+            await until(healthy, "health armable with home and global position", 60.0)
+        finally:
+            prearm.cancel()
         home = await telemetry.home()
         log("healthy; home %.7f %.7f" % (home.latitude_deg, home.longitude_deg))
 

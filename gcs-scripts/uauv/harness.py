@@ -867,15 +867,27 @@ class Vehicle:
         """MAV_CMD_INJECT_FAILURE (p1 unit, p2 type, p3 instance); returns the result."""
         return self.command_long(mavlink.MAV_CMD_INJECT_FAILURE, unit, failure_type, instance)
 
-    def wait_armable(self, timeout_s: float = 30.0) -> None:
-        """SYS_STATUS says PREARM_CHECK healthy (what MAVSDK's health.is_armable reads)."""
+    def wait_armable(self, timeout_s: float = 30.0, report: Optional[Callable[[str], None]] = None) -> None:
+        """SYS_STATUS says PREARM_CHECK healthy (what MAVSDK's health.is_armable reads). Each
+        "PreArm: ..." STATUSTEXT the vehicle sends while it waits (why it is not armable, every
+        30 s simulated) goes to `report` (default: a line on stderr) and into the timeout's
+        message."""
         bit = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+        report = report or (lambda line: print(line, file=sys.stderr, flush=True))
+        n = [len(self.state.statustexts)]
+        last = ["-"]
 
         def pred():
+            for (_ts, _sev, txt) in self.state.statustexts[n[0]:]:
+                if txt.startswith("PreArm:"):
+                    last[0] = txt
+                    report("waiting for pre-arm checks: %s" % txt)
+            n[0] = len(self.state.statustexts)
             s = self.msg("SYS_STATUS")
             return s is not None and bool(s.onboard_control_sensors_health & bit) \
                 and bool(s.onboard_control_sensors_present & bit)
-        self.wait_until(pred, timeout_s, "pre-arm checks passing (SYS_STATUS PREARM_CHECK)")
+        self.wait_until(pred, timeout_s, "pre-arm checks passing (SYS_STATUS PREARM_CHECK)",
+                        seen=lambda: "last pre-arm reason %r; %s" % (last[0], self.summary()))
 
     # -- parameters and missions --------------------------------------------------------------
 

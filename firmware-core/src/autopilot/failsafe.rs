@@ -1,16 +1,17 @@
 //! Failsafes, the firmware's answers to what it can observe itself: ground-station link loss
 //! and offboard setpoint loss (the action a parameter chooses), a surface crossing that keeps
 //! failing (a flip not completing in time), and a loss of attitude control (what a failed motor
-//! looks like from inside). Each says why in a STATUSTEXT and returns the [`Change`] it asks
+//! looks like from inside), and the battery (BAT_*_THR, COM_LOW_BAT_ACT). Each says why in a STATUSTEXT and returns the [`Change`] it asks
 //! for; the aggregate hands it to the mode funnel. Documented in docs/mavlink.md, "Failsafes".
 
+use super::battery::Level;
 use super::flight_mode::FlightMode;
 use super::mode_arming::Change;
 use crate::feedback::Feedback;
 use crate::flight::{MediumMode, ModeEvent};
 use crate::link::outbox::Outbox;
 use crate::modes::Cause;
-use crate::params::nav::{FailsafeAction, NavConfig};
+use crate::params::nav::{FailsafeAction, LowBatteryAction, NavConfig};
 use crate::text;
 use mavlink::dialects::common::MavSeverity;
 
@@ -21,7 +22,25 @@ pub(super) struct Failsafes {
     cross_failures: u8,
     /// Since when roll or pitch is beyond FS_ATT_MAX with the motors running [us].
     tilted_since_us: Option<u64>,
+    /// The battery level last said (each rise is said and acted on once).
+    battery_level: Level,
+    /// The battery failsafe is bringing the vehicle up under water (LAND, rising to just below
+    /// the surface): disarm once there, and the buoyant vehicle floats.
+    surfacing: bool,
 }
+
+/// What the battery failsafe asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum BatteryResponse {
+    /// A mode change (RTL or LAND in the air, or a disarm once afloat).
+    Change(Change),
+    /// Under water: LAND with a rise to just below the surface (no crossing), then disarm.
+    Surface,
+}
+
+/// Within this depth [m] of the surface a surfacing vehicle counts as afloat and disarms (the
+/// buoyancy lifts it the rest of the way; the same band as `mode_arming::at_surface`).
+const AFLOAT_DEPTH_M: f32 = 0.3;
 
 impl Failsafes {
     /// Nothing failed.
@@ -29,12 +48,94 @@ impl Failsafes {
         Self {
             cross_failures: 0,
             tilted_since_us: None,
+            battery_level: Level::Ok,
+            surfacing: false,
         }
     }
 
-    /// A new mode started a new task: its crossings count afresh.
+    /// A new mode started a new task: its crossings count afresh (and a surfacing the
+    /// battery failsafe started is over: the pilot took over).
     pub(super) fn on_new_mode(&mut self) {
         self.cross_failures = 0;
+        self.surfacing = false;
+    }
+
+    /// The battery at `charge` (0..1). Each level reached (BAT_LOW_THR, BAT_CRIT_THR,
+    /// BAT_EMERGEN_THR) is said once (WARNING, CRITICAL, EMERGENCY), armed or not; a charge
+    /// that rises again (SIM_BAT_RESET, a higher SIM_BAT_MIN_PCT) lowers the level silently.
+    /// Armed, COM_LOW_BAT_ACT acts: 2 lands at critical, 3 returns at critical and lands at
+    /// emergency. Under water it never starts the exit (the flip and the climb out are the most
+    /// current the vehicle draws, and one that fails leaves it in the layer): it rises to just
+    /// below the surface and disarms there, floating, where a buoyant vehicle is safe with the
+    /// motors off and can be reached; a crossing already under way is finished (a flip into
+    /// the water is not turned around). A surfacing vehicle disarms once within
+    /// [`AFLOAT_DEPTH_M`] of the surface.
+    pub(super) fn check_battery(
+        &mut self,
+        charge: f32,
+        state: BatteryContext,
+        cfg: &NavConfig,
+        tx: &mut Outbox,
+    ) -> Option<BatteryResponse> {
+        if !state.armed || state.mode != FlightMode::Land {
+            self.surfacing = false;
+        }
+        if self.surfacing && state.depth_m <= AFLOAT_DEPTH_M {
+            self.surfacing = false;
+            return Some(BatteryResponse::Change(Change::Disarm(
+                "afloat on a low battery",
+            )));
+        }
+        let level = Level::of(charge, &cfg.battery_thresholds);
+        if level <= self.battery_level {
+            self.battery_level = level;
+            return None;
+        }
+        self.battery_level = level;
+        let act = cfg.low_battery_action;
+        // What this level asks of an armed vehicle, and its name in the STATUSTEXT.
+        let (response, what) = match (level, act) {
+            (Level::Ok | Level::Low, _) | (_, LowBatteryAction::Warn) => (None, ""),
+            _ if !state.armed => (None, ""),
+            _ if state.under_water => (Some(BatteryResponse::Surface), ", surfacing"),
+            (Level::Critical, LowBatteryAction::ReturnOrLand) => (
+                Some(BatteryResponse::Change(Change::Mode(
+                    FlightMode::Rtl,
+                    "battery critical",
+                ))),
+                ", RTL",
+            ),
+            (Level::Emergency, _) => (
+                Some(BatteryResponse::Change(Change::Mode(
+                    FlightMode::Land,
+                    "battery emergency",
+                ))),
+                ", LAND",
+            ),
+            _ => (
+                Some(BatteryResponse::Change(Change::Mode(
+                    FlightMode::Land,
+                    "battery critical",
+                ))),
+                ", LAND",
+            ),
+        };
+        let (severity, name) = match level {
+            Level::Emergency => (MavSeverity::MAV_SEVERITY_EMERGENCY, "emergency"),
+            Level::Critical => (MavSeverity::MAV_SEVERITY_CRITICAL, "critical"),
+            _ => (MavSeverity::MAV_SEVERITY_WARNING, "low"),
+        };
+        tx.statustext(
+            severity,
+            text!("Battery {}: {:.0}% left{}", name, charge * 100.0, what),
+        );
+        match response {
+            Some(BatteryResponse::Surface) => self.surfacing = true,
+            // Already there: nothing to change.
+            Some(BatteryResponse::Change(Change::Mode(to, _))) if to == state.mode => return None,
+            _ => {}
+        }
+        response
     }
 
     /// The ground stations were just lost (once per loss): armed, FS_LINK_ACT (STATUSTEXT
@@ -159,6 +260,19 @@ impl Failsafes {
         }
         None
     }
+}
+
+/// What the battery failsafe reads of the vehicle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct BatteryContext {
+    /// Armed.
+    pub(super) armed: bool,
+    /// Flight mode.
+    pub(super) mode: FlightMode,
+    /// On the water side of a crossing (in the water, or flipping into it).
+    pub(super) under_water: bool,
+    /// Depth below the surface [m] (negative above it).
+    pub(super) depth_m: f32,
 }
 
 /// The mode change a failsafe action asks for (none for `None`, or when already there).
@@ -349,5 +463,121 @@ mod tests {
         f.on_new_mode();
         assert_eq!(f.on_medium_event(&flip_timeout(), true, &c, &mut tx), None);
         assert!(tx.is_empty());
+    }
+
+    fn ctx(mode: FlightMode, under_water: bool, depth_m: f32) -> BatteryContext {
+        BatteryContext {
+            armed: true,
+            mode,
+            under_water,
+            depth_m,
+        }
+    }
+
+    #[test]
+    fn test_armed_in_air_battery_levels_said_once_then_rtl_then_land() {
+        // GIVEN armed in MISSION in the air, COM_LOW_BAT_ACT 3 (default)
+        let c = cfg();
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        let air = ctx(FlightMode::Mission, false, -3.0);
+        // WHEN the charge falls to BAT_LOW_THR: THEN a warning only, said once
+        assert_eq!(f.check_battery(0.15, air, &c, &mut tx), None);
+        assert_eq!(f.check_battery(0.14, air, &c, &mut tx), None);
+        assert_eq!(tx.drain_texts(), ["Battery low: 15% left"]);
+        // WHEN critical: THEN RTL
+        assert_eq!(
+            f.check_battery(0.07, air, &c, &mut tx),
+            Some(BatteryResponse::Change(Change::Mode(
+                FlightMode::Rtl,
+                "battery critical"
+            )))
+        );
+        assert_eq!(tx.drain_texts(), ["Battery critical: 7% left, RTL"]);
+        // WHEN emergency (now in RTL): THEN LAND
+        let rtl = ctx(FlightMode::Rtl, false, -3.0);
+        assert_eq!(
+            f.check_battery(0.04, rtl, &c, &mut tx),
+            Some(BatteryResponse::Change(Change::Mode(
+                FlightMode::Land,
+                "battery emergency"
+            )))
+        );
+        assert_eq!(tx.drain_texts(), ["Battery emergency: 4% left, LAND"]);
+        // AND a refilled battery starts over silently
+        assert_eq!(f.check_battery(1.0, rtl, &c, &mut tx), None);
+        assert!(tx.is_empty());
+        assert_eq!(f.check_battery(0.1, rtl, &c, &mut tx), None);
+        assert_eq!(tx.drain_texts(), ["Battery low: 10% left"]);
+    }
+
+    #[test]
+    fn test_armed_under_water_critical_surfaces_without_crossing_then_disarms_afloat() {
+        // GIVEN armed in MISSION 3 m under water
+        let c = cfg();
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        // WHEN the battery becomes critical: THEN surfacing (not RTL, whose exit is a crossing)
+        assert_eq!(
+            f.check_battery(0.06, ctx(FlightMode::Mission, true, 3.0), &c, &mut tx),
+            Some(BatteryResponse::Surface)
+        );
+        assert_eq!(tx.drain_texts(), ["Battery critical: 6% left, surfacing"]);
+        // AND rising in LAND: nothing until within 0.3 m of the surface, then disarm
+        let land = |d| ctx(FlightMode::Land, true, d);
+        assert_eq!(f.check_battery(0.06, land(1.0), &c, &mut tx), None);
+        assert_eq!(
+            f.check_battery(0.06, land(0.25), &c, &mut tx),
+            Some(BatteryResponse::Change(Change::Disarm(
+                "afloat on a low battery"
+            )))
+        );
+        // AND only once
+        assert_eq!(f.check_battery(0.06, land(0.2), &c, &mut tx), None);
+    }
+
+    #[test]
+    fn test_surfacing_taken_over_by_a_new_mode_no_disarm() {
+        let c = cfg();
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        f.check_battery(0.06, ctx(FlightMode::Mission, true, 3.0), &c, &mut tx);
+        // WHEN the pilot commands another mode
+        f.on_new_mode();
+        // THEN reaching the surface does not disarm
+        let hold = ctx(FlightMode::Hold, true, 0.1);
+        assert_eq!(f.check_battery(0.06, hold, &c, &mut tx), None);
+    }
+
+    #[test]
+    fn test_warn_only_or_disarmed_battery_levels_are_said_and_nothing_asked() {
+        let mut store = ParamStore::new();
+        store.set(Param::COM_LOW_BAT_ACT, 0.0).unwrap();
+        let warn = NavConfig::from_params(&store);
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        let deep = ctx(FlightMode::Mission, true, 3.0);
+        assert_eq!(f.check_battery(0.03, deep, &warn, &mut tx), None);
+        assert_eq!(tx.drain_texts(), ["Battery emergency: 3% left"]);
+        // COM_LOW_BAT_ACT 2: land at critical
+        store.set(Param::COM_LOW_BAT_ACT, 2.0).unwrap();
+        let land = NavConfig::from_params(&store);
+        let mut f = Failsafes::new();
+        assert_eq!(
+            f.check_battery(0.06, ctx(FlightMode::Hold, false, -2.0), &land, &mut tx),
+            Some(BatteryResponse::Change(Change::Mode(
+                FlightMode::Land,
+                "battery critical"
+            )))
+        );
+        // Disarmed: said, nothing asked
+        let mut f = Failsafes::new();
+        let disarmed = BatteryContext {
+            armed: false,
+            ..deep
+        };
+        tx.drain_texts();
+        assert_eq!(f.check_battery(0.06, disarmed, &cfg(), &mut tx), None);
+        assert_eq!(tx.drain_texts(), ["Battery critical: 6% left"]);
     }
 }

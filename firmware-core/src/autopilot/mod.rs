@@ -75,16 +75,17 @@ use crate::link::outbox::Outbox;
 use crate::link::signing::SigningCounts;
 use crate::link::telemetry::BatteryState;
 use crate::mission::MissionService;
+use crate::params::nav::NavConfig;
 use crate::params::Param;
 use battery::Battery;
-use failsafe::Failsafes;
+use failsafe::{BatteryContext, BatteryResponse, Failsafes};
 use flight_mode::FlightMode;
 use geofence::FenceMonitor;
 use guidance::{Guidance, Situation};
 use link_health::LinkHealth;
 use link_signing::LinkSigning;
 use mission_run::{MissionRun, NavUpdate};
-use mode_arming::ModeArming;
+use mode_arming::{Change, ModeArming, PreArmNotice};
 use navigator::{Crossing, Task};
 use offboard::Offboard;
 use parameters::Settings;
@@ -175,11 +176,15 @@ struct VehicleState {
 
 impl VehicleState {
     /// Time and feedback of a step; the battery drained by the last step's commands.
-    fn sense(&mut self, now_us: u64, fb: &Feedback) {
+    fn sense(&mut self, now_us: u64, fb: &Feedback, cfg: &NavConfig) {
         self.now_us = now_us;
         self.fb = Some(*fb);
-        self.battery
-            .update(now_us, &self.actuators.rotor_omega_cmd_rad_s);
+        self.battery.update(
+            now_us,
+            &self.actuators.rotor_omega_cmd_rad_s,
+            cfg.battery_capacity_mah,
+            cfg.battery_floor_pct,
+        );
     }
 
     /// The last feedback (at rest before the first step).
@@ -222,6 +227,8 @@ pub struct Autopilot {
     ftp: FtpServer,
     /// Time, feedback, battery, actuators.
     vehicle: VehicleState,
+    /// The pre-arm reason said while disarmed and not armable.
+    prearm_notice: PreArmNotice,
 }
 
 impl Autopilot {
@@ -254,6 +261,7 @@ impl Autopilot {
                 battery: Battery::new(),
                 actuators: Actuators::idle(0.0),
             },
+            prearm_notice: PreArmNotice::new(),
         };
         ap.params_changed();
         ap
@@ -266,18 +274,30 @@ impl Autopilot {
 
     /// One control step at time `now_us` (simulated microseconds since boot).
     pub fn step(&mut self, now_us: u64, fb: &Feedback) -> Actuators {
-        self.vehicle.sense(now_us, fb);
+        self.vehicle.sense(now_us, fb, self.settings.nav());
         let link_now = self.link.advance(now_us);
         if self.link.poll_blackout(link_now, &mut self.tx) {
             let _ = self.settings.set(Param::SIM_LINK_OUT, 0.0);
         }
         self.run_failsafes(link_now);
+        self.run_battery_failsafe();
         self.run_fence();
         if self.modes.flying(FlightMode::Mission) {
             self.run_mission();
         }
         if !self.modes.armed() {
             self.guidance.set_task(Task::Idle);
+            let battery = self.battery_state();
+            self.prearm_notice.poll(
+                now_us,
+                link_now,
+                self.vehicle.fb.as_ref(),
+                self.settings.nav(),
+                &battery,
+                &mut self.tx,
+            );
+        } else {
+            self.prearm_notice.on_armed();
         }
         self.fly(now_us, fb);
         self.end_mission_events();
@@ -317,6 +337,38 @@ impl Autopilot {
         );
         if let Some(c) = c {
             self.change(c);
+        }
+    }
+
+    /// The battery levels (said once each) and COM_LOW_BAT_ACT through the funnel; under water
+    /// a LAND that rises to just below the surface (no crossing), then a disarm afloat.
+    fn run_battery_failsafe(&mut self) {
+        let fb = self.vehicle.feedback();
+        let state = BatteryContext {
+            armed: self.modes.armed(),
+            mode: self.modes.mode(),
+            under_water: navigator::water_side(self.fc.medium()),
+            depth_m: -fb.altitude_m(),
+        };
+        let charge = self.battery_state().remaining_pct / 100.0;
+        match self
+            .failsafes
+            .check_battery(charge, state, self.settings.nav(), &mut self.tx)
+        {
+            Some(BatteryResponse::Change(c)) => self.change(c),
+            Some(BatteryResponse::Surface) => {
+                let p = fb.position_enu_m;
+                self.guidance.set_task(Task::Goto {
+                    target_enu_m: navigator::clamp_to_side([p[0], p[1], 0.0], true),
+                    yaw_rad: fb.euler_rad[2],
+                    speed_m_s: None,
+                });
+                self.change(Change::ModeKeepTask(
+                    FlightMode::Land,
+                    "battery low under water, surfacing",
+                ));
+            }
+            None => {}
         }
     }
 

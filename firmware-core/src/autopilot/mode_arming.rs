@@ -155,6 +155,20 @@ pub(super) fn at_surface(fb: Option<&Feedback>, medium: MediumMode) -> bool {
         && !medium.is_critical()
 }
 
+/// The pre-arm checks, each with its own rate of [`PreArmNotice`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub(super) enum PreArmCheck {
+    Position,
+    State,
+    Tilt,
+    Arms,
+    Depth,
+    Battery,
+}
+
+const CHECKS: usize = 6;
+
 /// Pre-arm checks, in order; the reason of the first one that fails (the STATUSTEXT, and
 /// SYS_STATUS PREARM_CHECK health cleared).
 pub(super) fn prearm_check(
@@ -162,8 +176,18 @@ pub(super) fn prearm_check(
     cfg: &NavConfig,
     battery: &BatteryState,
 ) -> Result<(), Text> {
+    prearm_failure(fb, cfg, battery).map_err(|(_, why)| why)
+}
+
+/// [`prearm_check`] with the check that failed.
+pub(super) fn prearm_failure(
+    fb: Option<&Feedback>,
+    cfg: &NavConfig,
+    battery: &BatteryState,
+) -> Result<(), (PreArmCheck, Text)> {
+    use PreArmCheck as C;
     let Some(fb) = fb else {
-        return Err(Text::of("no position yet"));
+        return Err((C::Position, Text::of("no position yet")));
     };
     let finite = fb
         .position_enu_m
@@ -173,36 +197,108 @@ pub(super) fn prearm_check(
         .all(|v| v.is_finite())
         && fb.arm_angle_rad.is_finite();
     if !finite {
-        return Err(Text::of("state not valid"));
+        return Err((C::State, Text::of("state not valid")));
     }
     let tilt = libm::fabsf(fb.euler_rad[0]).max(libm::fabsf(fb.euler_rad[1]));
     if tilt > cfg.arm_max_tilt_rad {
-        return Err(text!(
-            "tilt {:.0} deg above COM_ARM_TILT {:.0}",
-            tilt.to_degrees(),
-            cfg.arm_max_tilt_rad.to_degrees()
+        return Err((
+            C::Tilt,
+            text!(
+                "tilt {:.0} deg above COM_ARM_TILT {:.0}",
+                tilt.to_degrees(),
+                cfg.arm_max_tilt_rad.to_degrees()
+            ),
         ));
     }
     let arm = fb.arm_angle_rad;
     if libm::fabsf(arm) > 0.1 && libm::fabsf(arm - core::f32::consts::PI) > 0.1 {
-        return Err(Text::of("arms mid-flip"));
+        return Err((C::Arms, Text::of("arms mid-flip")));
     }
     let depth = -fb.altitude_m();
     if depth > cfg.max_depth_m {
-        return Err(text!(
-            "depth {:.1} m beyond MIS_MAX_DEPTH {:.1}",
-            depth,
-            cfg.max_depth_m
+        return Err((
+            C::Depth,
+            text!(
+                "depth {:.1} m beyond MIS_MAX_DEPTH {:.1}",
+                depth,
+                cfg.max_depth_m
+            ),
         ));
     }
     if battery.remaining_pct < cfg.arm_min_battery_pct {
-        return Err(text!(
-            "battery {:.0}% below COM_ARM_BAT {:.0}%",
-            battery.remaining_pct,
-            cfg.arm_min_battery_pct
+        return Err((
+            C::Battery,
+            text!(
+                "battery {:.0}% below COM_ARM_BAT {:.0}%",
+                battery.remaining_pct,
+                cfg.arm_min_battery_pct
+            ),
         ));
     }
     Ok(())
+}
+
+/// Each reason at most once per this much simulated time [us] (ArduPilot's 30 s; simulated,
+/// as ArduPilot SITL's clock and the harness's waits are).
+pub(super) const PREARM_PERIOD_US: u64 = 30_000_000;
+/// ... and at most once per this much link (wall-clock) time [us], so a high speedup does not
+/// flood the link.
+pub(super) const PREARM_MIN_LINK_US: u64 = 200_000;
+
+/// While disarmed and not armable, the reason is said unasked as `PreArm: <reason>` (WARNING,
+/// ArduPilot's prefix): at once when a check starts failing, then again every
+/// [`PREARM_PERIOD_US`] while it lasts, each check on its own timer (a reason flapping with
+/// another cannot flood). Arming starts every timer afresh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct PreArmNotice {
+    /// When each check's reason was last said: (simulated, link) time [us].
+    said_us: [Option<(u64, u64)>; CHECKS],
+}
+
+impl PreArmNotice {
+    /// Nothing said yet.
+    pub(super) const fn new() -> Self {
+        Self {
+            said_us: [None; CHECKS],
+        }
+    }
+
+    /// Armed: the next disarmed failure is said at once.
+    pub(super) fn on_armed(&mut self) {
+        self.said_us = [None; CHECKS];
+    }
+
+    /// A disarmed step at simulated `now_us` and link time `link_us`: say the failing check's
+    /// reason if its timer allows.
+    pub(super) fn poll(
+        &mut self,
+        now_us: u64,
+        link_us: u64,
+        fb: Option<&Feedback>,
+        cfg: &NavConfig,
+        battery: &BatteryState,
+        tx: &mut Outbox,
+    ) {
+        // Before the first feedback nothing is known yet (not worth a reason).
+        if fb.is_none() {
+            return;
+        }
+        let Err((check, why)) = prearm_failure(fb, cfg, battery) else {
+            return;
+        };
+        let slot = &mut self.said_us[check as usize];
+        let due = slot.is_none_or(|(sim, link)| {
+            now_us.saturating_sub(sim) >= PREARM_PERIOD_US
+                && link_us.saturating_sub(link) >= PREARM_MIN_LINK_US
+        });
+        if due {
+            *slot = Some((now_us, link_us));
+            tx.statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                text!("PreArm: {}", why.as_str()),
+            );
+        }
+    }
 }
 
 #[cfg(test)]
@@ -337,5 +433,66 @@ mod tests {
             ..still
         };
         assert!(!at_surface(Some(&fast), MediumMode::Water));
+    }
+
+    #[test]
+    fn test_disarmed_not_armable_says_why_at_a_steady_rate_per_reason() {
+        let cfg = NavConfig::from_params(&ParamStore::new());
+        let full = Battery::new().state(cfg.battery_capacity_mah, cfg.battery_cells);
+        let flat = BatteryState {
+            remaining_pct: 5.0,
+            ..full
+        };
+        let fb = Feedback::at_rest();
+        let tilted = Feedback {
+            euler_rad: [1.0, 0.0, 0.0],
+            ..fb
+        };
+        let mut n = PreArmNotice::new();
+        let mut tx = Outbox::new(1, 1);
+        // GIVEN armable: THEN nothing is said
+        n.poll(0, 0, Some(&fb), &cfg, &full, &mut tx);
+        assert!(tx.is_empty());
+        // WHEN the battery is below COM_ARM_BAT: THEN said at once, as PreArm
+        n.poll(1_000, 1_000, Some(&fb), &cfg, &flat, &mut tx);
+        assert_eq!(
+            tx.drain_texts(),
+            ["PreArm: battery 5% below COM_ARM_BAT 10%"]
+        );
+        // AND not again before 30 s, nor once 30 s passed in under 0.2 s of link time
+        n.poll(PREARM_PERIOD_US, 2_000, Some(&fb), &cfg, &flat, &mut tx);
+        n.poll(
+            PREARM_PERIOD_US + 1_000,
+            100_000,
+            Some(&fb),
+            &cfg,
+            &flat,
+            &mut tx,
+        );
+        assert!(tx.is_empty());
+        // AND again once both have passed
+        n.poll(
+            PREARM_PERIOD_US + 2_000,
+            300_000,
+            Some(&fb),
+            &cfg,
+            &flat,
+            &mut tx,
+        );
+        assert_eq!(tx.drain_texts().len(), 1);
+        // WHEN another check fails in between: THEN its own reason at once, and flapping back
+        // to the battery says nothing new
+        let t = PREARM_PERIOD_US + 3_000;
+        n.poll(t, 400_000, Some(&tilted), &cfg, &flat, &mut tx);
+        n.poll(t + 1, 400_001, Some(&fb), &cfg, &flat, &mut tx);
+        n.poll(t + 2, 400_002, Some(&tilted), &cfg, &flat, &mut tx);
+        assert_eq!(
+            tx.drain_texts(),
+            ["PreArm: tilt 57 deg above COM_ARM_TILT 30"]
+        );
+        // WHEN armed in between: THEN the next failure is said at once
+        n.on_armed();
+        n.poll(t + 3, 400_003, Some(&fb), &cfg, &flat, &mut tx);
+        assert_eq!(tx.drain_texts().len(), 1);
     }
 }

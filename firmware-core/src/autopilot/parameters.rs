@@ -181,6 +181,15 @@ impl Autopilot {
         self.fc.apply_params(self.settings.store());
         self.mission.set_limits(self.settings.mission_limits());
         self.link.sync_blackout(self.settings.store(), &mut self.tx);
+        if self.settings.store().get(Param::SIM_BAT_RESET) == 1.0 {
+            // A one-shot: refill, and read 0 again.
+            self.vehicle.battery.reset();
+            let _ = self.settings.set(Param::SIM_BAT_RESET, 0.0);
+            self.tx.statustext(
+                MavSeverity::MAV_SEVERITY_INFO,
+                crate::link::text::Text::of("Battery reset: full"),
+            );
+        }
     }
 }
 

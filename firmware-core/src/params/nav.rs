@@ -63,6 +63,14 @@ macro_rules! nav_rows {
                 "Battery capacity of the simple battery model"),
             BAT_N_CELLS: int(4, 1, 14, "",
                 "Series cells of the battery model (4.2 V full, 3.5 V empty per cell)"),
+            BAT_LOW_THR: real(0.15, 0.12, 0.5, "norm",
+                "Battery low: charge fraction at which a warning is said (PX4's meaning and default)"),
+            BAT_CRIT_THR: real(0.07, 0.05, 0.25, "norm",
+                "Battery critical: charge fraction at which COM_LOW_BAT_ACT 2 lands and 3 returns (PX4's)"),
+            BAT_EMERGEN_THR: real(0.05, 0.03, 0.1, "norm",
+                "Battery emergency: charge fraction at which COM_LOW_BAT_ACT 2 and 3 land (PX4's)"),
+            COM_LOW_BAT_ACT: int(3, 0, 3, "",
+                "Battery failsafe while armed: 0 warn only, 2 land at critical, 3 return at critical and land at emergency (1 as 3); under water it surfaces instead"),
         } }
     };
 }
@@ -89,6 +97,18 @@ impl FailsafeAction {
             _ => Self::None,
         }
     }
+}
+
+/// What the battery failsafe does while armed (COM_LOW_BAT_ACT, PX4's values; PX4's retired 1
+/// "return" reads as 3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LowBatteryAction {
+    /// 0: say each threshold, do nothing.
+    Warn,
+    /// 2: land at critical.
+    Land,
+    /// 3: return at critical, land at emergency.
+    ReturnOrLand,
 }
 
 /// Typed values of this group, converted once whenever a parameter changes.
@@ -146,6 +166,12 @@ pub struct NavConfig {
     pub battery_capacity_mah: f32,
     /// Battery series cells.
     pub battery_cells: u8,
+    /// Battery thresholds: low, critical, emergency, as charge fractions (PX4's BAT_*_THR).
+    pub battery_thresholds: [f32; 3],
+    /// What the battery failsafe does (COM_LOW_BAT_ACT).
+    pub low_battery_action: LowBatteryAction,
+    /// The simulated battery does not drain below this charge [%] (SIM_BAT_MIN_PCT).
+    pub battery_floor_pct: f32,
 }
 
 impl NavConfig {
@@ -185,6 +211,17 @@ impl NavConfig {
             },
             battery_capacity_mah: v(Param::BAT_CAPACITY),
             battery_cells: v(Param::BAT_N_CELLS) as u8,
+            battery_thresholds: [
+                v(Param::BAT_LOW_THR),
+                v(Param::BAT_CRIT_THR),
+                v(Param::BAT_EMERGEN_THR),
+            ],
+            low_battery_action: match v(Param::COM_LOW_BAT_ACT) as i32 {
+                0 => LowBatteryAction::Warn,
+                2 => LowBatteryAction::Land,
+                _ => LowBatteryAction::ReturnOrLand,
+            },
+            battery_floor_pct: v(Param::SIM_BAT_MIN_PCT),
         }
     }
 }
@@ -206,6 +243,9 @@ mod tests {
         assert_eq!(cfg.link_loss_action, FailsafeAction::Rtl);
         assert_eq!(cfg.offboard_loss_action, FailsafeAction::Hold);
         assert_eq!(cfg.battery_cells, 4);
+        assert_eq!(cfg.battery_thresholds, [0.15, 0.07, 0.05]);
+        assert_eq!(cfg.low_battery_action, LowBatteryAction::ReturnOrLand);
+        assert_eq!(cfg.battery_floor_pct, 50.0);
         assert!((cfg.arm_max_tilt_rad - 30f32.to_radians()).abs() < 1e-6);
         // The item limit cannot exceed the storage.
         assert_eq!(

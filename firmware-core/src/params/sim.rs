@@ -2,8 +2,9 @@
 //! not read these to fly (it must not know what the world does to it); it only carries them, so
 //! a ground station can change the simulation over MAVLink (PARAM_SET or MAV_CMD_INJECT_FAILURE),
 //! and hands them to the host as plain data ([`SimSettings`]), which applies them to the plant's
-//! environment and to its MAVLink link. Nothing here is persisted by design: the host should not
-//! store SIM_* values across restarts.
+//! environment and to its MAVLink link. The exception is SIM_BAT_*: the simulated battery is the
+//! firmware's own model (`autopilot/battery.rs`, as PX4's battery simulator runs inside PX4).
+//! Nothing here is persisted by design: the host should not store SIM_* values across restarts.
 
 use super::{Param, ParamStore};
 
@@ -46,6 +47,10 @@ macro_rules! sim_rows {
             SIM_LINK_OUT: int(0, 0, 1, "",
                 "1 starts a link blackout of SIM_LINK_OUT_S; back to 0 when over"),
             SIM_FAIL_EN: int(1, 0, 1, "", "Accept MAV_CMD_INJECT_FAILURE (1) or refuse it (0)"),
+            SIM_BAT_MIN_PCT: real(50.0, 0.0, 100.0, "%",
+                "The simulated battery does not drain below this charge (PX4's meaning and default)"),
+            SIM_BAT_RESET: int(0, 0, 1, "",
+                "1 refills the simulated battery (charge used back to 0); back to 0 once done"),
         } }
     };
 }
