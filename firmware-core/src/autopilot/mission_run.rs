@@ -70,6 +70,11 @@ impl MissionRun {
         &self.service
     }
 
+    /// The service, for the host's persistence (restore at boot, the changed plans).
+    pub(super) fn service_mut(&mut self) -> &mut MissionService {
+        &mut self.service
+    }
+
     /// New limits from the parameter table (and the protocol's timing).
     pub(super) fn set_limits(&mut self, limits: MissionLimits) {
         self.service.set_limits(limits);
@@ -254,7 +259,56 @@ impl MissionRun {
     }
 }
 
+/// The host's persistence of the plans (mission, fence, rally; `sitl::sim::plan_store`).
 impl Autopilot {
+    /// The plans a ground station replaced or cleared since the last call
+    /// (`mission::service::plan_bit`s): the host stores them before it sends this step's
+    /// frames, so their MISSION_ACK goes out only once they are on disk.
+    pub fn take_plans_dirty(&mut self) -> u8 {
+        self.mission.service_mut().take_dirty()
+    }
+
+    /// A plan's items, as uploaded (what the host stores).
+    pub fn plan_items(&self, kind: PlanKind) -> impl Iterator<Item = &crate::mission::MissionItem> {
+        self.mission
+            .service()
+            .plan_items(kind)
+            .iter()
+            .map(|i| &i.uploaded)
+    }
+
+    /// Restore a stored plan at boot: each item decoded against the boot origin as an upload
+    /// is, then validated whole (the mission starting at `start_seq`); a refused plan changes
+    /// nothing. Not a change to persist.
+    pub fn restore_plan(
+        &mut self,
+        kind: PlanKind,
+        items: &[crate::mission::MissionItem],
+        start_seq: u16,
+    ) -> Result<(), crate::mission::Refusal> {
+        let mut stored = [crate::mission::StoredItem::EMPTY; crate::mission::MAX_ITEMS];
+        let n = items.len();
+        if n > stored.len() {
+            return Err(crate::mission::Refusal {
+                seq: stored.len() as u16,
+                result: MavMissionResult::MAV_MISSION_NO_SPACE,
+            });
+        }
+        for (slot, item) in stored.iter_mut().zip(items) {
+            *slot = crate::link::mission_item::stored(item, &self.origin);
+        }
+        let service = self.mission.service_mut();
+        match kind {
+            PlanKind::Mission => service.load(&stored[..n], start_seq),
+            _ => service.load_plan(kind, &stored[..n]),
+        }
+    }
+
+    /// A STATUSTEXT from the host (what it restored at boot).
+    pub fn say(&mut self, severity: MavSeverity, text: &str) {
+        self.tx.statustext(severity, Text::of(text));
+    }
+
     /// A mission-protocol message (any plan type) at link time `link_now`.
     pub(super) fn on_mission_message(
         &mut self,

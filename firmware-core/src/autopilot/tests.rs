@@ -8,6 +8,7 @@ use crate::link::param_protocol;
 use crate::link::streams::STREAMS;
 use crate::link::telemetry;
 use crate::link::wire::{self, gcs};
+use crate::mission::PlanKind;
 use crate::params::Param;
 use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
@@ -1256,6 +1257,38 @@ fn upload_items(ap: &mut Autopilot, gcs: &mut Gcs, items: &[(MavCmd, f64, f64, f
         out.iter().any(|m| matches!(m, MavMessage::MISSION_ACK(a) if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED)),
         "{out:?}"
     );
+}
+
+#[test]
+fn test_uploaded_mission_marks_the_plan_for_the_host_and_restores_into_a_new_autopilot() {
+    // GIVEN a mission uploaded and acknowledged
+    let mut ap = disarmed_on_surface();
+    assert_eq!(ap.take_plans_dirty(), 0);
+    upload(
+        &mut ap,
+        &mut Gcs::new(),
+        &[(38.8671, 121.531, 2.5), (38.8671, 121.531, -2.0)],
+    );
+    // THEN the host is told once that the mission changed
+    let bit = crate::mission::service::plan_bit(PlanKind::Mission);
+    assert_eq!(ap.take_plans_dirty(), bit);
+    assert_eq!(ap.take_plans_dirty(), 0);
+    // AND its items, restored into a freshly booted autopilot, are the same plan
+    let items: Vec<_> = ap.plan_items(PlanKind::Mission).copied().collect();
+    let mut again = disarmed_on_surface();
+    again.restore_plan(PlanKind::Mission, &items, 0).unwrap();
+    assert_eq!(
+        again.mission().store().items(),
+        ap.mission().store().items()
+    );
+    // AND a restore is not a change to persist
+    assert_eq!(again.take_plans_dirty(), 0);
+    // AND a plan the firmware refuses (a waypoint 5 km away) changes nothing
+    let mut far = items[0];
+    far.x += 500_000_000;
+    let mut empty = disarmed_on_surface();
+    assert!(empty.restore_plan(PlanKind::Mission, &[far], 0).is_err());
+    assert_eq!(empty.mission().store().len(), 0);
 }
 
 #[test]

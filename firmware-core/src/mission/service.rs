@@ -41,6 +41,18 @@ pub struct MissionService {
     protocol: MissionProtocol,
     limits: MissionLimits,
     notices: Fifo<Notice, NOTICE_CAPACITY>,
+    /// Plans a ground station replaced or cleared since the host last asked (bit = kind), for
+    /// the host to persist.
+    dirty: u8,
+}
+
+/// The bit of `kind` in [`MissionService::take_dirty`].
+pub const fn plan_bit(kind: PlanKind) -> u8 {
+    match kind {
+        PlanKind::Mission => 1,
+        PlanKind::Fence => 2,
+        PlanKind::Rally => 4,
+    }
 }
 
 impl MissionService {
@@ -52,6 +64,22 @@ impl MissionService {
             protocol: MissionProtocol::new(),
             limits: MissionLimits::DEFAULT,
             notices: Fifo::new(),
+            dirty: 0,
+        }
+    }
+
+    /// The plans a ground station replaced or cleared since the last call ([`plan_bit`]s);
+    /// loading a plan directly ([`Self::load_plan`]) is not a change.
+    pub fn take_dirty(&mut self) -> u8 {
+        core::mem::replace(&mut self.dirty, 0)
+    }
+
+    /// The items of a plan, in order.
+    pub fn plan_items(&self, kind: PlanKind) -> &[StoredItem] {
+        match kind {
+            PlanKind::Mission => self.plans.mission.items(),
+            PlanKind::Fence => self.plans.fence.items(),
+            PlanKind::Rally => self.plans.rally.items(),
         }
     }
 
@@ -166,13 +194,15 @@ impl MissionService {
         while let Some(e) = self.protocol.take_event() {
             match e {
                 ProtocolEvent::Replaced(PlanKind::Mission) => {
+                    self.dirty |= plan_bit(PlanKind::Mission);
                     self.executor.sync(&self.plans.mission)
                 }
                 ProtocolEvent::Cleared(PlanKind::Mission) => {
+                    self.dirty |= plan_bit(PlanKind::Mission);
                     self.executor.sync(&self.plans.mission);
                     self.notices.push(Notice::MissionCleared);
                 }
-                ProtocolEvent::Replaced(_) | ProtocolEvent::Cleared(_) => {}
+                ProtocolEvent::Replaced(k) | ProtocolEvent::Cleared(k) => self.dirty |= plan_bit(k),
                 ProtocolEvent::SetCurrent(seq) => {
                     if self.executor.set_current(&self.plans.mission, seq) {
                         reply(MavMessage::MISSION_CURRENT(self.mission_current()));

@@ -10,6 +10,8 @@
 //! - [`param_store`]: the persisted user parameters (`<data-dir>/params.toml`), checked and
 //!   repaired at load; [`param_writer`]: the thread that writes them while PARAM_VALUE replies
 //!   wait.
+//! - [`plan_store`]: the persisted mission, geofence and rally points
+//!   (`<data-dir>/mission.toml`, `fence.toml`, `rally.toml`), checked and repaired at load.
 //! - [`signing_store`]: the persisted MAVLink 2 signing key and timestamps
 //!   (`<data-dir>/signing.bin`).
 //! - [`state_csv`]: the state CSV (also the one `sitl scenario` writes).
@@ -21,6 +23,7 @@ pub mod clock;
 pub mod link_faults;
 pub mod param_store;
 pub mod param_writer;
+pub mod plan_store;
 pub mod runner;
 pub mod signing_store;
 pub mod state_csv;
@@ -96,6 +99,36 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     }
     // Loading is not a change a ground station made.
     let _ = autopilot.take_params_dirty();
+    // Stored plans after the parameters (their limits validate them).
+    let plan_files: Vec<plan_store::PlanFile> = plan_store::KINDS
+        .iter()
+        .map(|k| plan_store::PlanFile::new(&cfg.data_dir, *k))
+        .collect();
+    if args.wipe {
+        for f in &plan_files {
+            if f.wipe()
+                .with_context(|| format!("-w: cannot delete {}", f.path().display()))?
+            {
+                say(format_args!("wiped {}", f.path().display()));
+            }
+        }
+    }
+    let restored = plan_store::restore(&cfg.data_dir, &mut autopilot)?;
+    for n in &restored.notes {
+        tracing::warn!("{n}");
+        say(format_args!("plans notice: {n}"));
+    }
+    let plans_line = match restored.summary() {
+        Some(line) => {
+            tracing::info!("{line} from {}", cfg.data_dir.display());
+            autopilot.say(
+                mavlink::dialects::common::MavSeverity::MAV_SEVERITY_INFO,
+                &line,
+            );
+            line
+        }
+        None => String::from("no stored plans"),
+    };
     let signing = signing_store::SigningFile::new(&cfg.data_dir);
     let signing_line = signing_store::provision(
         &mut autopilot,
@@ -149,6 +182,10 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         }
     ));
     say(format_args!("{signing_line}"));
+    say(format_args!(
+        "plans {}: {plans_line}",
+        cfg.data_dir.display()
+    ));
     say(format_args!("tlog {}", tlog_path.display()));
     say(format_args!("csv {}", csv_path.display()));
     say(format_args!("ready"));
@@ -166,6 +203,7 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         csv_every_steps,
     );
     runner.set_signing_store(signing);
+    runner.set_plan_stores(plan_files);
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
     runner.finish_params();

@@ -361,35 +361,47 @@ impl ParamFile {
     /// of the directory. When this returns Ok the text survives a crash (SIGKILL or power loss);
     /// at no point is the store missing.
     pub fn write(&self, text: &str) -> io::Result<()> {
-        let dir = self.path.parent().unwrap_or(Path::new("."));
-        fs::create_dir_all(dir)?;
-        let tmp = self.sibling(TMP_NAME);
-        {
-            let mut f = fs::File::create(&tmp)?;
-            f.write_all(text.as_bytes())?;
-            f.sync_all()?;
-        }
-        if self.path.exists() {
-            let copy = self.sibling(BACKUP_TMP_NAME);
-            remove_if_present(&copy)?;
-            if fs::hard_link(&self.path, &copy).is_err() {
-                fs::copy(&self.path, &copy)?;
-                fs::File::open(&copy)?.sync_all()?;
-            }
-            fs::rename(&copy, self.sibling(BACKUP_NAME))?;
-        }
-        // rename(2) replaces the store atomically: the old one or the new one, never none.
-        fs::rename(&tmp, &self.path)?;
-        // Make the renames durable; not every platform can open a directory.
-        if let Ok(d) = fs::File::open(dir) {
-            d.sync_all()?;
-        }
-        Ok(())
+        write_durably(&self.path, text)
     }
 }
 
+/// The durable write of [`ParamFile::write`] for any store at `path` (its siblings are `path`
+/// plus `.tmp`, `.bak`, `.bak.tmp`: for `params.toml` exactly [`TMP_NAME`], [`BACKUP_NAME`],
+/// [`BACKUP_TMP_NAME`]); the plan stores (`sim::plan_store`) share it.
+pub fn write_durably(path: &Path, text: &str) -> io::Result<()> {
+    let sibling = |suffix: &str| {
+        let mut name = path.file_name().unwrap_or_default().to_os_string();
+        name.push(suffix);
+        path.with_file_name(name)
+    };
+    let dir = path.parent().unwrap_or(Path::new("."));
+    fs::create_dir_all(dir)?;
+    let tmp = sibling(".tmp");
+    {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+    }
+    if path.exists() {
+        let copy = sibling(".bak.tmp");
+        remove_if_present(&copy)?;
+        if fs::hard_link(path, &copy).is_err() {
+            fs::copy(path, &copy)?;
+            fs::File::open(&copy)?.sync_all()?;
+        }
+        fs::rename(&copy, sibling(".bak"))?;
+    }
+    // rename(2) replaces the store atomically: the old one or the new one, never none.
+    fs::rename(&tmp, path)?;
+    // Make the renames durable; not every platform can open a directory.
+    if let Ok(d) = fs::File::open(dir) {
+        d.sync_all()?;
+    }
+    Ok(())
+}
+
 /// Delete `p` if it is there; true if it was.
-fn remove_if_present(p: &Path) -> io::Result<bool> {
+pub fn remove_if_present(p: &Path) -> io::Result<bool> {
     match fs::remove_file(p) {
         Ok(()) => Ok(true),
         Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(false),
@@ -398,7 +410,7 @@ fn remove_if_present(p: &Path) -> io::Result<bool> {
 }
 
 /// A store file: None when absent, else its table or why it is damaged.
-fn read_store(path: &Path) -> io::Result<Option<Result<toml::Table, Damage>>> {
+pub fn read_store(path: &Path) -> io::Result<Option<Result<toml::Table, Damage>>> {
     let text = match fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),

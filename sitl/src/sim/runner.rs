@@ -9,6 +9,7 @@ use super::clock::{LinkClock, Pacer, WallLinkClock};
 use super::link_faults::LinkFaults;
 use super::param_store::ParamFile;
 use super::param_writer::{AckGate, ParamWriter, Progress};
+use super::plan_store::PlanFile;
 use super::signing_store::SigningFile;
 use super::state_csv::{FirmwareView, StateCsv};
 use super::vehicle::Vehicle;
@@ -16,6 +17,8 @@ use crate::bridge;
 use crate::net::{Link, NetStats, PeerTable};
 use crate::tlog::{self, TlogWriter};
 use firmware_core::link::outbox::PRIMARY_LINK_ID;
+use firmware_core::mission::service::plan_bit;
+use firmware_core::mission::PlanKind;
 use firmware_core::params::sim::SimSettings;
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -61,6 +64,12 @@ pub struct LoopStats {
     pub param_saves: u64,
     /// Failed writes of the parameter store (warned; retried on the next change).
     pub param_save_errors: u64,
+    /// Plan stores written (mission, fence, rally uploads and clears).
+    pub plan_saves: u64,
+    /// Plan store writes that failed.
+    pub plan_save_errors: u64,
+    /// MISSION_ACKs dropped because their plan could not be stored.
+    pub plan_acks_dropped: u64,
     /// Successful writes of the signing state.
     pub signing_saves: u64,
     /// Failed writes of the signing state (warned; retried when next due).
@@ -91,6 +100,10 @@ pub struct Runner<L: Link, W: Write> {
     csv: StateCsv<W>,
     params: Option<ParamFile>,
     signing: Option<SigningFile>,
+    /// The plan stores (mission, fence, rally), written in the loop before the step's frames.
+    plans: Vec<PlanFile>,
+    /// A plan store write failed this step: its MISSION_ACK is dropped (not acknowledged).
+    plan_save_failed: bool,
     writer: Option<ParamWriter>,
     acks: AckGate,
     unix_time_at_boot_us: u64,
@@ -147,6 +160,8 @@ impl<L: Link, W: Write> Runner<L, W> {
             csv,
             params,
             signing: None,
+            plans: Vec::new(),
+            plan_save_failed: false,
             unix_time_at_boot_us,
             csv_every_steps: csv_every_steps.max(1),
             last_actuators: None,
@@ -187,6 +202,12 @@ impl<L: Link, W: Write> Runner<L, W> {
     /// The last commands the firmware gave.
     pub fn last_actuators(&self) -> Option<firmware_core::feedback::Actuators> {
         self.last_actuators
+    }
+
+    /// Persist the plans (mission, fence, rally) to these stores whenever a ground station
+    /// replaces or clears one; its MISSION_ACK goes out only once the store is on disk.
+    pub fn set_plan_stores(&mut self, stores: Vec<PlanFile>) {
+        self.plans = stores;
     }
 
     /// Persist the signing state to `store` whenever the firmware says it is due (and on
@@ -285,6 +306,8 @@ impl<L: Link, W: Write> Runner<L, W> {
         if self.vehicle.autopilot_mut().take_params_dirty() {
             self.persist_params();
         }
+        let plans = self.vehicle.autopilot_mut().take_plans_dirty();
+        self.plan_save_failed = plans != 0 && !self.persist_plans(plans);
         let progress = self.param_progress();
         self.release_acks(&progress);
         for _ in 0..MAX_FRAMES_PER_STEP {
@@ -301,6 +324,12 @@ impl<L: Link, W: Write> Runner<L, W> {
             let hold = self.writer.is_some()
                 && is_param_value(&self.frame[..n])
                 && self.acks.must_hold(&progress);
+            if self.plan_save_failed && is_mission_ack(&self.frame[..n]) {
+                // Not stored, so not acknowledged: the ground station's upload times out.
+                self.stats.plan_acks_dropped += 1;
+                self.note_log(r);
+                continue;
+            }
             for (_, p) in self.peers.peers() {
                 if p.endpoint != link {
                     link = p.endpoint;
@@ -455,6 +484,39 @@ impl<L: Link, W: Write> Runner<L, W> {
         }
     }
 
+    /// Write the changed plans (`kinds`: `plan_bit`s) durably, in the loop (uploads are rare; the
+    /// step waits for the fsync instead of holding datagrams); false if a write failed.
+    fn persist_plans(&mut self, kinds: u8) -> bool {
+        let mut ok = true;
+        for file in &self.plans {
+            let kind = file.kind();
+            if kinds & plan_bit(kind) == 0 {
+                continue;
+            }
+            let ap = self.vehicle.autopilot();
+            let start = if kind == PlanKind::Mission {
+                ap.mission().store().start_seq()
+            } else {
+                0
+            };
+            let text = file.render(ap.plan_items(kind), start);
+            match file.write(&text) {
+                Ok(()) => self.stats.plan_saves += 1,
+                Err(e) => {
+                    ok = false;
+                    self.stats.plan_save_errors += 1;
+                    tracing::warn!(
+                        "cannot save the {} to {}: {e}; its MISSION_ACK is dropped (not \
+                         acknowledged), the plan stays in effect until exit",
+                        kind.name().to_ascii_lowercase(),
+                        file.path().display()
+                    );
+                }
+            }
+        }
+        ok
+    }
+
     /// Write the signing state now (due, or at exit); a failure is warned and counted.
     pub fn save_signing(&mut self) {
         let Some(store) = &self.signing else {
@@ -597,6 +659,13 @@ impl std::fmt::Display for Drops {
 }
 
 /// A PARAM_VALUE frame (the firmware's reply to a PARAM_SET, also to reads and lists).
+fn is_mission_ack(frame: &[u8]) -> bool {
+    matches!(
+        firmware_core::link::wire::Frames::new(frame).next(),
+        Some(Ok(f)) if f.msgid == <mavlink::dialects::common::MISSION_ACK_DATA as mavlink::MessageData>::ID
+    )
+}
+
 fn is_param_value(frame: &[u8]) -> bool {
     matches!(
         firmware_core::link::wire::Frames::new(frame).next(),
