@@ -14,7 +14,7 @@ starts floating on the water); when the mission does not end with NAV_LAND or RT
 sends NAV_LAND after the last item and waits for the vehicle to disarm on the surface.
 When the vehicle refuses, the script prints its reasons (MISSION_ACK and STATUSTEXT) and, for a
 plan made elsewhere, how far its plannedHomePosition is from the vehicle's home and how to start
-the SITL there (`sitl run --home LAT,LON,ALT`).
+the SITL there (`./scripts/sitl.sh --home LAT,LON,ALT`).
 Exit status: 0 flown, 1 refused or failed, 2 usage.
 """
 
@@ -22,13 +22,24 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from uauv import mission as ml  # noqa: E402
-from uauv.harness import HarnessError, Vehicle, mavlink, mavutil  # noqa: E402
+try:
+    from uauv import cli  # noqa: E402
+    from uauv import mission as ml  # noqa: E402
+    from uauv.harness import HarnessError, Vehicle, mavlink  # noqa: E402
+except ImportError as e:  # pymavlink missing: the wrong Python
+    # Run as ./fly_mission.py by a Python without the packages: the repository's .venv has them.
+    venv = Path(__file__).resolve().parent.parent / ".venv" / "bin" / "python"
+    if venv.exists() and not os.environ.get("UAUV_VENV_REEXEC"):
+        os.environ["UAUV_VENV_REEXEC"] = "1"
+        os.execv(str(venv), [str(venv), str(Path(__file__).resolve())] + sys.argv[1:])
+    sys.exit("error: %s; run it with the repository's virtual environment (.venv/bin/python %s; "
+             "see gcs-scripts/README.md)" % (e, Path(__file__).name))
 
 
 def parse_args(argv=None):
@@ -40,7 +51,7 @@ def parse_args(argv=None):
     src.add_argument("--waypoints", type=Path, help="waypoint list file")
     src.add_argument("--wp", action="append", metavar="N,E,ALT[,HOLD]",
                      help="waypoint relative to home, repeatable (metres; ALT < 0 is depth)")
-    ap.add_argument("--connect", default="udpin:0.0.0.0:14550", help="pymavlink connection string")
+    cli.add_vehicle_args(ap, "udpin:0.0.0.0:14550")
     ap.add_argument("--takeoff-alt", type=float, default=None,
                     help="altitude of the added NAV_TAKEOFF (default: first waypoint's)")
     ap.add_argument("--no-takeoff", action="store_true", help="do not add NAV_TAKEOFF")
@@ -94,7 +105,7 @@ def home_advice(plan, v: Vehicle) -> list:
     where = "%.1f km" % (d / 1e3) if d >= 10e3 else "%.0f m" % d
     return ["the plan was made for home %.7f, %.7f (%.1f m AMSL), %s from the vehicle's home "
             "%.7f, %.7f (%.1f m AMSL)" % (plan.home[0], plan.home[1], plan.home[2], where, vh[0], vh[1], vh[2]),
-            "to fly it, start the SITL there:  sitl run --home %.7f,%.7f,%.3f"
+            "to fly it, start the SITL there (from the repository):  ./scripts/sitl.sh --home %.7f,%.7f,%.3f"
             % (plan.home[0], plan.home[1], plan.home[2])]
 
 
@@ -103,13 +114,29 @@ def upload_or_explain(v: Vehicle, items, mission_type: int, what: str, out, advi
     n0 = len(v.state.statustexts)
     r = v.upload_mission(items, mission_type=mission_type)
     if r == mavlink.MAV_MISSION_ACCEPTED:
-        return True
+        return verify_upload(v, items, mission_type, what, out)
     v.wait_time(0.3)  # the STATUSTEXTs that explain the refusal follow the MISSION_ACK
     out("vehicle refused the %s: %s" % (what, ml.ack_name(r)))
     for (_ts, _sev, t) in v.state.statustexts[n0:]:
         out("  vehicle says: %s" % t)
     for line in advice:
         out(line)
+    return False
+
+
+def verify_upload(v: Vehicle, items, mission_type: int, what: str, out) -> bool:
+    """Download what the vehicle now holds and compare it with what was uploaded (another ground
+    station, or another vehicle answering, would show here)."""
+    got = v._locked(ml.download, mission_type=mission_type)
+    if len(got) == len(items) and all(a.same_as(b) for a, b in zip(items, got)):
+        out("the vehicle (system %d) holds the %s as uploaded (%d items)"
+            % (v.conn.target_system, what, len(got)))
+        return True
+    first = next((i for i, (a, b) in enumerate(zip(items, got)) if not a.same_as(b)),
+                 min(len(items), len(got)))
+    out("error: the vehicle's %s is not the one uploaded: it holds %d items, we sent %d (first "
+        "difference at item %d); another ground station may be changing it" % (what, len(got),
+                                                                             len(items), first))
     return False
 
 
@@ -157,7 +184,12 @@ def fly(v: Vehicle, items, args, out=print, plan=None) -> int:
         n_reached = len(s.reached)
         if s.mission_seq != last_seq:
             last_seq = s.mission_seq
+            # The vehicle's own count (MISSION_CURRENT.total), which must be ours.
             out("  [%7.1f s] current item %s of %s" % (v.sim_time_s, s.mission_seq, s.mission_total))
+            if s.mission_total is not None and s.mission_total != len(items):
+                out("error: the vehicle now runs a mission of %d items, not the %d uploaded: "
+                    "another ground station changed it" % (s.mission_total, len(items)))
+                return 1
         max_depth = max(max_depth, v.depth_m)
         if v.sim_time_s - last_report >= 1.0:
             last_report = v.sim_time_s
@@ -183,13 +215,19 @@ def fly(v: Vehicle, items, args, out=print, plan=None) -> int:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    conn = mavutil.mavlink_connection(args.connect, source_system=255,
-                                      source_component=mavlink.MAV_COMP_ID_MISSIONPLANNER)
-    v = Vehicle(conn)
-    print("waiting for the vehicle on %s" % args.connect)
+    # Local inputs first: a misspelled file is answered before any wait for the vehicle.
     try:
-        v.wait_connected(60)
         plan = ml.load_plan(args.plan) if args.plan else None
+        if args.waypoints is not None and not args.waypoints.is_file():
+            raise ml.MissionError("%s: no such waypoint list file" % args.waypoints)
+        cli.key_of(args)
+    except (HarnessError, ml.MissionError, OSError) as e:
+        return cli.fail(e)
+    try:
+        v = cli.connect(args)
+    except HarnessError as e:
+        return cli.fail(e)
+    try:
         items = build_items(args, v.home(), plan)
         if args.dry_run:
             print(ml.describe(items, v.home()))
@@ -198,8 +236,8 @@ def main(argv=None) -> int:
             return 0
         return fly(v, items, args, plan=plan)
     except (HarnessError, ml.MissionError) as e:
-        print("error: %s" % e, file=sys.stderr)
-        return 1
+        problem = v.signing_problem()
+        return cli.fail("%s%s" % (e, "; " + problem if problem else ""))
     finally:
         v.close()
 

@@ -4,6 +4,11 @@ Mavsdk`): take off from the water, dive through the surface to 3-5 m depth, clim
 
     ./mavsdk_mission.py                          # SITL default: udpin://0.0.0.0:14540
     ./mavsdk_mission.py udpin://0.0.0.0:14541    # e.g. the SITL started with --instance 1
+    ./mavsdk_mission.py --sysid 2                # several vehicles send here: fly system 2
+
+It prints the vehicle it flies (system id, home, firmware version) and refuses to guess when
+several vehicles answer on the URL. (MAVLink signing is not offered here: use fly_mission.py
+with --signing-key for a vehicle with signing on.)
 
 MAVSDK 4.x calls the C++ library in-process through ctypes (libcmavsdk.so ships in the wheel):
 there is no mavsdk_server to start and no gRPC. Each plugin is a class built from a System,
@@ -16,16 +21,31 @@ below the surface. The vehicle runs the arm-flip sequence itself where a leg cro
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import math
+import os
 import sys
 import time
+from pathlib import Path
 from typing import Callable, Optional
 
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
-from mavsdk.asyncio.plugins.action import ActionAsync
-from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
-from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+try:
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.info import InfoAsync
+    from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+except ImportError as e:  # mavsdk missing: the wrong Python
+    # Run as ./mavsdk_mission.py by a Python without the packages: the repository's .venv has them.
+    venv = Path(__file__).resolve().parent.parent / ".venv" / "bin" / "python"
+    if venv.exists() and not os.environ.get("UAUV_VENV_REEXEC"):
+        os.environ["UAUV_VENV_REEXEC"] = "1"
+        os.execv(str(venv), [str(venv), str(Path(__file__).resolve())] + sys.argv[1:])
+    sys.exit("error: %s; run it with the repository's virtual environment (.venv/bin/python %s; "
+             "see gcs-scripts/README.md)" % (e, Path(__file__).name))
+
+START_HINT = "start the SITL with ./scripts/sitl.sh (from the repository; --instance N for vehicle N)"
 
 EARTH_RADIUS_M = 6_378_137.0
 
@@ -57,9 +77,45 @@ def make_item(lat: float, lon: float, alt: float, speed_m_s: float, takeoff: boo
     return item
 
 
+async def choose_autopilot(mavsdk, url: str, sysid: Optional[int], wait_s: float,
+                           log: Callable[[str], None], settle_s: float = 1.5):
+    """The autopilot to fly: system `sysid`, or the only one that answers on `url` (after a
+    heartbeat period, `settle_s`, to hear any other); several without `sysid` is an error."""
+    t0 = time.monotonic()
+    next_note = t0 + 3.0
+    first_seen = None
+    while True:
+        found = {}
+        for system in await mavsdk.get_systems():
+            if await system.has_autopilot():
+                found[await system.get_system_id()] = system
+        now = time.monotonic()
+        if sysid is not None and sysid in found:
+            return found[sysid]
+        if sysid is None and found:
+            if len(found) > 1:
+                raise RuntimeError("several vehicles answer on %s: systems %s; choose one with --sysid N"
+                                   % (url, ", ".join(map(str, sorted(found)))))
+            first_seen = first_seen or now
+            if now - first_seen >= settle_s:
+                return next(iter(found.values()))
+        if now - t0 > wait_s:
+            heard = " (heard systems %s)" % ", ".join(map(str, sorted(found))) if found else ""
+            raise RuntimeError("no %s on %s within %.0f s%s; %s"
+                               % ("system %d" % sysid if sysid is not None else "autopilot", url,
+                                  wait_s, heard, START_HINT))
+        if now >= next_note:
+            log("still waiting for %s on %s (%.0f of %.0f s); %s"
+                % ("system %d" % sysid if sysid is not None else "an autopilot", url, now - t0,
+                   wait_s, START_HINT))
+            next_note = now + 5.0
+        await asyncio.sleep(0.1)
+
+
 async def fly(url: str = "udpin://0.0.0.0:14540", clock: Optional[Callable[[], float]] = None,
               log: Callable[[str], None] = print, timeout_s: float = 600.0,
-              waypoints=CROSS_SURFACE, speed_m_s: float = 1.0) -> dict:
+              waypoints=CROSS_SURFACE, speed_m_s: float = 1.0, sysid: Optional[int] = None,
+              wait_s: float = 60.0) -> dict:
     """Fly the mission; returns a report (progress seen, deepest depth, final state).
 
     `clock` is the time base of the timeouts (default wall-clock; the flight tests pass the
@@ -70,9 +126,7 @@ async def fly(url: str = "udpin://0.0.0.0:14540", clock: Optional[Callable[[], f
     try:
         await mavsdk.add_any_connection(url)
         log("waiting for the vehicle on %s" % url)
-        drone = await mavsdk.first_autopilot(timeout_s=60.0)
-        if drone is None:
-            raise RuntimeError("no autopilot found on %s" % url)
+        drone = await choose_autopilot(mavsdk, url, sysid, wait_s, log)
         telemetry = TelemetryAsync(drone)
         action = ActionAsync(drone)
         mission = MissionAsync(drone)
@@ -90,7 +144,14 @@ async def fly(url: str = "udpin://0.0.0.0:14540", clock: Optional[Callable[[], f
 
         await until(healthy, "health armable with home and global position", 60.0)
         home = await telemetry.home()
-        log("healthy; home %.7f %.7f" % (home.latitude_deg, home.longitude_deg))
+        try:
+            v = (await InfoAsync(drone).get_version())
+            firmware = "%d.%d.%d" % (v.flight_sw_major, v.flight_sw_minor, v.flight_sw_patch)
+        except Exception as e:  # the identity line must not stop the flight
+            firmware = "unknown (%s)" % e
+        log("vehicle: system %d, firmware %s, home %.7f, %.7f, %.1f m AMSL; healthy"
+            % (await drone.get_system_id(), firmware, home.latitude_deg, home.longitude_deg,
+               home.absolute_altitude_m))
 
         items = []
         for i, (n, e, alt) in enumerate(waypoints):
@@ -158,10 +219,18 @@ async def fly(url: str = "udpin://0.0.0.0:14540", clock: Optional[Callable[[], f
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    url = argv[0] if argv else "udpin://0.0.0.0:14540"
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("url", nargs="?", default="udpin://0.0.0.0:14540",
+                    help="MAVSDK connection URL (default %(default)s)")
+    ap.add_argument("--sysid", type=int, default=None, metavar="N",
+                    help="fly MAVLink system N (default: the one autopilot that answers)")
+    ap.add_argument("--wait", type=float, default=60.0, metavar="S",
+                    help="wait this many wall seconds for the vehicle (default %(default)s)")
+    args = ap.parse_args(argv)
     try:
-        asyncio.run(fly(url))
+        asyncio.run(fly(args.url, sysid=args.sysid, wait_s=args.wait))
     except Exception as e:  # a user script: say what failed and exit non-zero
         print("error: %s: %s" % (type(e).__name__, e), file=sys.stderr)
         return 1

@@ -162,7 +162,7 @@ def test_plan_made_far_away_refused_with_distance_and_the_way_to_fly_it(sitl_fac
     assert "vehicle refused the mission: MAV_MISSION_INVALID" in text, text
     assert re.search(r"vehicle says: Mission refused: item 0 is \d+ km from home", text), text
     assert "vehicle says: Farthest allowed: MIS_MAX_DIST 1000 m" in text, text
-    hint = "sitl run --home %.7f,%.7f,%.3f" % p.home
+    hint = "./scripts/sitl.sh --home %.7f,%.7f,%.3f" % p.home
     assert hint in text, text
     assert "km from the vehicle's home" in text, text
     assert v.download_mission() == []

@@ -221,13 +221,16 @@ impl fmt::Display for ModeEvent {
             ModeEvent::Changed { from, to, cause } => {
                 write!(f, "Mode {from} -> {to}: {}", cause.text())
             }
-            ModeEvent::Refused { mode, why } => {
-                let why = match why {
-                    Refusal::Disarmed => "disarmed",
-                    Refusal::Tilted => "not level",
-                };
-                write!(f, "Crossing refused in {mode}: {why}")
-            }
+            // Not level is a wait, normal before most crossings (the flip goes ahead once the
+            // vehicle levels); only disarmed is a refusal.
+            ModeEvent::Refused {
+                mode,
+                why: Refusal::Tilted,
+            } => write!(f, "Crossing in {mode}: waiting for level"),
+            ModeEvent::Refused {
+                mode,
+                why: Refusal::Disarmed,
+            } => write!(f, "Crossing refused in {mode}: disarmed"),
         }
     }
 }
@@ -734,12 +737,17 @@ mod tests {
             ..inputs()
         };
         assert_eq!(run_for(&mut m, &inp, 2.0), MediumMode::EntryDecel);
+        let ev = drain(&mut m);
         assert_eq!(
-            drain(&mut m),
+            ev,
             [ModeEvent::Refused {
                 mode: MediumMode::EntryDecel,
                 why: Refusal::Tilted
             }]
+        );
+        assert_eq!(
+            ev[0].to_string(),
+            "Crossing in ENTRY_DECEL: waiting for level"
         );
         assert_eq!(run_for(&mut m, &inp, 6.5), MediumMode::Surface);
         assert_eq!(m.arm_command_rad(), 0.0);

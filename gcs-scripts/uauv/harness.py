@@ -17,6 +17,7 @@ A vehicle that stops sending altogether (crashed or hung process) raises Vehicle
 from __future__ import annotations
 
 import atexit
+import errno
 import math
 import os
 import re
@@ -94,6 +95,47 @@ class VehicleSilent(HarnessError):
 
 class CommandFailed(HarnessError):
     """A COMMAND_LONG/INT was not accepted (or not answered)."""
+
+
+class SeveralVehicles(HarnessError):
+    """Several vehicles answer on the connection and no system id was chosen."""
+
+
+class SigningTrouble(HarnessError):
+    """The vehicle signs its frames and drops ours (no key, or another key)."""
+
+
+# How to start the vehicle, for the messages that wait for it.
+START_HINT = "start the SITL with ./scripts/sitl.sh (from the repository; --instance N for vehicle N)"
+
+
+def signing_key(key_file: Optional[str] = None, passphrase: Optional[str] = None) -> Optional[bytes]:
+    """The 32-byte MAVLink signing key: from a file of 64 hex digits (what `sitl run
+    --signing-key-file` reads) or a passphrase hashed with SHA-256 (as MAVProxy's `signing setup
+    PASSPHRASE` does). None when neither is given."""
+    import hashlib
+
+    if key_file is not None and passphrase is not None:
+        raise HarnessError("give the signing key as a file or a passphrase, not both")
+    if passphrase is not None:
+        return hashlib.sha256(passphrase.encode("utf-8")).digest()
+    if key_file is None:
+        return None
+    try:
+        text = Path(key_file).read_text().strip()
+    except OSError as e:
+        raise HarnessError("cannot read the signing key file %s: %s" % (key_file, e.strerror))
+    if not re.fullmatch(r"[0-9a-fA-F]{64}", text):
+        # Never quote the file: it may hold a secret in the wrong format.
+        raise HarnessError("signing key file %s: expected 64 hex digits (e.g. printf %%s PASSPHRASE "
+                           "| sha256sum | cut -c1-64)" % key_file)
+    return bytes.fromhex(text)
+
+
+def firmware_version(v: int) -> str:
+    """AUTOPILOT_VERSION.flight_sw_version as major.minor.patch and its FIRMWARE_VERSION_TYPE."""
+    kind = {0: "dev", 64: "alpha", 128: "beta", 192: "rc", 255: "official"}.get(v & 0xFF, "type %d" % (v & 0xFF))
+    return "%d.%d.%d %s" % (v >> 24, (v >> 16) & 0xFF, (v >> 8) & 0xFF, kind)
 
 
 def result_name(result: int) -> str:
@@ -226,9 +268,13 @@ class Sitl:
                 self.start(self.gcs_port or free_udp_port(), sdk_port=port)
             else:
                 raise ValueError("side is gcs or sdk")
+        vehicle_kw.setdefault("sysid", self.sysid)
         v = Vehicle(conn, sitl=self, **vehicle_kw)
         v.wait_connected(wait_heartbeat_wall_s)
         self.vehicles.append(v)
+        if os.environ.get("UAUV_HARNESS_QUIET") != "1":
+            # pytest shows it with a failing test's captured output.
+            print(v.identify())
         return v
 
     def restart(self, **vehicle_kw) -> "Vehicle":
@@ -334,8 +380,22 @@ class Vehicle:
     """
 
     def __init__(self, conn, sitl: Optional[Sitl] = None, silence_wall_s: float = 15.0,
-                 heartbeat_wall_period_s: float = 0.25, record_trajectory: bool = True):
+                 heartbeat_wall_period_s: float = 0.25, record_trajectory: bool = True,
+                 sysid: Optional[int] = None, key: Optional[bytes] = None):
+        """sysid: talk to that system only (None: the one vehicle that answers; several is an
+        error). key: the 32-byte MAVLink signing key (see `signing_key`): our frames are signed."""
         self.conn = conn
+        self.want_sysid = sysid
+        self.key = key
+        # Every autopilot heard: system id -> the address its datagrams come from.
+        self.systems: Dict[int, object] = {}
+        self.signed_by_vehicle = False
+        self._sig_count = 0
+        self._datagram_addr = None
+        self._wrap_udp(conn)
+        if key is not None:
+            # Accept unsigned frames too: a vehicle with signing off, which we then say.
+            conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=lambda _mav, _id: True)
         self.sitl = sitl
         self.silence_wall_s = silence_wall_s
         self.heartbeat_wall_period_s = heartbeat_wall_period_s
@@ -354,9 +414,53 @@ class Vehicle:
         self._text_chunks: Dict[int, Dict[int, str]] = {}  # STATUSTEXT id -> chunk_seq -> text
         conn.message_hooks.append(self._on_message)
 
+    def _wrap_udp(self, conn) -> None:
+        """On a listening UDP socket (udpin), remember which address each datagram came from, and
+        send only to the chosen vehicle's address once one is chosen (pymavlink sends to every
+        address that ever sent to it: with two vehicles on one port, both would get our frames)."""
+        if not isinstance(conn, mavutil.mavudp) or not conn.udp_server:
+            return
+        recv0 = conn.recv
+
+        def recv(n=None):
+            try:
+                data, addr = conn.port.recvfrom(mavutil.UDP_MAX_PACKET_LEN)
+            except socket.error as e:
+                if e.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
+                    return ""
+                raise
+            conn.clients.add(addr)
+            conn.clients_last_alive[addr] = time.time()
+            self._datagram_addr = addr
+            return data
+
+        def write(buf):
+            chosen = conn.target_system
+            for addr in list(conn.clients):
+                owner = self._owner_of(addr)
+                if owner is None or chosen == 0 or owner == chosen:
+                    try:
+                        conn.port.sendto(buf, addr)
+                    except socket.error:
+                        pass
+
+        conn.recv = recv
+        conn.write = write
+        self._recv0 = recv0
+
+    def _owner_of(self, addr) -> Optional[int]:
+        for sid, a in self.systems.items():
+            if a == addr:
+                return sid
+        return None
+
     # -- receiving --------------------------------------------------------------------------------
 
     def _on_message(self, _conn, m) -> None:
+        # pymavlink counts every signed frame it parses (checked or not): this one was signed if
+        # the count moved.
+        sc = self.conn.mav.signing.sig_count
+        signed, self._sig_count = sc != self._sig_count, sc
         t = m.get_type()
         if t == "BAD_DATA":
             return
@@ -365,6 +469,9 @@ class Vehicle:
             self.state.last[t] = m
             self.state.counts[t] = self.state.counts.get(t, 0) + 1
             return
+        if t == "HEARTBEAT" and m.get_srcComponent() == mavlink.MAV_COMP_ID_AUTOPILOT1 \
+                and m.type != mavlink.MAV_TYPE_GCS:
+            self.systems[m.get_srcSystem()] = self._datagram_addr
         if m.get_srcSystem() != self.conn.target_system and self.conn.target_system not in (0,):
             return
         if m.get_srcComponent() != mavlink.MAV_COMP_ID_AUTOPILOT1:
@@ -376,6 +483,8 @@ class Vehicle:
         for types, box in self._collectors:
             if t in types:
                 box.append(m)
+        if signed:
+            self.signed_by_vehicle = True
         tb = getattr(m, "time_boot_ms", None)
         if tb is not None and t != "HEARTBEAT":
             s.sim_time_s = tb / 1000.0
@@ -505,33 +614,137 @@ class Vehicle:
         except OSError:
             pass
 
-    def wait_connected(self, wall_timeout_s: float = 30.0) -> None:
-        """Wait (wall clock: the process is starting) for the first autopilot HEARTBEAT and one
-        timestamped message, then lock the connection's target ids onto the vehicle."""
-        deadline = time.monotonic() + wall_timeout_s
+    def wait_connected(self, wall_timeout_s: float = 30.0, progress: Optional[Callable[[str], None]] = None,
+                       where: str = "") -> None:
+        """Wait (wall clock: the process is starting) for an autopilot HEARTBEAT and one
+        timestamped message, then lock the connection's target ids onto the vehicle.
+
+        With `sysid` (see __init__) it waits for that system. Without, it listens one heartbeat
+        period of the first vehicle (until its second HEARTBEAT) and raises SeveralVehicles if
+        another one answered meanwhile. `progress` (e.g. print) hears every few seconds what is
+        awaited and how to start the SITL; `where` names the connection in those lines."""
+        t_start = time.monotonic()
+        deadline = t_start + wall_timeout_s
+        next_note = t_start + 3.0
+        counts: Dict[int, int] = {}
+        chosen: Optional[int] = None
+        want = self.want_sysid
+        what = ("system %d's HEARTBEAT" % want) if want is not None else "a vehicle's HEARTBEAT"
         while time.monotonic() < deadline:
             if self.sitl is not None and self.sitl.proc is not None and not self.sitl.alive():
                 raise HarnessError("SITL exited during start-up (code %s): %s\nstderr:\n%s"
                                    % (self.sitl.proc.returncode, " ".join(self.sitl.cmd),
                                       self.sitl.stderr_tail()))
+            if progress is not None and time.monotonic() >= next_note:
+                heard = ("; heard only system %s" % ", ".join(map(str, sorted(self.systems)))) \
+                    if self.systems else ""
+                progress("still waiting for %s%s (%.0f of %.0f s)%s; %s"
+                         % (what, " on " + where if where else "", time.monotonic() - t_start,
+                            wall_timeout_s, heard, START_HINT))
+                next_note = time.monotonic() + 5.0
             with self._lock:
                 m = self.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
-            if m is not None and m.get_srcComponent() == mavlink.MAV_COMP_ID_AUTOPILOT1 \
-                    and m.type != mavlink.MAV_TYPE_GCS:
-                self.conn.target_system = m.get_srcSystem()
-                self.conn.target_component = m.get_srcComponent()
-                self._on_message(self.conn, m)
+            if m is None or m.get_srcComponent() != mavlink.MAV_COMP_ID_AUTOPILOT1 \
+                    or m.type == mavlink.MAV_TYPE_GCS:
+                continue
+            sid = m.get_srcSystem()
+            self.systems[sid] = self._datagram_addr
+            counts[sid] = counts.get(sid, 0) + 1
+            if want is not None:
+                if sid == want:
+                    chosen = sid
+                    break
+                continue
+            first = next(iter(counts))
+            # The first vehicle's second HEARTBEAT: a heartbeat period in which any other
+            # vehicle on this port has sent one too.
+            if counts[first] >= 2 or len(counts) > 1:
+                if len(counts) > 1:
+                    break
+                chosen = first
                 break
-        else:
+        if chosen is None and want is None and len(counts) == 1:
+            chosen = next(iter(counts))  # only one heartbeat before the deadline
+        if want is None and len(self.systems) > 1:
+            raise SeveralVehicles("several vehicles answer%s: %s; choose one with --sysid N "
+                                  "(the harness: Vehicle(..., sysid=N))"
+                                  % (" on " + where if where else "", self.systems_text()))
+        if chosen is None:
             extra = ""
             if self.sitl is not None:
                 extra = "\ncommand: %s\nstderr:\n%s" % (" ".join(self.sitl.cmd), self.sitl.stderr_tail())
-            raise HarnessError("no HEARTBEAT from the SITL within %.0f s%s" % (wall_timeout_s, extra))
+            elif self.systems:
+                extra = "; heard %s" % self.systems_text()
+            else:
+                extra = "; %s" % START_HINT
+            raise HarnessError("no %s within %.0f s%s%s" % (what, wall_timeout_s,
+                                                             " on " + where if where else "", extra))
+        self.conn.target_system = chosen
+        self.conn.target_component = mavlink.MAV_COMP_ID_AUTOPILOT1
         self._last_rx_wall = time.monotonic()
+        if self.systems.get(chosen) is not None:
+            self.vehicle_addr = self.systems[chosen]
         while self.state.sim_time_s is None:
             self.pump(0.1)
             if time.monotonic() > deadline + 10:
                 raise HarnessError("vehicle sends HEARTBEAT but no message with time_boot_ms")
+
+    def systems_text(self) -> str:
+        return ", ".join("system %d (from %s)" % (sid, "%s:%d" % a if a else "?")
+                         for sid, a in sorted(self.systems.items()))
+
+    def signing_problem(self) -> Optional[str]:
+        """Why the vehicle will drop our frames, if it will: it signs and we have no key, or it
+        signs with another key, or it said it dropped frames ("Signing: dropped ...")."""
+        sg = self.conn.mav.signing
+        if self.key is None and self.signed_by_vehicle:
+            return ("the vehicle signs its frames (signing on) and drops unsigned ones: give its key "
+                    "with --signing-key FILE (64 hex digits) or --signing-passphrase TEXT")
+        if self.key is not None and sg.badsig_count > 0 and sg.goodsig_count == 0:
+            return ("the vehicle signs with another key than ours (%d frames with a signature we "
+                    "cannot check): check --signing-key / --signing-passphrase" % sg.badsig_count)
+        if self.key is not None and sg.goodsig_count > 0:
+            return None  # our key checks out: a drop notice is about another client's frames
+        for (_ts, _sev, txt) in self.state.statustexts:
+            if txt.startswith("Signing: dropped"):
+                return "the vehicle drops our frames; it says: %s" % txt
+        return None
+
+    def identify(self, timeout_wall_s: float = 2.0) -> str:
+        """One line naming the vehicle: system id, where it sends from, firmware (from
+        AUTOPILOT_VERSION), home (HOME_POSITION) and signing. Never raises: what it cannot learn
+        it says it does not know."""
+        sid = self.conn.target_system
+        addr = self.systems.get(sid)
+        parts = ["system %d component %d%s" % (sid, self.conn.target_component,
+                                               " at %s:%d" % addr if addr else "")]
+        problem = self.signing_problem()
+        if problem is None:
+            try:
+                r, av = self.request("AUTOPILOT_VERSION", timeout_s=3.0) if sid else (None, None)
+            except HarnessError:
+                r, av = None, None
+            if av is not None:
+                custom = bytes(av.flight_custom_version).rstrip(b"\0").decode("ascii", "replace")
+                parts.append("firmware %s%s" % (firmware_version(av.flight_sw_version),
+                                                " (%s)" % custom if custom else ""))
+            else:
+                parts.append("firmware unknown (no AUTOPILOT_VERSION)")
+            try:
+                self.home()
+            except HarnessError:
+                pass
+        hb = self.state.heartbeat
+        if hb is not None:
+            parts.append("%s %s" % (modes.name_of(hb.custom_mode), "armed" if self.armed else "disarmed"))
+        h = self.state.home
+        parts.append("home %.7f, %.7f, %.1f m AMSL" % h if h else "home not known yet")
+        parts.append("signing %s" % ("on" if self.signed_by_vehicle else "off")
+                     + ("" if self.key is None else " (our key: %s)" % ("accepted" if self.conn.mav.signing.goodsig_count else "not confirmed")))
+        line = "vehicle: " + ", ".join(parts)
+        if problem:
+            line += "\n" + "warning: " + problem
+        return line
 
     # -- simple state -------------------------------------------------------------------------
 
@@ -905,11 +1118,20 @@ class Vehicle:
         """Upload; returns the MISSION_ACK type."""
         return self._locked(missionlib.upload, items, **kw)
 
-    def upload_mission_ok(self, items: Sequence[missionlib.Item]) -> None:
+    def upload_mission_ok(self, items: Sequence[missionlib.Item], verify: bool = True) -> None:
+        """Upload that must be accepted; with `verify`, the mission is downloaded again and must
+        be the one sent (HarnessError naming the first difference otherwise)."""
         r = self.upload_mission(items)
         if r != mavlink.MAV_MISSION_ACCEPTED:
             raise HarnessError("mission of %d items refused: %s; STATUSTEXT %r"
                                % (len(items), missionlib.ack_name(r), self.statustexts()[-3:]))
+        if verify:
+            got = self.download_mission()
+            bad = [i for i, (a, b) in enumerate(zip(items, got)) if not a.same_as(b)]
+            if len(got) != len(items) or bad:
+                raise HarnessError("system %d holds another mission than the one uploaded: %d items, "
+                                   "%d sent%s" % (self.conn.target_system, len(got), len(items),
+                                                  "; item %d differs" % bad[0] if bad else ""))
 
     def download_mission(self) -> List[missionlib.Item]:
         return self._locked(missionlib.download)

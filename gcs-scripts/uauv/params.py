@@ -33,6 +33,14 @@ class ParamError(RuntimeError):
     """A parameter could not be read or set; the message says why."""
 
 
+class UnknownParam(ParamError):
+    """The vehicle answered PARAM_ERROR DOES_NOT_EXIST: it has no parameter of that name."""
+
+    def __init__(self, name: str):
+        super().__init__("the vehicle has no parameter %r (PARAM_ERROR DOES_NOT_EXIST)" % name)
+        self.name = name
+
+
 @dataclass
 class Param:
     """One PARAM_VALUE, decoded."""
@@ -91,9 +99,16 @@ def drain(conn) -> None:
 def _recv_param(conn, timeout_s: float, name: Optional[str] = None, index: Optional[int] = None):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        m = conn.recv_match(type="PARAM_VALUE", blocking=True,
+        m = conn.recv_match(type=["PARAM_VALUE", "PARAM_ERROR"], blocking=True,
                             timeout=min(0.2, max(0.0, deadline - time.monotonic())))
         if m is None or m.get_srcSystem() != conn.target_system:
+            continue
+        if m.get_type() == "PARAM_ERROR":
+            # The vehicle answers an unknown name at once: no need to wait for the timeout.
+            if (name is not None and _name(m.param_id) == name
+                    and m.error == mavlink.MAV_PARAM_ERROR_DOES_NOT_EXIST
+                    and m.target_system in (0, conn.mav.srcSystem)):
+                raise UnknownParam(name)
             continue
         p = from_msg(m)
         if name is not None and p.name != name:

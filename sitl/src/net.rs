@@ -10,11 +10,12 @@
 //!   does the kernel when a socket's receive buffer is full (read from `/proc/net/udp` on
 //!   Linux: [`NetStats::rx_socket_drops`]).
 
+use std::collections::VecDeque;
 use std::io;
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
-use tokio::sync::mpsc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use tokio::sync::{mpsc, Notify};
 
 /// Largest datagram accepted [bytes]. A MAVLink 2 frame is at most 280 bytes; several may share a
 /// datagram. Larger datagrams are dropped and counted, never truncated and passed on.
@@ -27,6 +28,10 @@ pub const CHANNEL_CAPACITY: usize = 4096;
 /// `net.core.rmem_max`, 4 MiB on the dev machine; the default is ~208 KiB): ~4000 small
 /// datagrams, 0.4 s of a 10 k/s flood, so a socket thread descheduled for a moment drops none.
 pub const RECV_BUFFER_BYTES: usize = 4 << 20;
+/// Outgoing datagrams each destination may have waiting, per class (the vehicle's own messages,
+/// replies): a fair share of [`CHANNEL_CAPACITY`] among an endpoint's peers, so a flooding client
+/// fills only its own share.
+pub const OUT_QUEUE_PER_PEER: usize = CHANNEL_CAPACITY / MAX_PEERS_PER_ENDPOINT;
 /// A peer silent this long (simulated) may give its slot to a new one when the table is full [us].
 pub const PEER_STALE_US: u64 = 30_000_000;
 
@@ -287,6 +292,132 @@ impl Drop for NetThread {
     }
 }
 
+/// MAVLink message ids of the answers to a client's requests (parameters, commands, missions,
+/// files, logs, time sync). Everything else the vehicle sends is its own: HEARTBEAT, the
+/// telemetry streams, STATUSTEXT.
+const REPLY_MSG_IDS: &[u32] = &[
+    4,   // PING
+    22,  // PARAM_VALUE
+    39,  // MISSION_ITEM
+    40,  // MISSION_REQUEST
+    44,  // MISSION_COUNT
+    47,  // MISSION_ACK
+    51,  // MISSION_REQUEST_INT
+    73,  // MISSION_ITEM_INT
+    77,  // COMMAND_ACK
+    110, // FILE_TRANSFER_PROTOCOL
+    111, // TIMESYNC
+    118, // LOG_ENTRY
+    120, // LOG_DATA
+    345, // PARAM_ERROR
+];
+
+/// Whether a datagram (one frame, as the loop sends them) is a reply to a request; from the
+/// frame's message id, read without parsing (MAVLink 2 bytes 7..10, MAVLink 1 byte 5).
+pub fn is_reply(bytes: &[u8]) -> bool {
+    let id = match bytes {
+        [0xFD, _, _, _, _, _, _, a, b, c, ..] => u32::from_le_bytes([*a, *b, *c, 0]),
+        [0xFE, _, _, _, _, id, ..] => u32::from(*id),
+        _ => return false,
+    };
+    REPLY_MSG_IDS.contains(&id)
+}
+
+/// One destination's waiting datagrams, in order, and how many of them are replies.
+#[derive(Debug)]
+struct PeerOut {
+    addr: SocketAddr,
+    frames: VecDeque<Vec<u8>>,
+    replies: usize,
+}
+
+/// An endpoint's outgoing datagrams: a queue per destination, served in turn (round robin). A
+/// destination holds at most `per_peer` replies and `2 * per_peer` datagrams in all, so a flood
+/// of requests fills the replies' share (for the flooding clients and for the others, to whom
+/// the vehicle also sends every reply) and what no longer fits is dropped and counted, while
+/// the vehicle's HEARTBEAT and telemetry always find room. Each destination's datagrams keep
+/// their order: a signed frame sent after a newer one would be refused as a replay.
+#[derive(Debug)]
+pub struct FairQueue {
+    peers: Vec<PeerOut>,
+    next: usize,
+    per_peer: usize,
+}
+
+impl FairQueue {
+    /// An empty queue holding at most `per_peer` replies per destination.
+    pub fn new(per_peer: usize) -> Self {
+        Self {
+            peers: Vec::new(),
+            next: 0,
+            per_peer: per_peer.max(1),
+        }
+    }
+
+    /// Queue `bytes` for `addr`; false when its share is full (the datagram is dropped).
+    pub fn push(&mut self, addr: SocketAddr, bytes: Vec<u8>) -> bool {
+        let i = match self.peers.iter().position(|p| p.addr == addr) {
+            Some(i) => i,
+            None => {
+                self.peers.push(PeerOut {
+                    addr,
+                    frames: VecDeque::new(),
+                    replies: 0,
+                });
+                self.peers.len() - 1
+            }
+        };
+        let p = &mut self.peers[i];
+        let reply = is_reply(&bytes);
+        if (reply && p.replies >= self.per_peer) || p.frames.len() >= 2 * self.per_peer {
+            return false;
+        }
+        p.replies += usize::from(reply);
+        p.frames.push_back(bytes);
+        true
+    }
+
+    /// The next datagram to send: the next destination's oldest.
+    pub fn pop(&mut self) -> Option<(SocketAddr, Vec<u8>)> {
+        if self.peers.is_empty() {
+            return None;
+        }
+        let i = self.next % self.peers.len();
+        let p = &mut self.peers[i];
+        let bytes = p.frames.pop_front();
+        if let Some(b) = &bytes {
+            p.replies -= usize::from(is_reply(b));
+        }
+        let addr = p.addr;
+        if p.frames.is_empty() {
+            // An idle destination leaves the rotation; the last one takes its place and turn.
+            self.peers.swap_remove(i);
+            self.next = i;
+        } else {
+            self.next = i + 1;
+        }
+        bytes.map(|b| (addr, b))
+    }
+
+    /// Datagrams waiting.
+    pub fn len(&self) -> usize {
+        self.peers.iter().map(|p| p.frames.len()).sum()
+    }
+
+    /// True when nothing waits.
+    pub fn is_empty(&self) -> bool {
+        self.peers.is_empty()
+    }
+}
+
+/// The loop's side of an endpoint's [`FairQueue`], and the wake-up of its send task.
+#[derive(Debug)]
+struct OutQueue {
+    queue: Mutex<FairQueue>,
+    ready: Notify,
+    closed: AtomicBool,
+}
+
 /// The real transport: one UDP socket per endpoint, each served by a receive task and a send task
 /// on a tokio runtime the caller provides.
 pub struct UdpLink {
@@ -294,8 +425,17 @@ pub struct UdpLink {
     /// Each socket's inode (Linux), to find its line in `/proc/net/udp`.
     inodes: Vec<u64>,
     inbound: mpsc::Receiver<Datagram>,
-    outbound: Vec<mpsc::Sender<(SocketAddr, Vec<u8>)>>,
+    outbound: Vec<Arc<OutQueue>>,
     counters: Arc<NetCounters>,
+}
+
+impl Drop for UdpLink {
+    fn drop(&mut self) {
+        for q in &self.outbound {
+            q.closed.store(true, Ordering::Relaxed);
+            q.ready.notify_one();
+        }
+    }
 }
 
 impl UdpLink {
@@ -313,9 +453,18 @@ impl UdpLink {
         let _entered = runtime.enter();
         for (e, cfg) in endpoints.iter().enumerate() {
             let std_socket = std::net::UdpSocket::bind(cfg.bind).map_err(|err| {
+                let hint = if err.kind() == io::ErrorKind::AddrInUse {
+                    "; another SITL runs on these ports? start this one with --instance 1 \
+                     (ports +1, system id 2), or give --gcs-bind/--sdk-bind"
+                } else {
+                    ""
+                };
                 io::Error::new(
                     err.kind(),
-                    format!("{} endpoint: cannot bind {}: {err}", cfg.name, cfg.bind),
+                    format!(
+                        "{} endpoint: cannot bind {}: {err}{hint}",
+                        cfg.name, cfg.bind
+                    ),
                 )
             })?;
             std_socket.set_nonblocking(true)?;
@@ -330,15 +479,19 @@ impl UdpLink {
             local.push(std_socket.local_addr()?);
             inodes.extend(socket_inode(&std_socket));
             let socket = Arc::new(tokio::net::UdpSocket::from_std(std_socket)?);
-            let (out_tx, out_rx) = mpsc::channel(CHANNEL_CAPACITY);
-            outbound.push(out_tx);
+            let out = Arc::new(OutQueue {
+                queue: Mutex::new(FairQueue::new(OUT_QUEUE_PER_PEER)),
+                ready: Notify::new(),
+                closed: AtomicBool::new(false),
+            });
+            outbound.push(out.clone());
             runtime.spawn(receive_task(
                 e,
                 socket.clone(),
                 in_tx.clone(),
                 counters.clone(),
             ));
-            runtime.spawn(send_task(socket, out_rx, counters.clone()));
+            runtime.spawn(send_task(socket, out, counters.clone()));
         }
         Ok(Self {
             local,
@@ -416,10 +569,16 @@ impl Link for UdpLink {
     }
 
     fn send(&mut self, endpoint: usize, addr: SocketAddr, bytes: &[u8]) {
-        let Some(tx) = self.outbound.get(endpoint) else {
+        let Some(out) = self.outbound.get(endpoint) else {
             return;
         };
-        if tx.try_send((addr, bytes.to_vec())).is_err() {
+        let queued = match out.queue.lock() {
+            Ok(mut q) => q.push(addr, bytes.to_vec()),
+            Err(_) => false,
+        };
+        if queued {
+            out.ready.notify_one();
+        } else {
             bump(&self.counters.tx_queue_full);
         }
     }
@@ -467,13 +626,22 @@ async fn receive_task(
 
 async fn send_task(
     socket: Arc<tokio::net::UdpSocket>,
-    mut from_loop: mpsc::Receiver<(SocketAddr, Vec<u8>)>,
+    from_loop: Arc<OutQueue>,
     counters: Arc<NetCounters>,
 ) {
-    while let Some((addr, bytes)) = from_loop.recv().await {
-        match socket.send_to(&bytes, addr).await {
-            Ok(_) => bump(&counters.tx_datagrams),
-            Err(_) => bump(&counters.tx_errors),
+    loop {
+        let next = match from_loop.queue.lock() {
+            Ok(mut q) => q.pop(),
+            Err(_) => return,
+        };
+        match next {
+            Some((addr, bytes)) => match socket.send_to(&bytes, addr).await {
+                Ok(_) => bump(&counters.tx_datagrams),
+                Err(_) => bump(&counters.tx_errors),
+            },
+            None if from_loop.closed.load(Ordering::Relaxed) => return,
+            // A permit stored by a push between the pop and here wakes it at once.
+            None => from_loop.ready.notified().await,
         }
     }
 }
@@ -499,6 +667,54 @@ mod tests {
                 default_remote: addr("127.0.0.1:14540"),
             },
         ]
+    }
+
+    fn frame(msgid: u32) -> Vec<u8> {
+        let id = msgid.to_le_bytes();
+        vec![0xFD, 0, 0, 0, 0, 1, 1, id[0], id[1], id[2], 0, 0]
+    }
+
+    #[test]
+    fn test_fair_queue_flooded_peer_keeps_heartbeats_and_others_their_turn() {
+        // GIVEN a queue whose reply share is full for the flooding client and the quiet one
+        let (flooder, quiet) = (addr("127.0.0.1:40001"), addr("127.0.0.1:40002"));
+        let mut q = FairQueue::new(4);
+        for _ in 0..10 {
+            q.push(flooder, frame(77));
+            q.push(quiet, frame(77));
+        }
+        assert_eq!(q.len(), 8);
+        assert!(!q.push(quiet, frame(22)), "reply share full");
+        // WHEN the vehicle's heartbeat and telemetry come after the flood of COMMAND_ACKs
+        for id in [0, 30, 0, 30] {
+            assert!(q.push(flooder, frame(id)));
+            assert!(q.push(quiet, frame(id)));
+        }
+        // THEN they are queued, behind the replies in the order they came (signed frames must
+        // keep their timestamps' order), and the two peers are served in turn
+        let order: Vec<_> = std::iter::from_fn(|| q.pop())
+            .map(|(a, b)| (a == quiet, b[7]))
+            .collect();
+        assert_eq!(order.len(), 16);
+        assert!(order.windows(2).all(|w| w[0].0 != w[1].0), "{order:?}");
+        for peer in [false, true] {
+            let ids: Vec<u8> = order.iter().filter(|o| o.0 == peer).map(|o| o.1).collect();
+            assert_eq!(ids, [77, 77, 77, 77, 0, 30, 0, 30]);
+        }
+        assert!(q.is_empty());
+        // AND the share is for replies: own messages fill up to twice it
+        for _ in 0..8 {
+            assert!(q.push(quiet, frame(0)));
+        }
+        assert!(!q.push(quiet, frame(0)));
+    }
+
+    #[test]
+    fn test_is_reply_reads_the_message_id() {
+        assert!(is_reply(&frame(22)) && is_reply(&frame(345)) && is_reply(&frame(77)));
+        assert!(!is_reply(&frame(0)) && !is_reply(&frame(30)) && !is_reply(&frame(253)));
+        assert!(is_reply(&[0xFE, 9, 0, 1, 1, 22, 0, 0]));
+        assert!(!is_reply(&[0xFD, 1]) && !is_reply(&[]));
     }
 
     #[test]

@@ -43,6 +43,65 @@ pub struct Series {
     pub mode_number: Vec<u8>,
     /// m g of the vehicle [N], drawn beside U1.
     pub weight_n: f64,
+    /// Vertical speed, up [m/s] (the crossing figure; empty: not drawn).
+    pub vertical_speed_m_s: Vec<f64>,
+    /// Immersion ratio ks (0 in the air, 1 submerged).
+    pub ks: Vec<f64>,
+    /// Half-thickness eps of the transition layer [m] (eq. (20)); 0: not drawn.
+    pub layer_eps_m: f64,
+}
+
+/// A stretch of one crossing phase: the entry (modes 1-3), the exit (5-6) or SURFACE (7), from
+/// `t0_s` to `t1_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    /// "entry", "exit" or "surface".
+    pub kind: &'static str,
+    /// Start [s].
+    pub t0_s: f64,
+    /// End [s].
+    pub t1_s: f64,
+}
+
+/// The crossing phases of a run from its mode numbers (Figure 5), each as long as its modes
+/// last; a run that never crosses has none.
+pub fn phases(t_s: &[f64], mode_number: &[u8]) -> Vec<Phase> {
+    let kind = |m: u8| match m {
+        1..=3 => Some("entry"),
+        5 | 6 => Some("exit"),
+        7 => Some("surface"),
+        _ => None,
+    };
+    let mut out: Vec<Phase> = Vec::new();
+    let mut open: Option<(&'static str, f64)> = None;
+    for (i, (&t, &m)) in t_s.iter().zip(mode_number).enumerate() {
+        let k = kind(m);
+        if let Some((ok, t0)) = open {
+            if k != Some(ok) {
+                out.push(Phase {
+                    kind: ok,
+                    t0_s: t0,
+                    t1_s: t,
+                });
+                open = None;
+            }
+        }
+        if open.is_none() {
+            if let Some(k) = k {
+                open = Some((k, t));
+            }
+        }
+        if i + 1 == t_s.len() {
+            if let Some((ok, t0)) = open {
+                out.push(Phase {
+                    kind: ok,
+                    t0_s: t0,
+                    t1_s: t,
+                });
+            }
+        }
+    }
+    out
 }
 
 /// DejaVu Sans (Bitstream Vera license, `sitl/assets/DejaVuSans-LICENSE.txt`).
@@ -96,6 +155,57 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// [`range`], widened to at least `min_span` around its middle: a path that hardly moves along
+/// an axis (a vertical dive's top view) gets a readable axis instead of ticks a millimetre apart.
+pub(crate) fn range_min_span(values: impl Iterator<Item = f64>, min_span: f64) -> (f64, f64) {
+    let (lo, hi) = range(values);
+    if hi - lo >= min_span {
+        return (lo, hi);
+    }
+    let mid = (lo + hi) / 2.0;
+    (mid - min_span / 2.0, mid + min_span / 2.0)
+}
+
+/// The drawable pieces of a line: runs of points with finite coordinates, each point held
+/// inside `[lo, hi]` (the panel's range). A non-finite value (a gap in the log) ends a piece:
+/// drawn as a point, plotters would send the line off the panel.
+pub(crate) fn segments(
+    points: impl Iterator<Item = (f64, f64)>,
+    (lo, hi): (f64, f64),
+) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for (x, y) in points {
+        if x.is_finite() && y.is_finite() {
+            if let Some(cur) = out.last_mut() {
+                cur.push((x, y.clamp(lo, hi)));
+            }
+        } else if out.last().is_some_and(|c| !c.is_empty()) {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|c| !c.is_empty());
+    out
+}
+
+/// A line as separate two-point strokes: plotters joins the segments of a wide polyline with
+/// miter joins, which at a sharp turn (a thrust dropping to 0 and back) shoot far past the
+/// points and out of the panel; strokes have no joins.
+fn strokes(
+    pieces: &[Vec<(f64, f64)>],
+    style: ShapeStyle,
+) -> impl Iterator<Item = PathElement<(f64, f64)>> + '_ {
+    pieces.iter().flat_map(move |p| {
+        let pairs: Vec<_> = if p.len() == 1 {
+            vec![PathElement::new(vec![p[0], p[0]], style)]
+        } else {
+            p.windows(2)
+                .map(|w| PathElement::new(vec![w[0], w[1]], style))
+                .collect()
+        };
+        pairs
+    })
+}
+
 fn time_panel(
     area: &DrawingArea<BitMapBackend, Shift>,
     title: &str,
@@ -130,11 +240,9 @@ fn time_panel(
             ShapeStyle::from(&l.color).stroke_width(2)
         };
         let color = l.color;
+        let pieces = segments(t.iter().copied().zip(l.values.iter().copied()), (y0, y1));
         chart
-            .draw_series(LineSeries::new(
-                t.iter().copied().zip(l.values.iter().copied()),
-                style,
-            ))
+            .draw_series(strokes(&pieces, style))
             .map_err(err)?
             .label(l.name)
             .legend(move |(x, y)| {
@@ -159,8 +267,8 @@ fn xy_panel(
     actual: &[(f64, f64)],
     ideal: &[(f64, f64)],
 ) -> anyhow::Result<()> {
-    let (x0, x1) = range(actual.iter().chain(ideal).map(|p| p.0));
-    let (y0, y1) = range(actual.iter().chain(ideal).map(|p| p.1));
+    let (x0, x1) = range_min_span(actual.iter().chain(ideal).map(|p| p.0), XY_MIN_SPAN_M);
+    let (y0, y1) = range_min_span(actual.iter().chain(ideal).map(|p| p.1), XY_MIN_SPAN_M);
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FAMILY, 18))
         .margin(8)
@@ -181,14 +289,25 @@ fn xy_panel(
         .map_err(err)?
         .label("ideal path")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], GREY.stroke_width(2)));
+    let pieces = segments(actual.iter().copied(), (y0, y1));
     chart
-        .draw_series(LineSeries::new(
-            actual.iter().copied(),
-            C[0].stroke_width(2),
-        ))
+        .draw_series(strokes(&pieces, C[0].stroke_width(2)))
         .map_err(err)?
         .label("practical path")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], C[0].stroke_width(2)));
+    // Start and end marked: a path seen end-on (a vertical dive from above) is a point.
+    if let (Some(a), Some(b)) = (actual.first(), actual.last()) {
+        chart
+            .draw_series([Circle::new(*a, 5, C[2].filled())])
+            .map_err(err)?
+            .label("start")
+            .legend(|(x, y)| Circle::new((x + 9, y), 4, C[2].filled()));
+        chart
+            .draw_series([Circle::new(*b, 5, C[1].stroke_width(2))])
+            .map_err(err)?
+            .label("end")
+            .legend(|(x, y)| Circle::new((x + 9, y), 4, C[1].stroke_width(2)));
+    }
     chart
         .configure_series_labels()
         .label_font((FAMILY, 13))
@@ -198,6 +317,9 @@ fn xy_panel(
         .map_err(err)?;
     Ok(())
 }
+
+/// Smallest axis span of the 2D path views [m].
+const XY_MIN_SPAN_M: f64 = 1.0;
 
 fn path3d(run: &Series, file: &Path) -> anyhow::Result<()> {
     let root = BitMapBackend::new(file, (900, 800)).into_drawing_area();
@@ -444,6 +566,130 @@ fn rotors(run: &Series, file: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn phase_color(kind: &str) -> RGBColor {
+    match kind {
+        "entry" => RGBColor(255, 190, 120),
+        "exit" => RGBColor(150, 220, 150),
+        _ => RGBColor(200, 200, 200),
+    }
+}
+
+/// The crossing figure: altitude (negative: depth) against time with the water surface, the
+/// transition layer |z| <= eps and the crossing phases shaded, each crossing's duration
+/// written on it; the vertical speed; the immersion ratio ks.
+fn crossing(run: &Series, file: &Path) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(file, (1000, 1000)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (top, rest) = root.split_vertically(480);
+    let (mid, bottom) = rest.split_vertically(260);
+    let t = &run.t_s;
+    let (t0, t1) = (
+        t.first().copied().unwrap_or(0.0),
+        t.last().copied().unwrap_or(1.0).max(1e-3),
+    );
+    let z: Vec<f64> = run.position_enu_m.iter().map(|p| p[2]).collect();
+    let eps = run.layer_eps_m;
+    let (y0, y1) = range(z.iter().copied().chain([-eps, eps]));
+    let phases = phases(t, &run.mode_number);
+    let mut chart = ChartBuilder::on(&top)
+        .caption(
+            format!("{}: crossing, altitude (below 0: depth)", run.name),
+            (FAMILY, 18),
+        )
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(64)
+        .build_cartesian_2d(t0..t1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("z [m]")
+        .max_light_lines(1)
+        .label_style((FAMILY, 13))
+        .draw()
+        .map_err(err)?;
+    for (i, kind) in ["entry", "exit", "surface"].into_iter().enumerate() {
+        let shaded: Vec<_> = phases.iter().filter(|p| p.kind == kind).collect();
+        if shaded.is_empty() {
+            continue;
+        }
+        let color = phase_color(kind);
+        let name = ["entry (ENTRY_*)", "exit (EXIT_*)", "SURFACE"][i];
+        chart
+            .draw_series(
+                shaded
+                    .iter()
+                    .map(|p| Rectangle::new([(p.t0_s, y0), (p.t1_s, y1)], color.mix(0.5).filled())),
+            )
+            .map_err(err)?
+            .label(name)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.filled()));
+    }
+    if eps > 0.0 {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(t0, -eps), (t1, eps)],
+                RGBColor(120, 170, 230).mix(0.3).filled(),
+            )))
+            .map_err(err)?
+            .label(format!("transition layer |z| <= {eps} m"))
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 5), (x + 18, y + 5)],
+                    RGBColor(120, 170, 230).mix(0.5).filled(),
+                )
+            });
+    }
+    chart
+        .draw_series(LineSeries::new(
+            [(t0, 0.0), (t1, 0.0)],
+            C[0].stroke_width(1),
+        ))
+        .map_err(err)?
+        .label("water surface")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], C[0].stroke_width(1)));
+    let pieces = segments(t.iter().copied().zip(z.iter().copied()), (y0, y1));
+    chart
+        .draw_series(strokes(&pieces, BLACK.stroke_width(2)))
+        .map_err(err)?;
+    // Each crossing's duration, written above its band.
+    let label_y = y1 - (y1 - y0) * 0.06;
+    chart
+        .draw_series(phases.iter().filter(|p| p.kind != "surface").map(|p| {
+            Text::new(
+                format!("{} {:.2} s", p.kind, p.t1_s - p.t0_s),
+                (p.t0_s, label_y),
+                (FAMILY, 13),
+            )
+        }))
+        .map_err(err)?;
+    chart
+        .configure_series_labels()
+        .label_font((FAMILY, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()
+        .map_err(err)?;
+    let vz = [Line {
+        name: "vertical speed (up)",
+        values: run.vertical_speed_m_s.clone(),
+        color: C[1],
+        thin: false,
+    }];
+    time_panel(&mid, "vertical speed", "[m/s]", t, &vz)?;
+    let ks = [Line {
+        name: "ks (0 air, 1 submerged)",
+        values: run.ks.clone(),
+        color: C[2],
+        thin: false,
+    }];
+    time_panel(&bottom, "immersion ratio ks", "", t, &ks)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
 /// Draw every plot of `run` into `dir` (`NAME-path3d.png`, ...); returns the files written.
 pub fn plot_all(run: &Series, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     ensure_font()?;
@@ -451,12 +697,13 @@ pub fn plot_all(run: &Series, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         return Err(anyhow!("plot: the run recorded no samples"));
     }
     type Plot = fn(&Series, &Path) -> anyhow::Result<()>;
-    let plots: [(&str, Plot); 5] = [
+    let plots: [(&str, Plot); 6] = [
         ("path3d", path3d),
         ("path2d", path2d),
         ("attitude", attitude),
         ("effort", effort),
         ("rotors", rotors),
+        ("crossing", crossing),
     ];
     let mut files = Vec::new();
     for (name, f) in plots {
@@ -465,4 +712,68 @@ pub fn plot_all(run: &Series, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         files.push(file);
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn test_phases_of_a_dive_and_a_climb() {
+        let t: Vec<f64> = (0..10).map(f64::from).collect();
+        let m = [0, 1, 2, 3, 4, 4, 5, 6, 0, 0];
+        assert_eq!(
+            phases(&t, &m),
+            vec![
+                Phase {
+                    kind: "entry",
+                    t0_s: 1.0,
+                    t1_s: 4.0
+                },
+                Phase {
+                    kind: "exit",
+                    t0_s: 6.0,
+                    t1_s: 8.0
+                },
+            ]
+        );
+        // A phase still open at the end closes there; no crossing, no phase.
+        assert_eq!(phases(&t[..3], &[0, 7, 7]).len(), 1);
+        assert!(phases(&t, &[0; 10]).is_empty());
+    }
+
+    #[test]
+    fn test_gaps_split_lines_and_points_stay_in_the_panel() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        let v = [1.0, 2.0, f64::NAN, 3.0, f64::INFINITY, 0.0];
+        let (lo, hi) = range(v.iter().copied());
+        // The range covers the finite values only, padded.
+        assert!(lo < 0.0 && hi > 3.0 && hi < 3.5, "{lo} {hi}");
+        let pieces = segments(t.iter().copied().zip(v.iter().copied()), (lo, hi));
+        assert_eq!(
+            pieces,
+            vec![
+                vec![(0.0, 1.0), (1.0, 2.0)],
+                vec![(3.0, 3.0)],
+                vec![(5.0, 0.0)]
+            ]
+        );
+        for (_, y) in pieces.iter().flatten() {
+            assert!((lo..=hi).contains(y));
+        }
+        // A value outside the range (never from `range`, but from a fixed one) is held inside.
+        let held = segments([(0.0, -5.0), (1.0, 5.0)].into_iter(), (0.0, 1.0));
+        assert_eq!(held, vec![vec![(0.0, 0.0), (1.0, 1.0)]]);
+        assert!(segments([(0.0, f64::NAN)].into_iter(), (0.0, 1.0)).is_empty());
+    }
+
+    #[test]
+    fn test_a_vertical_dive_from_above_gets_a_readable_span() {
+        // x and y never move: a span of XY_MIN_SPAN_M around them, not a millimetre
+        let (lo, hi) = range_min_span([2.0, 2.0, 2.0].into_iter(), XY_MIN_SPAN_M);
+        assert_eq!((lo, hi), (1.5, 2.5));
+        // a path that moves keeps its own padded range
+        let (lo, hi) = range_min_span([0.0, 10.0].into_iter(), XY_MIN_SPAN_M);
+        assert!(lo < 0.0 && hi > 10.0 && hi - lo < 12.0);
+    }
 }

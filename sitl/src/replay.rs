@@ -309,7 +309,8 @@ pub fn main(args: ReplayArgs) -> anyhow::Result<()> {
         result?;
         w.write_all(buf.as_bytes())
     })?;
-    tracing::info!(
+    // A plain line on stdout, as the other commands print their results.
+    println!(
         "replay: {} steps of {} s, {} -> {}",
         n,
         plant.params().dt_s(),
@@ -334,6 +335,10 @@ pub fn write_atomically(
         std::process::id()
     ));
     let result = (|| -> std::io::Result<()> {
+        // `--output out/states.csv` in a fresh clone: make the directory.
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)?;
+        }
         let file = std::fs::File::create(&tmp)?;
         let mut w = std::io::BufWriter::new(file);
         write(&mut w)?;

@@ -13,7 +13,7 @@ use crate::link::outbox::Outbox;
 use crate::link::streams::{id, IntervalError, StreamScheduler, STREAMS};
 use crate::link::telemetry::{self, Snapshot, TargetSnapshot};
 use crate::link::text::Text;
-use crate::modes::Cause;
+use crate::modes::{Cause, Refusal};
 use crate::text;
 use mavlink::dialects::common::*;
 use mavlink::MessageData;
@@ -334,6 +334,11 @@ pub fn medium_event_text(e: &ModeEvent) -> (MavSeverity, Text) {
                 (None, _) => (MavSeverity::MAV_SEVERITY_INFO, text!("{}", e)),
             }
         }
+        // Waiting for level is normal before a crossing: info, not a warning.
+        ModeEvent::Refused {
+            why: Refusal::Tilted,
+            ..
+        } => (MavSeverity::MAV_SEVERITY_INFO, text!("{}", e)),
         ModeEvent::Refused { .. } => (MavSeverity::MAV_SEVERITY_WARNING, text!("{}", e)),
     }
 }

@@ -17,6 +17,20 @@ pub const PRIMARY_LINK_ID: u8 = 0;
 /// stays well below this.
 pub const CAPACITY: usize = 48;
 
+/// Slots only the vehicle's own messages (HEARTBEAT, telemetry, STATUSTEXT) may take: the
+/// replies to a flood of requests fill at most `CAPACITY - OWN_RESERVE`, so they never crowd
+/// out the heartbeat.
+pub const OWN_RESERVE: usize = 8;
+
+/// Whether a message id is a reply to a client's request (parameters, commands, missions, files,
+/// logs, time sync) rather than one of the vehicle's own messages.
+pub fn is_reply(msgid: u32) -> bool {
+    matches!(
+        msgid,
+        4 | 22 | 39 | 40 | 44 | 47 | 51 | 73 | 77 | 110 | 111 | 118 | 120 | 345
+    )
+}
+
 /// Ring buffer of encoded MAVLink 2 frames.
 struct FrameQueue {
     frames: [MAVLinkV2MessageRaw; CAPACITY],
@@ -121,7 +135,10 @@ impl Outbox {
     /// Queue a frame already encoded with a header from [`Self::header`] (payloads the typed
     /// dialect cannot express).
     pub fn push(&mut self, frame: MAVLinkV2MessageRaw) {
-        if self.queue.push(frame) {
+        if is_reply(frame.message_id()) && self.queue.len >= CAPACITY - OWN_RESERVE {
+            self.queue.overflowed = self.queue.overflowed.saturating_add(1);
+            self.not_sent = self.not_sent.wrapping_add(1);
+        } else if self.queue.push(frame) {
             self.sent = self.sent.wrapping_add(1);
         } else {
             self.not_sent = self.not_sent.wrapping_add(1);
@@ -321,6 +338,30 @@ mod tests {
         assert_eq!(ids.len(), CAPACITY + 1);
         assert!(ids[..CAPACITY].iter().all(|&id| id == 0));
         assert_eq!(ids[CAPACITY], 253);
+    }
+
+    #[test]
+    fn test_replies_leave_room_for_the_heartbeat() {
+        // GIVEN an outbox filled with replies (COMMAND_ACKs to a flood of commands)
+        let mut tx = Outbox::new(1, 1);
+        let ack = MavMessage::COMMAND_ACK(mavlink::dialects::common::COMMAND_ACK_DATA::default());
+        for _ in 0..CAPACITY {
+            tx.send(&ack);
+        }
+        // THEN the replies stop short of the reserve, counted as not sent
+        assert_eq!(tx.len(), CAPACITY - OWN_RESERVE);
+        assert_eq!(tx.counts().0 as usize, CAPACITY - OWN_RESERVE);
+        // AND the vehicle's own heartbeats still fit
+        for _ in 0..OWN_RESERVE {
+            tx.send(&heartbeat());
+        }
+        assert_eq!(tx.len(), CAPACITY);
+        let ids: std::vec::Vec<u32> = tx
+            .drain_messages()
+            .iter()
+            .map(mavlink::Message::message_id)
+            .collect();
+        assert_eq!(ids.iter().filter(|&&id| id == 0).count(), OWN_RESERVE);
     }
 
     #[test]

@@ -33,11 +33,11 @@ pub struct CampaignArgs {
     /// The campaign file (params/campaigns/NAME.toml); with --merge, the shard directories.
     #[arg(value_name = "CAMPAIGN.toml|SHARD_DIR")]
     pub inputs: Vec<PathBuf>,
-    /// Number of runs [default: the file's].
-    #[arg(long, value_name = "N")]
+    /// Number of runs, 1..=10000000 [default: the file's].
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_runs)]
     pub runs: Option<u64>,
     /// Seed of the draws [default: the file's].
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Runs flown at once [default: every core].
     #[arg(long, value_name = "J")]
@@ -88,6 +88,15 @@ pub fn parse_shard(s: &str) -> Result<(u64, u64), String> {
         return Err(bad());
     }
     Ok((i, n))
+}
+
+/// A run count in 1..=10000000 (negative numbers reach here to be refused clearly).
+pub fn parse_runs(s: &str) -> Result<u64, String> {
+    match s.trim().parse::<i128>() {
+        Ok(n) if (1..=10_000_000).contains(&n) => Ok(n as u64),
+        Ok(n) => Err(format!("{n} runs: give 1 to 10000000")),
+        Err(_) => Err(format!("{s:?} is not a whole number of runs")),
+    }
 }
 
 /// `DIR/campaign.json`: the inputs, the shard, the command line.
@@ -585,4 +594,22 @@ fn watch_ctrl_c(stop: Arc<AtomicBool>) {
             eprintln!("aborted");
             std::process::exit(130);
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn test_runs_out_of_range_say_so() {
+        assert_eq!(parse_runs("12"), Ok(12));
+        for (bad, why) in [
+            ("-5", "-5 runs"),
+            ("0", "0 runs"),
+            ("x", "not a whole number"),
+        ] {
+            let e = parse_runs(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+    }
 }

@@ -75,8 +75,11 @@ struct CampaignFile {
     waypoints: Option<String>,
     #[serde(default)]
     home: Option<[f64; 3]>,
-    runs: u64,
-    seed: u64,
+    // Either may come from the command line instead (--runs, --seed).
+    #[serde(default)]
+    runs: Option<u64>,
+    #[serde(default)]
+    seed: Option<u64>,
     #[serde(default)]
     firmware_model: FirmwareModel,
     #[serde(default)]
@@ -219,6 +222,12 @@ pub fn read_inputs(
     for s in &vehicle.sets {
         vehicle_origin.push_str(&format!(" + --set {s}"));
     }
+    let runs = runs
+        .or(f.runs)
+        .with_context(|| format!("{origin}: no `runs = N` in the file; add it or give --runs N"))?;
+    let seed = seed
+        .or(f.seed)
+        .with_context(|| format!("{origin}: no `seed = S` in the file; add it or give --seed S"))?;
     Ok(Inputs {
         format: MANIFEST_FORMAT,
         campaign_origin: origin,
@@ -227,8 +236,8 @@ pub fn read_inputs(
         base_text,
         vehicle_origin,
         vehicle_toml: params.to_toml_string(),
-        runs: runs.unwrap_or(f.runs),
-        seed: seed.unwrap_or(f.seed),
+        runs,
+        seed,
     })
 }
 
@@ -770,6 +779,29 @@ mod tests {
         let mut i = inputs(HEAD);
         i.runs = 0;
         assert!(format!("{:#}", Campaign::build(i).unwrap_err()).contains("runs"));
+    }
+
+    #[test]
+    fn seed_and_runs_from_the_command_line_and_the_real_typo_reported() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.toml");
+        let vehicle = crate::cli::ParamArgs::default();
+        // No seed in the file: --seed gives it; without, the error says how.
+        std::fs::write(&path, "scenario = \"water-step\"\nruns = 2\n").unwrap();
+        let i = read_inputs(&path, &vehicle, None, Some(7)).unwrap();
+        assert_eq!((i.runs, i.seed), (2, 7));
+        let e = format!(
+            "{:#}",
+            read_inputs(&path, &vehicle, None, None).unwrap_err()
+        );
+        assert!(e.contains("--seed S"), "{e}");
+        // A misspelled key is the error, not a missing seed.
+        std::fs::write(&path, "scenario = \"water-step\"\nruns = 2\nsed = 1\n").unwrap();
+        let e = format!(
+            "{:#}",
+            read_inputs(&path, &vehicle, None, Some(1)).unwrap_err()
+        );
+        assert!(e.contains("sed"), "{e}");
     }
 
     #[test]

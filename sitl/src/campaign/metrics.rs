@@ -331,7 +331,7 @@ pub fn evaluate(
             let refused = events
                 .iter()
                 .rev()
-                .find(|(t, e)| in_window(*t) && *t > after && e.starts_with("Crossing refused"));
+                .find(|(t, e)| in_window(*t) && *t > after && is_refusal(e));
             let v = match refused {
                 Some((t, e)) => fail(*t, &format!("crossing-refused: {e}; {why}")),
                 None => fail(end_t, &why),
@@ -343,6 +343,12 @@ pub fn evaluate(
 
 /// A difference of simulated times, to the microsecond (times are whole steps; this drops the
 /// rounding noise of the subtraction).
+/// A mode event that held a crossing back: a refusal, or a wait for level that may have ended
+/// in the timeout (the firmware's `ModeEvent::Refused` texts).
+fn is_refusal(event: &str) -> bool {
+    event.starts_with("Crossing refused") || event.ends_with("waiting for level")
+}
+
 fn micro(dt_s: f64) -> f64 {
     (dt_s * 1e6).round() / 1e6
 }
@@ -455,7 +461,7 @@ mod tests {
             "crossing-timeout: Mode ENTRY_FLIP -> SURFACE: timeout (t = 2.000 s)"
         );
         // A refusal retried successfully does not explain a miss at the end.
-        let ev = vec![(0.5, "Crossing refused in AIR: not level".to_string())];
+        let ev = vec![(0.5, "Crossing in AIR: waiting for level".to_string())];
         let far = Goal::Reach([5.0, 0.0, -1.0]);
         let (_, v) = evaluate(&s, &ev, (0.0, 3.5), &far, &p, RULES);
         assert!(v.failure.starts_with("not-completed: final error"), "{v:?}");
@@ -463,7 +469,7 @@ mod tests {
         let (_, v) = evaluate(&s, &ev, (0.0, 3.5), &Goal::Reach(t), &p, RULES);
         assert!(
             v.failure
-                .starts_with("crossing-refused: Crossing refused in AIR"),
+                .starts_with("crossing-refused: Crossing in AIR: waiting for level"),
             "{v:?}"
         );
         // Non-finite and tilt.

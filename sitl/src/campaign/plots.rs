@@ -120,16 +120,76 @@ fn bounds(v: &[f64]) -> (f64, f64) {
     }
 }
 
-fn histogram(path: &Path, title: &str, v: &[f64]) -> anyhow::Result<()> {
+/// A column's name as an axis label: words and its unit, `time_to_complete_s` -> "time to
+/// complete [s]", `plant.vehicle.mass_kg` -> "plant.vehicle.mass [kg]".
+pub fn axis_label(column: &str) -> String {
+    const UNITS: [(&str, &str); 12] = [
+        ("_kg_m3", "kg/m^3"),
+        ("_m_s2", "m/s^2"),
+        ("_m_s", "m/s"),
+        ("_rad_s", "rad/s"),
+        ("_m3", "m^3"),
+        ("_deg", "deg"),
+        ("_rad", "rad"),
+        ("_kg", "kg"),
+        ("_hz", "Hz"),
+        ("_j", "J"),
+        ("_m", "m"),
+        ("_s", "s"),
+    ];
+    let (base, index) = match column.find('[') {
+        Some(i) => (&column[..i], &column[i..]),
+        None => (column, ""),
+    };
+    for (suffix, unit) in UNITS {
+        if let Some(stem) = base.strip_suffix(suffix) {
+            return format!("{}{index} [{unit}]", stem.replace('_', " "));
+        }
+    }
+    format!("{}{index}", base.replace('_', " "))
+}
+
+/// Counts of `v` in `bins` equal-width bins over its bounds.
+pub fn histogram_counts(v: &[f64], bins: usize) -> (f64, f64, Vec<u32>) {
     let (lo, hi) = bounds(v);
-    let bins = 20usize;
     let w = (hi - lo) / bins as f64;
     let mut counts = vec![0u32; bins];
     for x in v {
         let i = (((x - lo) / w) as usize).min(bins - 1);
         counts[i] += 1;
     }
-    let top = f64::from(counts.iter().copied().max().unwrap_or(1)) * 1.1;
+    (lo, hi, counts)
+}
+
+/// Success rate per bin of `x` (None for a bin no run fell in: no data, not 0 %).
+pub fn success_bins(x: &[f64], ok: &[bool], bins: usize) -> (f64, f64, Vec<Option<f64>>) {
+    let (lo, hi) = bounds(x);
+    let w = (hi - lo) / bins as f64;
+    let mut n = vec![(0u32, 0u32); bins];
+    for (v, s) in x.iter().zip(ok) {
+        let i = (((v - lo) / w) as usize).min(bins - 1);
+        n[i].0 += 1;
+        n[i].1 += u32::from(*s);
+    }
+    let rates = n
+        .iter()
+        .map(|&(all, good)| (all > 0).then(|| f64::from(good) / f64::from(all)))
+        .collect();
+    (lo, hi, rates)
+}
+
+/// Top of a count axis and how many labels it takes: whole numbers only, at most 10.
+fn count_axis(max_count: u32) -> (f64, usize) {
+    let top = (f64::from(max_count.max(1)) * 1.1).ceil();
+    (top, (top as usize + 1).min(10))
+}
+
+fn histogram(path: &Path, column: &str, v: &[f64]) -> anyhow::Result<()> {
+    let bins = 20usize;
+    let (lo, hi, counts) = histogram_counts(v, bins);
+    let w = (hi - lo) / bins as f64;
+    let (top, y_labels) = count_axis(counts.iter().copied().max().unwrap_or(1));
+    let title = format!("{}: {} runs", axis_label(column), v.len());
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let mut chart = ChartBuilder::on(&root)
@@ -141,8 +201,10 @@ fn histogram(path: &Path, title: &str, v: &[f64]) -> anyhow::Result<()> {
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc(title)
-        .y_desc("runs")
+        .x_desc(axis_label(column))
+        .y_desc("runs per bin")
+        .y_labels(y_labels)
+        .y_label_formatter(&|y| format!("{y:.0}"))
         .max_light_lines(1)
         .label_style((FAMILY, 13))
         .draw()
@@ -158,19 +220,16 @@ fn histogram(path: &Path, title: &str, v: &[f64]) -> anyhow::Result<()> {
 }
 
 fn success_vs(path: &Path, column: &str, x: &[f64], ok: &[bool]) -> anyhow::Result<()> {
-    let (lo, hi) = bounds(x);
     let bins = 10usize;
+    let (lo, hi, rates) = success_bins(x, ok, bins);
     let w = (hi - lo) / bins as f64;
-    let mut n = vec![(0u32, 0u32); bins];
-    for (v, s) in x.iter().zip(ok) {
-        let i = (((v - lo) / w) as usize).min(bins - 1);
-        n[i].0 += 1;
-        n[i].1 += u32::from(*s);
-    }
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(format!("success rate against {column}"), (FAMILY, 20))
+        .caption(
+            format!("success rate against {}", axis_label(column)),
+            (FAMILY, 20),
+        )
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(56)
@@ -178,17 +237,26 @@ fn success_vs(path: &Path, column: &str, x: &[f64], ok: &[bool]) -> anyhow::Resu
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc(column)
-        .y_desc("success rate (bars: bins of runs)")
+        .x_desc(axis_label(column))
+        .y_desc("success rate [%] (bars: bins; grey: no runs)")
+        .y_label_formatter(&|y| format!("{:.0}", y * 100.0))
         .max_light_lines(1)
         .label_style((FAMILY, 13))
         .draw()
         .map_err(err)?;
     chart
-        .draw_series(n.iter().enumerate().filter(|(_, c)| c.0 > 0).map(|(i, c)| {
+        .draw_series(rates.iter().enumerate().map(|(i, r)| {
             let x0 = lo + i as f64 * w;
-            let rate = f64::from(c.1) / f64::from(c.0);
-            Rectangle::new([(x0, 0.0), (x0 + w * 0.95, rate)], C[2].mix(0.8).filled())
+            match r {
+                Some(rate) => {
+                    Rectangle::new([(x0, 0.0), (x0 + w * 0.95, *rate)], C[2].mix(0.8).filled())
+                }
+                // No run in this bin: no data, drawn as a light band, not as 0 %.
+                None => Rectangle::new(
+                    [(x0, 0.0), (x0 + w * 0.95, 1.05)],
+                    RGBColor(200, 200, 200).mix(0.35).filled(),
+                ),
+            }
         }))
         .map_err(err)?;
     // each run as a tick at 0 (failed) or 1 (succeeded)
@@ -288,7 +356,7 @@ pub fn plot_all(t: &Table, dir: &Path) -> anyhow::Result<Vec<String>> {
     let rho: Vec<(String, f64)> = correlations(t, metric).into_iter().take(10).collect();
     if !rho.is_empty() {
         let f = dir.join(format!("correlation-{metric}.png"));
-        correlation_plot(&f, metric, &rho)?;
+        correlation_plot(&f, &axis_label(metric), &rho)?;
         files.push(f);
     }
     Ok(files
@@ -300,6 +368,31 @@ pub fn plot_all(t: &Table, dir: &Path) -> anyhow::Result<Vec<String>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn axis_labels_counts_and_empty_bins() {
+        assert_eq!(axis_label("time_to_complete_s"), "time to complete [s]");
+        assert_eq!(
+            axis_label("plant.vehicle.mass_kg"),
+            "plant.vehicle.mass [kg]"
+        );
+        assert_eq!(
+            axis_label("start.position_enu_m[0]"),
+            "start.position enu[0] [m]"
+        );
+        assert_eq!(axis_label("peak_tilt_deg"), "peak tilt [deg]");
+        assert_eq!(axis_label("success"), "success");
+        // Counts: every value in a bin, whole-number axis.
+        let v = [0.0, 0.1, 0.1, 0.9, 1.0];
+        let (lo, hi, counts) = histogram_counts(&v, 4);
+        assert_eq!((lo, hi), (0.0, 1.0));
+        assert_eq!(counts, vec![3, 0, 0, 2]);
+        assert_eq!(count_axis(3), (4.0, 5));
+        assert_eq!(count_axis(700), (771.0, 10)); // 770.000...1 in f64, rounded up
+                                                  // A bin without runs is no data, not 0 % success.
+        let (_, _, rates) = success_bins(&v, &[true, false, true, false, false], 4);
+        assert_eq!(rates, vec![Some(2.0 / 3.0), None, None, Some(0.0)]);
+    }
 
     #[test]
     fn spearman_ranks_monotone_and_reversed_relations() {

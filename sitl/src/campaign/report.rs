@@ -142,7 +142,11 @@ pub fn json(t: &Table, meta: &Meta) -> serde_json::Value {
 }
 
 fn rerun(meta: &Meta, run: u64) -> String {
-    format!("sitl campaign --rerun {} --run {run}", meta.dir)
+    // As it runs from the repository, built or not.
+    format!(
+        "cargo run --release -q -p sitl -- campaign --rerun {} --run {run}",
+        meta.dir
+    )
 }
 
 fn fmt(v: &serde_json::Value) -> String {

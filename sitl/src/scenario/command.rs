@@ -127,6 +127,9 @@ pub fn series_of(
         arm_angle_rad: s.iter().map(|x| x.arm_angle_rad).collect(),
         mode_number: s.iter().map(|x| x.mode.number()).collect(),
         weight_n,
+        vertical_speed_m_s: s.iter().map(|x| x.velocity_enu_m_s[2]).collect(),
+        ks: s.iter().map(|x| x.ks).collect(),
+        layer_eps_m: crate::plant::params::VehicleParams::chen2019().medium.eps_m,
     }
 }
 

@@ -23,7 +23,12 @@ pub struct RunArgs {
     pub params: crate::cli::ParamArgs,
     /// Simulated seconds per wall-clock second; `inf` runs as fast as the machine can. Only how
     /// long the loop sleeps depends on it (see docs/sitl.md, "Time").
-    #[arg(long, default_value_t = 1.0, value_name = "N")]
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        value_name = "N",
+        allow_negative_numbers = true
+    )]
     pub speedup: f64,
     /// Vehicle instance N: bound ports +N, SDK remote port +N, system id 1+N (PX4's multi-vehicle
     /// convention). Explicit address flags are used as given.
@@ -313,6 +318,12 @@ mod tests {
         .unwrap();
         assert_eq!(c.system_id, 42);
         assert_eq!(c.endpoints[1].bind, "127.0.0.1:0".parse().unwrap());
+    }
+
+    #[test]
+    fn test_negative_speedup_is_refused_as_a_number() {
+        let e = parse(&["--speedup", "-10"]).unwrap_err();
+        assert!(e.contains("--speedup -10 must be a positive number"), "{e}");
     }
 
     #[test]

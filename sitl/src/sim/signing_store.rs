@@ -114,6 +114,10 @@ impl SigningFile {
         let Some(record) = record else {
             return self.clear().map(|_| ());
         };
+        // A fresh data directory (a new --instance or --data-dir) does not exist yet.
+        if let Some(dir) = self.path.parent() {
+            fs::create_dir_all(dir)?;
+        }
         let tmp = self.tmp_path();
         let mut opts = OpenOptions::new();
         opts.write(true).create(true).truncate(true);
@@ -296,6 +300,22 @@ mod tests {
         assert!(!cleared.signing_on());
         assert!(line.starts_with("signing off; cleared"), "{line}");
         assert!(!store.path().exists());
+    }
+
+    #[test]
+    fn test_key_file_on_a_data_directory_not_made_yet() {
+        // GIVEN a data directory that does not exist (a new --instance or --data-dir)
+        let dir = tempfile::tempdir().unwrap();
+        let kf = key_file(dir.path(), &"cd".repeat(32));
+        let data = dir.path().join("sitl-data").join("8");
+        let store = SigningFile::new(&data);
+        // WHEN the vehicle starts with a key file
+        let mut ap = autopilot();
+        let line = provision(&mut ap, &store, false, Some(&kf)).unwrap();
+        // THEN the directory is made and the key stored in it
+        assert!(ap.signing_on(), "{line}");
+        assert!(store.path().exists());
+        assert!(store.load().unwrap().is_some());
     }
 
     #[test]
