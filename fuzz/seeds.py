@@ -40,10 +40,10 @@ AP_SYS, AP_COMP = 1, 1
 
 # Messages the autopilot handles (receive.rs, the mission and parameter services).
 HANDLED = [0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66, 73, 75, 76, 84,
-           86, 110, 111, 243, 69, 256]
+           86, 110, 111, 243, 69, 256, 117, 119, 121, 122]
 # The message ids a framed autopilot record picks from (FRAMED_IDS in fuzz_targets/autopilot.rs).
 FRAMED_IDS = [0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66, 69, 73, 75, 76,
-              84, 86, 109, 110, 111, 256]
+              84, 86, 109, 110, 111, 256, 117, 119, 121, 122]
 ONLY: set = set()
 FLOATS = [float("nan"), float("inf"), float("-inf"), 1e38, -1e38, -0.0, 1e-45]
 MAX_SEED = 4096  # bytes of one seed (libFuzzer's -max_len is set from the largest)
@@ -120,7 +120,7 @@ def make(cls, **kw):
 
 
 def frame_of(msg, seq=0, **kw) -> bytes:
-    return frame_v2(msg.id, full_payload(msg).rstrip(b"\0") or b"\0", seq, **kw)
+    return frame_v2(msg.get_msgId(), full_payload(msg).rstrip(b"\0") or b"\0", seq, **kw)
 
 
 def bug_class_frames():
@@ -224,7 +224,7 @@ def rec_datagram(d: bytes, peer: int = 0) -> bytes:
 
 def rec_framed(msg, peer: int = 0) -> bytes:
     """A framed record: the harness frames (and, while signing is on, signs) the message."""
-    body = bytes([FRAMED_IDS.index(msg.id)]) + (full_payload(msg).rstrip(b"\0") or b"\0")
+    body = bytes([FRAMED_IDS.index(msg.get_msgId())]) + (full_payload(msg).rstrip(b"\0") or b"\0")
     return bytes([0x80 | (peer % 3) << 2 | 0]) + struct.pack("<H", len(body)) + body
 
 
@@ -465,6 +465,32 @@ def main(argv=None):
                     + rec_steps(2) + fence + rally + mission + ftp + arm + takeoff
                     + rec_steps(16) * 4 + rec_framed(sign_off) + rec_steps(2) + REC_DOWNLOAD))
     apc.append(("framed-arm-takeoff", bytes([0]) + arm + takeoff + rec_steps(16) * 10 + REC_DOWNLOAD))
+    # Issue 18 (PX4 interfaces): a zero-radius fence circle, GPS failure and restore, the IMU
+    # streams, calibration (gyro, level, refused ones), log list / data / end / erase.
+    zero_circle = plan_upload(1, [(5001, 5, 4.0, lat + dy, lon + dx, 0.0)
+                                  for dy, dx in ((300, 300), (300, -300), (-300, -300), (-300, 300))]
+                              + [(5003, 5, 0.0, lat, lon, 0.0)])
+    gps = (rec_framed(cmd(420, 7.0, 1.0, 0.0)) + rec_steps(16) * 4
+           + rec_framed(cmd(420, 7.0, 0.0, 0.0)) + rec_steps(4)
+           + rec_framed(cmd(420, 0.0, 1.0, 0.0)) + rec_framed(cmd(420, 7.0, 3.0, 0.0)))
+    imu = b"".join(rec_framed(cmd(511, float(i), 20000.0)) for i in (105, 26, 27)) + rec_steps(8)
+    cal = b"".join(rec_framed(cmd(241, *p_)) + rec_steps(1) for p_ in (
+        (1.0, 0, 0, 0, 0, 0, 0), (0, 0, 0, 0, 2.0, 0, 0), (0, 1.0, 0, 0, 0, 0, 0),
+        (0, 0, 0, 0, 1.0, 0, 0), (1.0, 0, 0, 0, 2.0, 0, 0), (float("nan"),) * 7,
+        (1e-45, 0, 0, 0, 0, 0, 0)))
+    logs = (rec_framed(make(mav.MAVLink_log_request_list_message, target_system=1,
+                            target_component=1, start=0, end=0xFFFF)) + rec_steps(2)
+            + rec_framed(make(mav.MAVLink_log_request_data_message, target_system=1,
+                              target_component=1, id=0, ofs=0, count=0xFFFFFFFF)) + rec_steps(4)
+            + rec_framed(make(mav.MAVLink_log_request_data_message, target_system=1,
+                              target_component=1, id=7, ofs=0xFFFFFF00, count=90)) + rec_steps(1)
+            + rec_framed(make(mav.MAVLink_log_request_end_message, target_system=1,
+                              target_component=1))
+            + rec_framed(make(mav.MAVLink_log_erase_message, target_system=1, target_component=1))
+            + rec_steps(2))
+    for start_state in range(3):
+        apc.append((f"framed-px4-interfaces-s{start_state}", bytes([start_state]) + zero_circle
+                    + gps + imu + cal + logs + rec_steps(16) * 4 + REC_DOWNLOAD))
     write_corpus("autopilot", apc)
     write_dict("autopilot", ["\x00\x0c\x00\xfd", "\x01", "\x05", "\x03", "\xfd", "\x00\x00\x00"])
 

@@ -28,6 +28,25 @@ pub fn flu_to_frd(v: [f32; 3]) -> [f32; 3] {
     [v[0], -v[1], -v[2]]
 }
 
+/// Rotate an ENU vector into the body frame (FLU) of the attitude `q` (w, x, y, z; rotating
+/// body vectors into ENU): q^-1 v q.
+pub fn enu_to_body(q: [f32; 4], v: [f32; 3]) -> [f32; 3] {
+    let [w, x, y, z] = q;
+    // v' = v + 2 u x (u x v + w v) with u = -(x, y, z), the conjugate's vector part.
+    let u = [-x, -y, -z];
+    let cross = |a: [f32; 3], b: [f32; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let c = cross(u, v);
+    let t = [c[0] + w * v[0], c[1] + w * v[1], c[2] + w * v[2]];
+    let d = cross(u, t);
+    [v[0] + 2.0 * d[0], v[1] + 2.0 * d[1], v[2] + 2.0 * d[2]]
+}
+
 /// Paper Euler angles (roll, pitch, yaw; ZYX in ENU/FLU, yaw from east counter-clockwise) ->
 /// MAVLink Euler angles (roll, pitch, yaw; ZYX in NED/FRD, yaw from north clockwise) [rad].
 ///

@@ -8,6 +8,8 @@
 //! - [`number`]: the strict-number rule for every float that comes in (NaN unset only where
 //!   MAVLink says so, +-Inf never a value).
 //! - [`feedback`]: the true state the host hands in (estimator-free) and the actuator commands out.
+//! - [`sensors`]: what the sensors report besides it (specific force, GNSS fix), for telemetry
+//!   and the position-loss failsafe.
 //! - [`geometry`]: the rotor geometry matrix K of eq. (4), shared with the plant.
 //! - [`control`]: sliding-mode altitude, position and attitude laws (eqs. 23-28).
 //! - [`mixer`]: inverse of K with saturation priority and the arm-flip sign.
@@ -41,3 +43,4 @@ pub mod mixer;
 pub mod modes;
 pub mod number;
 pub mod params;
+pub mod sensors;

@@ -26,8 +26,10 @@
 use firmware_core::autopilot::invariants::{download_plan, drain, Gcs, Watch, PLANS};
 use firmware_core::autopilot::{Autopilot, BootConfig, ARM_FORCE_MAGIC};
 use firmware_core::feedback::Feedback;
+use firmware_core::link::log_protocol::{LogInfo, LogWant};
 use firmware_core::link::signing::{timestamp_of_unix_us, Signing};
 use firmware_core::link::wire;
+use firmware_core::sensors::Sensors;
 use libfuzzer_sys::fuzz_target;
 use mavlink::dialects::common::{MavCmd, MavMessage};
 use mavlink::{MavHeader, Message};
@@ -41,10 +43,58 @@ const MAX_DATAGRAM: usize = 2048;
 const UNIX_AT_BOOT_US: u64 = 1_700_000_000_000_000;
 /// Messages a framed record can carry: what the receive path, the mission and parameter
 /// services and FTP handle, and RADIO_STATUS (allowed unsigned).
-const FRAMED_IDS: [u32; 28] = [
+const FRAMED_IDS: [u32; 32] = [
     0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66, 69, 73, 75, 76, 84, 86,
-    109, 110, 111, 256,
+    109, 110, 111, 256, 117, 119, 121, 122,
 ];
+
+/// The logs the host side of the log-download protocol serves here: two, one of 1000 bytes and
+/// one empty (the host's `sim::log_files` reads files; this is the same answer from memory).
+const LOG_BYTES: usize = 1000;
+const LOGS: [LogInfo; 2] = [
+    LogInfo {
+        size_bytes: LOG_BYTES as u32,
+        time_utc_s: 1_700_000_000,
+    },
+    LogInfo {
+        size_bytes: 0,
+        time_utc_s: 1_700_000_001,
+    },
+];
+
+/// What the SITL's runner does around a step: the GNSS fix follows an injected GPS failure
+/// (SIM_GPS_OFF), and what the log-download protocol wants is answered.
+fn host_side(ap: &mut Autopilot) {
+    ap.sense(&Sensors {
+        gps_fix: !ap.sim_settings().gps_off,
+        ..Sensors::at_rest()
+    });
+    static LOG0: [u8; LOG_BYTES] = {
+        let mut b = [0u8; LOG_BYTES];
+        let mut i = 0;
+        while i < LOG_BYTES {
+            b[i] = i as u8;
+            i += 1;
+        }
+        b
+    };
+    match ap.log_want() {
+        Some(LogWant::List) => ap.log_list(&LOGS),
+        Some(LogWant::Data { id, ofs, len }) => {
+            let log: Option<&[u8]> = match id {
+                0 => Some(&LOG0),
+                1 => Some(&[]),
+                _ => None,
+            };
+            let bytes = log.map(|l| {
+                let from = (ofs as usize).min(l.len());
+                &l[from..(from + len as usize).min(l.len())]
+            });
+            ap.log_data(id, ofs, bytes);
+        }
+        None => {}
+    }
+}
 
 fn fb_at(p: [f32; 3], arm_angle_rad: f32) -> Feedback {
     Feedback {
@@ -124,6 +174,7 @@ impl Run {
         for _ in 0..n {
             self.now_us = self.now_us.saturating_add(dt_us);
             let act = self.ap.step(self.now_us, &self.fb);
+            host_side(&mut self.ap);
             let out = drain(&mut self.ap);
             self.watch.check(&self.ap, &out, Some(&act), "step");
         }

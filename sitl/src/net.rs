@@ -30,6 +30,22 @@ pub const RECV_BUFFER_BYTES: usize = 4 << 20;
 /// A peer silent this long (simulated) may give its slot to a new one when the table is full [us].
 pub const PEER_STALE_US: u64 = 30_000_000;
 
+/// PX4 SITL's forwarding (`mavlink start -f`): whether a CRC-valid `frame` one peer sent
+/// goes on to the peers of the other endpoints. It does unless it is addressed to this vehicle
+/// (`own_sysid`) or cannot be read (a message outside the common dialect): HEARTBEAT, STATUSTEXT
+/// and other untargeted messages, and those for another system, are forwarded, so a ground
+/// station hears a script on the SDK endpoint, and the other way round.
+pub fn forwards(frame: &[u8], own_sysid: u8) -> bool {
+    use mavlink::Message;
+    let Some(Ok(raw)) = firmware_core::link::wire::Frames::new(frame).next() else {
+        return false;
+    };
+    match raw.parse() {
+        Ok(m) => m.target_system_id().is_none_or(|t| t != own_sysid),
+        Err(_) => false,
+    }
+}
+
 /// One UDP endpoint: where it binds and whom it talks to before anyone has spoken.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EndpointConfig {
@@ -499,6 +515,31 @@ mod tests {
                 default_remote: addr("127.0.0.1:14540"),
             },
         ]
+    }
+
+    #[test]
+    fn test_forwards_untargeted_and_foreign_frames_only() {
+        use firmware_core::link::wire::encode_frame;
+        use mavlink::dialects::common::*;
+        let text = MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+            severity: MavSeverity::MAV_SEVERITY_INFO,
+            text: "hello".into(),
+            ..Default::default()
+        });
+        let cmd = |target_system| {
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                target_system,
+                target_component: 1,
+                command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                ..Default::default()
+            })
+        };
+        let f = |m: &MavMessage| encode_frame(m, 245, 190, 0).raw_bytes().to_vec();
+        assert!(forwards(&f(&text), 1));
+        assert!(!forwards(&f(&cmd(1)), 1), "for this vehicle");
+        assert!(forwards(&f(&cmd(0)), 1), "broadcast");
+        assert!(forwards(&f(&cmd(7)), 1), "another system");
+        assert!(!forwards(b"garbage", 1));
     }
 
     #[test]

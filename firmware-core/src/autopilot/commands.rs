@@ -55,6 +55,7 @@ pub(super) const SUPPORTED: &[(MavCmd, &[usize])] = {
         (C::MAV_CMD_DO_CHANGE_SPEED, &[1, 2]),
         (C::MAV_CMD_DO_FENCE_ENABLE, &[1]),
         (C::MAV_CMD_INJECT_FAILURE, &[1, 2, 3]),
+        (C::MAV_CMD_PREFLIGHT_CALIBRATION, &[1, 2, 3, 4, 5, 6, 7]),
     ]
 };
 
@@ -78,6 +79,8 @@ pub(super) struct Outcome {
     /// Why not (WARNING), or, when ACCEPTED, what was clamped (INFO).
     why: Option<Text>,
     follow_up: Option<MavMessage>,
+    /// A calibration completed: its sensor name for PX4's `[cal]` texts after the ACK.
+    calibrated: Option<&'static str>,
 }
 
 impl Outcome {
@@ -86,6 +89,7 @@ impl Outcome {
             result: MavResult::MAV_RESULT_ACCEPTED,
             why: None,
             follow_up: None,
+            calibrated: None,
         }
     }
 
@@ -108,6 +112,7 @@ impl Outcome {
             result: MavResult::MAV_RESULT_DENIED,
             why: Some(why),
             follow_up: None,
+            calibrated: None,
         }
     }
 
@@ -116,6 +121,7 @@ impl Outcome {
             result: MavResult::MAV_RESULT_UNSUPPORTED,
             why: None,
             follow_up: None,
+            calibrated: None,
         }
     }
 
@@ -154,6 +160,16 @@ impl Autopilot {
         }
         if let Some(m) = out.follow_up {
             self.tx.send(&m);
+        }
+        if let Some(sensor) = out.calibrated {
+            // PX4's calibration texts (QGroundControl and MAVSDK's calibration plugin parse
+            // them; "2" is the protocol's version stamp).
+            let info = MavSeverity::MAV_SEVERITY_INFO;
+            self.tx
+                .statustext(info, text!("[cal] calibration started: 2 {}", sensor));
+            self.tx.statustext(info, text!("[cal] progress <100>"));
+            self.tx
+                .statustext(info, text!("[cal] calibration done: {}", sensor));
         }
     }
 
@@ -218,15 +234,77 @@ impl Autopilot {
                         self.link.sync_blackout(self.settings.store(), &mut self.tx);
                         Outcome::accepted()
                     }
-                    Injected::Unsupported => Outcome::unsupported_because(text!(
-                        "INJECT_FAILURE: unit {} type {} not simulated",
-                        Num(req.params[0]),
-                        Num(req.params[1])
-                    )),
+                    Injected::Unsupported(why) => Outcome::unsupported_because(why),
                     Injected::Denied(why) => Outcome::denied(why),
                 }
             }
+            C::MAV_CMD_PREFLIGHT_CALIBRATION => self.cmd_calibration(req),
             _ => Outcome::unsupported(),
+        }
+    }
+
+    /// MAV_CMD_PREFLIGHT_CALIBRATION, one calibration at a time, disarmed. Gyro (p1 1) and
+    /// level horizon (p5 2) complete at once, as in PX4 SITL: the simulated sensors have no
+    /// bias to measure (ACCEPTED, then PX4's `[cal]` texts). The others need the vehicle turned
+    /// by hand, or hardware it does not have: UNSUPPORTED, saying which. NaN in a slot is 0
+    /// (not this calibration).
+    fn cmd_calibration(&mut self, req: &CommandRequest) -> Outcome {
+        let mut chosen: Option<(usize, u32)> = None;
+        for n in 1..=7 {
+            let v = req.param(n).unwrap_or(0.0);
+            let Some(k) = whole_in(v, 0.0, 255.0) else {
+                return Outcome::denied(text!(
+                    "PREFLIGHT_CALIBRATION: param{} {} not a whole number",
+                    n,
+                    Num(v)
+                ));
+            };
+            if k == 0 {
+                continue;
+            }
+            if chosen.is_some() {
+                return Outcome::denied(Text::of(
+                    "PREFLIGHT_CALIBRATION: one calibration at a time",
+                ));
+            }
+            chosen = Some((n, k));
+        }
+        let Some((n, k)) = chosen else {
+            return Outcome::denied(Text::of("PREFLIGHT_CALIBRATION: no calibration chosen"));
+        };
+        if self.modes.armed() {
+            return Outcome::denied(Text::of("Calibration denied: armed"));
+        }
+        let sensor = match (n, k) {
+            (1, 1) => "gyro",
+            (5, 2) => "level",
+            (2, _) | (5, 1) | (5, 4) => {
+                return Outcome::unsupported_because(text!(
+                    "Calibration: {} needs the vehicle turned by hand",
+                    if n == 2 {
+                        "magnetometer"
+                    } else {
+                        "accelerometer"
+                    }
+                ))
+            }
+            (3, _) => {
+                return Outcome::unsupported_because(Text::of(
+                    "Calibration: the pressure sensor reads depth from the surface; none needed",
+                ))
+            }
+            (4, _) => return Outcome::unsupported_because(Text::of("Calibration: no RC receiver")),
+            _ => {
+                return Outcome::unsupported_because(text!(
+                    "Calibration: param{} {} not on this vehicle",
+                    n,
+                    k
+                ))
+            }
+        };
+        Outcome {
+            calibrated: Some(sensor),
+            ..Outcome::accepted()
         }
     }
 
@@ -236,6 +314,9 @@ impl Autopilot {
             Some(1.0) => {
                 if self.modes.armed() {
                     return Outcome::accepted();
+                }
+                if !force && !self.vehicle.sensors.gps_fix {
+                    return Outcome::denied(Text::of("Arming denied: no GPS fix"));
                 }
                 if !force {
                     let battery = self.battery_state();
@@ -291,6 +372,7 @@ impl Autopilot {
                 result: MavResult::MAV_RESULT_FAILED,
                 why: Some(text!("Standard mode {} not supported", req.params[0])),
                 follow_up: None,
+                calibrated: None,
             },
         }
     }
@@ -556,6 +638,7 @@ impl Autopilot {
                 result: MavResult::MAV_RESULT_FAILED,
                 why: Some(text!("REQUEST_MESSAGE: {} not available now", msg_id)),
                 follow_up: None,
+                calibrated: None,
             },
         }
     }

@@ -2,7 +2,8 @@
 //! and offboard setpoint loss (the action a parameter chooses), a surface crossing that keeps
 //! failing (a flip not completing in time), and a loss of attitude control (what a failed motor
 //! looks like from inside). Each says why in a STATUSTEXT and returns the [`Change`] it asks
-//! for; the aggregate hands it to the mode funnel. Documented in docs/mavlink.md, "Failsafes".
+//! for; the aggregate hands it to the mode funnel. Also the position-loss failsafe: a GNSS
+//! receiver without a fix (injected with MAV_CMD_INJECT_FAILURE). Documented in docs/mavlink.md, "Failsafes".
 
 use super::flight_mode::FlightMode;
 use super::mode_arming::Change;
@@ -21,6 +22,10 @@ pub(super) struct Failsafes {
     cross_failures: u8,
     /// Since when roll or pitch is beyond FS_ATT_MAX with the motors running [us].
     tilted_since_us: Option<u64>,
+    /// The GNSS fix is lost (said once per loss).
+    gps_lost: bool,
+    /// The position-loss action was taken for this loss (once per loss and arming).
+    gps_acted: bool,
 }
 
 impl Failsafes {
@@ -29,7 +34,64 @@ impl Failsafes {
         Self {
             cross_failures: 0,
             tilted_since_us: None,
+            gps_lost: false,
+            gps_acted: false,
         }
+    }
+
+    /// The position-loss failsafe. Without a GNSS fix, armed, in the air or at the surface:
+    /// LAND (down to the surface where it is and disarm, floating), as PX4 lands when its
+    /// position is lost; STATUSTEXT CRITICAL `GPS lost: surface and disarm`. Under water no GNSS
+    /// reaches the vehicle anyway (its position there is the navigation solution, as always
+    /// below the surface), so a loss changes nothing until it surfaces or leaves the water with
+    /// the fix still lost; then it lands. Once per loss and arming; `GPS regained` (INFO) when
+    /// the fix returns, the mode staying.
+    pub(super) fn check_gps(
+        &mut self,
+        fix: bool,
+        under_water: bool,
+        mode: FlightMode,
+        armed: bool,
+        tx: &mut Outbox,
+    ) -> Option<Change> {
+        if fix {
+            if self.gps_lost {
+                tx.statustext(MavSeverity::MAV_SEVERITY_INFO, text!("GPS regained"));
+            }
+            self.gps_lost = false;
+            self.gps_acted = false;
+            return None;
+        }
+        let first = !self.gps_lost;
+        self.gps_lost = true;
+        if !armed {
+            self.gps_acted = false;
+            if first {
+                tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, text!("GPS lost: no fix"));
+            }
+            return None;
+        }
+        if under_water {
+            if first {
+                tx.statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    text!("GPS lost under water: landing once surfaced"),
+                );
+            }
+            return None;
+        }
+        if self.gps_acted {
+            return None;
+        }
+        self.gps_acted = true;
+        tx.statustext(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            text!(
+                "GPS lost: {}",
+                action_name(FailsafeAction::SurfaceAndDisarm)
+            ),
+        );
+        action_change(FailsafeAction::SurfaceAndDisarm, mode, "GPS lost")
     }
 
     /// A new mode started a new task: its crossings count afresh.

@@ -25,8 +25,8 @@ const INTERMITTENT_LOSS_PCT: f32 = 50.0;
 pub(super) enum Injected {
     /// Applied: the SIM_* parameters changed (the caller syncs the blackout).
     Done,
-    /// A unit or type this simulation does not model.
-    Unsupported,
+    /// A unit or type this simulation does not model, and why.
+    Unsupported(crate::link::text::Text),
     /// Refused, and why.
     Denied(crate::link::text::Text),
 }
@@ -55,6 +55,7 @@ pub(super) fn inject_failure(
     const MOTOR: f32 = FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR as u32 as f32;
     const SERVO: f32 = FailureUnit::FAILURE_UNIT_SYSTEM_SERVO as u32 as f32;
     const LINK: f32 = FailureUnit::FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL as u32 as f32;
+    const GPS: f32 = FailureUnit::FAILURE_UNIT_SENSOR_GPS as u32 as f32;
     const OK: f32 = FailureType::FAILURE_TYPE_OK as u32 as f32;
     const OFF: f32 = FailureType::FAILURE_TYPE_OFF as u32 as f32;
     const STUCK: f32 = FailureType::FAILURE_TYPE_STUCK as u32 as f32;
@@ -70,7 +71,7 @@ pub(super) fn inject_failure(
                 OK => 1.0,
                 OFF => 0.0,
                 WRONG => WEAK_MOTOR_FACTOR,
-                _ => return Injected::Unsupported,
+                _ => return unsupported_type(unit, kind, "OK, OFF, WRONG"),
             };
             let motors: &[usize] = match instance as i32 {
                 0 => &[0, 1, 2, 3],
@@ -98,7 +99,7 @@ pub(super) fn inject_failure(
                 OK => (0.0, 1.0),
                 OFF | STUCK => (1.0, 1.0),
                 SLOW => (0.0, SLOW_SERVO_FACTOR),
-                _ => return Injected::Unsupported,
+                _ => return unsupported_type(unit, kind, "OK, OFF, STUCK, SLOW"),
             };
             set(Param::SIM_ARM_STUCK, stuck);
             set(Param::SIM_ARM_RATE, rate);
@@ -121,9 +122,96 @@ pub(super) fn inject_failure(
                     text!("SIM: link loss {:.0}%", INTERMITTENT_LOSS_PCT),
                 );
             }
-            _ => return Injected::Unsupported,
+            _ => return unsupported_type(unit, kind, "OK, OFF, INTERMITTENT"),
         },
-        _ => return Injected::Unsupported,
+        GPS => {
+            if instance > 1.0 {
+                return Injected::Denied(text!("INJECT_FAILURE: GPS {} not in 0..1", instance));
+            }
+            let off = match kind {
+                OK => 0.0,
+                OFF => 1.0,
+                _ => return unsupported_type(unit, kind, "OK, OFF"),
+            };
+            set(Param::SIM_GPS_OFF, off);
+            if off == 1.0 {
+                tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, text!("SIM: GPS off"));
+            } else {
+                tx.statustext(MavSeverity::MAV_SEVERITY_NOTICE, text!("SIM: GPS healthy"));
+            }
+        }
+        _ => {
+            return Injected::Unsupported(text!(
+                "INJECT_FAILURE: {} not simulated{}",
+                unit_name(unit).as_str(),
+                if unit < 100.0 {
+                    " (flies on the true state)"
+                } else {
+                    ""
+                }
+            ))
+        }
     }
     Injected::Done
+}
+
+/// A type the unit does not simulate, naming the ones it does.
+fn unsupported_type(unit: f32, kind: f32, supported: &str) -> Injected {
+    Injected::Unsupported(text!(
+        "INJECT_FAILURE: {} type {} not simulated ({})",
+        unit_name(unit).as_str(),
+        type_name(kind).as_str(),
+        supported
+    ))
+}
+
+/// FAILURE_UNIT's name without its prefix (a number for one common.xml does not have).
+fn unit_name(unit: f32) -> crate::link::text::Text {
+    use FailureUnit as U;
+    let names = [
+        (U::FAILURE_UNIT_SENSOR_GYRO, "SENSOR_GYRO"),
+        (U::FAILURE_UNIT_SENSOR_ACCEL, "SENSOR_ACCEL"),
+        (U::FAILURE_UNIT_SENSOR_MAG, "SENSOR_MAG"),
+        (U::FAILURE_UNIT_SENSOR_BARO, "SENSOR_BARO"),
+        (U::FAILURE_UNIT_SENSOR_GPS, "SENSOR_GPS"),
+        (U::FAILURE_UNIT_SENSOR_OPTICAL_FLOW, "SENSOR_OPTICAL_FLOW"),
+        (U::FAILURE_UNIT_SENSOR_VIO, "SENSOR_VIO"),
+        (
+            U::FAILURE_UNIT_SENSOR_DISTANCE_SENSOR,
+            "SENSOR_DISTANCE_SENSOR",
+        ),
+        (U::FAILURE_UNIT_SENSOR_AIRSPEED, "SENSOR_AIRSPEED"),
+        (U::FAILURE_UNIT_SYSTEM_BATTERY, "SYSTEM_BATTERY"),
+        (U::FAILURE_UNIT_SYSTEM_MOTOR, "SYSTEM_MOTOR"),
+        (U::FAILURE_UNIT_SYSTEM_SERVO, "SYSTEM_SERVO"),
+        (U::FAILURE_UNIT_SYSTEM_AVOIDANCE, "SYSTEM_AVOIDANCE"),
+        (U::FAILURE_UNIT_SYSTEM_RC_SIGNAL, "SYSTEM_RC_SIGNAL"),
+        (
+            U::FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL,
+            "SYSTEM_MAVLINK_SIGNAL",
+        ),
+    ];
+    match names.iter().find(|(u, _)| *u as u32 as f32 == unit) {
+        Some((_, n)) => crate::link::text::Text::of(n),
+        None => text!("unit {}", unit),
+    }
+}
+
+/// FAILURE_TYPE's name without its prefix.
+fn type_name(kind: f32) -> crate::link::text::Text {
+    use FailureType as T;
+    let names = [
+        (T::FAILURE_TYPE_OK, "OK"),
+        (T::FAILURE_TYPE_OFF, "OFF"),
+        (T::FAILURE_TYPE_STUCK, "STUCK"),
+        (T::FAILURE_TYPE_GARBAGE, "GARBAGE"),
+        (T::FAILURE_TYPE_WRONG, "WRONG"),
+        (T::FAILURE_TYPE_SLOW, "SLOW"),
+        (T::FAILURE_TYPE_DELAYED, "DELAYED"),
+        (T::FAILURE_TYPE_INTERMITTENT, "INTERMITTENT"),
+    ];
+    match names.iter().find(|(t, _)| *t as u32 as f32 == kind) {
+        Some((_, n)) => crate::link::text::Text::of(n),
+        None => text!("{}", kind),
+    }
 }

@@ -34,9 +34,10 @@ pub(super) struct FenceMonitor {
     last_ms: u32,
 }
 
-/// Whether there is anything to enforce: fence items, or a vertical limit.
+/// Whether there is anything to enforce: fence shapes (a zero-radius circle is none), or a
+/// vertical limit.
 fn present(fence: &FenceStore, cfg: &NavConfig) -> bool {
-    !fence.is_empty() || cfg.fence_vertical.any()
+    fence::has_shapes(fence) || cfg.fence_vertical.any()
 }
 
 impl FenceMonitor {

@@ -71,11 +71,13 @@ use crate::feedback::{Actuators, Feedback};
 use crate::flight::{FlightController, MediumMode, Setpoint};
 use crate::frames::GeoOrigin;
 use crate::link::ftp::FtpServer;
+use crate::link::log_protocol::{LogInfo, LogService, LogWant};
 use crate::link::outbox::Outbox;
 use crate::link::signing::SigningCounts;
 use crate::link::telemetry::BatteryState;
 use crate::mission::MissionService;
 use crate::params::Param;
+use crate::sensors::Sensors;
 use battery::Battery;
 use failsafe::Failsafes;
 use flight_mode::FlightMode;
@@ -171,6 +173,8 @@ struct VehicleState {
     battery: Battery,
     /// The last actuator commands.
     actuators: Actuators,
+    /// The last sensor readings the host handed in ([`Autopilot::sense`]).
+    sensors: Sensors,
 }
 
 impl VehicleState {
@@ -220,6 +224,8 @@ pub struct Autopilot {
     telemetry: Telemetry,
     /// MAVLink FTP: the read-only `@PARAM/param.pck`.
     ftp: FtpServer,
+    /// Log download: the protocol; the host reads the logs.
+    logs: LogService,
     /// Time, feedback, battery, actuators.
     vehicle: VehicleState,
 }
@@ -248,11 +254,13 @@ impl Autopilot {
             guidance: Guidance::new(),
             telemetry: Telemetry::new(),
             ftp: FtpServer::new(),
+            logs: LogService::new(),
             vehicle: VehicleState {
                 now_us: 0,
                 fb: None,
                 battery: Battery::new(),
                 actuators: Actuators::idle(0.0),
+                sensors: Sensors::at_rest(),
             },
         };
         ap.params_changed();
@@ -262,6 +270,29 @@ impl Autopilot {
     /// Boot configuration.
     pub fn boot_config(&self) -> &BootConfig {
         &self.boot
+    }
+
+    /// The sensor readings of the next steps (specific force, GNSS fix): the host hands them in
+    /// with each feedback; until it does, at rest with a fix.
+    pub fn sense(&mut self, sensors: &Sensors) {
+        self.vehicle.sensors = *sensors;
+    }
+
+    /// What the log-download protocol wants the host to read now (the list of logs, or bytes of
+    /// one), if anything; the host answers with [`Autopilot::log_list`] or
+    /// [`Autopilot::log_data`] at the same step boundary.
+    pub fn log_want(&self) -> Option<LogWant> {
+        self.logs.want()
+    }
+
+    /// The host's logs, oldest first, for a LOG_REQUEST_LIST.
+    pub fn log_list(&mut self, logs: &[LogInfo]) {
+        self.logs.on_list(logs, &mut self.tx);
+    }
+
+    /// Bytes of log `id` from `ofs` (None: no such log), for a LOG_REQUEST_DATA.
+    pub fn log_data(&mut self, id: u16, ofs: u32, bytes: Option<&[u8]>) {
+        self.logs.on_data(id, ofs, bytes, &mut self.tx);
     }
 
     /// One control step at time `now_us` (simulated microseconds since boot).
@@ -282,6 +313,7 @@ impl Autopilot {
         self.fly(now_us, fb);
         self.end_mission_events();
         self.mission.poll(link_now, &mut self.tx);
+        self.logs.poll(&mut self.tx);
         self.emit_telemetry(now_us);
         self.vehicle.actuators
     }
@@ -302,6 +334,16 @@ impl Autopilot {
             link_now,
             self.offboard.fed_since_us(),
             self.settings.nav(),
+            &mut self.tx,
+        );
+        if let Some(c) = c {
+            self.change(c);
+        }
+        let c = self.failsafes.check_gps(
+            self.vehicle.sensors.gps_fix,
+            self.fc.medium() == MediumMode::Water,
+            self.modes.mode(),
+            self.modes.armed(),
             &mut self.tx,
         );
         if let Some(c) = c {

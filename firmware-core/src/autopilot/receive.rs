@@ -168,6 +168,10 @@ impl Autopilot {
                 self.ftp
                     .handle(f, from, self.settings.store(), &mut self.tx);
             }
+            MavMessage::LOG_REQUEST_LIST(_)
+            | MavMessage::LOG_REQUEST_DATA(_)
+            | MavMessage::LOG_REQUEST_END(_)
+            | MavMessage::LOG_ERASE(_) => self.logs.handle(msg, &mut self.tx),
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
                 let fb = self.vehicle.feedback();
                 let decoded = setpoint::from_local_ned(sp, fb.position_enu_m, fb.euler_rad);

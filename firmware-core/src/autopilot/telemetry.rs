@@ -187,6 +187,7 @@ impl Autopilot {
             now_us: self.vehicle.now_us,
             unix_time_at_boot_us: self.boot.unix_time_at_boot_us,
             fb: self.vehicle.fb.as_ref(),
+            sensors: self.vehicle.sensors,
             origin: &self.origin,
             home_enu_m: self.guidance.home_enu_m(),
             armed,

@@ -1396,11 +1396,25 @@ fn test_armed_hover_inject_motor_and_servo_failures() {
     let out = inject(
         &mut ap,
         &mut gcs,
-        FailureUnit::FAILURE_UNIT_SENSOR_GPS,
+        FailureUnit::FAILURE_UNIT_SENSOR_GYRO,
         FailureType::FAILURE_TYPE_OFF,
         0.0,
     );
     assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_UNSUPPORTED);
+    assert_said(&out, |t| {
+        t == "INJECT_FAILURE: SENSOR_GYRO not simulated (flies on the true state)"
+    });
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR,
+        FailureType::FAILURE_TYPE_GARBAGE,
+        0.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_UNSUPPORTED);
+    assert_said(&out, |t| {
+        t == "INJECT_FAILURE: SYSTEM_MOTOR type GARBAGE not simulated (OK, OFF, WRONG)"
+    });
     // Back to healthy.
     inject(
         &mut ap,
@@ -1417,6 +1431,192 @@ fn test_armed_hover_inject_motor_and_servo_failures() {
         0.0,
     );
     assert!(ap.sim_settings().is_nominal());
+}
+
+/// The GPS_RAW_INT fix type and satellite count among `out`, the last one.
+fn last_fix(out: &[MavMessage]) -> Option<(GpsFixType, u8)> {
+    out.iter().rev().find_map(|m| match m {
+        MavMessage::GPS_RAW_INT(g) => Some((g.fix_type, g.satellites_visible)),
+        _ => None,
+    })
+}
+
+#[test]
+fn test_armed_hover_gps_failure_lands_and_restores() {
+    // GIVEN a hover
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    // WHEN the GPS is failed: the parameter the host reads is set
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SENSOR_GPS,
+        FailureType::FAILURE_TYPE_OFF,
+        0.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(ap.sim_settings().gps_off && !ap.sim_settings().is_nominal());
+    assert_eq!(
+        ap.modes.mode(),
+        FlightMode::Hold,
+        "nothing until the sensor says so"
+    );
+    // AND the host reports no fix: the telemetry shows none and the vehicle lands
+    let no_fix = crate::sensors::Sensors {
+        gps_fix: false,
+        ..crate::sensors::Sensors::at_rest()
+    };
+    ap.sense(&no_fix);
+    let out = run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
+    assert_said(&out, |t| t == "GPS lost: surface and disarm");
+    assert_eq!(ap.modes.mode(), FlightMode::Land);
+    assert_eq!(last_fix(&out), Some((GpsFixType::GPS_FIX_TYPE_NO_FIX, 0)));
+    let health = out.iter().rev().find_map(|m| match m {
+        MavMessage::SYS_STATUS(s) => Some(s.onboard_control_sensors_health),
+        _ => None,
+    });
+    assert!(!health
+        .unwrap()
+        .contains(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS));
+    // Said once per loss.
+    let out = run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
+    assert!(!texts(&out).iter().any(|t| t.starts_with("GPS lost")));
+    // THEN restored: a fix again, said, the mode kept
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SENSOR_GPS,
+        FailureType::FAILURE_TYPE_OK,
+        0.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(ap.sim_settings().is_nominal());
+    ap.sense(&crate::sensors::Sensors::at_rest());
+    let out = run(&mut ap, &fb_at(HOVER, 0.0), 1.0);
+    assert_said(&out, |t| t == "GPS regained");
+    assert_eq!(
+        last_fix(&out).map(|f| f.0),
+        Some(GpsFixType::GPS_FIX_TYPE_3D_FIX)
+    );
+    assert_eq!(ap.modes.mode(), FlightMode::Land);
+    // Types a GPS does not simulate are refused, naming those it does.
+    let out = inject(
+        &mut ap,
+        &mut gcs,
+        FailureUnit::FAILURE_UNIT_SENSOR_GPS,
+        FailureType::FAILURE_TYPE_STUCK,
+        0.0,
+    );
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_UNSUPPORTED);
+    assert_said(&out, |t| {
+        t.contains("SENSOR_GPS type STUCK not simulated (OK, OFF)")
+    });
+}
+
+#[test]
+fn test_disarmed_no_gps_fix_refuses_arming() {
+    let mut ap = disarmed_on_surface();
+    ap.sense(&crate::sensors::Sensors {
+        gps_fix: false,
+        ..crate::sensors::Sensors::at_rest()
+    });
+    let out = run(&mut ap, &fb_at([0.0, 0.0, -0.05], 0.0), 0.1);
+    assert_said(&out, |t| t == "GPS lost: no fix");
+    let out = Gcs::new().command(&mut ap, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p7(&[1.0]));
+    assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_DENIED);
+    assert_said(&out, |t| t == "Arming denied: no GPS fix");
+}
+
+#[test]
+fn test_disarmed_gyro_and_level_calibration_complete_the_rest_refused() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    let cal = MavCmd::MAV_CMD_PREFLIGHT_CALIBRATION;
+    for (params, sensor) in [
+        ([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], "gyro"),
+        (p7(&[0.0, 0.0, 0.0, 0.0, 2.0]), "level"),
+    ] {
+        let out = gcs.command(&mut ap, cal, params);
+        assert_eq!(acks(&out), [(cal, MavResult::MAV_RESULT_ACCEPTED)]);
+        assert_eq!(
+            texts(&out),
+            [
+                std::format!("[cal] calibration started: 2 {sensor}"),
+                std::string::String::from("[cal] progress <100>"),
+                std::format!("[cal] calibration done: {sensor}"),
+            ]
+        );
+        // The ACK first, then the texts (MAVSDK waits for both).
+        assert!(matches!(out[0], MavMessage::COMMAND_ACK(_)));
+    }
+    for (params, why) in [
+        (
+            p7(&[0.0, 1.0]),
+            "magnetometer needs the vehicle turned by hand",
+        ),
+        (
+            p7(&[0.0, 0.0, 0.0, 0.0, 1.0]),
+            "accelerometer needs the vehicle turned by hand",
+        ),
+        (p7(&[0.0, 0.0, 0.0, 1.0]), "no RC receiver"),
+    ] {
+        let out = gcs.command(&mut ap, cal, params);
+        assert_eq!(acks(&out), [(cal, MavResult::MAV_RESULT_UNSUPPORTED)]);
+        assert_said(&out, |t| t.contains(why));
+    }
+    let out = gcs.command(&mut ap, cal, p7(&[1.0, 0.0, 0.0, 0.0, 2.0]));
+    assert_said(&out, |t| t.contains("one calibration at a time"));
+    let mut ap = armed_hover();
+    let out = gcs.command(&mut ap, cal, p7(&[1.0]));
+    assert_eq!(acks(&out), [(cal, MavResult::MAV_RESULT_DENIED)]);
+    assert_said(&out, |t| t == "Calibration denied: armed");
+}
+
+#[test]
+fn test_disarmed_imu_streams_on_request_with_gravity_and_depth() {
+    let mut ap = disarmed_on_surface();
+    let mut gcs = Gcs::new();
+    for id in [105.0, 26.0, 27.0] {
+        let out = gcs.command(
+            &mut ap,
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            p7(&[id, 100_000.0]),
+        );
+        assert_eq!(acks(&out)[0].1, MavResult::MAV_RESULT_ACCEPTED);
+    }
+    // Floating 2 m deep, still: the accelerometer reads -g on z (FRD), as PX4 reports it.
+    let out = run(
+        &mut ap,
+        &fb_at([0.0, 0.0, -2.0], core::f32::consts::PI),
+        1.0,
+    );
+    let hr: Vec<_> = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::HIGHRES_IMU(h) => Some(h.clone()),
+            _ => None,
+        })
+        .collect();
+    assert!((9..=11).contains(&hr.len()), "{}", hr.len());
+    let h = hr.last().unwrap();
+    assert!(
+        (h.zacc + telemetry::GRAVITY_M_S2).abs() < 1e-4 && h.xacc == 0.0,
+        "{h:?}"
+    );
+    assert!((h.abs_pressure - telemetry::pressure_hpa(-2.0)).abs() < 1e-3);
+    assert!(
+        (h.abs_pressure - 1013.25 - 196.133).abs() < 0.01,
+        "{}",
+        h.abs_pressure
+    );
+    // The field points north and down: x (forward = east here) ~0, z down positive.
+    assert!(h.zmag > 0.4 && h.xmag.abs() < 1e-3, "{h:?}");
+    let scaled = out.iter().rev().find_map(|m| match m {
+        MavMessage::SCALED_IMU(s) => Some(s.clone()),
+        _ => None,
+    });
+    assert_eq!(scaled.unwrap().zacc, -1000);
+    assert!(out.iter().any(|m| matches!(m, MavMessage::RAW_IMU(_))));
 }
 
 #[test]

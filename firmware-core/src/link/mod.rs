@@ -1,6 +1,6 @@
 //! MAVLink microservices, onboard side: bytes in and out ([`wire`], [`outbox`]), message signing
 //! between them and the microservices ([`signing`]), and one module
-//! per microservice (commands, parameters, FTP, missions, offboard setpoints, streams, telemetry
+//! per microservice (commands, parameters, FTP, log download, missions, offboard setpoints, streams, telemetry
 //! contents, peers). This is the boundary where MAVLink's frames (NED / FRD, latitude/longitude,
 //! AMSL, yaw from north) meet the firmware's (ENU / FLU from the origin, heights above the
 //! surface, yaw from east): incoming messages are decoded into the firmware's own typed requests
@@ -9,6 +9,7 @@
 //! the vehicle state. Every float read from the link goes through [`number`]'s rule.
 pub mod command;
 pub mod ftp;
+pub mod log_protocol;
 pub mod mission_item;
 pub mod mission_messages;
 pub mod mission_protocol;

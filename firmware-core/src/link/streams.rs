@@ -59,11 +59,18 @@ pub mod id {
     pub const ESC_STATUS: u32 = 291;
     /// FENCE_STATUS.
     pub const FENCE_STATUS: u32 = 162;
+    /// HIGHRES_IMU.
+    pub const HIGHRES_IMU: u32 = 105;
+    /// SCALED_IMU.
+    pub const SCALED_IMU: u32 = 26;
+    /// RAW_IMU.
+    pub const RAW_IMU: u32 = 27;
 }
 
 /// Streams sent by default, at rates of simulated time (ArduSub/PX4-like, kept modest so a
 /// pure-Python client keeps up at high speedups). HEARTBEAT is sent at 1 Hz outside this table.
-pub const STREAMS: [StreamDef; 18] = [
+/// The IMU streams are off unless asked (SET_MESSAGE_INTERVAL, as MAVSDK's `set_rate_imu`).
+pub const STREAMS: [StreamDef; 21] = [
     hz(id::SYS_STATUS, 2),
     hz(id::SYSTEM_TIME, 1),
     hz(id::GPS_RAW_INT, 2),
@@ -82,6 +89,9 @@ pub const STREAMS: [StreamDef; 18] = [
     hz(id::ESC_STATUS, 4),
     hz(id::AUTOPILOT_VERSION, 0),
     hz(id::FENCE_STATUS, 1),
+    hz(id::HIGHRES_IMU, 0),
+    hz(id::SCALED_IMU, 0),
+    hz(id::RAW_IMU, 0),
 ];
 
 /// Shortest interval honoured [us]; faster requests are clamped (one frame per step at most).

@@ -5,6 +5,7 @@
 use crate::feedback::{Actuators, Feedback};
 use crate::frames::{self, GeoOrigin};
 use crate::link::streams::id;
+use crate::sensors::Sensors;
 use mavlink::dialects::common::*;
 
 /// Water density used for the hydrostatic pressure [kg/m^3] (fresh water, the paper's value).
@@ -87,6 +88,8 @@ pub struct Snapshot<'a> {
     pub unix_time_at_boot_us: u64,
     /// Latest feedback; None before the first control step.
     pub fb: Option<&'a Feedback>,
+    /// Latest sensor readings (specific force, GNSS fix).
+    pub sensors: Sensors,
     /// Local frame origin on the water surface.
     pub origin: &'a GeoOrigin,
     /// Home, local ENU [m] (on the surface: z = 0).
@@ -130,6 +133,11 @@ impl Snapshot<'_> {
         self.fb.copied().unwrap_or(Feedback::at_rest())
     }
 
+    /// A GNSS fix on a valid position.
+    fn gps_fix(&self) -> bool {
+        self.sensors.gps_fix && self.position_valid()
+    }
+
     fn position_valid(&self) -> bool {
         self.fb.is_some_and(|f| {
             f.position_enu_m.iter().all(|v| v.is_finite())
@@ -147,6 +155,31 @@ impl Snapshot<'_> {
             deg += 360.0;
         }
         ((deg * 100.0) as u32 % 36000) as u16
+    }
+}
+
+/// Temperature the IMU and pressure sensor report [degC] (not modelled: the SCALED_PRESSURE
+/// value).
+const SENSOR_TEMPERATURE_C: f32 = 20.0;
+/// Earth's magnetic field the magnetometer reads, ENU [gauss]: 0.21 G north, 0.43 G down (a
+/// mid-latitude field; the vehicle has no magnetic model, the field only gives heading).
+const MAG_FIELD_ENU_GAUSS: [f32; 3] = [0.0, 0.21, -0.43];
+
+/// The IMU's readings in MAVLink's body frame (FRD).
+struct Imu {
+    /// Specific force [m/s^2]: (0, 0, -g) at rest, as PX4 reports it.
+    accel_frd_m_s2: [f32; 3],
+    /// Magnetic field [gauss].
+    mag_frd_gauss: [f32; 3],
+}
+
+impl Imu {
+    fn of(s: &Snapshot<'_>) -> Self {
+        let q = s.fb().attitude_q;
+        Self {
+            accel_frd_m_s2: frames::flu_to_frd(s.sensors.specific_force_body_m_s2),
+            mag_frd_gauss: frames::flu_to_frd(frames::enu_to_body(q, MAG_FIELD_ENU_GAUSS)),
+        }
     }
 }
 
@@ -328,6 +361,9 @@ pub fn build(msg_id: u32, s: &Snapshot<'_>) -> Option<MavMessage> {
                 health.remove(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS);
                 health.remove(MavSysStatusSensor::MAV_SYS_STATUS_AHRS);
             }
+            if !s.gps_fix() {
+                health.remove(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS);
+            }
             let (mut present, mut enabled) = (all, all);
             let g = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
             let [p, e, h] = geofence_bits(&s.fence);
@@ -358,8 +394,9 @@ pub fn build(msg_id: u32, s: &Snapshot<'_>) -> Option<MavMessage> {
             time_boot_ms: t_ms,
         }),
         id::GPS_RAW_INT => {
-            // Estimator-free SITL: the true position is the fix, also underwater (documented).
-            let valid = s.position_valid();
+            // Estimator-free SITL: the true position is the fix, also underwater (documented),
+            // unless the receiver failed (injected): no fix.
+            let valid = s.gps_fix();
             let mut cog = libm::atan2f(vel_ned[1], vel_ned[0]).to_degrees();
             if cog < 0.0 {
                 cog += 360.0;
@@ -386,6 +423,72 @@ pub fn build(msg_id: u32, s: &Snapshot<'_>) -> Option<MavMessage> {
                 hdg_acc: 0,
                 yaw: 0,
             })
+        }
+        id::HIGHRES_IMU => {
+            let imu = Imu::of(s);
+            MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
+                time_usec: s.now_us,
+                xacc: imu.accel_frd_m_s2[0],
+                yacc: imu.accel_frd_m_s2[1],
+                zacc: imu.accel_frd_m_s2[2],
+                xgyro: rates_frd[0],
+                ygyro: rates_frd[1],
+                zgyro: rates_frd[2],
+                xmag: imu.mag_frd_gauss[0],
+                ymag: imu.mag_frd_gauss[1],
+                zmag: imu.mag_frd_gauss[2],
+                abs_pressure: pressure_hpa(h_m),
+                diff_pressure: 0.0,
+                pressure_alt: alt_amsl,
+                temperature: SENSOR_TEMPERATURE_C,
+                fields_updated: HighresImuUpdatedFlags::all(),
+                id: 0,
+            })
+        }
+        id::SCALED_IMU | id::RAW_IMU => {
+            // mG, mrad/s, mgauss (RAW_IMU in the same units: a sensor already scaled).
+            let imu = Imu::of(s);
+            let sat = |v: f32| {
+                if v.is_finite() {
+                    v.clamp(i16::MIN as f32, i16::MAX as f32) as i16
+                } else {
+                    0
+                }
+            };
+            let acc = imu.accel_frd_m_s2.map(|a| sat(a / GRAVITY_M_S2 * 1000.0));
+            let gyro = rates_frd.map(|w| sat(w * 1000.0));
+            let mag = imu.mag_frd_gauss.map(|m| sat(m * 1000.0));
+            let temperature = (SENSOR_TEMPERATURE_C * 100.0) as i16;
+            if msg_id == id::SCALED_IMU {
+                MavMessage::SCALED_IMU(SCALED_IMU_DATA {
+                    time_boot_ms: t_ms,
+                    xacc: acc[0],
+                    yacc: acc[1],
+                    zacc: acc[2],
+                    xgyro: gyro[0],
+                    ygyro: gyro[1],
+                    zgyro: gyro[2],
+                    xmag: mag[0],
+                    ymag: mag[1],
+                    zmag: mag[2],
+                    temperature,
+                })
+            } else {
+                MavMessage::RAW_IMU(RAW_IMU_DATA {
+                    time_usec: s.now_us,
+                    xacc: acc[0],
+                    yacc: acc[1],
+                    zacc: acc[2],
+                    xgyro: gyro[0],
+                    ygyro: gyro[1],
+                    zgyro: gyro[2],
+                    xmag: mag[0],
+                    ymag: mag[1],
+                    zmag: mag[2],
+                    id: 0,
+                    temperature,
+                })
+            }
         }
         id::SCALED_PRESSURE => MavMessage::SCALED_PRESSURE(SCALED_PRESSURE_DATA {
             time_boot_ms: t_ms,
@@ -595,6 +698,7 @@ mod tests {
             now_us: 2_000_000,
             unix_time_at_boot_us: 1_700_000_000_000_000,
             fb,
+            sensors: Sensors::at_rest(),
             origin: o,
             home_enu_m: [0.0; 3],
             armed: false,

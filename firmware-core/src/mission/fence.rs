@@ -7,6 +7,8 @@
 //!   vertex count (3 or more), a polygon's vertices consecutive (the MAVLink mission protocol's
 //!   encoding, which MAVProxy, MAVSDK and QGroundControl send).
 //! - MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION / _EXCLUSION: centre at x, y, param1 the radius [m].
+//!   A radius of 0 is accepted, kept (downloads return it) and ignored: no shape, as PX4 1.14
+//!   and ArduPilot do (MAVSDK's geofence example uploads one as a placeholder).
 //!
 //! Inside means inside every inclusion shape (the MAVLink definition, "the vehicle must stay
 //! within this area", as ArduPilot reads it) and outside every exclusion shape.
@@ -80,7 +82,7 @@ fn is_inclusion(c: MavCmd) -> bool {
 
 /// Check one fence item (its place in the upload is checked by the caller): a vertex or circle
 /// command in a frame with a position, within MIS_MAX_DIST; a vertex count (param1) of at least
-/// 3 that fits the store; a finite positive radius. The fence return point is refused
+/// 3 that fits the store; a finite radius, positive or 0 (ignored). The fence return point is refused
 /// (unsupported: RTL goes to the nearest rally point or home).
 pub fn validate_item(item: &NavItem, limits: &MissionLimits) -> Result<(), MavMissionResult> {
     use MavMissionResult as R;
@@ -97,7 +99,7 @@ pub fn validate_item(item: &NavItem, limits: &MissionLimits) -> Result<(), MavMi
             return Err(R::MAV_MISSION_INVALID_PARAM1);
         }
     } else if is_circle(item.command) {
-        if !(p1 > 0.0 && p1.is_finite()) {
+        if !(p1 >= 0.0 && p1.is_finite()) {
             return Err(R::MAV_MISSION_INVALID_PARAM1);
         }
     } else {
@@ -207,7 +209,9 @@ fn shapes(fence: &FenceStore) -> impl Iterator<Item = Shape<'_>> {
                 return Some(shape);
             }
             i += 1;
-            if let (true, Some(c)) = (is_circle(nav.command), nav.horizontal_enu_m()) {
+            // A zero radius is a placeholder: no shape (validation refused anything below 0).
+            let real_circle = is_circle(nav.command) && nav.param1 > 0.0;
+            if let (true, Some(c)) = (real_circle, nav.horizontal_enu_m()) {
                 return Some(Shape::Circle {
                     inclusion: is_inclusion(nav.command),
                     center_enu_m: c,
@@ -217,6 +221,11 @@ fn shapes(fence: &FenceStore) -> impl Iterator<Item = Shape<'_>> {
         }
         None
     })
+}
+
+/// Whether the stored fence has any shape to enforce (zero-radius circles are none).
+pub fn has_shapes(fence: &FenceStore) -> bool {
+    shapes(fence).next().is_some()
 }
 
 /// Whether the local ENU point `p` [m] breaches the fence: the vertical limits first (depth,
@@ -401,6 +410,39 @@ mod tests {
             check(at(MavCmd::MAV_CMD_NAV_WAYPOINT, [1.0, 1.0, 0.0])),
             Err(R::MAV_MISSION_UNSUPPORTED)
         );
+    }
+
+    #[test]
+    fn test_zero_radius_circle_accepted_and_ignored() {
+        // GIVEN MAVSDK's geofence example: a polygon plus a placeholder circle of radius 0
+        let l = MissionLimits::DEFAULT;
+        use MavMissionResult as R;
+        for r in [0.0, -0.0] {
+            assert_eq!(validate_item(&circle(INC_C, 0.0, 0.0, r), &l), Ok(()));
+            assert_eq!(validate_item(&circle(EXC_C, 3.0, 3.0, r), &l), Ok(()));
+        }
+        for r in [f32::INFINITY, f32::NEG_INFINITY, -1e-30, f32::NAN] {
+            assert_eq!(
+                validate_item(&circle(INC_C, 0.0, 0.0, r), &l),
+                Err(R::MAV_MISSION_INVALID_PARAM1),
+                "{r}"
+            );
+        }
+        let mut items = polygon(
+            INC_V,
+            &[[-10.0, 10.0], [10.0, 10.0], [10.0, -10.0], [-10.0, -10.0]],
+        );
+        items.push(circle(INC_C, 30.0, 30.0, 0.0));
+        let f = store(&items);
+        // THEN the circle is kept but no shape: only the square decides
+        assert_eq!(f.items().len(), 5);
+        assert_eq!(breach(&f, &OFF, [0.0, 0.0, 1.0]), None);
+        assert!(allows(&f, [0.0, 0.0, 1.0]));
+        assert_eq!(breach(&f, &OFF, [15.0, 0.0, 1.0]), Some(Breach::Boundary));
+        // A fence of placeholders alone has nothing to enforce.
+        let only = store(&[circle(INC_C, 0.0, 0.0, 0.0), circle(EXC_C, 0.0, 0.0, 0.0)]);
+        assert!(!has_shapes(&only) && has_shapes(&f));
+        assert_eq!(breach(&only, &OFF, [50.0, 50.0, 1.0]), None);
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! PX4's names for parameters the vehicle has under its own names. The vehicle reports
 //! MAV_AUTOPILOT_PX4, so stock tools read and write PX4 parameters by name (MAVSDK's Action
 //! `get/set_takeoff_altitude` is MIS_TAKEOFF_ALT, `get/set_return_to_launch_altitude` is
-//! RTL_RETURN_ALT; QGroundControl's mission speed is MPC_XY_CRUISE). An alias reads and writes its
+//! RTL_RETURN_ALT; QGroundControl's mission speed is MPC_XY_CRUISE; MAVSDK's failure injection
+//! example sets SYS_FAILURE_EN). An alias reads and writes its
 //! target: same value, type, range and byte-wise encoding; its PARAM_VALUE carries the alias name
 //! (and the target's index, as clients match answers by name). Aliases are not in the parameter
 //! list (PARAM_REQUEST_LIST, `@PARAM/param.pck`): a client listing parameters sees each once.
@@ -21,7 +22,7 @@ pub struct Alias {
 
 /// Every alias. PX4's meaning matches the target's: home is on the water surface, so "above
 /// home" is "above the surface".
-pub const ALIASES: [Alias; 3] = [
+pub const ALIASES: [Alias; 4] = [
     // Takeoff altitude above home [m] (NAV_TAKEOFF without an altitude).
     Alias {
         name: "MIS_TAKEOFF_ALT",
@@ -39,6 +40,12 @@ pub const ALIASES: [Alias; 3] = [
         name: "MPC_XY_CRUISE",
         param: Param::NAV_CRUISE_SPD,
         px4_kind: ParamKind::Real32,
+    },
+    // Accept MAV_CMD_INJECT_FAILURE (PX4 SITL: 0 by default; here 1).
+    Alias {
+        name: "SYS_FAILURE_EN",
+        param: Param::SIM_FAIL_EN,
+        px4_kind: ParamKind::Int32,
     },
 ];
 
@@ -85,5 +92,9 @@ mod tests {
             Some((Param::NAV_RTL_ALT, "NAV_RTL_ALT"))
         );
         assert_eq!(resolve("RTL_ALT"), None);
+        assert_eq!(
+            resolve("SYS_FAILURE_EN"),
+            Some((Param::SIM_FAIL_EN, "SYS_FAILURE_EN"))
+        );
     }
 }

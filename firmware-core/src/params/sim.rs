@@ -46,6 +46,7 @@ macro_rules! sim_rows {
             SIM_LINK_OUT: int(0, 0, 1, "",
                 "1 starts a link blackout of SIM_LINK_OUT_S; back to 0 when over"),
             SIM_FAIL_EN: int(1, 0, 1, "", "Accept MAV_CMD_INJECT_FAILURE (1) or refuse it (0)"),
+            SIM_GPS_OFF: int(0, 0, 1, "", "GNSS receiver failed: no fix (1) or healthy (0)"),
         } }
     };
 }
@@ -79,6 +80,8 @@ pub struct SimSettings {
     pub link_loss_pct: f32,
     /// A link blackout is in progress: drop every datagram both ways.
     pub link_blackout: bool,
+    /// The GNSS receiver has failed: the host reports no fix to the firmware.
+    pub gps_off: bool,
 }
 
 impl Default for SimSettings {
@@ -114,6 +117,7 @@ impl SimSettings {
             arm_rate_factor: v(Param::SIM_ARM_RATE),
             link_loss_pct: v(Param::SIM_LINK_LOSS),
             link_blackout,
+            gps_off: v(Param::SIM_GPS_OFF) != 0.0,
         }
     }
 

@@ -19,6 +19,8 @@ use std::path::Path;
 use firmware_core::feedback::{Actuators, Feedback};
 use firmware_core::params::sim::{SimSettings, MOTOR_THRUST_FACTOR};
 use firmware_core::params::{Group, Param, ParamError, ParamStore};
+use firmware_core::sensors::Sensors;
+use nalgebra::Vector3;
 
 use crate::plant::{Environment, PlantInput, PlantState, VehicleParams};
 
@@ -36,6 +38,27 @@ pub fn feedback(state: &PlantState) -> Feedback {
         rates_body_rad_s: [w.x as f32, w.y as f32, w.z as f32],
         rotor_omega_rad_s: f64_to_f32_4(&state.rotor_omega_rad_s),
         arm_angle_rad: state.arm_angle_rad as f32,
+    }
+}
+
+/// What the sensors report of the plant state: the specific force, from the mean acceleration
+/// over the last step (`previous_velocity_enu_m_s` a step of `dt_s` ago; an IMU's delta
+/// velocity over its sample) and the plant's gravity `gravity_m_s2`, and the GNSS fix
+/// (`gps_fix`, false when SIM_GPS_OFF failed it).
+pub fn sensors(
+    state: &PlantState,
+    previous_velocity_enu_m_s: &Vector3<f64>,
+    dt_s: f64,
+    gravity_m_s2: f64,
+    gps_fix: bool,
+) -> Sensors {
+    let a_enu = (state.velocity_enu_m_s() - previous_velocity_enu_m_s) / dt_s;
+    // Specific force: acceleration minus gravity (g points down, -z in ENU).
+    let f_enu = a_enu + Vector3::new(0.0, 0.0, gravity_m_s2);
+    let f = state.attitude.inverse_transform_vector(&f_enu);
+    Sensors {
+        specific_force_body_m_s2: [f.x as f32, f.y as f32, f.z as f32],
+        gps_fix,
     }
 }
 
@@ -182,11 +205,13 @@ pub fn sim_params(e: &Environment) -> Vec<(Param, f32)> {
     out
 }
 
-/// Whether two settings describe the same plant environment (the link part aside).
+/// Whether two settings describe the same plant environment (the link part and the sensors'
+/// faults aside).
 pub fn same_environment(a: &SimSettings, b: &SimSettings) -> bool {
     let link = |s: &SimSettings| SimSettings {
         link_loss_pct: 0.0,
         link_blackout: false,
+        gps_off: false,
         ..*s
     };
     link(a) == link(b)

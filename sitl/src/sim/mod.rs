@@ -13,12 +13,14 @@
 //! - [`signing_store`]: the persisted MAVLink 2 signing key and timestamps
 //!   (`<data-dir>/signing.bin`).
 //! - [`state_csv`]: the state CSV (also the one `sitl scenario` writes).
+//! - [`log_files`]: the run's tlogs as the log-download protocol serves them.
 //! - [`link_faults`]: the SIM_LINK_* datagram loss and blackouts (the plant's SIM_* environment is
 //!   converted in [`crate::bridge`]).
 
 pub mod args;
 pub mod clock;
 pub mod link_faults;
+pub mod log_files;
 pub mod param_store;
 pub mod param_writer;
 pub mod runner;
@@ -166,6 +168,9 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         csv_every_steps,
     );
     runner.set_signing_store(signing);
+    // PX4 SITL starts both MAVLink instances with -f.
+    runner.set_forwarding(true);
+    runner.set_log_files(log_files::LogFiles::new(&cfg.log_dir));
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
     runner.finish_params();

@@ -57,6 +57,8 @@ pub struct LoopStats {
     pub frames_out: u64,
     /// Datagrams queued to the link (frames x peers).
     pub datagrams_out: u64,
+    /// Received frames sent on to the peers of the other endpoints (PX4's `-f`).
+    pub frames_forwarded: u64,
     /// Successful writes of the parameter store.
     pub param_saves: u64,
     /// Failed writes of the parameter store (warned; retried on the next change).
@@ -105,6 +107,10 @@ pub struct Runner<L: Link, W: Write> {
     started: Option<(Instant, u64)>,
     /// Wall clock and simulated time when `run` returned.
     stopped: Option<(Instant, u64)>,
+    /// Forward peers' frames between the endpoints ([`Runner::set_forwarding`]).
+    forwarding: bool,
+    /// The logs the log-download protocol serves ([`Runner::set_log_files`]).
+    log_files: Option<super::log_files::LogFiles>,
 }
 
 impl<L: Link, W: Write> Runner<L, W> {
@@ -155,6 +161,8 @@ impl<L: Link, W: Write> Runner<L, W> {
             started: None,
             stopped: None,
             link_clock: Box::new(WallLinkClock::new()),
+            forwarding: false,
+            log_files: None,
         }
     }
 
@@ -272,6 +280,9 @@ impl<L: Link, W: Write> Runner<L, W> {
             self.stats.frames_in += frames.len() as u64;
             self.stats.datagrams_in += 1;
             self.vehicle.receive(peer, &d.bytes);
+            if self.forwarding {
+                self.forward(d.endpoint, &frames);
+            }
         }
         if taken == MAX_DATAGRAMS_PER_STEP {
             self.stats.intake_limit_steps += 1;
@@ -279,6 +290,7 @@ impl<L: Link, W: Write> Runner<L, W> {
 
         let actuators = self.vehicle.control();
         self.last_actuators = Some(actuators);
+        self.serve_logs();
 
         // Acknowledged means on disk: a changed store is handed to the writer before this
         // step's frames are polled, and its PARAM_VALUE replies wait until it is written.
@@ -352,6 +364,58 @@ impl<L: Link, W: Write> Runner<L, W> {
         self.vehicle.advance(&actuators);
     }
 
+    /// Forward what peers say to the other endpoints, as PX4 SITL (`-f`) does: on for `sitl
+    /// run`, off unless set.
+    pub fn set_forwarding(&mut self, on: bool) {
+        self.forwarding = on;
+    }
+
+    /// Serve `files` to the log-download protocol (none: every list is empty).
+    pub fn set_log_files(&mut self, files: super::log_files::LogFiles) {
+        self.log_files = Some(files);
+    }
+
+    /// Read what the log-download protocol asks for and hand it in (the tlog flushed first, so
+    /// a listed size is on disk).
+    fn serve_logs(&mut self) {
+        use firmware_core::link::log_protocol::LogWant;
+        let Some(want) = self.vehicle.autopilot().log_want() else {
+            return;
+        };
+        match want {
+            LogWant::List => {
+                let r = self.tlog.flush();
+                self.note_log(r);
+                let list = self
+                    .log_files
+                    .as_mut()
+                    .map(|f| f.list())
+                    .unwrap_or_default();
+                self.vehicle.autopilot_mut().log_list(&list);
+            }
+            LogWant::Data { id, ofs, len } => {
+                let bytes = self.log_files.as_ref().and_then(|f| f.read(id, ofs, len));
+                self.vehicle
+                    .autopilot_mut()
+                    .log_data(id, ofs, bytes.as_deref());
+            }
+        }
+    }
+
+    /// Send the frames a peer of `from_endpoint` sent ([`net::forwards`]) to every peer of the
+    /// other endpoints.
+    fn forward(&mut self, from_endpoint: usize, frames: &[Vec<u8>]) {
+        let own = self.vehicle.autopilot().boot_config().system_id;
+        for f in frames.iter().filter(|f| crate::net::forwards(f, own)) {
+            for (_, p) in self.peers.peers() {
+                if p.endpoint != from_endpoint {
+                    self.link.send(p.endpoint, p.addr, f);
+                }
+            }
+            self.stats.frames_forwarded += 1;
+        }
+    }
+
     /// Flush the tlog and the CSV.
     pub fn flush(&mut self) {
         let r = self.tlog.flush().and_then(|()| self.csv.flush());
@@ -389,6 +453,7 @@ impl<L: Link, W: Write> Runner<L, W> {
             self.vehicle.plant_mut().set_environment(env);
             self.stats.environment_changes += 1;
         }
+        self.vehicle.set_gps_fix(!now.gps_off);
         self.sim = now;
     }
 

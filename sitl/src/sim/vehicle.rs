@@ -20,6 +20,10 @@ pub struct Vehicle {
     plant: Plant,
     autopilot: Autopilot,
     clock: SimClock,
+    /// The plant's velocity a step ago, ENU [m/s] (the accelerometer's delta velocity).
+    previous_velocity_enu_m_s: Vector3<f64>,
+    /// The GNSS receiver has a fix (SIM_GPS_OFF, applied by the runner).
+    gps_fix: bool,
 }
 
 impl Vehicle {
@@ -27,8 +31,10 @@ impl Vehicle {
     pub fn new(plant: Plant, autopilot: Autopilot) -> Result<Self, ClockError> {
         Ok(Self {
             clock: SimClock::new(plant.params().dt_s())?,
+            previous_velocity_enu_m_s: plant.state().velocity_enu_m_s(),
             plant,
             autopilot,
+            gps_fix: true,
         })
     }
 
@@ -68,14 +74,30 @@ impl Vehicle {
             .handle_datagram(self.clock.now_us(), peer, bytes);
     }
 
-    /// The autopilot's control step at the current time, on the current plant state.
+    /// Whether the GNSS receiver has a fix from the next control step on.
+    pub fn set_gps_fix(&mut self, fix: bool) {
+        self.gps_fix = fix;
+    }
+
+    /// The autopilot's control step at the current time, on the current plant state (and what
+    /// its sensors report of it).
     pub fn control(&mut self) -> Actuators {
-        let fb = bridge::feedback(self.plant.state());
+        let state = self.plant.state();
+        let fb = bridge::feedback(state);
+        let sensors = bridge::sensors(
+            state,
+            &self.previous_velocity_enu_m_s,
+            self.plant.params().dt_s(),
+            self.plant.params().medium.gravity_m_s2,
+            self.gps_fix,
+        );
+        self.autopilot.sense(&sensors);
         self.autopilot.step(self.clock.now_us(), &fb)
     }
 
     /// Apply `actuators` for one plant step and advance simulated time: the only place it moves.
     pub fn advance(&mut self, actuators: &Actuators) {
+        self.previous_velocity_enu_m_s = self.plant.state().velocity_enu_m_s();
         self.plant.step(&bridge::plant_input(actuators));
         self.clock.advance();
     }

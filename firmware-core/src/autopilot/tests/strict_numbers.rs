@@ -148,6 +148,14 @@ const ROWS: &[Row] = &[
     row(C::MAV_CMD_INJECT_FAILURE, S::Disarmed, p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]), 1, "DDDDDUUD"),
     row(C::MAV_CMD_INJECT_FAILURE, S::Disarmed, p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]), 2, "DDDDDAAD"),
     row(C::MAV_CMD_INJECT_FAILURE, S::Disarmed, p([101.0, 1.0, 1.0, NAN, NAN, NAN, NAN]), 3, "ADDDDAAD"),
+    // Gyro (p1 1); NaN and 0 in a slot: not this calibration (none at all is refused).
+    row(C::MAV_CMD_PREFLIGHT_CALIBRATION, S::Disarmed, p([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 1, "DDDDDDDD"),
+    row(C::MAV_CMD_PREFLIGHT_CALIBRATION, S::Disarmed, p([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 2, "ADDDDAAD"),
+    row(C::MAV_CMD_PREFLIGHT_CALIBRATION, S::Disarmed, p([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 3, "ADDDDAAD"),
+    row(C::MAV_CMD_PREFLIGHT_CALIBRATION, S::Disarmed, p([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 4, "ADDDDAAD"),
+    row(C::MAV_CMD_PREFLIGHT_CALIBRATION, S::Disarmed, p([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 5, "ADDDDAAD"),
+    row(C::MAV_CMD_PREFLIGHT_CALIBRATION, S::Disarmed, p([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 6, "ADDDDAAD"),
+    row(C::MAV_CMD_PREFLIGHT_CALIBRATION, S::Disarmed, p([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 7, "ADDDDAAD"),
 ];
 
 /// Everything a command may change: the modes, guidance (task, home, speed override, takeoff
@@ -370,6 +378,12 @@ fn carried_out(
                 "motor thrust factors",
             )
         }
+        C::MAV_CMD_PREFLIGHT_CALIBRATION => check(
+            texts(out)
+                .iter()
+                .any(|t| t == "[cal] calibration done: gyro"),
+            "[cal] calibration done: gyro",
+        ),
         other => Err(format!("{other:?} has no check")),
     }
 }
