@@ -1,8 +1,10 @@
 //! Failsafes, the firmware's answers to what it can observe itself: ground-station link loss
 //! and offboard setpoint loss (the action a parameter chooses), a surface crossing that keeps
 //! failing (a flip not completing in time), and a loss of attitude control (what a failed motor
-//! looks like from inside), and the battery (BAT_*_THR, COM_LOW_BAT_ACT). Each says why in a STATUSTEXT and returns the [`Change`] it asks
-//! for; the aggregate hands it to the mode funnel. Documented in docs/mavlink.md, "Failsafes".
+//! looks like from inside), the battery (BAT_*_THR, COM_LOW_BAT_ACT) and the position-loss
+//! failsafe (a GNSS receiver without a fix, injected with MAV_CMD_INJECT_FAILURE). Each says why in
+//! a STATUSTEXT and returns the [`Change`] it asks for; the aggregate hands it to the mode funnel.
+//! Documented in docs/mavlink.md, "Failsafes".
 
 use super::battery::Level;
 use super::flight_mode::FlightMode;
@@ -27,6 +29,10 @@ pub(super) struct Failsafes {
     /// The battery failsafe is bringing the vehicle up under water (LAND, rising to just below
     /// the surface): disarm once there, and the buoyant vehicle floats.
     surfacing: bool,
+    /// The GNSS fix is lost (said once per loss).
+    gps_lost: bool,
+    /// The position-loss action was taken for this loss (once per loss and arming).
+    gps_acted: bool,
 }
 
 /// What the battery failsafe asks for.
@@ -50,7 +56,64 @@ impl Failsafes {
             tilted_since_us: None,
             battery_level: Level::Ok,
             surfacing: false,
+            gps_lost: false,
+            gps_acted: false,
         }
+    }
+
+    /// The position-loss failsafe. Without a GNSS fix, armed, in the air or at the surface:
+    /// LAND (down to the surface where it is and disarm, floating), as PX4 lands when its
+    /// position is lost; STATUSTEXT CRITICAL `GPS lost: surface and disarm`. Under water no GNSS
+    /// reaches the vehicle anyway (its position there is the navigation solution, as always
+    /// below the surface), so a loss changes nothing until it surfaces or leaves the water with
+    /// the fix still lost; then it lands. Once per loss and arming; `GPS regained` (INFO) when
+    /// the fix returns, the mode staying.
+    pub(super) fn check_gps(
+        &mut self,
+        fix: bool,
+        under_water: bool,
+        mode: FlightMode,
+        armed: bool,
+        tx: &mut Outbox,
+    ) -> Option<Change> {
+        if fix {
+            if self.gps_lost {
+                tx.statustext(MavSeverity::MAV_SEVERITY_INFO, text!("GPS regained"));
+            }
+            self.gps_lost = false;
+            self.gps_acted = false;
+            return None;
+        }
+        let first = !self.gps_lost;
+        self.gps_lost = true;
+        if !armed {
+            self.gps_acted = false;
+            if first {
+                tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, text!("GPS lost: no fix"));
+            }
+            return None;
+        }
+        if under_water {
+            if first {
+                tx.statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    text!("GPS lost under water: landing once surfaced"),
+                );
+            }
+            return None;
+        }
+        if self.gps_acted {
+            return None;
+        }
+        self.gps_acted = true;
+        tx.statustext(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            text!(
+                "GPS lost: {}",
+                action_name(FailsafeAction::SurfaceAndDisarm)
+            ),
+        );
+        action_change(FailsafeAction::SurfaceAndDisarm, mode, "GPS lost")
     }
 
     /// A new mode started a new task: its crossings count afresh (and a surfacing the

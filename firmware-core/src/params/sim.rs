@@ -51,6 +51,7 @@ macro_rules! sim_rows {
                 "The simulated battery does not drain below this charge (PX4's meaning and default)"),
             SIM_BAT_RESET: int(0, 0, 1, "",
                 "1 refills the simulated battery (charge used back to 0); back to 0 once done"),
+            SIM_GPS_OFF: int(0, 0, 1, "", "GNSS receiver failed: no fix (1) or healthy (0)"),
         } }
     };
 }
@@ -84,6 +85,8 @@ pub struct SimSettings {
     pub link_loss_pct: f32,
     /// A link blackout is in progress: drop every datagram both ways.
     pub link_blackout: bool,
+    /// The GNSS receiver has failed: the host reports no fix to the firmware.
+    pub gps_off: bool,
 }
 
 impl Default for SimSettings {
@@ -119,6 +122,7 @@ impl SimSettings {
             arm_rate_factor: v(Param::SIM_ARM_RATE),
             link_loss_pct: v(Param::SIM_LINK_LOSS),
             link_blackout,
+            gps_off: v(Param::SIM_GPS_OFF) != 0.0,
         }
     }
 
