@@ -7,7 +7,8 @@
 
 use super::mode_arming::at_surface;
 use super::navigator::{
-    clamp_to_side, water_side, Activity, Crossing, NavEvent, Navigator, RtlPhase, Task,
+    clamp_to_side, heading_for_water, water_side, Activity, Crossing, NavEvent, Navigator,
+    RtlPhase, Task,
 };
 use crate::feedback::Feedback;
 use crate::flight::{MediumMode, Setpoint};
@@ -221,13 +222,7 @@ impl Situation {
     /// The side of the surface a hold keeps: where the vehicle is, or, mid-crossing, where the
     /// crossing is going (so a hold never turns a half-done flip around).
     fn bound_for_water(&self) -> bool {
-        use MediumMode as M;
-        match self.medium {
-            M::Water | M::EntryFlip | M::EntryDive => true,
-            M::Air | M::EntryDecel | M::ExitFlip | M::ExitAccel => false,
-            // (hold_here floats instead; kept for completeness)
-            M::Surface => self.feedback().arm_angle_rad > core::f32::consts::FRAC_PI_2,
-        }
+        heading_for_water(self.medium, &self.feedback())
     }
 
     /// The RTL task home from where the vehicle is (see [`Self::rtl_task_to`]).

@@ -323,7 +323,10 @@ impl Watch {
             (true, FlightMode::Rtl) => matches!(task, Task::Rtl { .. }),
             (true, FlightMode::Hold) => matches!(task, Task::Goto { .. } | Task::Idle),
             (true, FlightMode::Offboard) => {
-                matches!(task, Task::Goto { .. } | Task::Velocity { .. } | Task::Idle)
+                matches!(
+                    task,
+                    Task::Goto { .. } | Task::Velocity { .. } | Task::Track { .. } | Task::Idle
+                )
             }
             (true, FlightMode::Mission) => true,
         };

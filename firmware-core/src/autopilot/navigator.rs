@@ -13,7 +13,8 @@
 
 use crate::feedback::Feedback;
 use crate::flight::{MediumMode, Setpoint};
-use crate::params::nav::NavConfig;
+use crate::frames::wrap_pi;
+use crate::params::nav::{NavConfig, VelocityLimits};
 use libm::{fabsf, sqrtf};
 
 /// Vertical distance to the surface below which landings use the landing speed [m].
@@ -24,8 +25,15 @@ const SURFACE_ALT_M: f32 = 0.3;
 const SURFACE_VZ_M_S: f32 = 0.25;
 /// Highest z of a target that must stay underwater [m] (the controller reads z < 0 as water).
 const WATER_SIDE_MAX_Z_M: f32 = -0.01;
-/// Offboard velocity setpoints are clamped to these [m/s] (horizontal, vertical).
-pub(super) const MAX_OFFBOARD_V_M_S: [f32; 2] = [5.0, 3.0];
+/// How far the reference of a velocity (or position + velocity) stream may be from the vehicle,
+/// in air and under water, horizontally and vertically [m]: the reference never runs ahead of a
+/// vehicle that cannot follow, so a stop (zero velocity) is a stop within the braking distance
+/// v^2 / (2 a) plus this, never a target left far ahead.
+pub const VELOCITY_LEASH_M: [f32; 2] = [0.5, 0.25];
+/// A moving target's reference closes the last of its gap at gap / this [m/s per m, s].
+const TRACK_CLOSE_S: f32 = 1.0;
+/// The heading reference of a velocity stream gets to NAV_YAWR_MAX in this time [s].
+const YAW_RAMP_S: f32 = 1.0;
 /// Deceleration of the moving target over the end of a leg, in air and underwater [m/s^2]: the
 /// target slows as v = sqrt(2 a d) over the last v^2 / (2 a) of the leg and arrives at zero speed
 /// instead of stopping dead (which cost 0.25-0.3 m of overshoot per waypoint). At the default
@@ -75,12 +83,29 @@ pub enum Task {
         /// Horizontal speed override [m/s] (DO_CHANGE_SPEED); None: NAV_CRUISE_SPD/NAV_WATER_SPD.
         speed_m_s: Option<f32>,
     },
-    /// Move at a velocity (offboard velocity setpoints).
+    /// Move at a velocity (offboard velocity setpoints): the reference velocity changes at
+    /// most at the acceleration limit and the reference stays on a leash near the vehicle
+    /// ([`VELOCITY_LEASH_M`]) and on its side of the surface (a velocity never crosses it).
     Velocity {
         /// Velocity, ENU [m/s].
         velocity_enu_m_s: [f32; 3],
-        /// Yaw, paper convention [rad].
+        /// Yaw, paper convention [rad] (turned to at NAV_YAWR_MAX, the short way).
         yaw_rad: f32,
+        /// Yaw rate, ENU [rad/s]; Some: turn at it (`yaw_rad` unused).
+        yaw_rate_rad_s: Option<f32>,
+    },
+    /// Follow a moving target (offboard position + velocity setpoints): the reference moves
+    /// with the target's velocity (feed-forward, within the speed limits) and closes the gap to
+    /// it at the cruise speed; a target across the surface is flown to as a [`Task::Goto`].
+    Track {
+        /// The target when it was given, ENU [m] (it moves on at `velocity_enu_m_s`).
+        target_enu_m: [f32; 3],
+        /// The target's velocity, ENU [m/s].
+        velocity_enu_m_s: [f32; 3],
+        /// Yaw [rad] (as for `Velocity`).
+        yaw_rad: f32,
+        /// Yaw rate [rad/s] (as for `Velocity`).
+        yaw_rate_rad_s: Option<f32>,
     },
     /// Climb vertically to an altitude above the surface.
     Takeoff {
@@ -157,6 +182,13 @@ pub struct Navigator {
     last: Option<Setpoint>,
     /// The task's event was reported (each task reports once).
     reported: bool,
+    /// The reference velocity of a Velocity or Track task (None: start from the vehicle's).
+    v_ref_m_s: Option<[f32; 3]>,
+    /// The rate-limited heading of a Velocity or Track task [rad] and its rate [rad/s].
+    yaw_ref_rad: Option<f32>,
+    yaw_rate_ref_rad_s: f32,
+    /// When the Track task's target was given [us] (set at the first step after it).
+    track_since_us: Option<u64>,
 }
 
 impl Default for Navigator {
@@ -197,6 +229,10 @@ impl Navigator {
             last_us: None,
             last: None,
             reported: false,
+            v_ref_m_s: None,
+            yaw_ref_rad: None,
+            yaw_rate_ref_rad_s: 0.0,
+            track_since_us: None,
         }
     }
 
@@ -212,6 +248,10 @@ impl Navigator {
             self.sp_m = None;
             self.settled_since_us = None;
             self.reported = false;
+            self.v_ref_m_s = None;
+            self.yaw_ref_rad = None;
+            self.yaw_rate_ref_rad_s = 0.0;
+            self.track_since_us = None;
         }
     }
 
@@ -220,9 +260,14 @@ impl Navigator {
     pub fn update_task(&mut self, task: Task) {
         let same_kind = matches!(
             (self.task, task),
-            (Task::Goto { .. }, Task::Goto { .. }) | (Task::Velocity { .. }, Task::Velocity { .. })
+            (Task::Goto { .. }, Task::Goto { .. })
+                | (Task::Velocity { .. }, Task::Velocity { .. })
+                | (Task::Track { .. }, Task::Track { .. })
         );
         if same_kind {
+            if task != self.task {
+                self.track_since_us = None;
+            }
             self.task = task;
         } else {
             self.set_task(task);
@@ -273,25 +318,45 @@ impl Navigator {
             Task::Velocity {
                 velocity_enu_m_s,
                 yaw_rad,
+                yaw_rate_rad_s,
             } => {
-                let v = clamp_velocity(velocity_enu_m_s);
-                let mut sp = self.sp_m.unwrap_or(pos);
-                for (s, vi) in sp.iter_mut().zip(v.iter()) {
-                    *s += vi * dt_s;
+                let (p, v) = self.follow(velocity_enu_m_s, None, fb, medium, cfg, dt_s);
+                let yaw = self.heading(yaw_rad, yaw_rate_rad_s, yaw_now, cfg, dt_s);
+                return self.moving(p, v, yaw);
+            }
+            Task::Track {
+                target_enu_m,
+                velocity_enu_m_s,
+                yaw_rad,
+                yaw_rate_rad_s,
+            } => {
+                let yaw = self.heading(yaw_rad, yaw_rate_rad_s, yaw_now, cfg, dt_s);
+                let since = *self.track_since_us.get_or_insert(now_us);
+                let age_s = now_us.saturating_sub(since) as f32 * 1e-6;
+                if (target_enu_m[2] < 0.0) != heading_for_water(medium, fb) {
+                    // Placed across the surface: crossed to as a go-to is.
+                    self.v_ref_m_s = None;
+                    let (sp, _) = self.fly_to(
+                        target_enu_m,
+                        yaw,
+                        None,
+                        false,
+                        fb,
+                        medium,
+                        cfg,
+                        crossing,
+                        dt_s,
+                    );
+                    return self.moving(sp.position_enu_m, sp.velocity_enu_m_s, yaw);
                 }
-                self.sp_m = Some(sp);
-                let out = Setpoint {
-                    position_enu_m: sp,
-                    velocity_enu_m_s: v,
-                    yaw_rad,
-                };
-                self.last = Some(out);
-                return NavOutput {
-                    setpoint: out,
-                    motors: true,
-                    activity: Activity::Moving,
-                    event: None,
-                };
+                let v = velocity_enu_m_s;
+                let moved = [
+                    target_enu_m[0] + v[0] * age_s,
+                    target_enu_m[1] + v[1] * age_s,
+                    target_enu_m[2] + v[2] * age_s,
+                ];
+                let (p, v) = self.follow(v, Some(moved), fb, medium, cfg, dt_s);
+                return self.moving(p, v, yaw);
             }
             Task::Goto {
                 target_enu_m,
@@ -392,6 +457,145 @@ impl Navigator {
         }
     }
 
+    /// A Velocity or Track step's output: moving, motors on.
+    fn moving(&mut self, p: [f32; 3], v: [f32; 3], yaw_rad: f32) -> NavOutput {
+        let out = Setpoint {
+            position_enu_m: p,
+            velocity_enu_m_s: v,
+            yaw_rad,
+        };
+        self.last = Some(out);
+        NavOutput {
+            setpoint: out,
+            motors: true,
+            activity: Activity::Moving,
+            event: None,
+        }
+    }
+
+    /// The reference of a velocity stream (`target` None) or of a moving target (`target`, now
+    /// where it has moved to): its velocity, `v_cmd` clamped to the speed limits of the side the
+    /// vehicle is on (plus, toward a target, the closing speed), changes at most at the
+    /// acceleration limit, so zero means braking at once; its position moves at that velocity,
+    /// stays within [`VELOCITY_LEASH_M`] of the vehicle and on its side of the surface.
+    /// Position and feed-forward, ENU.
+    fn follow(
+        &mut self,
+        v_cmd: [f32; 3],
+        target: Option<[f32; 3]>,
+        fb: &Feedback,
+        medium: MediumMode,
+        cfg: &NavConfig,
+        dt_s: f32,
+    ) -> ([f32; 3], [f32; 3]) {
+        let water = heading_for_water(medium, fb);
+        let side = usize::from(water);
+        let lim = &cfg.velocity_limits;
+        let pos = fb.position_enu_m;
+        let mut sp = clamp_to_side(self.sp_m.unwrap_or(pos), water);
+        if medium.is_critical() || medium == MediumMode::Surface {
+            // Mid-crossing (begun before the stream) or in the fallback: hold on the side the
+            // vehicle is bound for; the controller owns the motion.
+            self.sp_m = Some(sp);
+            self.v_ref_m_s = Some([0.0; 3]);
+            return (sp, [0.0; 3]);
+        }
+        let mut goal_v = v_cmd;
+        if let Some(t) = target {
+            // Close the gap at the cruise speed, slowing over its end as a go-to does, and
+            // in proportion over the last [`TRACK_CLOSE_S`] (a stream's jitter is not chased).
+            let d = [t[0] - sp[0], t[1] - sp[1], t[2] - sp[2]];
+            let dist_m = sqrtf(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            let cruise = if water {
+                cfg.cruise_speed_water_m_s
+            } else {
+                cfg.cruise_speed_air_m_s
+            };
+            let u = cruise
+                .min(sqrtf(2.0 * NAV_DECEL_M_S2[side] * dist_m))
+                .min(dist_m / TRACK_CLOSE_S);
+            if dist_m > ARRIVE_SNAP_M {
+                for i in 0..3 {
+                    goal_v[i] += d[i] * u / dist_m;
+                }
+            }
+        }
+        let goal_v = clamp_velocity(goal_v, lim, side);
+        let mut v = self
+            .v_ref_m_s
+            .unwrap_or_else(|| clamp_velocity(fb.velocity_enu_m_s, lim, side));
+        let a = lim.accel_m_s2[side] * dt_s;
+        let (dx, dy) = (goal_v[0] - v[0], goal_v[1] - v[1]);
+        let n = libm::hypotf(dx, dy);
+        let k = if n > a { a / n } else { 1.0 };
+        v[0] += dx * k;
+        v[1] += dy * k;
+        v[2] += (goal_v[2] - v[2]).clamp(-a, a);
+        for i in 0..3 {
+            sp[i] += v[i] * dt_s;
+        }
+        // On the leash: never further from the vehicle than it can be stopped from.
+        let leash = VELOCITY_LEASH_M[side];
+        let (ex, ey) = (sp[0] - pos[0], sp[1] - pos[1]);
+        let n = libm::hypotf(ex, ey);
+        if n > leash {
+            sp[0] = pos[0] + ex * leash / n;
+            sp[1] = pos[1] + ey * leash / n;
+        }
+        sp[2] = sp[2].clamp(pos[2] - leash, pos[2] + leash);
+        // Never across the surface: a velocity toward it stops at it.
+        let sided = clamp_to_side(sp, water);
+        if sided[2] != sp[2] {
+            v[2] = 0.0;
+        }
+        self.sp_m = Some(sided);
+        self.v_ref_m_s = Some(v);
+        (sided, v)
+    }
+
+    /// The heading reference of a Velocity or Track task: turning at `yaw_rate_rad_s` if given,
+    /// else toward `yaw_rad` the short way round, at most at NAV_YAWR_MAX, its rate changing by
+    /// at most NAV_YAWR_MAX per [`YAW_RAMP_S`] and slowing over the end so it arrives at rest
+    /// (the attitude law tracks the heading with a lag of rate k2/k1 and little torque to spare:
+    /// a reference that stops dead is overshot); it starts from the last setpoint's heading (the
+    /// vehicle's, `yaw_now`, at first) [rad].
+    fn heading(
+        &mut self,
+        yaw_rad: f32,
+        yaw_rate_rad_s: Option<f32>,
+        yaw_now: f32,
+        cfg: &NavConfig,
+        dt_s: f32,
+    ) -> f32 {
+        let max = cfg.velocity_limits.yaw_rate_rad_s;
+        let accel = max / YAW_RAMP_S;
+        let from = self
+            .yaw_ref_rad
+            .or(self.last.map(|s| s.yaw_rad))
+            .unwrap_or(yaw_now);
+        let w0 = self.yaw_rate_ref_rad_s;
+        let (w, y) = match yaw_rate_rad_s {
+            Some(w) => {
+                let w = w0 + (w.clamp(-max, max) - w0).clamp(-accel * dt_s, accel * dt_s);
+                (w, from + w * dt_s)
+            }
+            None => {
+                let e = wrap_pi(yaw_rad - from);
+                let goal = sqrtf(2.0 * accel * fabsf(e)).min(max).copysign(e);
+                let w = w0 + (goal - w0).clamp(-accel * dt_s, accel * dt_s);
+                if fabsf(e) <= fabsf(w * dt_s).max(1e-4) {
+                    (0.0, yaw_rad)
+                } else {
+                    (w, from + w * dt_s)
+                }
+            }
+        };
+        let y = wrap_pi(y);
+        self.yaw_ref_rad = Some(y);
+        self.yaw_rate_ref_rad_s = w;
+        y
+    }
+
     /// Setpoint toward `goal`, and whether the moving target has arrived there.
     #[allow(clippy::too_many_arguments)]
     fn fly_to(
@@ -481,7 +685,9 @@ impl Navigator {
     }
 }
 
-fn clamp_velocity(v: [f32; 3]) -> [f32; 3] {
+/// `v` within the speed limits of `side` (0 air, 1 water): horizontal as a vector, up and down;
+/// a component that is no number counts as 0 (the decoder has refused those already).
+fn clamp_velocity(v: [f32; 3], lim: &VelocityLimits, side: usize) -> [f32; 3] {
     let v = [
         if v[0].is_finite() { v[0] } else { 0.0 },
         if v[1].is_finite() { v[1] } else { 0.0 },
@@ -489,16 +695,24 @@ fn clamp_velocity(v: [f32; 3]) -> [f32; 3] {
     ];
     // hypot: 1e38 m/s must clamp to the limit, not overflow to a speed of 0.
     let vxy = libm::hypotf(v[0], v[1]);
-    let k = if vxy > MAX_OFFBOARD_V_M_S[0] {
-        MAX_OFFBOARD_V_M_S[0] / vxy
-    } else {
-        1.0
-    };
+    let max_xy = lim.speed_xy_m_s[side];
+    let k = if vxy > max_xy { max_xy / vxy } else { 1.0 };
     [
         v[0] * k,
         v[1] * k,
-        v[2].clamp(-MAX_OFFBOARD_V_M_S[1], MAX_OFFBOARD_V_M_S[1]),
+        v[2].clamp(-lim.speed_down_m_s[side], lim.speed_up_m_s[side]),
     ]
+}
+
+/// The side of the surface the vehicle is on, or, mid-crossing, the side the crossing is going
+/// to (so a hold or a velocity stream never turns a half-done flip around): true under water.
+pub fn heading_for_water(medium: MediumMode, fb: &Feedback) -> bool {
+    use MediumMode as M;
+    match medium {
+        M::Water | M::EntryFlip | M::EntryDive => true,
+        M::Air | M::EntryDecel | M::ExitFlip | M::ExitAccel => false,
+        M::Surface => fb.arm_angle_rad > core::f32::consts::FRAC_PI_2,
+    }
 }
 
 #[cfg(test)]
@@ -901,19 +1115,314 @@ mod tests {
         assert_eq!(events, [NavEvent::AtSurface]);
     }
 
+    /// Step `nav` for `seconds` from `fb` in `medium` with a perfect follower (the vehicle is
+    /// where the setpoint is) or, `follow` false, a vehicle that stays put; `each(t_s, nav)`
+    /// runs before each step (a stream's updates). The setpoints handed out.
+    fn stream(
+        nav: &mut Navigator,
+        fb: &mut Feedback,
+        t0_s: f32,
+        seconds: f32,
+        medium: MediumMode,
+        follow: bool,
+        mut each: impl FnMut(f32, &mut Navigator),
+    ) -> Vec<Setpoint> {
+        let cfg = NavConfig::default();
+        let cr = table_crossing();
+        let k0 = (t0_s * 1e6 / DT_US as f32) as u64;
+        let steps = (seconds * 1e6 / DT_US as f32) as u64;
+        let mut out = Vec::new();
+        for k in k0..k0 + steps {
+            each(k as f32 * DT_US as f32 * 1e-6, nav);
+            let o = nav.update(k * DT_US, fb, medium, &cfg, &cr, [0.0; 3]);
+            if follow {
+                fb.velocity_enu_m_s = o.setpoint.velocity_enu_m_s;
+                fb.position_enu_m = o.setpoint.position_enu_m;
+                fb.euler_rad[2] = o.setpoint.yaw_rad;
+            }
+            out.push(o.setpoint);
+        }
+        out
+    }
+
+    fn velocity(v: [f32; 3]) -> Task {
+        Task::Velocity {
+            velocity_enu_m_s: v,
+            yaw_rad: 0.0,
+            yaw_rate_rad_s: None,
+        }
+    }
+
     #[test]
-    fn test_velocity_task_integrates_and_clamps() {
+    fn test_velocity_is_clamped_reached_at_the_accel_limit_and_zero_brakes_at_once() {
+        let lim = NavConfig::default().velocity_limits;
+        let (v_max, a) = (lim.speed_xy_m_s[0], lim.accel_m_s2[0]);
+        // GIVEN a stream of 100 m/s east (and a NaN vz, read as 0) flown in air
+        let mut nav = Navigator::new();
+        nav.set_task(velocity([100.0, 0.0, f32::NAN]));
+        let mut fb = fb_at([0.0, 0.0, 3.0]);
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            3.0,
+            MediumMode::Air,
+            true,
+            |_, _| {},
+        );
+        // THEN it speeds up at the acceleration limit to LIM_VXY_A, no faster, at its altitude
+        let v1 = sps[99].velocity_enu_m_s[0];
+        assert!((v1 - a).abs() < 0.05, "{v1} after 1 s");
+        assert!(sps.iter().all(|s| s.velocity_enu_m_s[0] <= v_max + 1e-4));
+        assert!((fb.velocity_enu_m_s[0] - v_max).abs() < 1e-4);
+        assert_eq!(fb.position_enu_m[2], 3.0);
+        // WHEN zero velocity is commanded
+        let x0 = fb.position_enu_m[0];
+        nav.update_task(velocity([0.0; 3]));
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            3.0,
+            4.0,
+            MediumMode::Air,
+            true,
+            |_, _| {},
+        );
+        // THEN it brakes at once at the limit and stops within v^2 / (2 a)
+        let dv = v_max - sps[9].velocity_enu_m_s[0];
+        assert!((dv - 0.1 * a).abs() < 0.01, "slowed by {dv} in 0.1 s");
+        let stop_m = fb.position_enu_m[0] - x0;
+        assert!(
+            stop_m <= v_max * v_max / (2.0 * a) + 0.02,
+            "stopped {stop_m} m on"
+        );
+        assert_eq!(fb.velocity_enu_m_s, [0.0; 3]);
+    }
+
+    #[test]
+    fn test_velocity_reference_never_runs_ahead_of_a_vehicle_that_does_not_follow() {
+        // GIVEN a vehicle held back (it stays at the origin, 2 m up) under a 3 m/s stream
+        let mut nav = Navigator::new();
+        nav.set_task(velocity([3.0, 0.0, 2.0]));
+        let mut fb = fb_at([0.0, 0.0, 2.0]);
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            5.0,
+            MediumMode::Air,
+            false,
+            |_, _| {},
+        );
+        // THEN the reference stays on the leash, horizontally and vertically
+        for s in &sps {
+            let [x, y, z] = s.position_enu_m;
+            assert!(libm::hypotf(x, y) <= VELOCITY_LEASH_M[0] + 1e-5, "{s:?}");
+            assert!((z - 2.0).abs() <= VELOCITY_LEASH_M[0] + 1e-5, "{s:?}");
+        }
+        // AND under water the water leash and limits hold
+        let mut nav = Navigator::new();
+        nav.set_task(velocity([3.0, 0.0, 0.0]));
+        let mut fb = fb_at([0.0, 0.0, -2.0]);
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            5.0,
+            MediumMode::Water,
+            false,
+            |_, _| {},
+        );
+        let last = sps.last().unwrap();
+        assert!((last.position_enu_m[0] - VELOCITY_LEASH_M[1]).abs() < 1e-5);
+        assert!((last.velocity_enu_m_s[0] - 0.6).abs() < 1e-5, "{last:?}");
+    }
+
+    #[test]
+    fn test_velocity_stream_never_crosses_the_surface() {
+        // GIVEN armed floating at the surface (2 cm under it), air configuration
+        for v in [[0.0; 3], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]] {
+            let mut nav = Navigator::new();
+            nav.set_task(velocity(v));
+            let mut fb = fb_at([0.0, 0.0, -0.02]);
+            // WHEN a velocity stream starts (still, forward, down)
+            let sps = stream(
+                &mut nav,
+                &mut fb,
+                0.0,
+                3.0,
+                MediumMode::Air,
+                true,
+                |_, _| {},
+            );
+            // THEN its reference never goes below the surface: nothing asks for a dive
+            assert!(
+                sps.iter()
+                    .all(|s| s.position_enu_m[2] >= 0.0 && s.velocity_enu_m_s[2] >= 0.0),
+                "{v:?}: {:?}",
+                sps.iter().find(|s| s.position_enu_m[2] < 0.0)
+            );
+        }
+        // AND a rise under water stops under the surface
+        let mut nav = Navigator::new();
+        nav.set_task(velocity([0.0, 0.0, 0.5]));
+        let mut fb = fb_at([0.0, 0.0, -1.0]);
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            5.0,
+            MediumMode::Water,
+            true,
+            |_, _| {},
+        );
+        assert!(sps
+            .iter()
+            .all(|s| s.position_enu_m[2] <= WATER_SIDE_MAX_Z_M));
+        assert_eq!(fb.velocity_enu_m_s[2], 0.0);
+    }
+
+    #[test]
+    fn test_heading_turns_the_short_way_at_the_rate_limit_or_at_the_yaw_rate() {
+        let max = NavConfig::default().velocity_limits.yaw_rate_rad_s;
+        let deg = |d: f32| d.to_radians();
+        // GIVEN facing 170 deg, WHEN asked for -170 deg: THEN through 180, at most NAV_YAWR_MAX
         let mut nav = Navigator::new();
         nav.set_task(Task::Velocity {
-            velocity_enu_m_s: [100.0, 0.0, f32::NAN],
-            yaw_rad: 0.0,
+            velocity_enu_m_s: [0.0; 3],
+            yaw_rad: deg(-170.0),
+            yaw_rate_rad_s: None,
         });
-        let (fb, _) = fly(&mut nav, [0.0; 3], MediumMode::Air, 1.0);
-        assert!(
-            (fb.position_enu_m[0] - 5.0).abs() < 0.1,
-            "{:?}",
-            fb.position_enu_m
+        let mut fb = fb_at([0.0, 0.0, 2.0]);
+        fb.euler_rad[2] = deg(170.0);
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            2.0,
+            MediumMode::Air,
+            true,
+            |_, _| {},
         );
-        assert_eq!(fb.position_enu_m[2], 0.0);
+        let mut prev = deg(170.0);
+        for s in &sps {
+            let step = wrap_pi(s.yaw_rad - prev);
+            assert!((0.0..=max * 0.01 + 1e-5).contains(&step), "turned {step}");
+            assert!(
+                s.yaw_rad.abs() >= deg(170.0) - 1e-4,
+                "the long way: {}",
+                s.yaw_rad
+            );
+            prev = s.yaw_rad;
+        }
+        assert!((wrap_pi(fb.euler_rad[2] - deg(-170.0))).abs() < 1e-4);
+        // AND a 90 deg step from 0 settles at 90 deg (not 270 the other way)
+        let mut nav = Navigator::new();
+        nav.set_task(Task::Velocity {
+            velocity_enu_m_s: [0.0; 3],
+            yaw_rad: deg(90.0),
+            yaw_rate_rad_s: None,
+        });
+        fb.euler_rad[2] = 0.0;
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            4.0,
+            MediumMode::Air,
+            true,
+            |_, _| {},
+        );
+        assert!(sps
+            .iter()
+            .all(|s| (0.0..=deg(90.0) + 1e-5).contains(&s.yaw_rad)));
+        // (at rest at the end: the last steps turn by less and less)
+        let last: Vec<f32> = sps
+            .windows(2)
+            .map(|w| w[1].yaw_rad - w[0].yaw_rad)
+            .collect();
+        let end = last.iter().rposition(|d| *d > 0.0).unwrap();
+        assert!(last[end] < 0.1 * max * 0.01, "last turn {}", last[end]);
+        assert!((fb.euler_rad[2] - deg(90.0)).abs() < 1e-5);
+        // AND a yaw rate turns at it: -30 deg/s (clockwise) for 2 s is -60 deg
+        let mut nav = Navigator::new();
+        nav.set_task(Task::Velocity {
+            velocity_enu_m_s: [1.0, 0.0, 0.0],
+            yaw_rad: 0.0,
+            yaw_rate_rad_s: Some(deg(-30.0)),
+        });
+        fb.euler_rad[2] = 0.0;
+        stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            2.0,
+            MediumMode::Air,
+            true,
+            |_, _| {},
+        );
+        // (less the ramp up to the rate: 30 deg/s in 2/3 s, 10 deg)
+        assert!(
+            (fb.euler_rad[2] - deg(-50.0)).abs() < 0.01,
+            "{}",
+            fb.euler_rad[2]
+        );
+    }
+
+    #[test]
+    fn test_track_follows_a_streamed_moving_target_without_lag() {
+        // GIVEN a target 3 m behind the vehicle, moving east at 1.55 m/s, streamed at 10 Hz
+        let (v, p0) = (1.55, [3.0, 0.0, 2.0]);
+        let mut nav = Navigator::new();
+        let mut fb = fb_at([0.0, 0.0, 2.0]);
+        let target = |t: f32| [p0[0] + v * t, p0[1], p0[2]];
+        let mut next_s = 0.0;
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            12.0,
+            MediumMode::Air,
+            true,
+            |t, nav| {
+                if t >= next_s {
+                    next_s += 0.1;
+                    nav.update_task(Task::Track {
+                        target_enu_m: target(t),
+                        velocity_enu_m_s: [v, 0.0, 0.0],
+                        yaw_rad: 0.0,
+                        yaw_rate_rad_s: None,
+                    });
+                }
+            },
+        );
+        // THEN it catches up (faster than the target, within LIM_VXY_A) and then flies on it
+        let fastest = sps
+            .iter()
+            .map(|s| s.velocity_enu_m_s[0])
+            .fold(0.0, f32::max);
+        assert!(fastest > v + 0.5 && fastest <= 3.5 + 1e-4, "{fastest}");
+        let lag = target(12.0 - 0.01)[0] - fb.position_enu_m[0];
+        assert!(lag.abs() < 0.02, "{lag} m behind");
+        assert!((fb.velocity_enu_m_s[0] - v).abs() < 0.02);
+        // AND a target across the surface is flown to the way a go-to crosses
+        let mut nav = Navigator::new();
+        nav.set_task(Task::Track {
+            target_enu_m: [0.0, 0.0, -2.0],
+            velocity_enu_m_s: [0.0; 3],
+            yaw_rad: 0.0,
+            yaw_rate_rad_s: None,
+        });
+        let mut fb = fb_at([0.0, 0.0, 2.0]);
+        let sps = stream(
+            &mut nav,
+            &mut fb,
+            0.0,
+            1.0,
+            MediumMode::Air,
+            false,
+            |_, _| {},
+        );
+        assert_eq!(sps.last().unwrap().position_enu_m, [0.0, 0.0, -2.0]);
     }
 }

@@ -1,13 +1,14 @@
 //! Offboard setpoints: SET_POSITION_TARGET_LOCAL_NED and SET_POSITION_TARGET_GLOBAL_INT, decoded
-//! into local ENU by [`crate::link::setpoint`], become a navigator [`Task`] (position target with
-//! optional velocity feed-forward, or a pure velocity), checked against the limits. They are
-//! followed in Offboard mode; entering it holds until the next setpoint, and how long the stream
-//! has been silent is what the offboard failsafe watches. A setpoint with a used field that is no
-//! number is refused (a STATUSTEXT, the stream not fed); a velocity beyond the offboard limits is
-//! clamped to them, said once per run of clamped setpoints.
+//! into local ENU by [`crate::link::setpoint`], become a navigator [`Task`] (a position target:
+//! Goto; a position with a velocity: Track, the moving target; a pure velocity: Velocity, with
+//! a yaw or a yaw rate), checked against the limits. They are followed in Offboard mode;
+//! entering it holds until the next setpoint, and how long the stream has been silent is what
+//! the offboard failsafe watches. A setpoint with a used field that is no number is refused (a
+//! STATUSTEXT, the stream not fed); a velocity beyond the vehicle's speed limits (`LIM_V*`) or a
+//! yaw rate beyond `NAV_YAWR_MAX` is clamped to them, said once per run of clamped setpoints.
 
 use super::guidance::check_target;
-use super::navigator::{Task, MAX_OFFBOARD_V_M_S};
+use super::navigator::Task;
 use crate::link::outbox::Outbox;
 use crate::link::setpoint::Setpoint;
 use crate::link::text::Text;
@@ -71,11 +72,36 @@ impl Offboard {
         };
         let yaw_rad = match (sp.yaw_rad, current) {
             (Some(y), _) => y,
-            (None, Task::Goto { yaw_rad, .. }) | (None, Task::Velocity { yaw_rad, .. }) => yaw_rad,
+            (None, Task::Goto { yaw_rad, .. })
+            | (None, Task::Velocity { yaw_rad, .. })
+            | (None, Task::Track { yaw_rad, .. }) => yaw_rad,
             (None, _) => yaw_now,
         };
+        if let Some(v) = sp.velocity_enu_m_s {
+            let lim = &cfg.velocity_limits;
+            let [xy, up, down] = lim.widest_m_s();
+            let over = libm::hypotf(v[0], v[1]) > xy
+                || v[2] > up
+                || -v[2] > down
+                || sp
+                    .yaw_rate_rad_s
+                    .is_some_and(|w| libm::fabsf(w) > lim.yaw_rate_rad_s);
+            if over && !self.clamping {
+                tx.statustext(
+                    MavSeverity::MAV_SEVERITY_INFO,
+                    text!(
+                        "Offboard: velocity clamped to {}/{}/{} m/s, {:.0} deg/s (LIM_V*, NAV_YAWR_MAX)",
+                        xy,
+                        up,
+                        down,
+                        lim.yaw_rate_rad_s.to_degrees()
+                    ),
+                );
+            }
+            self.clamping = over;
+        }
         let task = match (sp.position_enu_m, sp.velocity_enu_m_s) {
-            (Some(p), _) => {
+            (Some(p), v) => {
                 if let Err(why) = check_target(p, cfg) {
                     tx.statustext(
                         MavSeverity::MAV_SEVERITY_WARNING,
@@ -83,31 +109,25 @@ impl Offboard {
                     );
                     return None;
                 }
-                Task::Goto {
-                    target_enu_m: p,
-                    yaw_rad,
-                    speed_m_s,
+                match v {
+                    Some(v) => Task::Track {
+                        target_enu_m: p,
+                        velocity_enu_m_s: v,
+                        yaw_rad,
+                        yaw_rate_rad_s: sp.yaw_rate_rad_s,
+                    },
+                    None => Task::Goto {
+                        target_enu_m: p,
+                        yaw_rad,
+                        speed_m_s,
+                    },
                 }
             }
-            (None, Some(v)) => {
-                let over = libm::hypotf(v[0], v[1]) > MAX_OFFBOARD_V_M_S[0]
-                    || libm::fabsf(v[2]) > MAX_OFFBOARD_V_M_S[1];
-                if over && !self.clamping {
-                    tx.statustext(
-                        MavSeverity::MAV_SEVERITY_INFO,
-                        text!(
-                            "Offboard: velocity clamped to {}/{} m/s",
-                            MAX_OFFBOARD_V_M_S[0],
-                            MAX_OFFBOARD_V_M_S[1]
-                        ),
-                    );
-                }
-                self.clamping = over;
-                Task::Velocity {
-                    velocity_enu_m_s: v,
-                    yaw_rad,
-                }
-            }
+            (None, Some(v)) => Task::Velocity {
+                velocity_enu_m_s: v,
+                yaw_rad,
+                yaw_rate_rad_s: sp.yaw_rate_rad_s,
+            },
             (None, None) => return None,
         };
         self.last_setpoint_us = Some(link_now);
@@ -129,6 +149,7 @@ mod tests {
             position_enu_m: Some(p),
             velocity_enu_m_s: None,
             yaw_rad: None,
+            yaw_rate_rad_s: None,
         })
     }
 
@@ -197,13 +218,15 @@ mod tests {
             position_enu_m: None,
             velocity_enu_m_s: Some([0.5, 0.0, 0.0]),
             yaw_rad: None,
+            yaw_rate_rad_s: None,
         });
         // THEN it is a velocity task facing where the vehicle faces
         assert_eq!(
             o.accept(1, v, Task::Idle, 0.25, None, &cfg(), &mut tx),
             Some(Task::Velocity {
                 velocity_enu_m_s: [0.5, 0.0, 0.0],
-                yaw_rad: 0.25
+                yaw_rad: 0.25,
+                yaw_rate_rad_s: None
             })
         );
         // WHEN one could not be decoded: THEN its reason is said and nothing follows
@@ -214,5 +237,96 @@ mod tests {
         );
         assert_eq!(tx.drain_texts(), ["frame not supported"]);
         assert_eq!(o.fed_since_us(), 1);
+    }
+
+    #[test]
+    fn test_entered_position_with_velocity_tracks_and_clamping_is_said_once() {
+        let mut o = Offboard::new();
+        let mut tx = Outbox::new(1, 1);
+        let sp = |v: [f32; 3], rate: Option<f32>| {
+            Ok(Setpoint {
+                position_enu_m: Some([1.0, 0.0, 2.0]),
+                velocity_enu_m_s: Some(v),
+                yaw_rad: None,
+                yaw_rate_rad_s: rate,
+            })
+        };
+        // WHEN a position with a velocity arrives: THEN a moving target, nothing said
+        let t = o.accept(
+            1,
+            sp([1.5, 0.0, 0.0], None),
+            Task::Idle,
+            0.0,
+            None,
+            &cfg(),
+            &mut tx,
+        );
+        assert_eq!(
+            t,
+            Some(Task::Track {
+                target_enu_m: [1.0, 0.0, 2.0],
+                velocity_enu_m_s: [1.5, 0.0, 0.0],
+                yaw_rad: 0.0,
+                yaw_rate_rad_s: None
+            })
+        );
+        assert!(tx.is_empty());
+        // WHEN beyond LIM_VXY_A, twice, then a yaw rate beyond NAV_YAWR_MAX after a good one
+        for k in 0..2 {
+            o.accept(
+                2 + k,
+                sp([4.0, 0.0, 0.0], None),
+                Task::Idle,
+                0.0,
+                None,
+                &cfg(),
+                &mut tx,
+            );
+        }
+        // THEN said once per run of clamped setpoints
+        let texts = tx.drain_texts();
+        assert_eq!(texts.len(), 1, "{texts:?}");
+        assert!(texts[0].starts_with("Offboard: velocity clamped to 3.5/3.5/1.5 m/s, 45 deg/s"));
+        o.accept(
+            4,
+            sp([1.0, 0.0, 0.0], None),
+            Task::Idle,
+            0.0,
+            None,
+            &cfg(),
+            &mut tx,
+        );
+        o.accept(
+            5,
+            sp([0.0; 3], Some(2.0)),
+            Task::Idle,
+            0.0,
+            None,
+            &cfg(),
+            &mut tx,
+        );
+        assert_eq!(tx.drain_texts().len(), 1);
+        // AND a descent beyond LIM_VDN_A (1.5 m/s) counts too, a climb at it does not
+        let mut o = Offboard::new();
+        o.accept(
+            1,
+            sp([0.0, 0.0, 3.5], None),
+            Task::Idle,
+            0.0,
+            None,
+            &cfg(),
+            &mut tx,
+        );
+        assert!(tx.is_empty());
+        o.accept(
+            2,
+            sp([0.0, 0.0, -2.0], None),
+            Task::Idle,
+            0.0,
+            None,
+            &cfg(),
+            &mut tx,
+        );
+        assert_eq!(tx.drain_texts().len(), 1);
     }
 }

@@ -3,8 +3,9 @@
 //! (position, velocity feed-forward, ENU yaw), each part present when the type mask uses it.
 //! The mask is what says "not set" here: a used field that is NaN or +-Inf refuses the whole
 //! setpoint (as does a yaw beyond one turn), with the reason for a STATUSTEXT. Offset and body
-//! frames are resolved against the vehicle's position and heading at arrival. Accelerations,
-//! forces and yaw rates are ignored.
+//! frames are resolved against the vehicle's position and heading at arrival. Accelerations and
+//! forces are ignored; a yaw rate is read when the mask uses it and not the yaw (MAVSDK's
+//! `set_velocity_body` yawspeed), and must be a number too.
 
 // The *_INT and plain global frames are deprecated in MAVLink but still sent; they must be
 // understood.
@@ -30,6 +31,8 @@ pub struct Setpoint {
     pub velocity_enu_m_s: Option<[f32; 3]>,
     /// Heading (paper ENU yaw, from east counter-clockwise) [rad].
     pub yaw_rad: Option<f32>,
+    /// Yaw rate (ENU, counter-clockwise) [rad/s], when the yaw is not given.
+    pub yaw_rate_rad_s: Option<f32>,
 }
 
 /// How a setpoint's fields are to be read (still in the message's frame).
@@ -38,9 +41,16 @@ struct Fields {
     pos: Option<[f32; 3]>,
     vel: Option<[f32; 3]>,
     yaw_ned: Option<f32>,
+    yaw_rate_ned: Option<f32>,
 }
 
-fn fields(mask: Mask, pos: [f32; 3], vel: [f32; 3], yaw: f32) -> Result<Fields, Text> {
+fn fields(
+    mask: Mask,
+    pos: [f32; 3],
+    vel: [f32; 3],
+    yaw: f32,
+    yaw_rate: f32,
+) -> Result<Fields, Text> {
     let pos_ignored = mask.intersects(
         Mask::POSITION_TARGET_TYPEMASK_X_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE
@@ -67,10 +77,23 @@ fn fields(mask: Mask, pos: [f32; 3], vel: [f32; 3], yaw: f32) -> Result<Fields, 
     } else {
         return Err(text!("Offboard: yaw {} rad not a heading", Num(yaw)));
     };
+    // A yaw rate counts only without a yaw (with one, the heading is the target).
+    let yaw_rate_ned =
+        if yaw_ned.is_some() || mask.contains(Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE) {
+            None
+        } else if yaw_rate.is_finite() {
+            Some(yaw_rate)
+        } else {
+            return Err(text!(
+                "Offboard: yaw rate {} rad/s not a number",
+                Num(yaw_rate)
+            ));
+        };
     Ok(Fields {
         pos: used("position", pos, pos_ignored)?,
         vel: used("velocity", vel, vel_ignored)?,
         yaw_ned,
+        yaw_rate_ned,
     })
 }
 
@@ -93,6 +116,7 @@ pub fn from_local_ned(
         [sp.x, sp.y, sp.z],
         [sp.vx, sp.vy, sp.vz],
         sp.yaw,
+        sp.yaw_rate,
     )?;
     let pos_ned_now = frames::enu_to_ned(position_enu_m);
     let heading = frames::euler_enu_flu_to_ned_frd(euler_rad)[2];
@@ -118,6 +142,8 @@ pub fn from_local_ned(
         position_enu_m: pos_ned.map(frames::ned_to_enu),
         velocity_enu_m_s: vel_ned.map(frames::ned_to_enu),
         yaw_rad: f.yaw_ned.map(frames::yaw_ned_to_enu),
+        // NED yaw rate is clockwise, ENU counter-clockwise.
+        yaw_rate_rad_s: f.yaw_rate_ned.map(|r| -r),
     })
 }
 
@@ -133,6 +159,7 @@ pub fn from_global_int(
         [sp.lat_int as f32, sp.lon_int as f32, sp.alt],
         [sp.vx, sp.vy, sp.vz],
         sp.yaw,
+        sp.yaw_rate,
     )?;
     let up_m = match sp.coordinate_frame {
         MavFrame::MAV_FRAME_GLOBAL_INT | MavFrame::MAV_FRAME_GLOBAL => sp.alt - origin.alt_amsl_m,
@@ -161,6 +188,8 @@ pub fn from_global_int(
         position_enu_m,
         velocity_enu_m_s: f.vel.map(frames::ned_to_enu),
         yaw_rad: f.yaw_ned.map(frames::yaw_ned_to_enu),
+        // NED yaw rate is clockwise, ENU counter-clockwise.
+        yaw_rate_rad_s: f.yaw_rate_ned.map(|r| -r),
     })
 }
 
@@ -179,7 +208,7 @@ mod tests {
             | Mask::POSITION_TARGET_TYPEMASK_AY_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_AZ_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
-        let f = fields(pos_only, [1.0, 2.0, -3.0], [9.0; 3], 0.5).unwrap();
+        let f = fields(pos_only, [1.0, 2.0, -3.0], [9.0; 3], 0.5, 0.0).unwrap();
         assert_eq!(f.pos, Some([1.0, 2.0, -3.0]));
         assert_eq!(f.vel, None);
         assert_eq!(f.yaw_ned, Some(0.5));
@@ -187,7 +216,7 @@ mod tests {
             | Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_Z_IGNORE
             | Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
-        let f = fields(vel_only, [f32::NAN; 3], [1.0, 0.0, 0.0], 0.5).unwrap();
+        let f = fields(vel_only, [f32::NAN; 3], [1.0, 0.0, 0.0], 0.5, 0.0).unwrap();
         assert_eq!(f.pos, None);
         assert_eq!(f.vel, Some([1.0, 0.0, 0.0]));
         assert_eq!(f.yaw_ned, None);
@@ -200,20 +229,20 @@ mod tests {
             | Mask::POSITION_TARGET_TYPEMASK_VZ_IGNORE;
         for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
             // A used position, velocity or yaw that is no number refuses the setpoint, said.
-            let why = fields(vel_ignored, [1.0, bad, 0.0], [0.0; 3], 0.0).unwrap_err();
+            let why = fields(vel_ignored, [1.0, bad, 0.0], [0.0; 3], 0.0, 0.0).unwrap_err();
             assert!(why.as_str().starts_with("Offboard: position"), "{why:?}");
-            let why = fields(Mask::empty(), [0.0; 3], [bad, 0.0, 0.0], 0.0).unwrap_err();
+            let why = fields(Mask::empty(), [0.0; 3], [bad, 0.0, 0.0], 0.0, 0.0).unwrap_err();
             assert!(why.as_str().starts_with("Offboard: velocity"), "{why:?}");
-            let why = fields(vel_ignored, [0.0; 3], [0.0; 3], bad).unwrap_err();
+            let why = fields(vel_ignored, [0.0; 3], [0.0; 3], bad, 0.0).unwrap_err();
             assert!(why.as_str().starts_with("Offboard: yaw"), "{why:?}");
             // Ignored by the mask: whatever it holds.
-            let f = fields(vel_ignored, [1.0, 2.0, 3.0], [bad; 3], 0.0).unwrap();
+            let f = fields(vel_ignored, [1.0, 2.0, 3.0], [bad; 3], 0.0, 0.0).unwrap();
             assert_eq!((f.pos, f.vel), (Some([1.0, 2.0, 3.0]), None));
         }
         // A yaw beyond a turn is no heading; huge positions and velocities are numbers (the
         // target limits and the velocity clamp take them up).
-        assert!(fields(vel_ignored, [0.0; 3], [0.0; 3], 1e38).is_err());
-        let f = fields(Mask::empty(), [1e38; 3], [1e38; 3], 1e-40).unwrap();
+        assert!(fields(vel_ignored, [0.0; 3], [0.0; 3], 1e38, 0.0).is_err());
+        let f = fields(Mask::empty(), [1e38; 3], [1e38; 3], 1e-40, 0.0).unwrap();
         assert_eq!(
             (f.pos, f.vel, f.yaw_ned),
             (Some([1e38; 3]), Some([1e38; 3]), Some(1e-40))
@@ -229,6 +258,48 @@ mod tests {
                 .as_str(),
             "Offboard: position inf not a number"
         );
+    }
+
+    #[test]
+    fn test_yaw_rate_read_without_a_yaw_and_must_be_a_number() {
+        // MAVSDK set_velocity_body: position, accelerations and yaw ignored, yaw rate used.
+        let body_vel = Mask::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_Z_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+            | Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
+        let sp = SET_POSITION_TARGET_LOCAL_NED_DATA {
+            vx: 1.0,
+            yaw_rate: 0.5,
+            coordinate_frame: MavFrame::MAV_FRAME_BODY_NED,
+            type_mask: body_vel,
+            ..Default::default()
+        };
+        let got = from_local_ned(&sp, [0.0; 3], [0.0; 3]).unwrap();
+        // 0.5 rad/s clockwise (NED) is -0.5 rad/s in ENU; no heading target.
+        assert_eq!((got.yaw_rad, got.yaw_rate_rad_s), (None, Some(-0.5)));
+        for bad in [f32::NAN, f32::INFINITY] {
+            let why = from_local_ned(
+                &SET_POSITION_TARGET_LOCAL_NED_DATA {
+                    yaw_rate: bad,
+                    ..sp
+                },
+                [0.0; 3],
+                [0.0; 3],
+            )
+            .unwrap_err();
+            assert!(why.as_str().starts_with("Offboard: yaw rate"), "{why:?}");
+        }
+        // With a yaw used the heading is the target and the rate is not read (NaN allowed).
+        let with_yaw = SET_POSITION_TARGET_LOCAL_NED_DATA {
+            yaw_rate: f32::NAN,
+            type_mask: body_vel - Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE,
+            ..sp
+        };
+        let got = from_local_ned(&with_yaw, [0.0; 3], [0.0; 3]).unwrap();
+        assert!(got.yaw_rad.is_some() && got.yaw_rate_rad_s.is_none());
     }
 
     #[test]

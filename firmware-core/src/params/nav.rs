@@ -37,6 +37,8 @@ macro_rules! nav_rows {
                 "Action when offboard setpoints stop while armed in Offboard: 1 Hold, 2 RTL, 3 surface and disarm"),
             FS_OFFB_TIMEOUT: real(1.0, 0.1, 60.0, "s",
                 "Time without an offboard setpoint before the offboard failsafe acts (wall-clock)"),
+            NAV_YAWR_MAX: real(45.0, 1.0, 360.0, "deg/s",
+                "Heading rate of offboard velocity and position+velocity setpoints (turns toward a yaw, largest yaw rate)"),
             NAV_CROSS_TRIES: int(2, 1, 10, "",
                 "Failed surface crossings (flip timeouts) in a row before the crossing is abandoned (Hold)"),
             FS_ATT_MAX: real(60.0, 10.0, 180.0, "deg",
@@ -146,6 +148,53 @@ pub struct NavConfig {
     pub battery_capacity_mah: f32,
     /// Battery series cells.
     pub battery_cells: u8,
+    /// Offboard velocity and position+velocity setpoints' limits.
+    pub velocity_limits: VelocityLimits,
+}
+
+/// What offboard velocity setpoints are held to, per side of the surface (index 0 air, 1
+/// water): the flight controller's speed limits, and the reference's acceleration, half of
+/// what the thrust gives horizontally at the tilt limit (g tan `LIM_TILT_*` / 2: 2.1 m/s^2 in
+/// air, 2.4 under water at the defaults), so the laws keep the other half to follow it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VelocityLimits {
+    /// Horizontal speed, LIM_VXY_A / LIM_VXY_W [m/s].
+    pub speed_xy_m_s: [f32; 2],
+    /// Climb (rise) speed, LIM_VUP_A / LIM_VUP_W [m/s].
+    pub speed_up_m_s: [f32; 2],
+    /// Descent (dive) speed, LIM_VDN_A / LIM_VDN_W [m/s].
+    pub speed_down_m_s: [f32; 2],
+    /// Largest change of the reference velocity, horizontal (as a vector) and vertical [m/s^2].
+    pub accel_m_s2: [f32; 2],
+    /// Heading rate, NAV_YAWR_MAX [rad/s].
+    pub yaw_rate_rad_s: f32,
+}
+
+/// Standard gravity for the acceleration limit [m/s^2] (VEH_G's default).
+const G_M_S2: f32 = 9.81;
+
+impl VelocityLimits {
+    fn from_params(store: &ParamStore) -> Self {
+        let v = |p: Param| store.get(p);
+        let accel = |tilt: Param| 0.5 * G_M_S2 * libm::tanf(v(tilt));
+        Self {
+            speed_xy_m_s: [v(Param::LIM_VXY_A), v(Param::LIM_VXY_W)],
+            speed_up_m_s: [v(Param::LIM_VUP_A), v(Param::LIM_VUP_W)],
+            speed_down_m_s: [v(Param::LIM_VDN_A), v(Param::LIM_VDN_W)],
+            accel_m_s2: [accel(Param::LIM_TILT_A), accel(Param::LIM_TILT_W)],
+            yaw_rate_rad_s: v(Param::NAV_YAWR_MAX).to_radians(),
+        }
+    }
+
+    /// The largest of the two sides' limits, horizontal, up, down [m/s] (what a setpoint is
+    /// clamped to anywhere; under water the water limits cut further).
+    pub fn widest_m_s(&self) -> [f32; 3] {
+        [
+            self.speed_xy_m_s[0].max(self.speed_xy_m_s[1]),
+            self.speed_up_m_s[0].max(self.speed_up_m_s[1]),
+            self.speed_down_m_s[0].max(self.speed_down_m_s[1]),
+        ]
+    }
 }
 
 impl NavConfig {
@@ -185,6 +234,7 @@ impl NavConfig {
             },
             battery_capacity_mah: v(Param::BAT_CAPACITY),
             battery_cells: v(Param::BAT_N_CELLS) as u8,
+            velocity_limits: VelocityLimits::from_params(store),
         }
     }
 }
@@ -217,6 +267,13 @@ mod tests {
         assert!(cfg.fence_enabled);
         assert_eq!(cfg.fence_action, FailsafeAction::Rtl);
         assert!(!cfg.fence_vertical.any());
+        // Offboard velocities: the controller's limits, half the tilt limit's acceleration.
+        let l = cfg.velocity_limits;
+        assert_eq!(l.speed_xy_m_s, [3.5, 0.6]);
+        assert_eq!((l.speed_up_m_s, l.speed_down_m_s), ([3.5, 0.5], [1.5, 0.6]));
+        assert!((l.accel_m_s2[0] - 0.5 * 9.81 * 0.4f32.tan()).abs() < 1e-5);
+        assert!((l.yaw_rate_rad_s - 45f32.to_radians()).abs() < 1e-6);
+        assert_eq!(l.widest_m_s(), [3.5, 3.5, 1.5]);
     }
 
     #[test]

@@ -651,14 +651,14 @@ fn test_armed_hover_offboard_velocity_1e38_clamped_and_said_once() {
     let mut out = Vec::new();
     for _ in 0..5 {
         out.extend(gcs.command_msg(&mut ap, &velocity_east(1e38)));
-        out.extend(run(&mut ap, &fb_at(HOVER, 0.0), 0.05));
+        out.extend(run(&mut ap, &fb_at(HOVER, 0.0), 0.5));
     }
-    // THEN the target moves east at the 5 m/s limit (not at 0: no overflow), said once
+    // THEN the reference moves east, up to LIM_VXY_A 3.5 m/s (not at 0: no overflow), said once
     let v = setpoint(&ap).velocity_enu_m_s;
-    assert!((v[0] - 5.0).abs() < 1e-3 && v[1].abs() < 1e-6, "{v:?}");
+    assert!((v[0] - 3.5).abs() < 1e-3 && v[1].abs() < 1e-6, "{v:?}");
     let said = texts(&out)
         .iter()
-        .filter(|t| t.starts_with("Offboard: velocity clamped to 5/3 m/s"))
+        .filter(|t| t.starts_with("Offboard: velocity clamped to 3.5/3.5/1.5 m/s"))
         .count();
     assert_eq!(said, 1);
     // WHEN one with an infinite field arrives: THEN refused, said, the task unchanged
