@@ -19,6 +19,11 @@ fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r gcs-scripts/requirements.txt
 # MAVProxy without its GUI dependencies (gcs-scripts/requirements.txt says why).
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -r gcs-scripts/requirements-mavproxy.txt
+# MAVSDK-Python 3.x (gRPC) in a venv of its own, for the 3.x flight tests (uauv.harness.run_mavsdk3).
+if [ ! -x .venv-mavsdk3/bin/python ]; then
+  python3 -m venv .venv-mavsdk3
+fi
+.venv-mavsdk3/bin/python -m pip install --quiet --disable-pip-version-check -r gcs-scripts/requirements-mavsdk3.txt
 
 step "cargo fmt --check"
 cargo fmt --all -- --check

@@ -999,6 +999,29 @@ async def mavsdk_connect(url: str, timeout_s: float = 30.0):
     return sdk, system
 
 
+def mavsdk3_python() -> Path:
+    """The interpreter of the MAVSDK-Python 3.x venv (`.venv-mavsdk3`, gcs-scripts/
+    requirements-mavsdk3.txt; scripts/test.sh makes it); UAUV_MAVSDK3_PYTHON overrides it."""
+    return Path(os.environ.get("UAUV_MAVSDK3_PYTHON", str(REPO_ROOT / ".venv-mavsdk3" / "bin" / "python")))
+
+
+def run_mavsdk3(script: Path, *args: str, timeout_wall_s: float = 120.0) -> subprocess.CompletedProcess:
+    """Run a MAVSDK 3.x (gRPC binding) Python script with that venv's interpreter against a
+    running SITL (pass it the URL, e.g. a `mavsdk_sitl` fixture's `.url`); its output captured.
+    Raises HarnessError if the venv is missing or the script does not finish in time."""
+    py = mavsdk3_python()
+    if not py.exists():
+        raise HarnessError("no MAVSDK 3.x venv at %s: python3 -m venv .venv-mavsdk3 && "
+                           ".venv-mavsdk3/bin/python -m pip install -r gcs-scripts/requirements-mavsdk3.txt"
+                           " (scripts/test.sh does this)" % py)
+    try:
+        return subprocess.run([str(py), str(script), *args], capture_output=True, text=True,
+                              timeout=timeout_wall_s, cwd=str(REPO_ROOT))
+    except subprocess.TimeoutExpired as e:
+        raise HarnessError("%s did not finish within %.0f s wall; output:\n%s\n%s"
+                           % (script, timeout_wall_s, e.stdout or "", e.stderr or ""))
+
+
 # -------------------------------------------------------------------------------------------------
 # MAVProxy
 # -------------------------------------------------------------------------------------------------
