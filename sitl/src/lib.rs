@@ -16,6 +16,7 @@
 //!   or in shards for a Dask cluster.
 //! - [`sim`]: the lock-step loop and clock of the MAVLink vehicle (`sitl run`).
 //! - [`net`]: UDP endpoints with a peer table; [`tlog`]: the MAVLink telemetry log.
+//! - [`view`]: the live 3D view in the browser (`--view`, `sitl view`).
 pub mod bridge;
 pub mod campaign;
 pub mod cli;
@@ -27,3 +28,4 @@ pub mod replay;
 pub mod scenario;
 pub mod sim;
 pub mod tlog;
+pub mod view;

@@ -30,6 +30,8 @@ enum Command {
     ParamTable(sitl::param_table::ParamTableArgs),
     /// Fly a Monte Carlo campaign of dispersed runs (docs/campaigns.md); rerun or merge one.
     Campaign(sitl::campaign::CampaignArgs),
+    /// Watch a state CSV in the browser's 3D view (play, pause, speed, scrub).
+    View(sitl::view::ViewArgs),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +50,7 @@ fn main() -> ExitCode {
         Command::Params(args) => sitl::cli::print_params(args),
         Command::ParamTable(args) => sitl::param_table::main(args),
         Command::Campaign(args) => sitl::campaign::main(args),
+        Command::View(args) => sitl::view::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

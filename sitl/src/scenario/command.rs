@@ -36,6 +36,12 @@ pub struct ScenarioArgs {
     /// `[params]`): the robust extension off in both media (docs/control.md).
     #[arg(long)]
     pub paper_laws: bool,
+    /// Then show the flown scenario in the browser's 3D view on ADDR:PORT until Ctrl-C (it flies
+    /// faster than real time, so the page plays its CSV back; docs/view.md) [default when given
+    /// without a value: 127.0.0.1:8080].
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = crate::view::DEFAULT_ADDR)]
+    pub view: Option<std::net::SocketAddr>,
 }
 
 /// Run `sitl scenario`.
@@ -92,6 +98,16 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
         for p in plot::plot_all(&plot_series(&run), &out)? {
             println!("plot                {}", p.display());
         }
+    }
+    if let Some(addr) = args.view {
+        let vehicle = scenario.vehicle(&base)?;
+        let server = crate::view::start_recording(addr, &csv, &vehicle)?;
+        crate::view::say(format_args!("view http://{}/", server.local_addr()));
+        tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .context("cannot start a runtime to wait for Ctrl-C")?
+            .block_on(crate::view::wait_for_stop());
     }
     Ok(())
 }

@@ -86,6 +86,11 @@ pub struct RunArgs {
     /// top.
     #[arg(long, value_enum, default_value_t = crate::bridge::FirmwareModel::Plant)]
     pub firmware_model: crate::bridge::FirmwareModel,
+    /// Serve the live 3D view on ADDR:PORT (read-only; docs/view.md) [default when given
+    /// without a value: 127.0.0.1:8080].
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = crate::view::DEFAULT_ADDR)]
+    pub view: Option<SocketAddr>,
 }
 
 /// Home position on the water surface.

@@ -151,6 +151,15 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     say(format_args!("{signing_line}"));
     say(format_args!("tlog {}", tlog_path.display()));
     say(format_args!("csv {}", csv_path.display()));
+    let view = match args.view {
+        Some(addr) => {
+            let name = format!("sysid {} ({})", cfg.system_id, csv_path.display());
+            let (server, publisher) = crate::view::start_live(addr, &name)?;
+            say(format_args!("view http://{}/", server.local_addr()));
+            Some((server, publisher))
+        }
+        None => None,
+    };
     say(format_args!("ready"));
 
     let csv_every_steps = (1.0 / (cfg.csv_rate_hz * dt_s)).round().max(1.0) as u64;
@@ -166,6 +175,10 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         csv_every_steps,
     );
     runner.set_signing_store(signing);
+    let view_server = view.map(|(server, publisher)| {
+        runner.set_view(publisher);
+        server
+    });
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
     runner.finish_params();
@@ -212,6 +225,9 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         net_stats.tx_errors
     ));
     say(format_args!("drops: {}", runner.drops()));
+    if let Some(v) = &view_server {
+        say(format_args!("view: {}", v.summary()));
+    }
     if let Some((sim_s, wall_s)) = runner.real_time() {
         say(format_args!(
             "real time: {sim_s:.3} s simulated in {wall_s:.3} s wall ({:.4} simulated s per wall s, --speedup {}); peak memory {}",

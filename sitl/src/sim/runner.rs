@@ -105,6 +105,8 @@ pub struct Runner<L: Link, W: Write> {
     started: Option<(Instant, u64)>,
     /// Wall clock and simulated time when `run` returned.
     stopped: Option<(Instant, u64)>,
+    /// The live view's side of the loop (`--view`), reading only.
+    view: Option<crate::view::Publisher>,
 }
 
 impl<L: Link, W: Write> Runner<L, W> {
@@ -154,6 +156,7 @@ impl<L: Link, W: Write> Runner<L, W> {
             frame: [0; FRAME_BUF_BYTES],
             started: None,
             stopped: None,
+            view: None,
             link_clock: Box::new(WallLinkClock::new()),
         }
     }
@@ -187,6 +190,11 @@ impl<L: Link, W: Write> Runner<L, W> {
     /// The last commands the firmware gave.
     pub fn last_actuators(&self) -> Option<firmware_core::feedback::Actuators> {
         self.last_actuators
+    }
+
+    /// Hand snapshots to the live view (`--view`); it only reads.
+    pub fn set_view(&mut self, view: crate::view::Publisher) {
+        self.view = Some(view);
     }
 
     /// Persist the signing state to `store` whenever the firmware says it is due (and on
@@ -294,6 +302,9 @@ impl<L: Link, W: Write> Runner<L, W> {
             let n = n.min(FRAME_BUF_BYTES);
             let r = self.tlog.write_frame(stamp_us, &self.frame[..n]);
             self.stats.frames_out += 1;
+            if let Some(v) = &mut self.view {
+                v.frame_out(&self.frame[..n], now_us as f64 * 1e-6);
+            }
             // Signing: each endpoint is a link, its index the link id; the frame comes signed
             // for link 0 and is signed again for each other endpoint (peers come in endpoint
             // order). Unsigned frames are left as they are.
@@ -347,6 +358,9 @@ impl<L: Link, W: Write> Runner<L, W> {
                 None,
             );
             self.note_log(r);
+        }
+        if let Some(v) = &mut self.view {
+            v.step(&self.vehicle, &actuators, &self.peers);
         }
 
         self.vehicle.advance(&actuators);
@@ -670,6 +684,16 @@ mod tests {
         fn wait_until(&mut self, _sim_us: u64) {}
     }
 
+    /// Sleeps 1 ms every 20 ms of simulated time.
+    struct Naps;
+    impl Pacer for Naps {
+        fn wait_until(&mut self, sim_us: u64) {
+            if sim_us.is_multiple_of(20_000) {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    }
+
     /// Sleeps a pseudo-random few hundred microseconds at pseudo-random steps: wall-clock jitter.
     struct Jittery(u64);
     impl Pacer for Jittery {
@@ -895,6 +919,50 @@ mod tests {
             "z = {}",
             col("z_m")
         );
+    }
+
+    #[test]
+    fn test_the_live_view_changes_nothing_computed() {
+        // GIVEN the scripted flight, once without a view and once with one whose server wants
+        // every snapshot it can get (a thread that asks and takes as fast as it can)
+        let until = 1_500_000;
+        let plain = run_with(&mut Unpaced, until);
+        let shared = std::sync::Arc::new(crate::view::publisher::Shared::default());
+        let mut runner = runner(script(), None).with_link_clock(Box::new(ScaledLinkClock(1.0)));
+        runner.set_view(crate::view::Publisher::new(shared.clone()));
+        let done = AtomicBool::new(false);
+        let (taken, texts) = std::thread::scope(|s| {
+            let server = s.spawn(|| {
+                let (mut taken, mut texts) = (0u64, 0usize);
+                while !done.load(Ordering::Relaxed) {
+                    shared.wanted.store(true, Ordering::Relaxed);
+                    let mut slot = shared.slot.lock().unwrap();
+                    taken += u64::from(slot.state.take().is_some());
+                    texts += slot.texts.len();
+                    slot.texts.clear();
+                    slot.track.clear();
+                    drop(slot);
+                    std::thread::yield_now();
+                }
+                (taken, texts)
+            });
+            // Sleeps now and then so that the server thread gets to run even on a loaded
+            // machine (pacing changes nothing computed: the test above).
+            runner.run(&mut Naps, &AtomicBool::new(false), Some(until));
+            done.store(true, Ordering::Relaxed);
+            server.join().unwrap()
+        });
+        // THEN the view saw the flight...
+        assert!(taken > 0);
+        assert!(texts > 0, "no STATUSTEXT reached the view");
+        // ...AND states, logs and every datagram sent are those of the run without it
+        let stats = runner.stats();
+        let sent = std::mem::take(&mut runner.link.sent);
+        let (tlog, csv) = runner.finish().unwrap();
+        assert!(plain.0 == tlog, "tlogs differ");
+        assert!(plain.1 == csv, "state CSVs differ");
+        assert!(plain.2 == sent, "sent datagrams differ");
+        assert_eq!(plain.3, stats);
     }
 
     #[test]
