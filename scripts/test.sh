@@ -20,6 +20,13 @@ fi
 # MAVProxy without its GUI dependencies (gcs-scripts/requirements.txt says why).
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -r gcs-scripts/requirements-mavproxy.txt
 
+# The live view's browser test (tests/test_view.py): Debian's chromium, driven by Playwright
+# (pinned in gcs-scripts/requirements.txt) through executable_path; never `playwright install`.
+if ! command -v chromium >/dev/null; then
+  step "chromium for the browser test of the live view"
+  apt-get update -qq && apt-get install -y -qq chromium >/dev/null
+fi
+
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
