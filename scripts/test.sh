@@ -25,6 +25,13 @@ if [ ! -x .venv-mavsdk3/bin/python ]; then
 fi
 .venv-mavsdk3/bin/python -m pip install --quiet --disable-pip-version-check -r gcs-scripts/requirements-mavsdk3.txt
 
+# The live view's browser test (tests/test_view.py): Debian's chromium, driven by Playwright
+# (pinned in gcs-scripts/requirements.txt) through executable_path; never `playwright install`.
+if ! command -v chromium >/dev/null; then
+  step "chromium for the browser test of the live view"
+  apt-get update -qq && apt-get install -y -qq chromium >/dev/null
+fi
+
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
