@@ -28,6 +28,15 @@
 #[cfg(any(test, feature = "std"))]
 extern crate std;
 
+/// `&mut MaybeUninit<F>` of field `$f` of the struct behind the raw pointer `$p`: how an
+/// in-place constructor (`init(slot: &mut MaybeUninit<Self>, ..)`) hands a large member's
+/// slot to that member's own in-place constructor. Only inside `unsafe`, and only to write.
+macro_rules! uninit_field {
+    ($p:expr, $f:ident) => {
+        &mut *core::ptr::addr_of_mut!((*$p).$f).cast::<core::mem::MaybeUninit<_>>()
+    };
+}
+
 pub mod autopilot;
 pub mod control;
 pub mod crossing;
@@ -41,3 +50,4 @@ pub mod mixer;
 pub mod modes;
 pub mod number;
 pub mod params;
+pub mod pil;

@@ -56,13 +56,38 @@ pub(super) struct MissionRun {
 }
 
 impl MissionRun {
-    /// No mission.
+    /// No mission (tests; the autopilot builds it in place, [`Self::init`]).
+    #[cfg(test)]
     pub(super) const fn new() -> Self {
         Self {
             service: MissionService::new(),
             holding: false,
             reached_repeats: 0,
         }
+    }
+
+    /// No mission, built in `slot` (in place, see [`MissionService::init`]).
+    #[allow(unsafe_code)]
+    pub(super) fn init(slot: &mut core::mem::MaybeUninit<Self>) -> &mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made (the destructuring in
+        // `_every_field_is_initialised` stops the build when a field is added).
+        unsafe {
+            MissionService::init(uninit_field!(p, service));
+            core::ptr::addr_of_mut!((*p).holding).write(false);
+            core::ptr::addr_of_mut!((*p).reached_repeats).write(0);
+            &mut *p
+        }
+    }
+
+    #[allow(dead_code)]
+    fn _every_field_is_initialised(self) {
+        // A new field must be written by `init` too: this pattern lists them all.
+        let Self {
+            service: _,
+            holding: _,
+            reached_repeats: _,
+        } = self;
     }
 
     /// The service (store, executor, protocol), read-only.

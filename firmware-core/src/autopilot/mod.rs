@@ -67,6 +67,9 @@ mod tests;
 
 pub use telemetry::medium_event_text;
 
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
+
 use crate::feedback::{Actuators, Feedback};
 use crate::flight::{FlightController, MediumMode, Setpoint};
 use crate::frames::GeoOrigin;
@@ -225,38 +228,108 @@ pub struct Autopilot {
 }
 
 impl Autopilot {
-    /// A disarmed autopilot in Hold with every parameter at its default.
+    /// A disarmed autopilot in Hold with every parameter at its default (the host's API; a
+    /// flight controller calls [`Self::init`] on a static slot instead).
     pub fn new(boot: BootConfig) -> Self {
-        let settings = Settings::new();
-        let mut ap = Self {
-            boot,
-            origin: GeoOrigin {
+        let mut slot = MaybeUninit::uninit();
+        Self::init(&mut slot, boot);
+        // SAFETY: `init` wrote every field.
+        #[allow(unsafe_code)]
+        unsafe {
+            slot.assume_init()
+        }
+    }
+
+    /// [`Self::new`], built in `slot`: the autopilot is ~57 KB, and returned by value it would
+    /// need two or three times that on the stack (an STM32F405 has 128 KB of SRAM). The large
+    /// members (the mission stores and the upload's staging buffer, the transmit queue) are
+    /// built in place by their own `init`; the small rest by value.
+    #[allow(unsafe_code)]
+    pub fn init(slot: &mut MaybeUninit<Self>, boot: BootConfig) -> &mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made (the destructuring in
+        // `_every_field_is_initialised` stops the build when a field is added); `settings` is
+        // written before `fc` reads it.
+        let ap = unsafe {
+            addr_of_mut!((*p).boot).write(boot);
+            addr_of_mut!((*p).origin).write(GeoOrigin {
                 lat_deg: boot.home_lat_deg,
                 lon_deg: boot.home_lon_deg,
                 alt_amsl_m: boot.home_alt_amsl_m,
-            },
-            fc: FlightController::new(settings.store()),
-            settings,
-            link: LinkHealth::new(),
-            tx: Outbox::new(boot.system_id, COMPONENT_ID),
-            signing: LinkSigning::new(),
-            modes: ModeArming::new(),
-            failsafes: Failsafes::new(),
-            fence: FenceMonitor::new(),
-            offboard: Offboard::new(),
-            mission: MissionRun::new(),
-            guidance: Guidance::new(),
-            telemetry: Telemetry::new(),
-            ftp: FtpServer::new(),
-            vehicle: VehicleState {
+            });
+            addr_of_mut!((*p).settings).write(Settings::new());
+            addr_of_mut!((*p).fc).write(FlightController::new((*p).settings.store()));
+            addr_of_mut!((*p).link).write(LinkHealth::new());
+            Outbox::init(uninit_field!(p, tx), boot.system_id, COMPONENT_ID);
+            addr_of_mut!((*p).signing).write(LinkSigning::new());
+            addr_of_mut!((*p).modes).write(ModeArming::new());
+            addr_of_mut!((*p).failsafes).write(Failsafes::new());
+            addr_of_mut!((*p).fence).write(FenceMonitor::new());
+            addr_of_mut!((*p).offboard).write(Offboard::new());
+            MissionRun::init(uninit_field!(p, mission));
+            addr_of_mut!((*p).guidance).write(Guidance::new());
+            addr_of_mut!((*p).telemetry).write(Telemetry::new());
+            addr_of_mut!((*p).ftp).write(FtpServer::new());
+            addr_of_mut!((*p).vehicle).write(VehicleState {
                 now_us: 0,
                 fb: None,
                 battery: Battery::new(),
                 actuators: Actuators::idle(0.0),
-            },
+            });
+            &mut *p
         };
         ap.params_changed();
         ap
+    }
+
+    #[allow(dead_code)]
+    fn _every_field_is_initialised(self) {
+        // A new field must be written by `init` too: this pattern lists them all.
+        let Self {
+            boot: _,
+            origin: _,
+            settings: _,
+            link: _,
+            tx: _,
+            signing: _,
+            modes: _,
+            failsafes: _,
+            fence: _,
+            offboard: _,
+            mission: _,
+            guidance: _,
+            fc: _,
+            telemetry: _,
+            ftp: _,
+            vehicle: _,
+        } = self;
+    }
+
+    /// Bytes of each part, for the RAM budget (docs/pil.md; the PIL image prints them).
+    pub fn part_sizes() -> [(&'static str, usize); 17] {
+        use core::mem::size_of;
+        [
+            ("Autopilot", size_of::<Self>()),
+            ("settings", size_of::<Settings>()),
+            ("link", size_of::<LinkHealth>()),
+            ("tx", size_of::<Outbox>()),
+            ("signing", size_of::<LinkSigning>()),
+            ("modes", size_of::<ModeArming>()),
+            ("failsafes", size_of::<Failsafes>()),
+            ("fence", size_of::<FenceMonitor>()),
+            ("offboard", size_of::<Offboard>()),
+            ("mission", size_of::<MissionRun>()),
+            ("mission.stores", size_of::<crate::mission::Plans>()),
+            (
+                "mission.staging",
+                size_of::<crate::mission::MissionBuffer<crate::mission::MissionItem>>(),
+            ),
+            ("guidance", size_of::<Guidance>()),
+            ("fc", size_of::<FlightController>()),
+            ("telemetry", size_of::<Telemetry>()),
+            ("ftp", size_of::<FtpServer>()),
+            ("vehicle", size_of::<VehicleState>()),
+        ]
     }
 
     /// Boot configuration.

@@ -1894,3 +1894,30 @@ fn test_any_random_payloads_of_handled_messages_keep_the_invariants() {
 }
 
 mod strict_numbers;
+
+#[test]
+fn test_init_in_place_equals_new() {
+    // GIVEN the same boot configuration
+    let boot = BootConfig::new(7, 38.867, 121.531, 1.5);
+    // WHEN one autopilot is built in place (a flight controller's static slot) and one by `new`
+    let mut slot = std::boxed::Box::new(core::mem::MaybeUninit::<Autopilot>::uninit());
+    let a = Autopilot::init(&mut slot, boot);
+    let mut b = Autopilot::new(boot);
+    // THEN they fly and talk the same: the same commands and frames over a second of steps
+    let mut fa = [0u8; 300];
+    let mut fb_ = [0u8; 300];
+    for k in 0..1000u64 {
+        let t = k * 1000;
+        let fb = crate::feedback::Feedback::at_rest();
+        assert_eq!(a.step(t, &fb), b.step(t, &fb));
+        loop {
+            let (x, y) = (a.poll_transmit(&mut fa), b.poll_transmit(&mut fb_));
+            assert_eq!(x, y);
+            let Some(n) = x else { break };
+            assert_eq!(fa[..n], fb_[..n]);
+        }
+    }
+    assert_eq!(a.status(), b.status());
+    let sizes = Autopilot::part_sizes();
+    assert_eq!(sizes[0].1, core::mem::size_of::<Autopilot>());
+}

@@ -140,6 +140,37 @@ impl MissionProtocol {
         }
     }
 
+    /// Idle, default timing, built in `slot` (in place: the staging buffer is large, see
+    /// [`MissionBuffer::init`]).
+    #[allow(unsafe_code)]
+    pub fn init(slot: &mut core::mem::MaybeUninit<Self>) -> &mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made (the destructuring in
+        // `_every_field_is_initialised` stops the build when a field is added).
+        unsafe {
+            core::ptr::addr_of_mut!((*p).upload).write(None);
+            MissionBuffer::<MissionItem>::init(uninit_field!(p, staging), MissionItem::EMPTY);
+            core::ptr::addr_of_mut!((*p).last_accepted).write(None);
+            core::ptr::addr_of_mut!((*p).timing).write(ProtocolTiming::DEFAULT);
+            core::ptr::addr_of_mut!((*p).current_hint).write(0);
+            core::ptr::addr_of_mut!((*p).events).write(Fifo::new());
+            &mut *p
+        }
+    }
+
+    #[allow(dead_code)]
+    fn _every_field_is_initialised(self) {
+        // A new field must be written by `init` too: this pattern lists them all.
+        let Self {
+            upload: _,
+            staging: _,
+            last_accepted: _,
+            timing: _,
+            current_hint: _,
+            events: _,
+        } = self;
+    }
+
     /// Change retry / timeout times (e.g. scaled with the simulation speed-up).
     pub fn set_timing(&mut self, timing: ProtocolTiming) {
         self.timing = timing;

@@ -35,6 +35,34 @@ impl FrameQueue {
         }
     }
 
+    /// Empty, built in `slot` one frame buffer at a time (the queue is ~13 KB).
+    #[allow(unsafe_code)]
+    fn init(slot: &mut core::mem::MaybeUninit<Self>) {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written (the destructuring in `_every_field_is_initialised`
+        // stops the build when a field is added); the array element by element.
+        unsafe {
+            let frames = core::ptr::addr_of_mut!((*p).frames).cast::<MAVLinkV2MessageRaw>();
+            for i in 0..CAPACITY {
+                frames.add(i).write(MAVLinkV2MessageRaw::new());
+            }
+            core::ptr::addr_of_mut!((*p).head).write(0);
+            core::ptr::addr_of_mut!((*p).len).write(0);
+            core::ptr::addr_of_mut!((*p).overflowed).write(0);
+        }
+    }
+
+    #[allow(dead_code)]
+    fn _every_field_is_initialised(self) {
+        // A new field must be written by `init` too: this pattern lists them all.
+        let Self {
+            frames: _,
+            head: _,
+            len: _,
+            overflowed: _,
+        } = self;
+    }
+
     /// Queue a frame; false (and counted) when full.
     fn push(&mut self, frame: MAVLinkV2MessageRaw) -> bool {
         if self.len == CAPACITY {
@@ -83,6 +111,43 @@ impl Outbox {
             not_sent: 0,
             text_id: 0,
         }
+    }
+
+    /// [`Self::new`], built in `slot` (in place: no 13 KB temporary on a flight controller's
+    /// stack).
+    #[allow(unsafe_code)]
+    pub fn init(
+        slot: &mut core::mem::MaybeUninit<Self>,
+        system_id: u8,
+        component_id: u8,
+    ) -> &mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made (the destructuring in
+        // `_every_field_is_initialised` stops the build when a field is added).
+        unsafe {
+            FrameQueue::init(uninit_field!(p, queue));
+            core::ptr::addr_of_mut!((*p).seq).write(0);
+            core::ptr::addr_of_mut!((*p).system_id).write(system_id);
+            core::ptr::addr_of_mut!((*p).component_id).write(component_id);
+            core::ptr::addr_of_mut!((*p).sent).write(0);
+            core::ptr::addr_of_mut!((*p).not_sent).write(0);
+            core::ptr::addr_of_mut!((*p).text_id).write(0);
+            &mut *p
+        }
+    }
+
+    #[allow(dead_code)]
+    fn _every_field_is_initialised(self) {
+        // A new field must be written by `init` too: this pattern lists them all.
+        let Self {
+            queue: _,
+            seq: _,
+            system_id: _,
+            component_id: _,
+            sent: _,
+            not_sent: _,
+            text_id: _,
+        } = self;
     }
 
     /// Frames queued (or handed out), and frames that could not be: refused by the full queue

@@ -79,6 +79,30 @@ impl Plans {
         }
     }
 
+    /// All three empty, built in `slot` (in place, see [`super::store::MissionBuffer::init`]).
+    #[allow(unsafe_code)]
+    pub fn init(slot: &mut core::mem::MaybeUninit<Self>) -> &mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made (the destructuring in
+        // `_every_field_is_initialised` stops the build when a field is added).
+        unsafe {
+            MissionStore::init(uninit_field!(p, mission));
+            FenceStore::init(uninit_field!(p, fence));
+            RallyStore::init(uninit_field!(p, rally));
+            &mut *p
+        }
+    }
+
+    #[allow(dead_code)]
+    fn _every_field_is_initialised(self) {
+        // A new field must be written by `init` too: this pattern lists them all.
+        let Self {
+            mission: _,
+            fence: _,
+            rally: _,
+        } = self;
+    }
+
     /// Number of items of `kind`.
     pub fn len(&self, kind: PlanKind) -> u16 {
         match kind {

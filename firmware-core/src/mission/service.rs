@@ -55,6 +55,35 @@ impl MissionService {
         }
     }
 
+    /// No plans, default limits and timing, built in `slot` (in place: the stores and the
+    /// upload's staging buffer are most of the autopilot's RAM, see docs/pil.md).
+    #[allow(unsafe_code)]
+    pub fn init(slot: &mut core::mem::MaybeUninit<Self>) -> &mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made (the destructuring in
+        // `_every_field_is_initialised` stops the build when a field is added).
+        unsafe {
+            Plans::init(uninit_field!(p, plans));
+            core::ptr::addr_of_mut!((*p).executor).write(MissionExecutor::new());
+            MissionProtocol::init(uninit_field!(p, protocol));
+            core::ptr::addr_of_mut!((*p).limits).write(MissionLimits::DEFAULT);
+            core::ptr::addr_of_mut!((*p).notices).write(Fifo::new());
+            &mut *p
+        }
+    }
+
+    #[allow(dead_code)]
+    fn _every_field_is_initialised(self) {
+        // A new field must be written by `init` too: this pattern lists them all.
+        let Self {
+            plans: _,
+            executor: _,
+            protocol: _,
+            limits: _,
+            notices: _,
+        } = self;
+    }
+
     /// Set the limits (from the parameter table); bad values fall back to defaults.
     pub fn set_limits(&mut self, limits: MissionLimits) {
         self.limits = limits.sanitized();

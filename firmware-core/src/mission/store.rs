@@ -5,6 +5,8 @@
 use super::item::{MissionItem, StoredItem};
 use super::validate::{validate_mission, Refusal};
 use super::MissionLimits;
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
 
 /// Mission capacity in items (compile-time; the MissionLimits item limit may only lower it).
 pub const MAX_ITEMS: usize = 256;
@@ -27,6 +29,23 @@ impl<T: Copy, const N: usize> MissionBuffer<T, N> {
         Self {
             items: [empty; N],
             len: 0,
+        }
+    }
+
+    /// Build an empty buffer in `slot`, one item at a time: on a flight controller the
+    /// buffer is too large to be built on the stack and moved (see docs/pil.md).
+    #[allow(unsafe_code)]
+    pub fn init(slot: &mut MaybeUninit<Self>, empty: T) -> &mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made; `items` element by
+        // element (an array of T has T's layout, N in a row).
+        unsafe {
+            let items = addr_of_mut!((*p).items).cast::<T>();
+            for i in 0..N {
+                items.add(i).write(empty);
+            }
+            addr_of_mut!((*p).len).write(0);
+            &mut *p
         }
     }
 
@@ -151,6 +170,32 @@ impl<const N: usize> ItemStore<N> {
             opaque_id: 0,
             generation: 0,
         }
+    }
+
+    /// Build an empty store in `slot` (in place, see [`MissionBuffer::init`]).
+    #[allow(unsafe_code)]
+    pub fn init(slot: &mut MaybeUninit<Self>) -> &mut Self {
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written before the reference is made (the destructuring in
+        // `_every_field_is_initialised` stops the build when a field is added).
+        unsafe {
+            MissionBuffer::<StoredItem, N>::init(uninit_field!(p, buf), StoredItem::EMPTY);
+            addr_of_mut!((*p).start_seq).write(0);
+            addr_of_mut!((*p).opaque_id).write(0);
+            addr_of_mut!((*p).generation).write(0);
+            &mut *p
+        }
+    }
+
+    #[allow(dead_code)]
+    fn _every_field_is_initialised(self) {
+        // A new field must be written by `init` too: this pattern lists them all.
+        let Self {
+            buf: _,
+            start_seq: _,
+            opaque_id: _,
+            generation: _,
+        } = self;
     }
 
     /// Number of items.

@@ -1,0 +1,6 @@
+/* STM32F405RG (netduinoplus2): 1 MB flash, 128 KB SRAM1+SRAM2 (the 64 KB CCM is not used). */
+MEMORY
+{
+  FLASH : ORIGIN = 0x08000000, LENGTH = 1024K
+  RAM   : ORIGIN = 0x20000000, LENGTH = 128K
+}
