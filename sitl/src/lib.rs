@@ -21,6 +21,7 @@ pub mod campaign;
 pub mod cli;
 pub mod net;
 pub mod param_table;
+pub mod pil;
 pub mod plant;
 pub mod plot;
 pub mod replay;

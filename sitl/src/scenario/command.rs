@@ -36,6 +36,10 @@ pub struct ScenarioArgs {
     /// `[params]`): the robust extension off in both media (docs/control.md).
     #[arg(long)]
     pub paper_laws: bool,
+    /// Processor in the loop: the flight controller in the firmware-pil image in QEMU's
+    /// STM32F405, checked step for step against the host build (docs/pil.md).
+    #[arg(long)]
+    pub pil: bool,
 }
 
 /// Run `sitl scenario`.
@@ -59,15 +63,16 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
     let mut rows =
         StateCsv::new(file).with_context(|| format!("{}: cannot write", csv.display()))?;
     let wall = std::time::Instant::now();
-    let run = run_to_csv(
-        &scenario,
-        &base,
-        RunOptions {
-            record: true,
-            progress: true,
-        },
-        &mut rows,
-    )?;
+    let opts = RunOptions {
+        record: true,
+        progress: true,
+    };
+    let (run, budget) = if args.pil {
+        let (run, b) = super::fly::run_to_csv_pil(&scenario, &base, opts, Some(&mut rows))?;
+        (run, Some(b))
+    } else {
+        (run_to_csv(&scenario, &base, opts, &mut rows)?, None)
+    };
     let elapsed = wall.elapsed().as_secs_f64();
     rows.into_inner()
         .and_then(|f| f.sync_all())
@@ -84,6 +89,9 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
     text.push_str("events:\n");
     for (t, e) in &run.events {
         let _ = writeln!(text, "  {t:8.3} s  {e}");
+    }
+    if let Some(b) = &budget {
+        text.push_str(&b.text());
     }
     std::fs::write(out.join("summary.txt"), &text)?;
     print!("{text}");

@@ -89,8 +89,44 @@ pub fn fly<W: std::io::Write>(
     vehicle: &VehicleParams,
     firmware: &ParamStore,
     opts: RunOptions,
+    csv: Option<&mut StateCsv<W>>,
+    setpoints: Option<&SetpointTable>,
+) -> anyhow::Result<Run> {
+    fly_with(scenario, vehicle, firmware, opts, csv, setpoints, None)
+}
+
+/// [`run_to_csv`] with the flight controller in the PIL image (`sitl scenario --pil`): the
+/// plant flies the image's commands, each checked equal to the host build's; also the image's
+/// budget report.
+pub fn run_to_csv_pil<W: std::io::Write>(
+    scenario: &Scenario,
+    base: &VehicleParams,
+    opts: RunOptions,
+    csv: Option<&mut StateCsv<W>>,
+) -> anyhow::Result<(Run, crate::pil::Budget)> {
+    let (vehicle, firmware) = setup(scenario, base)?;
+    let mut pil = crate::pil::PilController::start(&firmware)?;
+    let run = fly_with(
+        scenario,
+        &vehicle,
+        &firmware,
+        opts,
+        csv,
+        None,
+        Some(&mut pil),
+    )?;
+    Ok((run, pil.finish()?))
+}
+
+/// [`fly`], and with `pil` the image's commands (checked equal to the host build's).
+fn fly_with<W: std::io::Write>(
+    scenario: &Scenario,
+    vehicle: &VehicleParams,
+    firmware: &ParamStore,
+    opts: RunOptions,
     mut csv: Option<&mut StateCsv<W>>,
     setpoints: Option<&SetpointTable>,
+    mut pil: Option<&mut crate::pil::PilController>,
 ) -> anyhow::Result<Run> {
     let mut fc = FlightController::new(firmware);
     let init = scenario.start_state(vehicle);
@@ -140,6 +176,9 @@ pub fn fly<W: std::io::Write>(
             };
             let now_us = round_to_u64(s.t_s * 1e6);
             act = fc.step(now_us, &fb, &sp, scenario.armed);
+            if let Some(p) = pil.as_deref_mut() {
+                act = p.step(now_us, &fb, &sp, scenario.armed, &act, fc.medium().name())?;
+            }
             input = bridge::plant_input(&act);
             while let Some(e) = fc.take_event() {
                 events.push((s.t_s, e.to_string()));

@@ -86,6 +86,10 @@ pub struct RunArgs {
     /// top.
     #[arg(long, value_enum, default_value_t = crate::bridge::FirmwareModel::Plant)]
     pub firmware_model: crate::bridge::FirmwareModel,
+    /// Processor in the loop: fly the firmware built for the flight controller (the
+    /// firmware-pil image) in QEMU's STM32F405 instead of the host build (docs/pil.md).
+    #[arg(long)]
+    pub pil: bool,
 }
 
 /// Home position on the water surface.

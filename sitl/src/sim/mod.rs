@@ -108,7 +108,13 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         vehicle_params.clone(),
         vehicle::floating_at_home(&vehicle_params),
     );
-    let vehicle = vehicle::Vehicle::new(plant, autopilot)?;
+    let mut vehicle = vehicle::Vehicle::new(plant, autopilot)?;
+    if args.pil {
+        vehicle.attach_pil()?;
+        say(format_args!(
+            "firmware: the PIL image in QEMU netduinoplus2 (--pil)"
+        ));
+    }
     let dt_s = vehicle.clock().dt_us() as f64 * 1e-6;
 
     fs::create_dir_all(&cfg.log_dir)
@@ -179,6 +185,7 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     let why = match reason {
         StopReason::Duration => "duration reached",
         StopReason::Signal => "signal",
+        StopReason::PilFailed => "the PIL image failed",
     };
     say(format_args!("stopped ({why}) at t = {t_s:.3} s simulated"));
     say(format_args!(
@@ -212,6 +219,10 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         net_stats.tx_errors
     ));
     say(format_args!("drops: {}", runner.drops()));
+    let pil = runner.vehicle_mut().finish_pil();
+    if let Some(Ok(budget)) = &pil {
+        print!("{}", budget.text());
+    }
     if let Some((sim_s, wall_s)) = runner.real_time() {
         say(format_args!(
             "real time: {sim_s:.3} s simulated in {wall_s:.3} s wall ({:.4} simulated s per wall s, --speedup {}); peak memory {}",
@@ -251,6 +262,9 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     drop(net);
     if s.log_errors > 0 {
         anyhow::bail!("{} log writes failed (see the warning above)", s.log_errors);
+    }
+    if let Some(Err(e)) = pil {
+        return Err(e);
     }
     Ok(())
 }

@@ -80,6 +80,8 @@ pub enum StopReason {
     Duration,
     /// Ctrl-C / SIGTERM.
     Signal,
+    /// `--pil`: the image failed or differed from the host build (crate::pil).
+    PilFailed,
 }
 
 /// The loop and everything it writes.
@@ -169,6 +171,11 @@ impl<L: Link, W: Write> Runner<L, W> {
         &self.vehicle
     }
 
+    /// The vehicle, e.g. to end a `--pil` run.
+    pub fn vehicle_mut(&mut self) -> &mut Vehicle {
+        &mut self.vehicle
+    }
+
     /// The link.
     pub fn link(&self) -> &L {
         &self.link
@@ -210,6 +217,8 @@ impl<L: Link, W: Write> Runner<L, W> {
                 Some(StopReason::Signal)
             } else if until_us.is_some_and(|t| self.vehicle.now_us() >= t) {
                 Some(StopReason::Duration)
+            } else if self.vehicle.pil_failed().is_some() {
+                Some(StopReason::PilFailed)
             } else {
                 None
             };
@@ -244,7 +253,7 @@ impl<L: Link, W: Write> Runner<L, W> {
         let now_us = self.vehicle.now_us();
         let stamp_us = self.unix_time_at_boot_us + now_us;
         let link_us = self.link_clock.now_us(now_us);
-        self.vehicle.autopilot_mut().set_link_time(link_us);
+        self.vehicle.set_link_time(link_us);
 
         let mut taken = 0;
         for _ in 0..MAX_DATAGRAMS_PER_STEP {
@@ -288,7 +297,7 @@ impl<L: Link, W: Write> Runner<L, W> {
         let progress = self.param_progress();
         self.release_acks(&progress);
         for _ in 0..MAX_FRAMES_PER_STEP {
-            let Some(n) = self.vehicle.autopilot_mut().poll_transmit(&mut self.frame) else {
+            let Some(n) = self.vehicle.poll_transmit(&mut self.frame) else {
                 break;
             };
             let n = n.min(FRAME_BUF_BYTES);

@@ -20,6 +20,8 @@ pub struct Vehicle {
     plant: Plant,
     autopilot: Autopilot,
     clock: SimClock,
+    /// `--pil`: the firmware in QEMU, `autopilot` its twin (crate::pil).
+    pil: Option<crate::pil::PilAutopilot>,
 }
 
 impl Vehicle {
@@ -29,7 +31,42 @@ impl Vehicle {
             clock: SimClock::new(plant.params().dt_s())?,
             plant,
             autopilot,
+            pil: None,
         })
+    }
+
+    /// Fly the firmware image in QEMU (`--pil`), booted as the autopilot is now; the autopilot
+    /// stays as its twin (crate::pil).
+    pub fn attach_pil(&mut self) -> anyhow::Result<()> {
+        self.pil = Some(crate::pil::PilAutopilot::start(&self.autopilot)?);
+        Ok(())
+    }
+
+    /// Why a `--pil` run must stop, once it must.
+    pub fn pil_failed(&self) -> Option<&str> {
+        self.pil.as_ref().and_then(|p| p.failed())
+    }
+
+    /// End a `--pil` run: the image's budget report (None without `--pil`).
+    pub fn finish_pil(&mut self) -> Option<anyhow::Result<crate::pil::Budget>> {
+        self.pil.take().map(|p| p.finish())
+    }
+
+    /// The link clock's time of this step boundary, to the firmware.
+    pub fn set_link_time(&mut self, link_us: u64) {
+        self.autopilot.set_link_time(link_us);
+        if let Some(p) = self.pil.as_mut() {
+            p.set_link_time(link_us);
+        }
+    }
+
+    /// The firmware's next outgoing frame into `out` (the image's with `--pil`).
+    pub fn poll_transmit(&mut self, out: &mut [u8]) -> Option<usize> {
+        let twin = self.autopilot.poll_transmit(out);
+        match self.pil.as_mut() {
+            Some(p) => p.poll_transmit(twin, out),
+            None => twin,
+        }
     }
 
     /// Simulated time since boot [us].
@@ -66,12 +103,25 @@ impl Vehicle {
     pub fn receive(&mut self, peer: u8, bytes: &[u8]) {
         self.autopilot
             .handle_datagram(self.clock.now_us(), peer, bytes);
+        if let Some(p) = self.pil.as_mut() {
+            p.receive(self.clock.now_us(), peer, bytes);
+        }
     }
 
     /// The autopilot's control step at the current time, on the current plant state.
     pub fn control(&mut self) -> Actuators {
         let fb = bridge::feedback(self.plant.state());
-        self.autopilot.step(self.clock.now_us(), &fb)
+        let act = self.autopilot.step(self.clock.now_us(), &fb);
+        let Some(p) = self.pil.as_mut() else {
+            return act;
+        };
+        let st = self.autopilot.status();
+        let mode = if st.armed {
+            st.medium.name()
+        } else {
+            "disarmed"
+        };
+        p.control(self.clock.now_us(), &fb, &act, mode)
     }
 
     /// Apply `actuators` for one plant step and advance simulated time: the only place it moves.
