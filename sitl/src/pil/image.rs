@@ -189,7 +189,7 @@ impl Image {
     }
 
     /// The next frame from the image: checked (magic, version, CRC, sequence).
-    pub(crate) fn recv(&mut self) -> anyhow::Result<(Kind, Vec<u8>)> {
+    pub fn recv(&mut self) -> anyhow::Result<(Kind, Vec<u8>)> {
         self.tx
             .flush()
             .map_err(|e| self.died(format!("cannot write to the image: {e}")))?;
