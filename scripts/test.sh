@@ -30,6 +30,18 @@ step "firmware-core: no_std build and link check for thumbv7em-none-eabihf"
 cargo build -p firmware-core --target thumbv7em-none-eabihf --no-default-features --features embedded
 (cd firmware-check && cargo build --release --target thumbv7em-none-eabihf)
 
+step "PIL: qemu-system-arm and the firmware-pil image for QEMU's netduinoplus2 (docs/pil.md)"
+if ! command -v qemu-system-arm >/dev/null; then
+  if [ "$(id -u)" = 0 ]; then
+    apt-get update -qq && apt-get install -y -qq qemu-system-arm >/dev/null
+  else
+    sudo apt-get update -qq && sudo apt-get install -y -qq qemu-system-arm >/dev/null
+  fi
+fi
+(cd firmware-pil && cargo fmt -- --check \
+  && CARGO_TARGET_DIR=../target/pil cargo clippy --release -- -D warnings \
+  && CARGO_TARGET_DIR=../target/pil cargo build --release)
+
 step "cargo test (release: the physics and closed-loop tests fly many simulated seconds)"
 cargo test --workspace --release
 
