@@ -42,6 +42,10 @@ pub struct ScenarioArgs {
     #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
           default_missing_value = crate::view::DEFAULT_ADDR)]
     pub view: Option<std::net::SocketAddr>,
+    /// Processor in the loop: the flight controller in the firmware-pil image in QEMU's
+    /// STM32F405, checked step for step against the host build (docs/pil.md).
+    #[arg(long)]
+    pub pil: bool,
 }
 
 /// Run `sitl scenario`.
@@ -65,15 +69,16 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
     let mut rows =
         StateCsv::new(file).with_context(|| format!("{}: cannot write", csv.display()))?;
     let wall = std::time::Instant::now();
-    let run = run_to_csv(
-        &scenario,
-        &base,
-        RunOptions {
-            record: true,
-            progress: true,
-        },
-        &mut rows,
-    )?;
+    let opts = RunOptions {
+        record: true,
+        progress: true,
+    };
+    let (run, budget) = if args.pil {
+        let (run, b) = super::fly::run_to_csv_pil(&scenario, &base, opts, Some(&mut rows))?;
+        (run, Some(b))
+    } else {
+        (run_to_csv(&scenario, &base, opts, &mut rows)?, None)
+    };
     let elapsed = wall.elapsed().as_secs_f64();
     rows.into_inner()
         .and_then(|f| f.sync_all())
@@ -90,6 +95,9 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
     text.push_str("events:\n");
     for (t, e) in &run.events {
         let _ = writeln!(text, "  {t:8.3} s  {e}");
+    }
+    if let Some(b) = &budget {
+        text.push_str(&b.text());
     }
     std::fs::write(out.join("summary.txt"), &text)?;
     print!("{text}");

@@ -96,6 +96,10 @@ pub struct RunArgs {
     #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
           default_missing_value = crate::view::DEFAULT_ADDR)]
     pub view: Option<SocketAddr>,
+    /// Processor in the loop: fly the firmware built for the flight controller (the
+    /// firmware-pil image) in QEMU's STM32F405 instead of the host build (docs/pil.md).
+    #[arg(long)]
+    pub pil: bool,
 }
 
 /// Home position on the water surface.

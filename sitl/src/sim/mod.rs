@@ -143,7 +143,13 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         vehicle_params.clone(),
         vehicle::floating_at_home(&vehicle_params),
     );
-    let vehicle = vehicle::Vehicle::new(plant, autopilot)?;
+    let mut vehicle = vehicle::Vehicle::new(plant, autopilot)?;
+    if args.pil {
+        vehicle.attach_pil()?;
+        say(format_args!(
+            "firmware: the PIL image in QEMU netduinoplus2 (--pil)"
+        ));
+    }
     let dt_s = vehicle.clock().dt_us() as f64 * 1e-6;
 
     fs::create_dir_all(&cfg.log_dir)
@@ -235,6 +241,7 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     let why = match reason {
         StopReason::Duration => "duration reached",
         StopReason::Signal => "signal",
+        StopReason::PilFailed => "the PIL image failed",
     };
     say(format_args!("stopped ({why}) at t = {t_s:.3} s simulated"));
     say(format_args!(
@@ -270,6 +277,10 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     say(format_args!("drops: {}", runner.drops()));
     if let Some(v) = &view_server {
         say(format_args!("view: {}", v.summary()));
+    }
+    let pil = runner.vehicle_mut().finish_pil();
+    if let Some(Ok(budget)) = &pil {
+        print!("{}", budget.text());
     }
     if let Some((sim_s, wall_s)) = runner.real_time() {
         say(format_args!(
@@ -310,6 +321,9 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     drop(net);
     if s.log_errors > 0 {
         anyhow::bail!("{} log writes failed (see the warning above)", s.log_errors);
+    }
+    if let Some(Err(e)) = pil {
+        return Err(e);
     }
     Ok(())
 }
