@@ -129,7 +129,7 @@ pub fn attitude_matrix(body: &RigidBody) -> Matrix3<f64> {
 }
 
 #[inline(always)]
-fn loads_in(
+pub(crate) fn loads_in(
     c: &Coefficients,
     body: &RigidBody,
     r_be: &Matrix3<f64>,
@@ -193,6 +193,12 @@ pub fn derivative(
 ) -> RigidBody {
     let r_be = attitude_matrix(body);
     let l = loads_in(c, body, &r_be, act, sur);
+    accelerate(c, body, &r_be, &l)
+}
+
+/// The derivative of the state under the loads `l` (ks = `l.ks` scales the added mass).
+#[inline(always)]
+pub fn accelerate(c: &Coefficients, body: &RigidBody, r_be: &Matrix3<f64>, l: &Loads) -> RigidBody {
     let v = &body.velocity_body_m_s;
     let w = &body.rates_body_rad_s;
     // m_k^-1 and J_k^-1 are constants outside the layer (ks = 0 or 1): no divisions there.

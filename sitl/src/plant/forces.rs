@@ -18,6 +18,10 @@ pub struct Forces {
     pub air_drag: Vector3<f64>,
     /// F_m = cos(alpha) (0, 0, U1) (eqs. 3, 15).
     pub thrust: Vector3<f64>,
+    /// The moving water's inertia at the CG (`shared/spec/waves.md`): Froude-Krylov and added
+    /// mass, ks R_eb (rho_w V a_w) + ks M_a R_eb a_w (vehicle model; elements: the added mass
+    /// only, the pods carry their own Froude-Krylov in `buoyancy`). Zero on still water.
+    pub waves: Vector3<f64>,
     /// d_F, eq. (7).
     pub disturbance: Vector3<f64>,
 }
@@ -31,6 +35,7 @@ impl Forces {
             + self.water_drag
             + self.air_drag
             + self.thrust
+            + self.waves
             + self.disturbance
     }
 }
@@ -86,6 +91,7 @@ pub fn body_forces(
             (1.0 - ks) * quadratic_drag(&c.air_drag_kg_m, &rel_air_body_m_s())
         }),
         thrust,
+        waves: Vector3::zeros(),
         disturbance,
     }
 }

@@ -26,13 +26,16 @@ pub mod moments;
 pub mod params;
 pub mod rk4;
 pub mod rotors;
+pub mod surface;
+pub mod waves;
 
 use nalgebra::{UnitQuaternion, Vector3};
 
 pub use coefficients::Coefficients;
 pub use dynamics::Loads;
 pub use environment::Environment;
-pub use params::{ParamSources, ParamsError, VehicleParams};
+pub use params::{ImmersionModel, ParamSources, ParamsError, SurfaceModel, VehicleParams};
+pub use surface::WaveComponent;
 
 use dynamics::{Actuation, RigidBody, Surroundings};
 use environment::Turbulence;
@@ -146,6 +149,28 @@ pub struct Plant {
     rate_hz: Option<f64>,
     /// (alpha, cos alpha) of the last step: the arms rest most of the time.
     cos_arm_cache: (f64, f64),
+    /// The sea and the immersion model; `None` = flat and one body (today's plant, no wave code).
+    waves: Option<Box<SeaState>>,
+}
+
+/// The plant's sea: the model and a scratch buffer for sampling (no allocation per step).
+#[derive(Debug, Clone)]
+struct SeaState {
+    model: waves::WaveModel,
+    scratch: Vec<(f64, f64)>,
+}
+
+/// The sea at the vehicle now, for logs and the firmware's clearance (spec section 4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeaReport {
+    /// eta [m] at the CG's (x, y).
+    pub eta_m: f64,
+    /// d(CG) = z - eta [m].
+    pub clear_m: f64,
+    /// The submerged share (ks of the CG, or ks_v of the elements).
+    pub ks_v: f64,
+    /// Each rotor's share (elements model).
+    pub kr: Option<[f64; 4]>,
 }
 
 impl Plant {
@@ -161,7 +186,13 @@ impl Plant {
             *o = rotors::clamp_omega(*o, coeffs.omega_max_rad_s);
         }
         state.arm_angle_rad = rotors::clamp_arm(init.arm_angle_rad, 0.0);
+        let waves = (!params.is_flat_vehicle()).then(|| {
+            let model = waves::WaveModel::new(&params, env.seed);
+            let scratch = model.sea.as_ref().map(|s| s.scratch()).unwrap_or_default();
+            Box::new(SeaState { model, scratch })
+        });
         Plant {
+            waves,
             turbulence: Turbulence::new(env.seed),
             params,
             coeffs,
@@ -258,7 +289,17 @@ impl Plant {
             velocity_body_m_s: s0.velocity_body_m_s,
             rates_body_rad_s: s0.rates_body_rad_s,
         };
-        let y1 = rk4::rk4_step(c, &y0, &act, &sur, h);
+        let y1 = match &mut self.waves {
+            None => rk4::rk4_step(c, &y0, &act, &sur, h),
+            Some(w) => {
+                // The sea at the step's start, held over the stages (spec section 1).
+                let held = waves::sample(&w.model, &y0, s0.t_s, &mut w.scratch);
+                let m = &w.model;
+                rk4::rk4_step_with(&y0, &act, h, |b, a| {
+                    waves::derivative(c, m, b, a, &sur, &held)
+                })
+            }
+        };
 
         // 5. Normalise, store, advance the clock (t = t0 + n h, no accumulated rounding).
         self.steps += 1;
@@ -301,23 +342,110 @@ impl Plant {
         self.turbulence.reseed_if_changed(self.env.seed);
     }
 
-    /// ks of eq. (20) at the current altitude.
+    /// ks of eq. (20) at the current altitude (in a sea or with elements: [`SeaReport::ks_v`]).
     pub fn medium_ks(&self) -> f64 {
-        medium::ks(self.state.position_enu_m.z, self.coeffs.eps_m)
+        match self.sea_report() {
+            None => medium::ks(self.state.position_enu_m.z, self.coeffs.eps_m),
+            Some(r) => r.ks_v,
+        }
+    }
+
+    /// The components of the sea this plant flies (empty when flat): what `waves.csv` holds.
+    pub fn wave_components(&self) -> &[WaveComponent] {
+        match self.waves.as_deref().and_then(|w| w.model.sea.as_ref()) {
+            Some(sea) => sea.components(),
+            None => &[],
+        }
+    }
+
+    /// The clearance of the CG above the local surface, d(CG) = z - eta(x, y, t) [m] (negative
+    /// under water): what the firmware's pressure sensor and range finder give. z itself on a
+    /// flat surface.
+    pub fn clearance_m(&self) -> f64 {
+        let p = &self.state.position_enu_m;
+        match self.waves.as_deref().and_then(|w| w.model.sea.as_ref()) {
+            None => p.z,
+            Some(sea) => p.z - sea.eta(p.x, p.y, self.state.t_s),
+        }
+    }
+
+    /// The sea at the vehicle now (spec section 4); `None` for today's flat one-body plant.
+    pub fn sea_report(&self) -> Option<SeaReport> {
+        let w = self.waves.as_deref()?;
+        let body = self.rigid_body();
+        let mut scratch = w
+            .model
+            .sea
+            .as_ref()
+            .map(|s| s.scratch())
+            .unwrap_or_default();
+        let held = waves::sample(&w.model, &body, self.state.t_s, &mut scratch);
+        let eta_m = held.cg.eta_m;
+        let clear_m = body.position_enu_m.z - eta_m;
+        if w.model.elements {
+            let r_be = dynamics::attitude_matrix(&body);
+            let (ks_v, _, _, kr) = waves::element_shares(&w.model, &body, &r_be, &held);
+            Some(SeaReport {
+                eta_m,
+                clear_m,
+                ks_v,
+                kr: Some(kr),
+            })
+        } else {
+            Some(SeaReport {
+                eta_m,
+                clear_m,
+                ks_v: medium::ks(clear_m, self.coeffs.eps_m),
+                kr: None,
+            })
+        }
+    }
+
+    fn rigid_body(&self) -> RigidBody {
+        let s = &self.state;
+        RigidBody {
+            position_enu_m: s.position_enu_m,
+            attitude: s.attitude.into_inner(),
+            velocity_body_m_s: s.velocity_body_m_s,
+            rates_body_rad_s: s.rates_body_rad_s,
+        }
     }
 
     /// Forces and moments now, with the rotor speeds and arm angle of the state and the current
     /// mean wind/current (without the gust of the last step): for logs and tests.
     pub fn loads(&self) -> Loads {
         let (body, act, sur) = self.instant();
-        dynamics::loads(&self.coeffs, &body, &act, &sur)
+        match self.waves.as_deref() {
+            None => dynamics::loads(&self.coeffs, &body, &act, &sur),
+            Some(w) => {
+                let held = self.held_now(w, &body);
+                let r_be = dynamics::attitude_matrix(&body);
+                waves::loads(&self.coeffs, &w.model, &body, &r_be, &act, &sur, &held)
+            }
+        }
     }
 
     /// (dv_b/dt, dw_b/dt) now, under the same conditions as [`Plant::loads`].
     pub fn accelerations(&self) -> (Vector3<f64>, Vector3<f64>) {
         let (body, act, sur) = self.instant();
-        let d = dynamics::derivative(&self.coeffs, &body, &act, &sur);
+        let d = match self.waves.as_deref() {
+            None => dynamics::derivative(&self.coeffs, &body, &act, &sur),
+            Some(w) => {
+                let held = self.held_now(w, &body);
+                waves::derivative(&self.coeffs, &w.model, &body, &act, &sur, &held)
+            }
+        };
         (d.velocity_body_m_s, d.rates_body_rad_s)
+    }
+
+    fn held_now(&self, w: &SeaState, body: &RigidBody) -> waves::Held {
+        let mut scratch = w
+            .model
+            .sea
+            .as_ref()
+            .map(|s| s.scratch())
+            .unwrap_or_default();
+        waves::sample(&w.model, body, self.state.t_s, &mut scratch)
     }
 
     fn instant(&self) -> (RigidBody, Actuation, Surroundings) {

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use toml::{Table, Value};
 
 use super::environment::Environment;
+use super::surface::{draw_spectrum, parse_table_csv, SpectrumSpec, WaveComponent};
 
 /// The bundled parameter file, compiled in.
 pub const BUNDLED_TOML: &str = include_str!("../../../params/chen2019.toml");
@@ -135,6 +136,283 @@ pub struct IntegrationParams {
     pub dt_s: f64,
 }
 
+/// One regular wave component as the vehicle file gives it (`[surface] components`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComponentParams {
+    /// A [m].
+    pub amplitude_m: f64,
+    /// T [s]; w = 2 pi / T.
+    pub period_s: f64,
+    /// Direction of travel [deg], ENU, from east toward north.
+    pub direction_deg: f64,
+    /// Phase [deg].
+    pub phase_deg: f64,
+}
+
+/// The sea surface (`shared/spec/waves.md` section 1). Optional in a base file: absent means
+/// the bundled defaults (flat).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceParams {
+    /// "flat" | "components" | "spectrum".
+    pub model: String,
+    /// `components`: the components, unless `table` names a `waves.csv`.
+    pub components: Vec<ComponentParams>,
+    /// `components`: a `waves.csv` to read the components from ("" = none); relative to the
+    /// file that names it (the working directory for `--set`).
+    pub table: String,
+    /// `spectrum`: Hs [m].
+    pub hs_m: f64,
+    /// `spectrum`: Tp [s].
+    pub tp_s: f64,
+    /// `spectrum`: JONSWAP peak enhancement gamma [-].
+    pub gamma: f64,
+    /// `spectrum`: mean direction of travel [deg].
+    pub direction_deg: f64,
+    /// `spectrum`: s of cos^2s spreading; 0 = long-crested.
+    pub spreading_s: f64,
+    /// `spectrum`: N.
+    pub n_components: u32,
+    /// `spectrum`: lower band edge / wp.
+    pub w_min_factor: f64,
+    /// `spectrum`: upper band edge / wp.
+    pub w_max_factor: f64,
+    /// The components read from `table` (filled by the loader; not a key).
+    #[serde(skip)]
+    pub loaded: Vec<WaveComponent>,
+}
+
+/// How the vehicle meets the water (`shared/spec/waves.md` section 2). Optional in a base file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImmersionParams {
+    /// "vehicle" (one body, ks at the CG) | "elements" (four pods, four rotor discs).
+    pub model: String,
+    /// f_h: share of V in a hub at the buoyancy centre [-].
+    pub hub_volume_fraction: f64,
+    /// e_p [m]: half-thickness of a pod's ks.
+    pub pod_half_thickness_m: f64,
+    /// e_r [m]: half-thickness of a rotor disc's share.
+    pub rotor_half_thickness_m: f64,
+}
+
+/// The surface models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SurfaceModel {
+    /// z = 0, still.
+    Flat,
+    /// Given components.
+    Components,
+    /// Drawn from JONSWAP.
+    Spectrum,
+}
+
+impl SurfaceParams {
+    /// The model named by `model` (checked by the loader).
+    pub fn kind(&self) -> SurfaceModel {
+        match self.model.as_str() {
+            "components" => SurfaceModel::Components,
+            "spectrum" => SurfaceModel::Spectrum,
+            _ => SurfaceModel::Flat,
+        }
+    }
+
+    /// The spectrum's inputs in radians.
+    pub fn spectrum(&self) -> SpectrumSpec {
+        SpectrumSpec {
+            hs_m: self.hs_m,
+            tp_s: self.tp_s,
+            gamma: self.gamma,
+            direction_rad: self.direction_deg.to_radians(),
+            spreading_s: self.spreading_s,
+            n_components: self.n_components as usize,
+            w_min_factor: self.w_min_factor,
+            w_max_factor: self.w_max_factor,
+        }
+    }
+
+    /// The components the sea is made of with `seed` (`environment.seed`); empty when flat.
+    pub fn resolve(&self, seed: u64) -> Vec<WaveComponent> {
+        match self.kind() {
+            SurfaceModel::Flat => Vec::new(),
+            SurfaceModel::Spectrum => draw_spectrum(&self.spectrum(), seed),
+            SurfaceModel::Components if !self.table.is_empty() => self.loaded.clone(),
+            SurfaceModel::Components => self
+                .components
+                .iter()
+                .map(|c| WaveComponent {
+                    amplitude_m: c.amplitude_m,
+                    omega_rad_s: std::f64::consts::TAU / c.period_s,
+                    direction_rad: c.direction_deg.to_radians(),
+                    phase_rad: c.phase_deg.to_radians(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Every rule: (key, value, rule) of the first broken one.
+    fn check(&self) -> Result<(), (String, String, String)> {
+        let bad = |k: &str, v: f64, r: &str| {
+            Err((format!("surface.{k}"), format_value(v), r.to_string()))
+        };
+        let kind = match self.model.as_str() {
+            "flat" => SurfaceModel::Flat,
+            "components" => SurfaceModel::Components,
+            "spectrum" => SurfaceModel::Spectrum,
+            other => {
+                return Err((
+                    "surface.model".into(),
+                    format!("{other:?}"),
+                    "must be \"flat\", \"components\" or \"spectrum\"".into(),
+                ))
+            }
+        };
+        for (i, c) in self.components.iter().enumerate() {
+            let k = |f: &str| format!("components[{i}].{f}");
+            if !(c.amplitude_m.is_finite() && c.amplitude_m >= 0.0) {
+                return bad(&k("amplitude_m"), c.amplitude_m, "must be finite and >= 0");
+            }
+            if !(c.period_s.is_finite() && c.period_s > 0.0) {
+                return bad(&k("period_s"), c.period_s, "must be finite and > 0");
+            }
+            for (f, v) in [
+                ("direction_deg", c.direction_deg),
+                ("phase_deg", c.phase_deg),
+            ] {
+                if !v.is_finite() {
+                    return bad(&k(f), v, "must be finite");
+                }
+            }
+        }
+        if kind == SurfaceModel::Components {
+            if !self.table.is_empty() && !self.components.is_empty() {
+                return Err((
+                    "surface.table".into(),
+                    format!("{:?}", self.table),
+                    "give `components` or `table`, not both".into(),
+                ));
+            }
+            if self.table.is_empty() && self.components.is_empty() {
+                return Err((
+                    "surface.components".into(),
+                    "[]".into(),
+                    "model \"components\" needs at least one component (or a `table`)".into(),
+                ));
+            }
+        }
+        let spectrum = kind == SurfaceModel::Spectrum;
+        let rules: [(&str, f64, bool, &str); 7] = [
+            (
+                "hs_m",
+                self.hs_m,
+                self.hs_m.is_finite() && self.hs_m >= 0.0,
+                "must be finite and >= 0",
+            ),
+            (
+                "tp_s",
+                self.tp_s,
+                self.tp_s.is_finite() && self.tp_s > 0.0,
+                "must be finite and > 0",
+            ),
+            (
+                "gamma",
+                self.gamma,
+                self.gamma.is_finite() && (1.0..=20.0).contains(&self.gamma),
+                "must be in [1, 20]",
+            ),
+            (
+                "direction_deg",
+                self.direction_deg,
+                self.direction_deg.is_finite(),
+                "must be finite",
+            ),
+            (
+                "spreading_s",
+                self.spreading_s,
+                self.spreading_s.is_finite() && self.spreading_s >= 0.0,
+                "must be finite and >= 0",
+            ),
+            (
+                "w_min_factor",
+                self.w_min_factor,
+                self.w_min_factor.is_finite() && self.w_min_factor > 0.0,
+                "must be finite and > 0",
+            ),
+            (
+                "w_max_factor",
+                self.w_max_factor,
+                self.w_max_factor.is_finite() && self.w_max_factor > self.w_min_factor,
+                "must be finite and > w_min_factor",
+            ),
+        ];
+        for (k, v, ok, rule) in rules {
+            if !ok {
+                return bad(k, v, rule);
+            }
+        }
+        if spectrum && !(1..=4096).contains(&self.n_components) {
+            return bad(
+                "n_components",
+                f64::from(self.n_components),
+                "a spectrum needs 1 to 4096 components",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The immersion models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImmersionModel {
+    /// One body, ks at the CG (the paper's).
+    Vehicle,
+    /// Pods and rotor discs, each with its own share.
+    Elements,
+}
+
+impl ImmersionParams {
+    /// The model named by `model` (checked by the loader).
+    pub fn kind(&self) -> ImmersionModel {
+        if self.model == "elements" {
+            ImmersionModel::Elements
+        } else {
+            ImmersionModel::Vehicle
+        }
+    }
+
+    fn check(&self) -> Result<(), (String, String, String)> {
+        if !matches!(self.model.as_str(), "vehicle" | "elements") {
+            return Err((
+                "immersion.model".into(),
+                format!("{:?}", self.model),
+                "must be \"vehicle\" or \"elements\"".into(),
+            ));
+        }
+        let f = self.hub_volume_fraction;
+        if !(f.is_finite() && (0.0..1.0).contains(&f)) {
+            return Err((
+                "immersion.hub_volume_fraction".into(),
+                format_value(f),
+                "must be in [0, 1)".into(),
+            ));
+        }
+        for (k, v) in [
+            ("pod_half_thickness_m", self.pod_half_thickness_m),
+            ("rotor_half_thickness_m", self.rotor_half_thickness_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((
+                    format!("immersion.{k}"),
+                    format_value(v),
+                    "must be finite and > 0".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Every parameter of the plant; sections as in `params/chen2019.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -153,7 +431,15 @@ pub struct VehicleParams {
     pub environment: Environment,
     /// `[integration]`.
     pub integration: IntegrationParams,
+    /// `[surface]` (optional in a base file).
+    pub surface: SurfaceParams,
+    /// `[immersion]` (optional in a base file).
+    pub immersion: ImmersionParams,
 }
+
+/// Sections a base file may leave out (the bundled values hold): the sea came after the
+/// paper's model, and a vehicle file written before it stays complete.
+const OPTIONAL_SECTIONS: [&str; 2] = ["surface", "immersion"];
 
 /// Where a parameter set comes from: a base file, overlays on top, then single settings. Plain
 /// data, so the plant needs no command line; the flags `--params`, `--overlay`, `--set` convert
@@ -255,6 +541,10 @@ fn value_fits(reference: &Value, v: &Value) -> bool {
         (Value::Float(_), Value::Float(_) | Value::Integer(_)) => true,
         (Value::Integer(_), Value::Integer(i)) => *i >= 0,
         (Value::Boolean(_), Value::Boolean(_)) => true,
+        (Value::String(_), Value::String(_)) => true,
+        // An empty reference array is a list of any length (`surface.components`: its entries
+        // are checked by `check_components`).
+        (Value::Array(r), Value::Array(_)) if r.is_empty() => true,
         (Value::Array(r), Value::Array(a)) => {
             r.len() == a.len() && r.iter().zip(a).all(|(re, e)| value_fits(re, e))
         }
@@ -283,6 +573,9 @@ fn check_layer(
         };
         match (r, v) {
             (Value::Table(rt), Value::Table(vt)) => check_layer(vt, rt, origin, &key)?,
+            (Value::Array(_), Value::Array(a)) if key == "surface.components" => {
+                check_components(a, origin)?
+            }
             _ if value_fits(r, v) => {}
             _ => {
                 return Err(ParamsError::WrongType {
@@ -295,6 +588,75 @@ fn check_layer(
         }
     }
     Ok(())
+}
+
+/// `surface.components`: each entry a table of the four numbers of [`ComponentParams`].
+fn check_components(list: &[Value], origin: &str) -> Result<(), ParamsError> {
+    const KEYS: [&str; 4] = ["amplitude_m", "period_s", "direction_deg", "phase_deg"];
+    for (i, e) in list.iter().enumerate() {
+        let key = format!("surface.components[{i}]");
+        let Value::Table(t) = e else {
+            return Err(ParamsError::WrongType {
+                origin: origin.into(),
+                key,
+                expected: "a table { amplitude_m, period_s, direction_deg, phase_deg }".into(),
+                found: type_name(e),
+            });
+        };
+        for (k, v) in t {
+            if !KEYS.contains(&k.as_str()) {
+                return Err(ParamsError::UnknownKey {
+                    origin: origin.into(),
+                    key: format!("{key}.{k}"),
+                });
+            }
+            if !matches!(v, Value::Float(_) | Value::Integer(_)) {
+                return Err(ParamsError::WrongType {
+                    origin: origin.into(),
+                    key: format!("{key}.{k}"),
+                    expected: "a number".into(),
+                    found: type_name(v),
+                });
+            }
+        }
+        if let Some(k) = KEYS.iter().find(|k| !t.contains_key(**k)) {
+            return Err(ParamsError::MissingKey {
+                origin: origin.into(),
+                key: format!("{key}.{k}"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Fill the optional sections a base file leaves out with the bundled values.
+fn fill_optional(table: &mut Table) {
+    for s in OPTIONAL_SECTIONS {
+        if !table.contains_key(s) {
+            table.insert(s.to_string(), schema()[s].clone());
+        }
+    }
+}
+
+/// A relative `surface.table` in a layer read from the file `origin` is relative to that file
+/// (spec: "relative to the naming file"); one from `--set` stays relative to the working
+/// directory.
+fn resolve_table_path(layer: &mut Table, origin: &str) {
+    let file = std::path::Path::new(origin);
+    if !file.is_file() {
+        return;
+    }
+    let Some(Value::Table(surface)) = layer.get_mut("surface") else {
+        return;
+    };
+    if let Some(Value::String(t)) = surface.get_mut("table") {
+        let p = std::path::Path::new(t.as_str());
+        if !t.is_empty() && p.is_relative() {
+            if let Some(dir) = file.parent() {
+                *t = dir.join(p).display().to_string();
+            }
+        }
+    }
 }
 
 /// A base file must have every key of the schema.
@@ -311,6 +673,7 @@ fn check_complete(
             format!("{prefix}.{k}")
         };
         match (r, layer.get(k)) {
+            (_, None) if prefix.is_empty() && OPTIONAL_SECTIONS.contains(&k.as_str()) => {}
             (_, None) => {
                 return Err(ParamsError::MissingKey {
                     origin: origin.into(),
@@ -415,6 +778,32 @@ fn finish(
             rule: rule.into(),
         });
     }
+    let mut params = params;
+    // A sea rule broken by a value nobody set (e.g. "components" without any) is the doing of
+    // whoever chose the section's model.
+    let attribute = |key: &str| {
+        let section_model = format!("{}.model", key.split('.').next().unwrap_or(key));
+        origins
+            .get(key)
+            .or_else(|| origins.get(key.split('[').next().unwrap_or(key)))
+            .or_else(|| origins.get(&section_model))
+            .cloned()
+            .unwrap_or_else(|| default_origin.to_string())
+    };
+    if let Err((key, value, rule)) = params.check_sea() {
+        return Err(ParamsError::Invalid {
+            origin: attribute(&key),
+            key,
+            value,
+            rule,
+        });
+    }
+    params.load_table().map_err(|rule| ParamsError::Invalid {
+        origin: attribute("surface.table"),
+        key: "surface.table".into(),
+        value: format!("{:?}", params.surface.table),
+        rule,
+    })?;
     Ok(params)
 }
 
@@ -431,9 +820,11 @@ impl VehicleParams {
 
     /// Parse a complete parameter file; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<VehicleParams, ParamsError> {
-        let table = parse_table(text, origin)?;
+        let mut table = parse_table(text, origin)?;
         check_layer(&table, schema(), origin, "")?;
         check_complete(&table, schema(), origin, "")?;
+        fill_optional(&mut table);
+        resolve_table_path(&mut table, origin);
         finish(table, &Origins::new(), origin)
     }
 
@@ -447,10 +838,13 @@ impl VehicleParams {
         let mut table = parse_table(base_text, base_origin)?;
         check_layer(&table, schema(), base_origin, "")?;
         check_complete(&table, schema(), base_origin, "")?;
+        fill_optional(&mut table);
+        resolve_table_path(&mut table, base_origin);
         let mut origins = Origins::new();
         for (text, origin) in overlays {
-            let layer = parse_table(text, origin)?;
+            let mut layer = parse_table(text, origin)?;
             check_layer(&layer, schema(), origin, "")?;
+            resolve_table_path(&mut layer, origin);
             merge(&mut table, layer, origin, "", &mut origins);
         }
         for arg in sets {
@@ -492,7 +886,38 @@ impl VehicleParams {
                 key,
                 value: format_value(value),
                 rule: rule.into(),
+            })?;
+        self.check_sea()
+            .map_err(|(key, value, rule)| ParamsError::Invalid {
+                origin: "parameters".into(),
+                key,
+                value,
+                rule,
             })
+    }
+
+    /// The `[surface]` and `[immersion]` rules (string-valued keys among them).
+    fn check_sea(&self) -> Result<(), (String, String, String)> {
+        self.surface.check()?;
+        self.immersion.check()
+    }
+
+    /// Read `surface.table` into `surface.loaded` (model "components" with a table).
+    fn load_table(&mut self) -> Result<(), String> {
+        self.surface.loaded.clear();
+        if self.surface.kind() != SurfaceModel::Components || self.surface.table.is_empty() {
+            return Ok(());
+        }
+        let text = std::fs::read_to_string(&self.surface.table)
+            .map_err(|e| format!("cannot read: {e}"))?;
+        self.surface.loaded = parse_table_csv(&text)?;
+        Ok(())
+    }
+
+    /// Whether the plant is today's one-body model on a flat, still plane (no wave code runs).
+    pub fn is_flat_vehicle(&self) -> bool {
+        self.surface.kind() == SurfaceModel::Flat
+            && self.immersion.kind() == ImmersionModel::Vehicle
     }
 
     /// The rules: (key, value, rule) of the first broken one.

@@ -13,10 +13,21 @@ pub fn rk4_step(
     sur: &Surroundings,
     h: f64,
 ) -> RigidBody {
-    let k1 = derivative(c, y, &act[0], sur);
-    let k2 = derivative(c, &y.add_scaled(&k1, 0.5 * h), &act[1], sur);
-    let k3 = derivative(c, &y.add_scaled(&k2, 0.5 * h), &act[1], sur);
-    let k4 = derivative(c, &y.add_scaled(&k3, h), &act[2], sur);
+    rk4_step_with(y, act, h, |b, a| derivative(c, b, a, sur))
+}
+
+/// [`rk4_step`] with any derivative `f(state, actuation)` (the sea's, `waves::derivative`).
+#[inline(always)]
+pub fn rk4_step_with(
+    y: &RigidBody,
+    act: &[Actuation; 3],
+    h: f64,
+    f: impl Fn(&RigidBody, &Actuation) -> RigidBody,
+) -> RigidBody {
+    let k1 = f(y, &act[0]);
+    let k2 = f(&y.add_scaled(&k1, 0.5 * h), &act[1]);
+    let k3 = f(&y.add_scaled(&k2, 0.5 * h), &act[1]);
+    let k4 = f(&y.add_scaled(&k3, h), &act[2]);
     let h6 = h / 6.0;
     RigidBody {
         position_enu_m: y.position_enu_m
