@@ -43,7 +43,7 @@ HANDLED = [0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66,
            86, 110, 111, 243, 69, 256]
 # The message ids a framed autopilot record picks from (FRAMED_IDS in fuzz_targets/autopilot.rs).
 FRAMED_IDS = [0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66, 69, 73, 75, 76,
-              84, 86, 109, 110, 111, 256]
+              84, 86, 109, 110, 111, 256, 82]
 ONLY: set = set()
 FLOATS = [float("nan"), float("inf"), float("-inf"), 1e38, -1e38, -0.0, 1e-45]
 MAX_SEED = 4096  # bytes of one seed (libFuzzer's -max_len is set from the largest)

@@ -41,9 +41,9 @@ const MAX_DATAGRAM: usize = 2048;
 const UNIX_AT_BOOT_US: u64 = 1_700_000_000_000_000;
 /// Messages a framed record can carry: what the receive path, the mission and parameter
 /// services and FTP handle, and RADIO_STATUS (allowed unsigned).
-const FRAMED_IDS: [u32; 28] = [
+const FRAMED_IDS: [u32; 29] = [
     0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66, 69, 73, 75, 76, 84, 86,
-    109, 110, 111, 256,
+    109, 110, 111, 256, 82,
 ];
 
 fn fb_at(p: [f32; 3], arm_angle_rad: f32) -> Feedback {

@@ -351,6 +351,11 @@ impl Autopilot {
         if let Some(e) = event {
             self.on_nav_event(e);
         }
+        let attitude = self
+            .offboard
+            .attitude()
+            .filter(|_| self.modes.flying(FlightMode::Offboard));
+        self.fc.set_attitude_target(attitude);
         self.vehicle.actuators = self
             .fc
             .step(now_us, fb, &setpoint, self.guidance.motors_on());

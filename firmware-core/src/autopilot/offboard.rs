@@ -9,15 +9,16 @@
 
 use super::guidance::check_target;
 use super::navigator::Task;
+use crate::flight::{AttitudeTarget, MediumMode};
 use crate::link::outbox::Outbox;
-use crate::link::setpoint::Setpoint;
+use crate::link::setpoint::{AttitudeSetpoint, Setpoint};
 use crate::link::text::Text;
 use crate::params::nav::NavConfig;
 use crate::text;
 use mavlink::dialects::common::MavSeverity;
 
 /// The setpoint stream's timing (link time).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(super) struct Offboard {
     /// Link time of the last accepted SET_POSITION_TARGET_* since entering Offboard [us].
     last_setpoint_us: Option<u64>,
@@ -25,6 +26,12 @@ pub(super) struct Offboard {
     entered_us: u64,
     /// The last velocity setpoint was beyond the limits (its clamping was said).
     clamping: bool,
+    /// The attitude + thrust being flown (SET_ATTITUDE_TARGET; a position or velocity
+    /// setpoint, or entering the mode, ends it).
+    attitude: Option<AttitudeTarget>,
+    /// The last attitude setpoint was refused for the medium or clamped to the tilt limit
+    /// (said once per run).
+    attitude_said: bool,
 }
 
 impl Offboard {
@@ -34,6 +41,8 @@ impl Offboard {
             last_setpoint_us: None,
             entered_us: 0,
             clamping: false,
+            attitude: None,
+            attitude_said: false,
         }
     }
 
@@ -41,6 +50,67 @@ impl Offboard {
     pub(super) fn enter(&mut self, link_now: u64) {
         self.entered_us = link_now;
         self.last_setpoint_us = None;
+        self.attitude = None;
+    }
+
+    /// The attitude + thrust to fly, if the stream's last setpoint was one.
+    pub(super) fn attitude(&self) -> Option<AttitudeTarget> {
+        self.attitude
+    }
+
+    /// A decoded SET_ATTITUDE_TARGET at link time `link_now` with the controller in `medium`:
+    /// flown in AIR only (the rotors above the arms push up, thrust is a share of what they
+    /// give); under water, in the layer's crossing modes and in the fallback it is refused with
+    /// a STATUSTEXT (said once per run) and does not feed the stream, so the offboard failsafe
+    /// holds with its reason. A roll or pitch beyond `tilt_rad` (LIM_TILT_A) is flown at it,
+    /// said once. The yaw to turn to (rate-limited by the navigator) when accepted.
+    pub(super) fn accept_attitude(
+        &mut self,
+        link_now: u64,
+        decoded: Result<AttitudeSetpoint, Text>,
+        medium: MediumMode,
+        tilt_rad: f32,
+        tx: &mut Outbox,
+    ) -> Option<f32> {
+        let sp = match decoded {
+            Ok(sp) => sp,
+            Err(why) => {
+                tx.statustext(MavSeverity::MAV_SEVERITY_WARNING, why);
+                return None;
+            }
+        };
+        if medium != MediumMode::Air {
+            if !self.attitude_said {
+                tx.statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    text!(
+                        "Offboard: attitude setpoints refused in {} (air only: under water the thrust pushes down)",
+                        medium.name()
+                    ),
+                );
+            }
+            self.attitude_said = true;
+            self.attitude = None;
+            return None;
+        }
+        let [roll, pitch, yaw] = sp.euler_rad;
+        let tilted = libm::fabsf(roll) > tilt_rad || libm::fabsf(pitch) > tilt_rad;
+        if tilted && !self.attitude_said {
+            tx.statustext(
+                MavSeverity::MAV_SEVERITY_INFO,
+                text!(
+                    "Offboard: attitude held within LIM_TILT_A {:.0} deg",
+                    tilt_rad.to_degrees()
+                ),
+            );
+        }
+        self.attitude_said = tilted;
+        self.attitude = Some(AttitudeTarget {
+            roll_pitch_rad: [roll, pitch],
+            thrust_share: sp.thrust_share,
+        });
+        self.last_setpoint_us = Some(link_now);
+        Some(yaw)
     }
 
     /// Link time the stream was last fed: the last setpoint, or entering the mode [us].
@@ -131,6 +201,7 @@ impl Offboard {
             (None, None) => return None,
         };
         self.last_setpoint_us = Some(link_now);
+        self.attitude = None;
         Some(task)
     }
 }

@@ -10,10 +10,11 @@
 #![allow(deprecated)]
 
 use super::flight_mode::FlightMode;
+use super::navigator::Task;
 use super::{Autopilot, COMPONENT_ID};
 use crate::link::command::{self, CommandRequest, RawCommand, Sender};
 use crate::link::mission_raw::RawMission;
-use crate::link::setpoint::{self, Setpoint};
+use crate::link::setpoint::{self, AttitudeSetpoint, Setpoint};
 use crate::link::text::Text;
 use crate::link::wire::{Frames, RawFrame};
 use crate::text;
@@ -177,6 +178,10 @@ impl Autopilot {
                 let decoded = setpoint::from_global_int(sp, &self.origin);
                 self.on_setpoint(link_now, decoded);
             }
+            MavMessage::SET_ATTITUDE_TARGET(sp) => {
+                let decoded = setpoint::from_attitude_target(sp);
+                self.on_attitude_setpoint(link_now, decoded);
+            }
             MavMessage::TIMESYNC(t) => {
                 if t.tc1 == 0 {
                     self.tx.send(&MavMessage::TIMESYNC(TIMESYNC_DATA {
@@ -217,6 +222,25 @@ impl Autopilot {
         if let Some(task) = task {
             if self.modes.flying(FlightMode::Offboard) {
                 self.guidance.update_task(task);
+            }
+        }
+    }
+
+    /// An offboard attitude setpoint: flown in AIR when armed in Offboard (the navigator holds a
+    /// zero-velocity reference by the vehicle meanwhile, turning to the setpoint's yaw), refused
+    /// elsewhere with the reason.
+    fn on_attitude_setpoint(&mut self, link_now: u64, decoded: Result<AttitudeSetpoint, Text>) {
+        let tilt = self.settings.store().get(crate::params::Param::LIM_TILT_A);
+        let yaw =
+            self.offboard
+                .accept_attitude(link_now, decoded, self.fc.medium(), tilt, &mut self.tx);
+        if let Some(yaw_rad) = yaw {
+            if self.modes.flying(FlightMode::Offboard) {
+                self.guidance.update_task(Task::Velocity {
+                    velocity_enu_m_s: [0.0; 3],
+                    yaw_rad,
+                    yaw_rate_rad_s: None,
+                });
             }
         }
     }

@@ -158,6 +158,20 @@ pub struct FlightController {
     arm_cos: (f32, f32),
     effort: [f32; 4],
     status: FlightStatus,
+    /// Offboard attitude + thrust, flown in AIR instead of the position laws' (None: never).
+    attitude_target: Option<AttitudeTarget>,
+}
+
+/// An attitude and collective thrust to fly instead of the position laws' (offboard attitude
+/// setpoints, SET_ATTITUDE_TARGET): in AIR only; in every other mode the position laws fly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttitudeTarget {
+    /// Roll and pitch (paper Euler angles, ENU/FLU) [rad], held within the air tilt limit; the
+    /// yaw is the setpoint's (the navigator's rate-limited heading).
+    pub roll_pitch_rad: [f32; 2],
+    /// Collective thrust 0..1, PX4's normalised thrust: 0.5 the weight (PX4's default hover
+    /// thrust), 1 twice the weight.
+    pub thrust_share: f32,
 }
 
 impl FlightController {
@@ -186,9 +200,27 @@ impl FlightController {
             arm_cos: (0.0, 1.0),
             effort: [0.0; 4],
             status: FlightStatus::default(),
+            attitude_target: None,
         };
         fc.configure(cfg);
         fc
+    }
+
+    /// Fly `target` (attitude and thrust) instead of the position laws while in AIR, from the
+    /// next step on; None: the position laws again (their integrals start afresh).
+    pub fn set_attitude_target(&mut self, target: Option<AttitudeTarget>) {
+        if self.attitude_target.is_some() && target.is_none() {
+            for i in 0..2 {
+                self.altitude[i].reset();
+                self.position[i].reset();
+            }
+        }
+        self.attitude_target = target;
+    }
+
+    /// Whether an attitude target is being flown (set, and in AIR).
+    pub fn flies_attitude(&self) -> bool {
+        self.attitude_target.is_some() && self.modes.state() == MediumMode::Air
     }
 
     /// Re-read the parameters (gains changed in flight take effect at the next step). Values the
@@ -636,7 +668,21 @@ impl FlightController {
                 [d[0], d[1]]
             },
         );
-        let att_sp = [pos.roll_rad, pos.pitch_rad, yaw_sp];
+        let mut att_sp = [pos.roll_rad, pos.pitch_rad, yaw_sp];
+        let mut thrust_n = alt.thrust_n;
+        if let Some(t) = self.attitude_target.filter(|_| mode == MediumMode::Air) {
+            // Offboard attitude: the laws above ran for their state only; their integrals
+            // start afresh when it ends (set_attitude_target).
+            let tilt = self.gains(gi).max_tilt_rad;
+            att_sp = [
+                t.roll_pitch_rad[0].clamp(-tilt, tilt),
+                t.roll_pitch_rad[1].clamp(-tilt, tilt),
+                yaw_sp,
+            ];
+            // PX4's normalised thrust with its default hover thrust 0.5 (MPC_THR_HOVER): 0.5
+            // carries the weight, 1 twice it (as far as the rotors give: the mixer cuts).
+            thrust_n = t.thrust_share.clamp(0.0, 1.0) * 2.0 * veh.mass_kg * veh.gravity_m_s2;
+        }
         self.status.attitude_sp_rad = att_sp;
 
         // --- attitude SMC, eq. (28) ---
@@ -652,7 +698,7 @@ impl FlightController {
         let att = self.attitude[gi].update(err, euler_rates, known);
 
         // --- mixer: inverse of eq. (4), arm-flip sign, medium coefficients, saturation priority ---
-        let Some(effort) = effort_from_wrench(alt.thrust_n, att.moment_n_m, cos_arm) else {
+        let Some(effort) = effort_from_wrench(thrust_n, att.moment_n_m, cos_arm) else {
             return self.idle(true);
         };
         let mix = self.mixer.mix(effort, &terms.rotors);
@@ -678,7 +724,7 @@ impl FlightController {
             };
         }
         self.effort = mix.effort;
-        self.status.thrust_body_z_n = alt.thrust_n;
+        self.status.thrust_body_z_n = thrust_n;
         self.status.moment_n_m = att.moment_n_m;
         self.status.saturated = mix.saturated;
         self.status.motors_on = true;

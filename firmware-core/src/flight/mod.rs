@@ -41,7 +41,7 @@ mod shape;
 
 pub use crate::modes::{MediumMode, ModeEvent};
 pub use config::{FlightConfig, GainSet, RobustGains, VehicleModel};
-pub use controller::{FlightController, FlightStatus, Integrals};
+pub use controller::{AttitudeTarget, FlightController, FlightStatus, Integrals};
 pub use kinematics::{euler_rates, euler_rates_sc, rotation_body_to_enu, AttitudeTrig};
 pub use model::{
     drag_enu, drag_enu_z, medium_ks, speed_limit_xy_m_s, CRUISE_FORCE_SHARE, MIN_SPEED_XY_M_S,

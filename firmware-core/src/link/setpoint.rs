@@ -16,8 +16,8 @@ use crate::link::text::Text;
 use crate::number::{heading_ok, Num};
 use crate::text;
 use mavlink::dialects::common::{
-    MavFrame, PositionTargetTypemask, SET_POSITION_TARGET_GLOBAL_INT_DATA,
-    SET_POSITION_TARGET_LOCAL_NED_DATA,
+    AttitudeTargetTypemask, MavFrame, PositionTargetTypemask, SET_ATTITUDE_TARGET_DATA,
+    SET_POSITION_TARGET_GLOBAL_INT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
 };
 
 type Mask = PositionTargetTypemask;
@@ -190,6 +190,55 @@ pub fn from_global_int(
         yaw_rad: f.yaw_ned.map(frames::yaw_ned_to_enu),
         // NED yaw rate is clockwise, ENU counter-clockwise.
         yaw_rate_rad_s: f.yaw_rate_ned.map(|r| -r),
+    })
+}
+
+/// An offboard attitude setpoint (SET_ATTITUDE_TARGET), paper Euler angles (ENU/FLU).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttitudeSetpoint {
+    /// Roll, pitch, yaw [rad].
+    pub euler_rad: [f32; 3],
+    /// Collective thrust 0..1 (PX4's normalised thrust, 0.5 hovering).
+    pub thrust_share: f32,
+}
+
+/// SET_ATTITUDE_TARGET: the quaternion (NED to FRD) and thrust. Err: the warning to send (body
+/// rates only, as the mask's ATTITUDE_IGNORE asks, are not flown; a quaternion that is no unit
+/// quaternion, a thrust that is no number or outside 0..1, refused). The body rates are ignored.
+pub fn from_attitude_target(sp: &SET_ATTITUDE_TARGET_DATA) -> Result<AttitudeSetpoint, Text> {
+    if sp
+        .type_mask
+        .contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)
+    {
+        return Err(Text::of(
+            "Offboard: attitude rate setpoints unsupported (send an attitude)",
+        ));
+    }
+    let [w, x, y, z] = sp.q;
+    let norm2 = w * w + x * x + y * y + z * z;
+    if !(norm2.is_finite() && (norm2 - 1.0).abs() <= 0.02) {
+        return Err(text!(
+            "Offboard: attitude quaternion |q|^2 {} not a unit quaternion",
+            Num(norm2)
+        ));
+    }
+    let thrust = if sp
+        .type_mask
+        .contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE)
+    {
+        return Err(Text::of("Offboard: attitude setpoint without thrust"));
+    } else {
+        sp.thrust
+    };
+    if !(0.0..=1.0).contains(&thrust) {
+        return Err(text!("Offboard: thrust {} outside 0..1", Num(thrust)));
+    }
+    let roll = libm::atan2f(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
+    let pitch = libm::asinf((2.0 * (w * y - z * x)).clamp(-1.0, 1.0));
+    let yaw = libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
+    Ok(AttitudeSetpoint {
+        euler_rad: frames::euler_ned_frd_to_enu_flu([roll, pitch, yaw]),
+        thrust_share: thrust,
     })
 }
 
@@ -389,5 +438,39 @@ mod tests {
             ..sp
         };
         assert!(from_global_int(&local, &ORIGIN).is_err());
+    }
+
+    #[test]
+    fn test_attitude_target_decodes_to_enu_and_refuses_what_it_cannot_fly() {
+        // MAVSDK set_attitude(roll 20 deg, pitch 0, yaw 90 deg (east), thrust 0.6): rates ignored.
+        let sp = SET_ATTITUDE_TARGET_DATA {
+            q: frames::quaternion_from_euler([20f32.to_radians(), 0.0, 90f32.to_radians()]),
+            thrust: 0.6,
+            type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
+            ..Default::default()
+        };
+        let got = from_attitude_target(&sp).unwrap();
+        // NED roll 20 deg right is paper roll 20 deg (FLU: about x forward, sign kept by the
+        // y/z flips); heading east is ENU yaw 0.
+        let e = got.euler_rad;
+        assert!((e[0].abs() - 20f32.to_radians()).abs() < 1e-4, "{e:?}");
+        assert!(e[1].abs() < 1e-4 && e[2].abs() < 1e-4, "{e:?}");
+        assert_eq!(got.thrust_share, 0.6);
+        let bad = |f: fn(&mut SET_ATTITUDE_TARGET_DATA)| {
+            let mut s = sp.clone();
+            f(&mut s);
+            from_attitude_target(&s).unwrap_err()
+        };
+        assert!(bad(|s| s.thrust = f32::NAN).as_str().contains("thrust NaN"));
+        assert!(bad(|s| s.thrust = 1.5).as_str().contains("outside 0..1"));
+        assert!(bad(|s| s.q[0] = f32::INFINITY)
+            .as_str()
+            .contains("unit quaternion"));
+        assert!(bad(|s| s.q = [0.0; 4]).as_str().contains("unit quaternion"));
+        assert!(
+            bad(|s| s.type_mask = AttitudeTargetTypemask::from_bits_truncate(128))
+                .as_str()
+                .contains("rate setpoints unsupported")
+        );
     }
 }

@@ -667,3 +667,64 @@ fn test_armed_hover_offboard_velocity_1e38_clamped_and_said_once() {
     assert_said(&out, |t| t == "Offboard: velocity inf not a number");
     assert_eq!(ap.guidance.task(), task);
 }
+
+/// SET_ATTITUDE_TARGET as MAVSDK `set_attitude` sends it: roll/pitch/yaw (NED, deg), thrust.
+fn attitude_target(roll_deg: f32, pitch_deg: f32, yaw_deg: f32, thrust: f32) -> MavMessage {
+    let q = crate::frames::quaternion_from_euler([
+        roll_deg.to_radians(),
+        pitch_deg.to_radians(),
+        yaw_deg.to_radians(),
+    ]);
+    MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+        q,
+        thrust,
+        type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    })
+}
+
+#[test]
+fn test_armed_hover_offboard_attitude_flown_in_air_refused_under_water() {
+    // GIVEN hovering in Offboard
+    let mut ap = armed_hover();
+    let mut gcs = Gcs::new();
+    gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 6.0, 0.0]));
+    // WHEN roll 15 deg at 50 % thrust streams in for 0.5 s
+    let mut out = Vec::new();
+    for _ in 0..10 {
+        out.extend(gcs.command_msg(&mut ap, &attitude_target(15.0, 0.0, 90.0, 0.5)));
+        out.extend(run(&mut ap, &fb_at(HOVER, 0.0), 0.05));
+    }
+    // THEN the controller flies that roll (paper roll of a NED right roll), at that thrust,
+    // still in Offboard, nothing refused
+    let fc = ap.flight_controller();
+    assert!(fc.flies_attitude());
+    let roll = fc.status().attitude_sp_rad[0];
+    assert!((roll.abs() - 15f32.to_radians()).abs() < 1e-3, "{roll}");
+    assert!(fc.status().thrust_body_z_n > 0.0);
+    assert_eq!(ap.flight_mode(), FlightMode::Offboard);
+    assert!(texts(&out).is_empty(), "{:?}", texts(&out));
+    // WHEN a roll beyond LIM_TILT_A (0.4 rad) arrives: THEN flown at the limit, said
+    let out = gcs.command_msg(&mut ap, &attitude_target(40.0, 0.0, 90.0, 0.5));
+    run(&mut ap, &fb_at(HOVER, 0.0), 0.02);
+    assert_said(&out, |t| {
+        t.starts_with("Offboard: attitude held within LIM_TILT_A")
+    });
+    let roll = ap.flight_controller().status().attitude_sp_rad[0];
+    assert!((roll.abs() - 0.4).abs() < 1e-5, "{roll}");
+    // WHEN a thrust outside 0..1 or a position setpoint arrives: THEN refused / back to the laws
+    let out = gcs.command_msg(&mut ap, &attitude_target(0.0, 0.0, 0.0, 1.5));
+    assert_said(&out, |t| t == "Offboard: thrust 1.5 outside 0..1");
+    // AND under water: refused, with the reason, and the stream not fed
+    let mut ap = armed_underwater();
+    let mut gcs = Gcs::new();
+    gcs.command(&mut ap, MavCmd::MAV_CMD_DO_SET_MODE, p7(&[1.0, 6.0, 0.0]));
+    let out = gcs.command_msg(&mut ap, &attitude_target(10.0, 0.0, 0.0, 0.5));
+    assert_said(&out, |t| {
+        t.starts_with("Offboard: attitude setpoints refused in WATER (air only")
+    });
+    run(&mut ap, &fb_at(DEEP, core::f32::consts::PI), 0.05);
+    assert!(!ap.flight_controller().flies_attitude());
+}
