@@ -43,9 +43,9 @@ const MAX_DATAGRAM: usize = 2048;
 const UNIX_AT_BOOT_US: u64 = 1_700_000_000_000_000;
 /// Messages a framed record can carry: what the receive path, the mission and parameter
 /// services and FTP handle, and RADIO_STATUS (allowed unsigned).
-const FRAMED_IDS: [u32; 32] = [
+const FRAMED_IDS: [u32; 33] = [
     0, 4, 11, 20, 21, 22, 23, 37, 38, 39, 40, 41, 43, 44, 45, 47, 51, 66, 69, 73, 75, 76, 84, 86,
-    109, 110, 111, 256, 117, 119, 121, 122,
+    109, 110, 111, 256, 117, 119, 121, 122, 82,
 ];
 
 /// The logs the host side of the log-download protocol serves here: two, one of 1000 bytes and
