@@ -20,6 +20,10 @@ pub struct Feedback {
     pub rotor_omega_rad_s: [f32; 4],
     /// Measured arm angle: 0 = air configuration, pi = water configuration [rad].
     pub arm_angle_rad: f32,
+    /// Height of the local water surface under the CG above the mean level [m]: the altitude
+    /// less the measured clearance (a pressure sensor under water, a downward range finder
+    /// above it). 0 on flat water. The firmware knows nothing else of the waves.
+    pub surface_height_m: f32,
 }
 
 impl Feedback {
@@ -33,7 +37,14 @@ impl Feedback {
             rates_body_rad_s: [0.0; 3],
             rotor_omega_rad_s: [0.0; 4],
             arm_angle_rad: 0.0,
+            surface_height_m: 0.0,
         }
+    }
+
+    /// Clearance of the CG above the local surface [m] (negative = depth below it): what the
+    /// medium decisions use. The altitude itself on flat water.
+    pub fn clearance_m(&self) -> f32 {
+        self.position_enu_m[2] - self.surface_height_m
     }
 
     /// Altitude of the centre of gravity above the water surface [m] (negative = depth).

@@ -264,8 +264,11 @@ pub struct ModeInputs {
     pub dt_s: f32,
     /// Motors armed.
     pub armed: bool,
-    /// Altitude of the CG above the surface [m].
+    /// Clearance of the CG above the local surface [m] (the altitude on flat water).
     pub altitude_m: f32,
+    /// The local surface's measured height above the mean level [m] (altitude less clearance;
+    /// 0 on flat water): how much the sea moves, for the hysteresis of the layer exits.
+    pub surface_m: f32,
     /// max(|roll|, |pitch|) [rad].
     pub tilt_rad: f32,
     /// max(|p|, |q|) [rad/s].
@@ -280,6 +283,9 @@ pub struct ModeInputs {
 
 const EVENT_CAPACITY: usize = 8;
 
+/// How long the machine remembers a wave's height [s] (a few periods of a coastal sea).
+const SEA_MEMORY_S: f32 = 20.0;
+
 /// The Figure 5 state machine. Pure: no clock, time comes in as `dt_s`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModeMachine {
@@ -289,6 +295,8 @@ pub struct ModeMachine {
     surface_arm_cmd_rad: f32,
     refused: Option<Refusal>,
     booted: bool,
+    /// The sea's recent excursion [m]: the peak |surface_m| seen, decaying over SEA_MEMORY_S.
+    sea_m: f32,
     events: [Option<ModeEvent>; EVENT_CAPACITY],
     head: usize,
     len: usize,
@@ -304,6 +312,7 @@ impl ModeMachine {
             surface_arm_cmd_rad: 0.0,
             refused: None,
             booted: false,
+            sea_m: 0.0,
             events: [None; EVENT_CAPACITY],
             head: 0,
             len: 0,
@@ -433,9 +442,20 @@ impl ModeMachine {
         if inp.dt_s > 0.0 && inp.dt_s < f32::INFINITY {
             self.time_in_state_s += inp.dt_s;
         }
-        if !finite {
+        if !finite || !inp.surface_m.is_finite() {
             // No decision on garbage; timeouts keep running.
             return self.state;
+        }
+        // The sea seen lately: the exit's climb ends only eps above the highest crest seen, so
+        // a trough passing under a climbing vehicle does not end the crossing with a crest
+        // still to come. On flat water it stays 0 and the guards are Figure 5's.
+        if inp.surface_m != 0.0 || self.sea_m != 0.0 {
+            let dt = if inp.dt_s > 0.0 && inp.dt_s < f32::INFINITY {
+                inp.dt_s
+            } else {
+                0.0
+            };
+            self.sea_m = (self.sea_m * (1.0 - dt / SEA_MEMORY_S).max(0.0)).max(inp.surface_m.abs());
         }
         if !self.booted {
             self.booted = true;
@@ -536,7 +556,7 @@ impl ModeMachine {
             }
             // Accelerate and climb vertically out of the layer.
             MediumMode::ExitAccel => {
-                if h > c.eps_m {
+                if h > c.eps_m + self.sea_m {
                     self.set_state(MediumMode::Air, Cause::AboveLayer);
                 } else if wants_water {
                     self.set_state(MediumMode::Air, Cause::TargetBelow);
@@ -572,6 +592,7 @@ mod tests {
             dt_s: DT,
             armed: true,
             altitude_m: -0.05,
+            surface_m: 0.0,
             tilt_rad: 0.0,
             rate_rad_s: 0.0,
             rotor_max_rad_s: 0.0,
@@ -614,6 +635,54 @@ mod tests {
             assert_eq!(m.integral_action(), want, "{m}");
             assert_eq!(m.is_critical(), want == Hold, "{m}");
         }
+    }
+
+    #[test]
+    fn test_a_passing_wave_is_no_crossing() {
+        // GIVEN a sea that has lifted the local surface 0.3 m (the clearance the sensors give)
+        let crest = ModeInputs {
+            surface_m: 0.3,
+            ..inputs()
+        };
+        // a crest washing over a vehicle in AIR (clearance -0.1, target above): stays AIR
+        let mut m = machine_in(MediumMode::Air);
+        let over = ModeInputs {
+            altitude_m: -0.1,
+            ..crest
+        };
+        assert_eq!(run_for(&mut m, &over, 1.0), MediumMode::Air);
+        // a trough under a vehicle in WATER (clearance 0.1, target below): stays WATER
+        let mut m = machine_in(MediumMode::Water);
+        let under = ModeInputs {
+            altitude_m: 0.1,
+            surface_m: -0.3,
+            arm_angle_rad: PI,
+            target_altitude_m: -2.0,
+            ..inputs()
+        };
+        assert_eq!(run_for(&mut m, &under, 1.0), MediumMode::Water);
+        // an exit's climb that a trough puts eps above the surface is not done until it is eps
+        // above the highest crest seen
+        let mut m = machine_in(MediumMode::ExitAccel);
+        m.update(&crest);
+        let trough = ModeInputs {
+            altitude_m: 0.3,
+            surface_m: -0.2,
+            ..inputs()
+        };
+        assert_eq!(m.update(&trough), MediumMode::ExitAccel);
+        let clear = ModeInputs {
+            altitude_m: 0.56,
+            ..trough
+        };
+        assert_eq!(m.update(&clear), MediumMode::Air);
+        // on flat water the guard is Figure 5's: eps
+        let mut m = machine_in(MediumMode::ExitAccel);
+        let flat = ModeInputs {
+            altitude_m: 0.26,
+            ..inputs()
+        };
+        assert_eq!(m.update(&flat), MediumMode::Air);
     }
 
     #[test]

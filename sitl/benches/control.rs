@@ -25,6 +25,7 @@ fn controller_step(c: &mut Criterion) {
         rates_body_rad_s: [0.1, -0.05, 0.02],
         rotor_omega_rad_s: [202.0; 4],
         arm_angle_rad: 0.0,
+        surface_height_m: 0.0,
     };
     let water = Feedback {
         position_enu_m: [-0.9, -1.1, -1.0],

@@ -294,6 +294,14 @@ pub fn main(args: ReplayArgs) -> anyhow::Result<()> {
     let init = initial_state(args.init.unwrap_or([0.0; 6]), &rows[0]);
     let mut plant = Plant::new(params, init);
     let n = step_count(duration, plant.params().dt_s());
+    if !plant.wave_components().is_empty() {
+        // The sea beside the output: OUTPUT.waves.csv.
+        let mut name = args.output.clone().into_os_string();
+        name.push(".waves.csv");
+        let path = std::path::PathBuf::from(name);
+        crate::plant::surface::write_table(&path, plant.wave_components())
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
     write_atomically(&args.output, |w| {
         let mut buf = String::with_capacity(1 << 16);
         buf.push_str(OUTPUT_HEADER);

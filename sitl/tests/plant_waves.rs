@@ -440,3 +440,71 @@ fn test_a_base_file_without_the_sea_sections_is_still_complete() {
     assert_eq!(p, VehicleParams::chen2019());
     assert!(p.is_flat_vehicle());
 }
+
+/// Fly the cross-medium scenario in `p`'s sea; (CSV text, mode events).
+fn fly_cross(p: &VehicleParams) -> (String, Vec<String>) {
+    let sc = Scenario::bundled("cross-medium").unwrap();
+    let mut csv = StateCsv::new(Vec::new()).unwrap();
+    let opts = RunOptions {
+        record: true,
+        progress: false,
+    };
+    let run = run_to_csv(&sc, p, opts, &mut csv).unwrap();
+    let text = String::from_utf8(csv.into_inner().unwrap()).unwrap();
+    (text, run.events.into_iter().map(|(_, e)| e).collect())
+}
+
+#[test]
+fn test_scenario_in_each_sea_model_crosses_and_logs_the_sea() {
+    for (name, sets) in [
+        (
+            "components",
+            vec![
+                "surface.model=\"components\"",
+                "surface.components=[{ amplitude_m = 0.1, period_s = 3.0, direction_deg = 20.0, phase_deg = 0.0 }, { amplitude_m = 0.05, period_s = 2.2, direction_deg = -40.0, phase_deg = 90.0 }]",
+            ],
+        ),
+        (
+            "spectrum",
+            vec!["surface.model=\"spectrum\"", "surface.hs_m=0.3", "surface.tp_s=3.0"],
+        ),
+    ] {
+        let p = with(&sets);
+        let (text, events) = fly_cross(&p);
+        // THEN the CSV has the sea's columns, clear_m = z - eta on every row, eta moving
+        let mut lines = text.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+        assert_eq!(&head[head.len() - 3..], &["eta_m", "clear_m", "ks_v"], "{name}");
+        let (z, eta, clear) = (col("z_m"), col("eta_m"), col("clear_m"));
+        let mut etas = Vec::new();
+        for l in lines {
+            let f: Vec<f64> = l
+                .split(',')
+                .enumerate()
+                .filter(|(i, _)| [z, eta, clear].contains(i))
+                .map(|(_, v)| v.parse().unwrap())
+                .collect();
+            assert!((f[0] - f[1] - f[2]).abs() < 1e-12, "{name}: {l}");
+            etas.push(f[1]);
+        }
+        let range = etas.iter().cloned().fold(f64::MIN, f64::max)
+            - etas.iter().cloned().fold(f64::MAX, f64::min);
+        assert!(range > 0.1, "{name}: eta range {range}");
+        // AND the vehicle model crosses down and back up through the moving surface
+        for want in ["ENTRY_DIVE -> WATER", "EXIT_ACCEL -> AIR"] {
+            assert!(events.iter().any(|e| e.contains(want)), "{name}: {events:?}");
+        }
+        assert!(!events.iter().any(|e| e.contains("SURFACE")), "{name}: {events:?}");
+    }
+    // the elements model logs each rotor's share
+    let (text, _) = fly_cross(&with(&[
+        "surface.model=\"spectrum\"",
+        "immersion.model=\"elements\"",
+    ]));
+    let head = text.lines().next().unwrap();
+    assert!(
+        head.ends_with("eta_m,clear_m,ks_v,kr1,kr2,kr3,kr4"),
+        "{head}"
+    );
+}

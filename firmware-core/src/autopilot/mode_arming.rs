@@ -150,7 +150,7 @@ pub(super) fn at_surface(fb: Option<&Feedback>, medium: MediumMode) -> bool {
     let Some(fb) = fb else { return true };
     let v = fb.velocity_enu_m_s;
     let speed = libm::sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    libm::fabsf(fb.altitude_m()) <= AT_SURFACE_ALT_M
+    libm::fabsf(fb.clearance_m()) <= AT_SURFACE_ALT_M
         && speed <= AT_SURFACE_SPEED_M_S
         && !medium.is_critical()
 }

@@ -381,7 +381,8 @@ impl FlightController {
         self.modes.update(&ModeInputs {
             dt_s,
             armed,
-            altitude_m: fb.position_enu_m[2],
+            altitude_m: fb.clearance_m(),
+            surface_m: fb.surface_height_m,
             tilt_rad: roll.abs().max(pitch.abs()),
             rate_rad_s: p.abs().max(q.abs()),
             rotor_max_rad_s: rotor_max,
@@ -503,7 +504,8 @@ impl FlightController {
         if integral_action == IntegralAction::Reset {
             self.reset_laws();
         }
-        let ks = medium_ks(fb.position_enu_m[2], self.cfg.modes.eps_m);
+        // The medium the vehicle is in: from its clearance above the local surface.
+        let ks = medium_ks(fb.clearance_m(), self.cfg.modes.eps_m);
         self.status.ks = ks;
         self.status.feedback_valid = true;
 

@@ -22,8 +22,15 @@ use firmware_core::params::{Group, Param, ParamError, ParamStore};
 
 use crate::plant::{Environment, PlantInput, PlantState, VehicleParams};
 
-/// The true plant state as the firmware sees it (estimator-free), f64 -> f32.
+/// The true plant state as the firmware sees it (estimator-free), f64 -> f32, on flat water.
 pub fn feedback(state: &PlantState) -> Feedback {
+    feedback_with_clearance(state, state.position_enu_m.z)
+}
+
+/// [`feedback`] with the CG's clearance above the local surface (`Plant::clearance_m`): what a
+/// pressure sensor and a range finder give, told as the surface's height under the CG
+/// (`Feedback::surface_height_m` = z - clearance, exactly 0 on flat water).
+pub fn feedback_with_clearance(state: &PlantState, clearance_m: f64) -> Feedback {
     let q = state.attitude.quaternion();
     let v = state.velocity_enu_m_s();
     let p = &state.position_enu_m;
@@ -36,6 +43,7 @@ pub fn feedback(state: &PlantState) -> Feedback {
         rates_body_rad_s: [w.x as f32, w.y as f32, w.z as f32],
         rotor_omega_rad_s: f64_to_f32_4(&state.rotor_omega_rad_s),
         arm_angle_rad: state.arm_angle_rad as f32,
+        surface_height_m: (p.z - clearance_m) as f32,
     }
 }
 

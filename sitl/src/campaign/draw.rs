@@ -53,12 +53,18 @@ impl Campaign {
         }
         Draw {
             values,
-            setup: self.setup(&made),
+            setup: self.setup(run, &made),
         }
     }
 
-    fn setup(&self, made: &[(&Dispersion, Vec<f64>)]) -> Result<RunSetup, String> {
-        let vehicle = self.plant_with(made)?;
+    fn setup(&self, run: u64, made: &[(&Dispersion, Vec<f64>)]) -> Result<RunSetup, String> {
+        let mut vehicle = self.plant_with(made)?;
+        if vehicle.surface.kind() == crate::plant::SurfaceModel::Spectrum {
+            // Each run its own sea, from (seed, run) (issue 17): the spectrum draws from
+            // environment.seed, so that is the run's.
+            vehicle.environment.seed =
+                Stream::new(self.inputs.seed, run, "surface.seed").next_u64();
+        }
         let mut firmware = self.firmware_for(&vehicle).map_err(|e| format!("{e:#}"))?;
         let mut setup = RunSetup {
             vehicle,

@@ -650,13 +650,16 @@ impl Campaign {
                 s.insert(key.clone(), v);
             }
         }
-        let params: VehicleParams = Value::Table(t).try_into().map_err(|e| format!("{e}"))?;
+        let mut params: VehicleParams = Value::Table(t).try_into().map_err(|e| format!("{e}"))?;
         params.validate().map_err(|e| match e {
             crate::plant::ParamsError::Invalid {
                 key, value, rule, ..
             } => format!("{key} = {value} {rule}"),
             other => other.to_string(),
         })?;
+        params
+            .load_table()
+            .map_err(|e| format!("surface.table = {:?}: {e}", params.surface.table))?;
         Ok(params)
     }
 

@@ -206,7 +206,7 @@ pub fn fly<W: std::io::Write>(
         for d in inbox.drain(..) {
             ap.handle_datagram(now_us, 0, &d);
         }
-        let fb = bridge::feedback(&s);
+        let fb = bridge::feedback_with_clearance(&s, plant.clearance_m());
         let act = ap.step(now_us, &fb);
         while let Some(len) = ap.poll_transmit(&mut frame) {
             let Some(msg) = gcs::decode(&frame[..len.min(FRAME_BYTES)]) else {
@@ -340,7 +340,7 @@ pub fn fly<W: std::io::Write>(
                     flight_mode: Some(status.mode.to_string()),
                     armed: Some(status.armed),
                 };
-                csv.write_row(&s, &act, plant.medium_ks(), &view, None)
+                csv.write_row(&s, &act, plant.medium_columns(), &view, None)
                     .context("cannot write the state CSV")?;
             }
         }

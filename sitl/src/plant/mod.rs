@@ -350,6 +350,17 @@ impl Plant {
         }
     }
 
+    /// The state CSV's medium columns now: ks, and the sea at the vehicle if there is one.
+    pub fn medium_columns(&self) -> crate::sim::state_csv::MediumColumns {
+        match self.sea_report() {
+            None => medium::ks(self.state.position_enu_m.z, self.coeffs.eps_m).into(),
+            Some(r) => crate::sim::state_csv::MediumColumns {
+                ks: r.ks_v,
+                sea: Some(r),
+            },
+        }
+    }
+
     /// The components of the sea this plant flies (empty when flat): what `waves.csv` holds.
     pub fn wave_components(&self) -> &[WaveComponent] {
         match self.waves.as_deref().and_then(|w| w.model.sea.as_ref()) {

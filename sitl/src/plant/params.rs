@@ -642,7 +642,8 @@ fn fill_optional(table: &mut Table) {
 /// (spec: "relative to the naming file"); one from `--set` stays relative to the working
 /// directory.
 fn resolve_table_path(layer: &mut Table, origin: &str) {
-    let file = std::path::Path::new(origin);
+    // A scenario's `[plant]` is named "FILE [plant]": relative to FILE.
+    let file = std::path::Path::new(origin.split(" [").next().unwrap_or(origin));
     if !file.is_file() {
         return;
     }
@@ -902,8 +903,9 @@ impl VehicleParams {
         self.immersion.check()
     }
 
-    /// Read `surface.table` into `surface.loaded` (model "components" with a table).
-    fn load_table(&mut self) -> Result<(), String> {
+    /// Read `surface.table` into `surface.loaded` (model "components" with a table); the
+    /// loaders call it, and whoever decodes parameters another way must (campaign draws).
+    pub fn load_table(&mut self) -> Result<(), String> {
         self.surface.loaded.clear();
         if self.surface.kind() != SurfaceModel::Components || self.surface.table.is_empty() {
             return Ok(());

@@ -284,6 +284,11 @@ pub fn table_csv(components: &[WaveComponent]) -> String {
     s
 }
 
+/// Write `waves.csv` of these components to `path` (a run's record of its sea).
+pub fn write_table(path: &std::path::Path, components: &[WaveComponent]) -> std::io::Result<()> {
+    std::fs::write(path, table_csv(components))
+}
+
 /// Parse a `waves.csv`; the error says the line and the rule.
 pub fn parse_table_csv(text: &str) -> Result<Vec<WaveComponent>, String> {
     let mut lines = text

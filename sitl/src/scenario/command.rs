@@ -54,6 +54,15 @@ pub fn main(args: ScenarioArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| Path::new("out/scenarios").join(&scenario.name));
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create", out.display()))?;
     let csv = out.join(format!("{}.csv", scenario.name));
+    let vehicle = scenario.vehicle(&base)?;
+    let sea = vehicle.surface.resolve(vehicle.environment.seed);
+    if !sea.is_empty() {
+        // The drawn components: `[surface] model = "components"`, `table = ".../waves.csv"`
+        // flies this sea again.
+        let path = out.join("waves.csv");
+        crate::plant::surface::write_table(&path, &sea)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
     let file =
         std::fs::File::create(&csv).with_context(|| format!("{}: cannot create", csv.display()))?;
     let mut rows =

@@ -132,7 +132,7 @@ pub fn fly<W: std::io::Write>(
         let s = plant.state();
         if ctrl_in == 0 {
             ctrl_in = ctrl_every;
-            let fb = bridge::feedback(s);
+            let fb = bridge::feedback_with_clearance(s, plant.clearance_m());
             let (tr, z) = (&scenario.trajectory, s.position_enu_m.z);
             (sp, ideal) = match table {
                 Some(table) => table.setpoint(n, s.t_s, z, eps),
@@ -163,7 +163,7 @@ pub fn fly<W: std::io::Write>(
                     flight_mode: None,
                     armed: Some(scenario.armed),
                 };
-                csv.write_row(s, &act, plant.medium_ks(), &fw, Some(ideal))
+                csv.write_row(s, &act, plant.medium_columns(), &fw, Some(ideal))
                     .context("cannot write the state CSV")?;
             }
         }

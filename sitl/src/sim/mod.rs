@@ -115,6 +115,14 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create log directory {}", cfg.log_dir.display()))?;
     let (tlog_path, tlog_file, csv_path, csv_file) =
         create_logs(&cfg.log_dir, unix_time_at_boot_us)?;
+    let sea = vehicle.plant().wave_components();
+    if !sea.is_empty() {
+        // The run's sea beside its logs: STAMP.waves.csv (issue 17).
+        let path = csv_path.with_extension("waves.csv");
+        crate::plant::surface::write_table(&path, sea)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        say(format_args!("waves {}", path.display()));
+    }
 
     let net = NetThread::start().context("cannot start the network thread")?;
     let link = UdpLink::bind(net.handle(), &cfg.endpoints)?;

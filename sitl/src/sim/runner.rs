@@ -342,7 +342,7 @@ impl<L: Link, W: Write> Runner<L, W> {
             let r = self.csv.write_row(
                 plant.state(),
                 &actuators,
-                plant.medium_ks(),
+                plant.medium_columns(),
                 &firmware_view(&self.vehicle),
                 None,
             );

@@ -7,7 +7,7 @@
 //! A field is empty when the firmware has no such value at that step (no setpoint yet); the
 //! reference path `ideal_*` is `nan` in a run that flies no scenario (`sitl run`).
 
-use crate::plant::PlantState;
+use crate::plant::{PlantState, SeaReport};
 use firmware_core::feedback::Actuators;
 use std::io::{self, BufWriter, Write};
 
@@ -96,18 +96,59 @@ pub fn rpm(omega_rad_s: f64) -> f64 {
     omega_rad_s * (60.0 / std::f64::consts::TAU)
 }
 
+/// The sea's columns (`shared/spec/waves.md` section 4), after all the others, in a run with a
+/// sea or the elements model; `kr*` in elements mode only.
+const SEA_COLUMNS: &[&str] = &["eta_m", "clear_m", "ks_v"];
+const ROTOR_SHARE_COLUMNS: &[&str] = &["kr1", "kr2", "kr3", "kr4"];
+
+/// The medium's columns of a row: ks (eq. 20) and, in a sea or with elements, the sea at the
+/// vehicle (`Plant::medium_columns`). A bare ks converts into it (no sea columns).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MediumColumns {
+    /// `ks`.
+    pub ks: f64,
+    /// `eta_m`, `clear_m`, `ks_v`, `kr1`..`kr4`.
+    pub sea: Option<SeaReport>,
+}
+
+impl From<f64> for MediumColumns {
+    fn from(ks: f64) -> Self {
+        MediumColumns { ks, sea: None }
+    }
+}
+
 /// Writes the state CSV.
 pub struct StateCsv<W: Write> {
     out: BufWriter<W>,
     rows: u64,
+    /// The header waits for the first row, which says whether there is a sea.
+    header: bool,
 }
 
 impl<W: Write> StateCsv<W> {
-    /// Start a CSV on `out`, writing the header line.
+    /// Start a CSV on `out`; the header line goes out with the first row (or on flush).
     pub fn new(out: W) -> io::Result<Self> {
-        let mut out = BufWriter::with_capacity(64 * 1024, out);
-        writeln!(out, "{}", COLUMNS.join(","))?;
-        Ok(Self { out, rows: 0 })
+        let out = BufWriter::with_capacity(64 * 1024, out);
+        Ok(Self {
+            out,
+            rows: 0,
+            header: false,
+        })
+    }
+
+    fn write_header(&mut self, sea: Option<&SeaReport>) -> io::Result<()> {
+        if self.header {
+            return Ok(());
+        }
+        self.header = true;
+        write!(self.out, "{}", COLUMNS.join(","))?;
+        if let Some(r) = sea {
+            write!(self.out, ",{}", SEA_COLUMNS.join(","))?;
+            if r.kr.is_some() {
+                write!(self.out, ",{}", ROTOR_SHARE_COLUMNS.join(","))?;
+            }
+        }
+        writeln!(self.out)
     }
 
     /// Column names, in order.
@@ -121,10 +162,12 @@ impl<W: Write> StateCsv<W> {
         &mut self,
         s: &PlantState,
         cmd: &Actuators,
-        ks: f64,
+        medium: impl Into<MediumColumns>,
         fw: &FirmwareView,
         ideal_enu_m: Option<[f64; 3]>,
     ) -> io::Result<()> {
+        let MediumColumns { ks, sea } = medium.into();
+        self.write_header(sea.as_ref())?;
         let v = s.velocity_enu_m_s();
         let q = s.attitude.into_inner();
         let e = s.euler_rad();
@@ -166,9 +209,16 @@ impl<W: Write> StateCsv<W> {
         }
         write!(o, ",{}", fw.flight_mode.as_deref().unwrap_or_default())?;
         match fw.armed {
-            Some(a) => writeln!(o, ",{}", u8::from(a))?,
-            None => writeln!(o, ",")?,
+            Some(a) => write!(o, ",{}", u8::from(a))?,
+            None => write!(o, ",")?,
         }
+        if let Some(r) = sea {
+            write!(o, ",{},{},{}", r.eta_m, r.clear_m, r.ks_v)?;
+            if let Some(kr) = r.kr {
+                write!(o, ",{},{},{},{}", kr[0], kr[1], kr[2], kr[3])?;
+            }
+        }
+        writeln!(o)?;
         self.rows += 1;
         Ok(())
     }
@@ -180,11 +230,13 @@ impl<W: Write> StateCsv<W> {
 
     /// Push buffered rows to the sink.
     pub fn flush(&mut self) -> io::Result<()> {
+        self.write_header(None)?;
         self.out.flush()
     }
 
     /// Flush and return the sink.
-    pub fn into_inner(self) -> io::Result<W> {
+    pub fn into_inner(mut self) -> io::Result<W> {
+        self.write_header(None)?;
         self.out.into_inner().map_err(|e| e.into_error())
     }
 }

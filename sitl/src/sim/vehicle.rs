@@ -70,7 +70,7 @@ impl Vehicle {
 
     /// The autopilot's control step at the current time, on the current plant state.
     pub fn control(&mut self) -> Actuators {
-        let fb = bridge::feedback(self.plant.state());
+        let fb = bridge::feedback_with_clearance(self.plant.state(), self.plant.clearance_m());
         self.autopilot.step(self.clock.now_us(), &fb)
     }
 
