@@ -513,15 +513,25 @@ fn test_scenario_in_each_sea_model_crosses_and_logs_the_sea() {
 fn test_the_sea_state_overlays_load_inside_their_sea_states() {
     // WMO sea states: 2 = Hs 0.1-0.5 m, 3 = 0.5-1.25 m; steepness under DNV's 1/15
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    for (file, lo, hi) in [("sea-state-2.toml", 0.1, 0.5), ("sea-state-3.toml", 0.5, 1.25)] {
+    for (file, lo, hi) in [
+        ("sea-state-2.toml", 0.1, 0.5),
+        ("sea-state-3.toml", 0.5, 1.25),
+    ] {
         let p = VehicleParams::load(ParamSources {
             overlays: vec![root.join("params/overlays").join(file)],
             ..ParamSources::default()
         })
         .unwrap();
-        assert_eq!(p.surface.kind(), sitl::plant::SurfaceModel::Spectrum, "{file}");
+        assert_eq!(
+            p.surface.kind(),
+            sitl::plant::SurfaceModel::Spectrum,
+            "{file}"
+        );
         let s = &p.surface;
         assert!(s.hs_m > lo && s.hs_m < hi, "{file}");
-        assert!(TAU * s.hs_m / (9.81 * s.tp_s * s.tp_s) <= 1.0 / 15.0, "{file}");
+        assert!(
+            TAU * s.hs_m / (9.81 * s.tp_s * s.tp_s) <= 1.0 / 15.0,
+            "{file}"
+        );
     }
 }
