@@ -14,7 +14,7 @@ use crate::flight::Setpoint;
 /// The two bytes every frame starts with.
 pub const MAGIC: [u8; 2] = *b"PL";
 /// Version of the exchange; a host and an image of different versions refuse each other.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
 /// Header bytes before the payload.
 pub const HEADER_LEN: usize = 10;
 /// Largest payload.
@@ -317,6 +317,7 @@ pub fn put_feedback(w: &mut Writer<'_>, fb: &Feedback) {
         rates_body_rad_s,
         rotor_omega_rad_s,
         arm_angle_rad,
+        surface_height_m,
     } = fb;
     w.f32s(position_enu_m);
     w.f32s(velocity_enu_m_s);
@@ -325,6 +326,7 @@ pub fn put_feedback(w: &mut Writer<'_>, fb: &Feedback) {
     w.f32s(rates_body_rad_s);
     w.f32s(rotor_omega_rad_s);
     w.f32(*arm_angle_rad);
+    w.f32(*surface_height_m);
 }
 
 /// Read what [`put_feedback`] wrote.
@@ -337,6 +339,7 @@ pub fn get_feedback(r: &mut Reader<'_>) -> Result<Feedback, FrameError> {
         rates_body_rad_s: r.f32s()?,
         rotor_omega_rad_s: r.f32s()?,
         arm_angle_rad: r.f32()?,
+        surface_height_m: r.f32()?,
     })
 }
 

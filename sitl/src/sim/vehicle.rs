@@ -123,7 +123,7 @@ impl Vehicle {
     /// its sensors report of it).
     pub fn control(&mut self) -> Actuators {
         let state = self.plant.state();
-        let fb = bridge::feedback(state);
+        let fb = bridge::feedback_with_clearance(state, self.plant.clearance_m());
         let sensors = bridge::sensors(
             state,
             &self.previous_velocity_enu_m_s,
