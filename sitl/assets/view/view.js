@@ -20,8 +20,9 @@ const view = window.view = {
 const enu = (p) => new THREE.Vector3(p[0], p[2], -p[1]);
 
 const canvas = document.getElementById('c3d');
-const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+// No MSAA and one pixel per CSS pixel: the page must stay light on a software renderer too.
+const renderer = new THREE.WebGLRenderer({ canvas, antialias: false });
+renderer.setPixelRatio(1);
 const scene = new THREE.Scene();
 scene.background = new THREE.Color('#1b2836');
 scene.fog = new THREE.Fog('#1b2836', 40, 160);
@@ -203,8 +204,10 @@ function applyState(s) {
   if (s.setpoint_m) setpoint.position.copy(enu(s.setpoint_m));
   target.visible = !!s.target_m;
   if (s.target_m) target.position.copy(enu(s.target_m));
-  panels(s);
+  panelsDue = true;
 }
+// The 2D panels follow the latest state once a frame, however many states arrived since.
+let panelsDue = false;
 
 // ---- 2D panels -----------------------------------------------------------------------------
 const $ = (id) => document.getElementById(id);
@@ -261,24 +264,40 @@ function drawStrips(tNow, t0, t1) {
   g.fillStyle = '#8a9aab'; g.font = '10px monospace';
   g.fillText(zmax.toFixed(1), 0, 10); g.fillText(zmin.toFixed(1), 0, H - 4); g.fillText('0', 18, Y(0) + 3);
   g.lineWidth = 2;
-  for (let i = 1; i < inWin.length; i++) {
-    g.strokeStyle = MODE_COLORS[inWin[i][2]] || '#fff';
-    g.beginPath(); g.moveTo(X(inWin[i - 1][0]), Y(inWin[i - 1][1])); g.lineTo(X(inWin[i][0]), Y(inWin[i][1])); g.stroke();
+  // One path per run of the same mode, at most one point per pixel column.
+  let i = 0;
+  while (i < inWin.length - 1) {
+    const mode = inWin[i + 1][2];
+    g.strokeStyle = MODE_COLORS[mode] || '#fff';
+    g.beginPath(); g.moveTo(X(inWin[i][0]), Y(inWin[i][1]));
+    let lastX = -1;
+    while (i < inWin.length - 1 && inWin[i + 1][2] === mode) {
+      i++;
+      const x = Math.round(X(inWin[i][0]));
+      if (x !== lastX || i === inWin.length - 1) { g.lineTo(X(inWin[i][0]), Y(inWin[i][1])); lastX = x; }
+    }
+    g.stroke();
   }
   g.lineWidth = 1;
   g.strokeStyle = '#ffffff'; g.beginPath(); g.moveTo(X(tNow), 0); g.lineTo(X(tNow), H); g.stroke();
   // Mode timeline and armed bar.
   const mc = $('modes'), m = mc.getContext('2d');
   m.clearRect(0, 0, mc.width, mc.height);
-  for (let i = 1; i < inWin.length; i++) {
-    m.fillStyle = MODE_COLORS[inWin[i - 1][2]] || '#888';
-    m.fillRect(X(inWin[i - 1][0]), 2, Math.max(1, X(inWin[i][0]) - X(inWin[i - 1][0]) + 0.5), 26);
-  }
+  // One rectangle per run of the same value.
+  const runs = (pts, value, y, h, color) => {
+    let j = 0;
+    while (j < pts.length - 1) {
+      const v = value(pts[j]);
+      let k = j + 1;
+      while (k < pts.length - 1 && value(pts[k]) === v) k++;
+      m.fillStyle = color(v);
+      m.fillRect(X(pts[j][0]), y, Math.max(1, X(pts[k][0]) - X(pts[j][0]) + 0.5), h);
+      j = k;
+    }
+  };
+  runs(inWin, (p) => p[2], 2, 26, (v) => MODE_COLORS[v] || '#888');
   const aw = armedSeries.filter((p) => p[0] >= t0 && p[0] <= t1);
-  for (let i = 1; i < aw.length; i++) {
-    m.fillStyle = aw[i - 1][1] ? '#e63946' : '#3a4654';
-    m.fillRect(X(aw[i - 1][0]), 32, Math.max(1, X(aw[i][0]) - X(aw[i - 1][0]) + 0.5), 10);
-  }
+  runs(aw, (p) => p[1], 32, 10, (v) => (v ? '#e63946' : '#3a4654'));
   m.strokeStyle = '#fff'; m.beginPath(); m.moveTo(X(tNow), 0); m.lineTo(X(tNow), mc.height); m.stroke();
 }
 
@@ -389,7 +408,13 @@ function resize() {
 window.addEventListener('resize', resize);
 resize();
 let lastWall = performance.now();
+let frames = 0, fpsSince = performance.now();
+let lastStrips = 0;
+const MIN_FRAME_MS = 1000 / 30;
 function frame(now) {
+  requestAnimationFrame(frame);
+  // At most 30 pictures a second, so that a slow (software) renderer leaves time for the stream.
+  if (now - lastWall < MIN_FRAME_MS) return;
   const dt = Math.min(0.1, (now - lastWall) / 1000);
   lastWall = now;
   if (view.frames && view.playing) {
@@ -400,6 +425,9 @@ function frame(now) {
     if (i !== view.index) seek(i);
   }
   const s = view.state;
+  frames++;
+  if (now - fpsSince > 1000) { view.fps = frames * 1000 / (now - fpsSince); frames = 0; fpsSince = now; }
+  if (s && panelsDue) { panelsDue = false; panels(s); }
   if (s) {
     // Rotors: the blades turn at a visible fraction of their speed; the disc brightens with it.
     for (let i = 0; i < 4; i++) {
@@ -410,16 +438,18 @@ function frame(now) {
       r.blade.rotation.y = r.angle;
       r.disc.material.opacity = 0.08 + 0.5 * Math.min(1, w / 900);
     }
-    if (view.frames) {
-      const f = view.frames;
-      drawStrips(s.t_s, f[0].t_s, f[f.length - 1].t_s);
-    } else {
-      drawStrips(s.t_s, Math.max(0, s.t_s - STRIP_WINDOW_S), Math.max(STRIP_WINDOW_S, s.t_s));
+    if (now - lastStrips > 200) {
+      lastStrips = now;
+      if (view.frames) {
+        const f = view.frames;
+        drawStrips(s.t_s, f[0].t_s, f[f.length - 1].t_s);
+      } else {
+        drawStrips(s.t_s, Math.max(0, s.t_s - STRIP_WINDOW_S), Math.max(STRIP_WINDOW_S, s.t_s));
+      }
     }
   }
   controls.update();
   renderer.render(scene, camera);
-  requestAnimationFrame(frame);
 }
 requestAnimationFrame(frame);
 // For tests and the curious (the console): the scene's parts.
