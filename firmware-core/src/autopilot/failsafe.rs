@@ -272,6 +272,41 @@ mod tests {
     }
 
     #[test]
+    fn test_gps_lost_under_water_waits_for_the_surface_then_lands_once() {
+        let mut f = Failsafes::new();
+        let mut tx = Outbox::new(1, 1);
+        let m = FlightMode::Mission;
+        // GIVEN armed under water, the fix goes: nothing but a warning
+        assert_eq!(f.check_gps(false, true, m, true, &mut tx), None);
+        assert_eq!(f.check_gps(false, true, m, true, &mut tx), None);
+        assert_eq!(
+            tx.drain_texts(),
+            ["GPS lost under water: landing once surfaced"]
+        );
+        // WHEN it surfaces with the fix still lost: LAND, once
+        assert_eq!(
+            f.check_gps(false, false, m, true, &mut tx),
+            Some(Change::Mode(FlightMode::Land, "GPS lost"))
+        );
+        assert_eq!(
+            f.check_gps(false, false, FlightMode::Land, true, &mut tx),
+            None
+        );
+        assert_eq!(tx.drain_texts(), ["GPS lost: surface and disarm"]);
+        // THEN the fix returns: said, nothing asked
+        assert_eq!(
+            f.check_gps(true, false, FlightMode::Land, true, &mut tx),
+            None
+        );
+        assert_eq!(tx.drain_texts(), ["GPS regained"]);
+        assert_eq!(
+            f.check_gps(true, false, FlightMode::Land, true, &mut tx),
+            None
+        );
+        assert!(tx.drain_texts().is_empty());
+    }
+
+    #[test]
     fn test_armed_hold_link_lost_asks_for_the_link_action() {
         // GIVEN armed in HOLD with FS_LINK_ACT RTL (default)
         let mut tx = Outbox::new(1, 1);
