@@ -402,7 +402,7 @@ impl<L: Link, W: Write> Runner<L, W> {
         }
     }
 
-    /// Send the frames a peer of `from_endpoint` sent ([`net::forwards`]) to every peer of the
+    /// Send the frames a peer of `from_endpoint` sent ([`crate::net::forwards`]) to every peer of the
     /// other endpoints.
     fn forward(&mut self, from_endpoint: usize, frames: &[Vec<u8>]) {
         let own = self.vehicle.autopilot().boot_config().system_id;
