@@ -402,8 +402,8 @@ impl<L: Link, W: Write> Runner<L, W> {
         }
     }
 
-    /// Send the frames a peer of `from_endpoint` sent ([`crate::net::forwards`]) to every peer of the
-    /// other endpoints.
+    /// Send the frames a peer of `from_endpoint` sent ([`crate::net::forwards`]) to every peer
+    /// of the other endpoints.
     fn forward(&mut self, from_endpoint: usize, frames: &[Vec<u8>]) {
         let own = self.vehicle.autopilot().boot_config().system_id;
         for f in frames.iter().filter(|f| crate::net::forwards(f, own)) {
