@@ -66,7 +66,8 @@ fn every_bad_input_is_refused_before_any_run() {
         (vec!["--shard", "0/2"], "1 <= I <= N"),
         (vec!["--shard", "3/2"], "1 <= I <= N"),
         (vec!["--jobs", "0"], "--jobs"),
-        (vec!["--runs", "0"], "runs must be"),
+        (vec!["--runs", "0"], "0 runs: give 1 to 10000000"),
+        (vec!["--runs", "-5"], "-5 runs: give 1 to 10000000"),
     ] {
         let mut a = vec![s(&c), "--out", "/nonexistent/never"];
         a.extend(args.iter());
