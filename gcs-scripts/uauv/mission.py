@@ -108,7 +108,7 @@ class Item:
                 and all(feq(a, b) for a, b in zip(self.params, other.params))
                 and abs(self.lat_deg - other.lat_deg) <= pos_tol_deg
                 and abs(self.lon_deg - other.lon_deg) <= pos_tol_deg
-                and abs(self.z - other.z) <= z_tol
+                and (abs(self.z - other.z) <= z_tol or (math.isnan(self.z) and math.isnan(other.z)))
                 and self.autocontinue == other.autocontinue)
 
 
