@@ -624,21 +624,33 @@ async fn receive_task(
     }
 }
 
+/// Datagrams a send task sends before it lets the other tasks of the runtime run.
+const SENDS_PER_YIELD: u32 = 16;
+
 async fn send_task(
     socket: Arc<tokio::net::UdpSocket>,
     from_loop: Arc<OutQueue>,
     counters: Arc<NetCounters>,
 ) {
+    let mut sent: u32 = 0;
     loop {
         let next = match from_loop.queue.lock() {
             Ok(mut q) => q.pop(),
             Err(_) => return,
         };
         match next {
-            Some((addr, bytes)) => match socket.send_to(&bytes, addr).await {
-                Ok(_) => bump(&counters.tx_datagrams),
-                Err(_) => bump(&counters.tx_errors),
-            },
+            Some((addr, bytes)) => {
+                match socket.send_to(&bytes, addr).await {
+                    Ok(_) => bump(&counters.tx_datagrams),
+                    Err(_) => bump(&counters.tx_errors),
+                }
+                // A UDP send is ready at once: without a yield now and then a long queue would
+                // keep the runtime's one thread from the receive tasks.
+                sent = sent.wrapping_add(1);
+                if sent.is_multiple_of(SENDS_PER_YIELD) {
+                    tokio::task::yield_now().await;
+                }
+            }
             None if from_loop.closed.load(Ordering::Relaxed) => return,
             // A permit stored by a push between the pop and here wakes it at once.
             None => from_loop.ready.notified().await,

@@ -17,10 +17,13 @@ pub const PRIMARY_LINK_ID: u8 = 0;
 /// stays well below this.
 pub const CAPACITY: usize = 48;
 
-/// Slots only the vehicle's own messages (HEARTBEAT, telemetry, STATUSTEXT) may take: the
-/// replies to a flood of requests fill at most `CAPACITY - OWN_RESERVE`, so they never crowd
-/// out the heartbeat.
+/// Slots beyond [`CAPACITY`] only the vehicle's own messages (HEARTBEAT, telemetry, STATUSTEXT)
+/// may take: replies to a flood of requests fill at most `CAPACITY`, so they never crowd out the
+/// heartbeat.
 pub const OWN_RESERVE: usize = 8;
+
+/// Frames the ring holds: the replies' share and the reserve.
+pub const QUEUE_LEN: usize = CAPACITY + OWN_RESERVE;
 
 /// Whether a message id is a reply to a client's request (parameters, commands, missions, files,
 /// logs, time sync) rather than one of the vehicle's own messages.
@@ -33,7 +36,7 @@ pub fn is_reply(msgid: u32) -> bool {
 
 /// Ring buffer of encoded MAVLink 2 frames.
 struct FrameQueue {
-    frames: [MAVLinkV2MessageRaw; CAPACITY],
+    frames: [MAVLinkV2MessageRaw; QUEUE_LEN],
     head: usize,
     len: usize,
     overflowed: u32,
@@ -42,7 +45,7 @@ struct FrameQueue {
 impl FrameQueue {
     const fn new() -> Self {
         Self {
-            frames: [MAVLinkV2MessageRaw::new(); CAPACITY],
+            frames: [MAVLinkV2MessageRaw::new(); QUEUE_LEN],
             head: 0,
             len: 0,
             overflowed: 0,
@@ -51,11 +54,11 @@ impl FrameQueue {
 
     /// Queue a frame; false (and counted) when full.
     fn push(&mut self, frame: MAVLinkV2MessageRaw) -> bool {
-        if self.len == CAPACITY {
+        if self.len == QUEUE_LEN {
             self.overflowed = self.overflowed.saturating_add(1);
             return false;
         }
-        let tail = (self.head + self.len) % CAPACITY;
+        let tail = (self.head + self.len) % QUEUE_LEN;
         self.frames[tail] = frame;
         self.len += 1;
         true
@@ -67,7 +70,7 @@ impl FrameQueue {
             return None;
         }
         let frame = self.frames[self.head];
-        self.head = (self.head + 1) % CAPACITY;
+        self.head = (self.head + 1) % QUEUE_LEN;
         self.len -= 1;
         Some(frame)
     }
@@ -135,7 +138,7 @@ impl Outbox {
     /// Queue a frame already encoded with a header from [`Self::header`] (payloads the typed
     /// dialect cannot express).
     pub fn push(&mut self, frame: MAVLinkV2MessageRaw) {
-        if is_reply(frame.message_id()) && self.queue.len >= CAPACITY - OWN_RESERVE {
+        if is_reply(frame.message_id()) && self.queue.len >= CAPACITY {
             self.queue.overflowed = self.queue.overflowed.saturating_add(1);
             self.not_sent = self.not_sent.wrapping_add(1);
         } else if self.queue.push(frame) {
@@ -280,12 +283,12 @@ mod tests {
     #[test]
     fn test_full_queue_refuses_and_keeps_order() {
         let mut q = FrameQueue::new();
-        for i in 0..CAPACITY {
+        for i in 0..QUEUE_LEN {
             assert!(q.push(frame(i as u8)));
         }
         assert!(!q.push(frame(255)));
         assert_eq!(q.overflowed, 1);
-        for i in 0..CAPACITY {
+        for i in 0..QUEUE_LEN {
             assert_eq!(q.pop().unwrap().as_slice()[0], i as u8);
         }
         assert!(q.pop().is_none());
@@ -315,13 +318,13 @@ mod tests {
     fn test_full_outbox_send_counts_not_sent_and_paced_waits_behind_the_queue() {
         // GIVEN a full outbox
         let mut tx = Outbox::new(1, 1);
-        for _ in 0..CAPACITY {
+        for _ in 0..QUEUE_LEN {
             tx.send(&heartbeat());
         }
         // WHEN one more is sent
         tx.send(&heartbeat());
         // THEN it is refused and counted (by the push and by the queue)
-        assert_eq!(tx.counts(), (CAPACITY as u32, 2));
+        assert_eq!(tx.counts(), (QUEUE_LEN as u32, 2));
         // AND a paced message only comes out once the queue is empty
         let mut paced = 1;
         let mut next = || {
@@ -335,9 +338,9 @@ mod tests {
         while let Some(n) = tx.poll(&mut buf, &mut next) {
             ids.push(wire::Frames::new(&buf[..n]).next().unwrap().unwrap().msgid);
         }
-        assert_eq!(ids.len(), CAPACITY + 1);
-        assert!(ids[..CAPACITY].iter().all(|&id| id == 0));
-        assert_eq!(ids[CAPACITY], 253);
+        assert_eq!(ids.len(), QUEUE_LEN + 1);
+        assert!(ids[..QUEUE_LEN].iter().all(|&id| id == 0));
+        assert_eq!(ids[QUEUE_LEN], 253);
     }
 
     #[test]
@@ -345,17 +348,17 @@ mod tests {
         // GIVEN an outbox filled with replies (COMMAND_ACKs to a flood of commands)
         let mut tx = Outbox::new(1, 1);
         let ack = MavMessage::COMMAND_ACK(mavlink::dialects::common::COMMAND_ACK_DATA::default());
-        for _ in 0..CAPACITY {
+        for _ in 0..QUEUE_LEN {
             tx.send(&ack);
         }
-        // THEN the replies stop short of the reserve, counted as not sent
-        assert_eq!(tx.len(), CAPACITY - OWN_RESERVE);
-        assert_eq!(tx.counts().0 as usize, CAPACITY - OWN_RESERVE);
+        // THEN the replies stop at their share, the rest counted as not sent
+        assert_eq!(tx.len(), CAPACITY);
+        assert_eq!(tx.counts(), (CAPACITY as u32, 2 * OWN_RESERVE as u32));
         // AND the vehicle's own heartbeats still fit
         for _ in 0..OWN_RESERVE {
             tx.send(&heartbeat());
         }
-        assert_eq!(tx.len(), CAPACITY);
+        assert_eq!(tx.len(), QUEUE_LEN);
         let ids: std::vec::Vec<u32> = tx
             .drain_messages()
             .iter()
