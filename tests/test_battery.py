@@ -7,7 +7,7 @@ import re
 import pytest
 
 import flights as F
-from uauv.harness import WaitTimeout
+from uauv.harness import WaitTimeout, mavlink
 
 SPEEDUP = 50.0
 
@@ -37,8 +37,8 @@ def test_under_water_small_battery_no_floor_surfaces_and_lands_on_the_failsafe(v
     # WHEN the battery runs down under water
     v.wait_statustext(r"^Battery low: \d+% left$", timeout_s=200, since_s=0.0)
     v.wait_statustext(r"^Battery critical: \d+% left, surfacing$", timeout_s=200, since_s=0.0)
+    depth_at_fs = -v.rel_alt_m  # as the text arrives
     t_fs, _ = _text_time(v, r"^Battery critical")
-    depth_at_fs = F.interpolate(v.trajectory, t_fs)[2]
     # THEN it was under water, switches to LAND, rises and disarms afloat
     assert depth_at_fs > 0.5, "the failsafe fired at depth %.2f m, not under water" % depth_at_fs
     v.wait_mode("LAND", 5)
@@ -83,6 +83,8 @@ def test_disarmed_not_armable_says_why_every_30_s_without_arming_attempts(vehicl
     t0 = v.sim_time_s
     # WHEN nothing is asked of it: THEN it says why once the charge is below the limit
     v.wait_statustext(r"^PreArm: battery", 30, since_s=t0)
+    bit = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+    v.wait_message("SYS_STATUS", 5, condition=lambda m: not m.onboard_control_sensors_health & bit)
     # AND while a script waits 65 s for it to become armable
     lines = []
     with pytest.raises(WaitTimeout) as e:

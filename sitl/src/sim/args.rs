@@ -69,6 +69,24 @@ pub struct RunArgs {
     /// Where each run writes <stamp>.tlog and <stamp>.csv [default: <data-dir>/logs].
     #[arg(long, value_name = "DIR")]
     pub log_dir: Option<PathBuf>,
+    /// Most runs (tlog + CSV pairs) kept in the log directory, this one included; the oldest
+    /// are removed first (ArduPilot's LOG_MAX_FILES default).
+    #[arg(long, default_value_t = 500, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub log_max_runs: u32,
+    /// Most megabytes the log directory's runs take together; the oldest are removed first,
+    /// and a run that alone exceeds it stops writing its logs.
+    #[arg(long, default_value_t = 2048, value_name = "MB")]
+    pub log_max_mb: u64,
+    /// The run stops writing its logs when the disk has less free space than this (PX4's
+    /// logger: "SD almost full" below 50 MB), which keeps room for the parameter, plan and key
+    /// saves.
+    #[arg(long, default_value_t = 50, value_name = "MB")]
+    pub log_min_free_mb: u64,
+    /// Write the state CSV while disarmed too (`false`: only while armed, ArduPilot's
+    /// LOG_DISARMED 0).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set, value_name = "BOOL")]
+    pub log_disarmed: bool,
     /// Stop after this many simulated seconds (default: run until Ctrl-C).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,

@@ -14,6 +14,7 @@
 //!   (`<data-dir>/mission.toml`, `fence.toml`, `rally.toml`), checked and repaired at load.
 //! - [`signing_store`]: the persisted MAVLink 2 signing key and timestamps
 //!   (`<data-dir>/signing.bin`).
+//! - [`log_bounds`]: the bounds on a data directory's logs (runs, total size, free space).
 //! - [`state_csv`]: the state CSV (also the one `sitl scenario` writes).
 //! - [`link_faults`]: the SIM_LINK_* datagram loss and blackouts (the plant's SIM_* environment is
 //!   converted in [`crate::bridge`]).
@@ -21,6 +22,7 @@
 pub mod args;
 pub mod clock;
 pub mod link_faults;
+pub mod log_bounds;
 pub mod param_store;
 pub mod param_writer;
 pub mod plan_store;
@@ -148,6 +150,28 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create log directory {}", cfg.log_dir.display()))?;
     let (tlog_path, tlog_file, csv_path, csv_file) =
         create_logs(&cfg.log_dir, unix_time_at_boot_us)?;
+    let log_bounds = log_bounds::LogBounds {
+        max_runs: args.log_max_runs as usize,
+        max_bytes: args.log_max_mb.saturating_mul(1_000_000),
+        min_free_bytes: args.log_min_free_mb.saturating_mul(1_000_000),
+    };
+    let current_run = tlog_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match log_bounds::prune(&cfg.log_dir, &log_bounds, &current_run) {
+        Ok(p) if !p.removed.is_empty() => say(format_args!(
+            "logs: removed the {} oldest run(s) ({} MB) of {}; {} runs kept (--log-max-runs {}, --log-max-mb {})",
+            p.removed.len(),
+            p.freed_bytes / 1_000_000,
+            cfg.log_dir.display(),
+            p.runs_left,
+            args.log_max_runs,
+            args.log_max_mb
+        )),
+        Ok(_) => {}
+        Err(e) => tracing::warn!("logs: cannot check {}: {e}", cfg.log_dir.display()),
+    }
 
     let net = NetThread::start().context("cannot start the network thread")?;
     let link = UdpLink::bind(net.handle(), &cfg.endpoints)?;
@@ -204,6 +228,12 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
     );
     runner.set_signing_store(signing);
     runner.set_plan_stores(plan_files);
+    runner.set_log_bounds(
+        cfg.log_dir.clone(),
+        current_run,
+        log_bounds,
+        args.log_disarmed,
+    );
     let mut pacer = clock::WallPacer::new(cfg.speedup);
     let reason = runner.run(&mut pacer, &stop, cfg.duration_us);
     runner.finish_params();
@@ -219,6 +249,13 @@ pub fn main(args: RunArgs) -> anyhow::Result<()> {
         StopReason::Signal => "signal",
     };
     say(format_args!("stopped ({why}) at t = {t_s:.3} s simulated"));
+    if let Some((at_s, why)) = &runner.log_loss().stopped {
+        say(format_args!(
+            "logs: stopped at t = {at_s:.1} s ({why}): {} tlog frames and {} CSV rows not written",
+            runner.log_loss().frames,
+            runner.log_loss().rows
+        ));
+    }
     say(format_args!(
         "link in: {} datagrams, {} frames, {} malformed, {} without a peer slot; firmware: {} frames accepted, {} dropped",
         s.datagrams_in, s.frames_in, s.datagrams_malformed, s.datagrams_no_peer_slot,

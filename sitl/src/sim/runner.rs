@@ -7,6 +7,7 @@
 
 use super::clock::{LinkClock, Pacer, WallLinkClock};
 use super::link_faults::LinkFaults;
+use super::log_bounds::{self, LogBounds};
 use super::param_store::ParamFile;
 use super::param_writer::{AckGate, ParamWriter, Progress};
 use super::plan_store::PlanFile;
@@ -21,6 +22,7 @@ use firmware_core::mission::service::plan_bit;
 use firmware_core::mission::PlanKind;
 use firmware_core::params::sim::SimSettings;
 use std::io::Write;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -104,6 +106,12 @@ pub struct Runner<L: Link, W: Write> {
     plans: Vec<PlanFile>,
     /// A plan store write failed this step: its MISSION_ACK is dropped (not acknowledged).
     plan_save_failed: bool,
+    /// The log directory's bounds (None: unbounded, the in-process tests' sinks).
+    log_guard: Option<LogGuard>,
+    /// What the logs lost once they stopped.
+    log_loss: LogLoss,
+    /// Write CSV rows while disarmed (ArduPilot's LOG_DISARMED).
+    log_disarmed: bool,
     writer: Option<ParamWriter>,
     acks: AckGate,
     unix_time_at_boot_us: u64,
@@ -162,6 +170,9 @@ impl<L: Link, W: Write> Runner<L, W> {
             signing: None,
             plans: Vec::new(),
             plan_save_failed: false,
+            log_guard: None,
+            log_loss: LogLoss::default(),
+            log_disarmed: true,
             unix_time_at_boot_us,
             csv_every_steps: csv_every_steps.max(1),
             last_actuators: None,
@@ -202,6 +213,98 @@ impl<L: Link, W: Write> Runner<L, W> {
     /// The last commands the firmware gave.
     pub fn last_actuators(&self) -> Option<firmware_core::feedback::Actuators> {
         self.last_actuators
+    }
+
+    /// Keep the log directory within `bounds` while running (`current`: this run's stem, never
+    /// removed); `log_disarmed` false writes CSV rows only while armed.
+    pub fn set_log_bounds(
+        &mut self,
+        dir: PathBuf,
+        current: String,
+        bounds: LogBounds,
+        log_disarmed: bool,
+    ) {
+        self.log_guard = Some(LogGuard {
+            dir,
+            current,
+            bounds,
+            checked: None,
+        });
+        self.log_disarmed = log_disarmed;
+    }
+
+    /// What the logs lost once they stopped: (simulated time and why), frames, rows.
+    pub fn log_loss(&self) -> &LogLoss {
+        &self.log_loss
+    }
+
+    /// The log bounds, checked every [`LOG_CHECK_EVERY_STEPS`]: the oldest runs removed beyond
+    /// them; this run's logs stopped when the free space falls below the reserve or the run
+    /// alone exceeds the size bound (STATUSTEXT WARNING and a warning line, once).
+    fn check_logs(&mut self) {
+        if self.log_loss.stopped.is_some() {
+            return;
+        }
+        let Some(g) = &mut self.log_guard else {
+            return;
+        };
+        if g.checked.is_some_and(|t| t.elapsed() < LOG_CHECK_MIN_WALL) {
+            return;
+        }
+        g.checked = Some(Instant::now());
+        let Some(g) = &self.log_guard else { return };
+        let flushed = self.tlog.flush().and_then(|()| self.csv.flush());
+        let mut why = None;
+        match log_bounds::prune(&g.dir, &g.bounds, &g.current) {
+            Ok(p) => {
+                if !p.removed.is_empty() {
+                    tracing::info!(
+                        "logs: removed the {} oldest run(s) of {} ({} MB) to stay within {} runs, {} MB",
+                        p.removed.len(),
+                        g.dir.display(),
+                        p.freed_bytes / 1_000_000,
+                        g.bounds.max_runs,
+                        g.bounds.max_bytes / 1_000_000
+                    );
+                }
+                if p.current_bytes > g.bounds.max_bytes {
+                    why = Some(format!(
+                        "this run's logs reached --log-max-mb {}",
+                        g.bounds.max_bytes / 1_000_000
+                    ));
+                }
+            }
+            Err(e) => tracing::warn!("logs: cannot check {}: {e}", g.dir.display()),
+        }
+        match log_bounds::free_bytes(&g.dir) {
+            Ok(free) if free < g.bounds.min_free_bytes => {
+                why = Some(format!(
+                    "disk free {} MB below --log-min-free-mb {}",
+                    free / 1_000_000,
+                    g.bounds.min_free_bytes / 1_000_000
+                ))
+            }
+            Ok(_) => {}
+            Err(e) => tracing::warn!(
+                "logs: cannot read the free space of {}: {e}",
+                g.dir.display()
+            ),
+        }
+        if flushed.is_err() && why.is_none() {
+            why = Some(String::from("the log files cannot be written"));
+        }
+        if let Some(why) = why {
+            let t_s = self.vehicle.clock().now_s();
+            tracing::warn!(
+                "logs stopped at t = {t_s:.1} s simulated: {why}; the run goes on (parameter, \
+                 plan and key saves are kept room for)"
+            );
+            self.vehicle.autopilot_mut().say(
+                mavlink::dialects::common::MavSeverity::MAV_SEVERITY_WARNING,
+                "Logs stopped: disk almost full",
+            );
+            self.log_loss.stopped = Some((t_s, why));
+        }
     }
 
     /// Persist the plans (mission, fence, rally) to these stores whenever a ground station
@@ -287,7 +390,12 @@ impl<L: Link, W: Write> Runner<L, W> {
                 self.stats.datagrams_malformed += 1;
             }
             for f in &frames {
-                let r = self.tlog.write_frame(stamp_us, f);
+                let r = if self.log_loss.stopped.is_some() {
+                    self.log_loss.frames += 1;
+                    Ok(())
+                } else {
+                    self.tlog.write_frame(stamp_us, f)
+                };
                 self.note_log(r);
             }
             self.stats.frames_in += frames.len() as u64;
@@ -315,7 +423,12 @@ impl<L: Link, W: Write> Runner<L, W> {
                 break;
             };
             let n = n.min(FRAME_BUF_BYTES);
-            let r = self.tlog.write_frame(stamp_us, &self.frame[..n]);
+            let r = if self.log_loss.stopped.is_some() {
+                self.log_loss.frames += 1;
+                Ok(())
+            } else {
+                self.tlog.write_frame(stamp_us, &self.frame[..n])
+            };
             self.stats.frames_out += 1;
             // Signing: each endpoint is a link, its index the link id; the frame comes signed
             // for link 0 and is signed again for each other endpoint (peers come in endpoint
@@ -361,12 +474,14 @@ impl<L: Link, W: Write> Runner<L, W> {
         // SIM_* value reaches the plant before its next step.
         self.refresh_world();
 
-        if self
-            .vehicle
-            .clock()
-            .steps()
-            .is_multiple_of(self.csv_every_steps)
-        {
+        let steps = self.vehicle.clock().steps();
+        if steps.is_multiple_of(LOG_CHECK_EVERY_STEPS) {
+            self.check_logs();
+        }
+        let armed = self.vehicle.autopilot().is_armed();
+        if steps.is_multiple_of(self.csv_every_steps) && self.log_loss.stopped.is_some() {
+            self.log_loss.rows += 1;
+        } else if steps.is_multiple_of(self.csv_every_steps) && (armed || self.log_disarmed) {
             let plant = self.vehicle.plant();
             let r = self.csv.write_row(
                 plant.state(),
@@ -566,6 +681,33 @@ impl<L: Link, W: Write> Runner<L, W> {
             self.stats.log_errors += 1;
         }
     }
+}
+
+/// Steps between two checks of the log bounds (1 s simulated; a check costs a directory
+/// listing and a statvfs).
+pub const LOG_CHECK_EVERY_STEPS: u64 = 1000;
+
+/// Where the logs are and their bounds.
+struct LogGuard {
+    dir: PathBuf,
+    current: String,
+    bounds: LogBounds,
+    /// Wall clock of the last check (at a high speedup a simulated second is a few ms).
+    checked: Option<Instant>,
+}
+
+/// Least wall-clock time between two checks of the log bounds.
+const LOG_CHECK_MIN_WALL: Duration = Duration::from_millis(250);
+
+/// What the logs lost once they stopped.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LogLoss {
+    /// Simulated time [s] and why, once stopped.
+    pub stopped: Option<(f64, String)>,
+    /// tlog frames not written since.
+    pub frames: u64,
+    /// CSV rows not written since.
+    pub rows: u64,
 }
 
 /// Where datagrams and frames were dropped, in the order they meet them: the kernel's socket
