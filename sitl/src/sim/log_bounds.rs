@@ -2,7 +2,8 @@
 //! durable state needs (issue 22). A run is one `<stamp>.tlog` + `<stamp>.csv` pair in the log
 //! directory. At start and while running, the oldest runs are removed (never the current one)
 //! until at most `--log-max-runs` remain and they take at most `--log-max-mb` together
-//! ([`prune`]); if the current run alone exceeds the size bound, or the file system's free space
+//! ([`prune`]); if the current run alone reaches 90 % of the size bound (the writes until the
+//! next check must still fit), or the file system's free space
 //! falls below `--log-min-free-mb`, the run stops writing its logs (the runner says so). The
 //! stores (parameters, plans, signing key) are a few kB each, so stopping the logs at that free
 //! space keeps the room their saves need: the reserve is the log threshold itself, not a

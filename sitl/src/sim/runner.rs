@@ -267,7 +267,8 @@ impl<L: Link, W: Write> Runner<L, W> {
                         g.bounds.max_bytes / 1_000_000
                     );
                 }
-                if p.current_bytes > g.bounds.max_bytes {
+                // At 90 %: the writes until the next check must still fit under the bound.
+                if p.current_bytes >= g.bounds.max_bytes / 10 * 9 {
                     why = Some(format!(
                         "this run's logs reached --log-max-mb {}",
                         g.bounds.max_bytes / 1_000_000
