@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Soak test of one `sitl run` (issue 22): missions across the surface flown back to back, each by
 a fresh `gcs-scripts/fly_mission.py` process (a fresh connection, as a user's scripts are), against
-one SITL left up. Every lap must succeed; the SITL's resident memory after the last lap must be
+one SITL left up. Every lap must succeed without a battery level being reached (the default
+SIM_BAT_MIN_PCT floor); the SITL's resident memory after the last lap must be
 within --rss-growth-kb of the first; the data directory's logs must stay under their bound.
 
     .venv/bin/python scripts/soak.py --laps 200 --speedup 100     # the full one (~5 simulated h)
@@ -47,7 +48,7 @@ def soak(laps: int, speedup: float, log_max_mb: int, rss_growth_kb: int, workdir
                 args=["--log-max-mb", str(log_max_mb), "--csv-rate", "50"])
     port = free_udp_port()
     sitl.start(port)
-    report = {"laps": laps, "failed": [], "rss_kb": [], "log_bytes": 0, "wall_s": 0.0}
+    report = {"laps": laps, "failed": [], "battery_laps": [], "rss_kb": [], "log_bytes": 0, "wall_s": 0.0}
     t0 = time.monotonic()
     try:
         for lap in range(1, laps + 1):
@@ -59,6 +60,9 @@ def soak(laps: int, speedup: float, log_max_mb: int, rss_growth_kb: int, workdir
             rss = rss_kb(sitl.proc.pid)
             report["rss_kb"].append(rss)
             ok = r.returncode == 0
+            if "vehicle: Battery" in r.stdout:
+                # With the default SIM_BAT_MIN_PCT floor no battery level is ever reached.
+                report["battery_laps"].append(lap)
             if not ok:
                 report["failed"].append((lap, (r.stdout + r.stderr).strip().splitlines()[-3:]))
             out("lap %d/%d: %s in %.1f s wall, SITL RSS %d kB, logs %.1f MB"
@@ -74,13 +78,14 @@ def soak(laps: int, speedup: float, log_max_mb: int, rss_growth_kb: int, workdir
                             if line.startswith("sitl: stopped") and "t = " in line), None)
     growth = report["rss_kb"][-1] - report["rss_kb"][0] if report["rss_kb"] else 0
     report["rss_growth_kb"] = growth
-    report["ok"] = (not report["failed"] and growth <= rss_growth_kb
+    report["ok"] = (not report["failed"] and not report["battery_laps"] and growth <= rss_growth_kb
                     and report["log_bytes"] <= log_max_mb * 1_000_000)
     out("soak: %d laps, %d failed; simulated %s s in %.0f s wall; SITL RSS first %d kB, last %d kB "
-        "(growth %d kB, allowed %d); logs %.1f MB (bound %d MB): %s"
+        "(growth %d kB, allowed %d); logs %.1f MB (bound %d MB); battery texts in %d laps: %s"
         % (laps, len(report["failed"]), report["sim_s"], report["wall_s"],
            report["rss_kb"][0] if report["rss_kb"] else 0, report["rss_kb"][-1] if report["rss_kb"] else 0,
-           growth, rss_growth_kb, report["log_bytes"] / 1e6, log_max_mb, "ok" if report["ok"] else "FAILED"))
+           growth, rss_growth_kb, report["log_bytes"] / 1e6, log_max_mb, len(report["battery_laps"]),
+           "ok" if report["ok"] else "FAILED"))
     for lap, tail in report["failed"]:
         out("  lap %d: %s" % (lap, " | ".join(tail)))
     return report
