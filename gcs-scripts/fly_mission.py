@@ -173,8 +173,12 @@ def fly(v: Vehicle, items, args, out=print, plan=None) -> int:
             out("timeout after %.0f s: %s" % (args.timeout, v.summary()))
             return 1
     if not args.no_land and v.armed:
-        out("landing on the surface")
-        v.land()
+        # A mission ending in its own landing or return is still settling in LAND or RTL: a
+        # NAV_LAND sent now can arrive after the vehicle disarmed, and would leave it in LAND
+        # for the next arming (which then lands at once).
+        if v.mode not in ("LAND", "RTL"):
+            out("landing on the surface")
+            v.land()
         v.wait_disarmed(args.timeout)
     out("done: deepest %.2f m, now %s, %s" % (max(max_depth, 0.0), v.medium,
                                               "armed" if v.armed else "disarmed"))
