@@ -105,3 +105,76 @@ fn pil_corrupted_or_out_of_order_frames_end_the_run_with_a_clear_error() {
     let e = format!("{:#}", image.recv().unwrap_err());
     assert!(e.contains("lost or out of order"), "{e}");
 }
+
+#[test]
+fn pil_autopilot_flies_disarmed_and_in_the_air_within_its_budgets() {
+    use firmware_core::autopilot::{Autopilot, BootConfig};
+    use firmware_core::link::wire::gcs;
+    use mavlink::dialects::common as mav;
+    use sitl::pil::budget::AUTOPILOT_WORST_STEP_NOW;
+    use sitl::plant::Plant;
+    use sitl::sim::vehicle::{floating_at_home, Vehicle};
+    // GIVEN the whole autopilot in the image beside its host twin, floating at home
+    let params = VehicleParams::chen2019();
+    let plant = Plant::new(params.clone(), floating_at_home(&params));
+    let ap = Autopilot::new(BootConfig::new(1, 38.867, 121.531, 0.0));
+    let mut v = Vehicle::new(plant, ap).unwrap();
+    v.attach_pil().unwrap();
+    let frame = |seq, m: &mav::MavMessage| gcs::frame(seq, m).raw_bytes().to_vec();
+    // WHEN a ground station greets, arms (forced) and takes off to 2 m, over 4 s of steps
+    let mut out = [0u8; 300];
+    for k in 0..4000u64 {
+        v.set_link_time(v.now_us());
+        match k {
+            100 => v.receive(0, &frame(0, &gcs::heartbeat())),
+            300 => v.receive(
+                0,
+                &frame(
+                    1,
+                    &gcs::command_long(
+                        mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                        [1.0, 21196.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                        1,
+                        1,
+                    ),
+                ),
+            ),
+            350 => v.receive(
+                0,
+                &frame(
+                    2,
+                    &gcs::command_long(
+                        mav::MavCmd::MAV_CMD_NAV_TAKEOFF,
+                        [f32::NAN, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 2.0],
+                        1,
+                        1,
+                    ),
+                ),
+            ),
+            _ => {}
+        }
+        let a = v.control();
+        while v.poll_transmit(&mut out).is_some() {}
+        assert_eq!(v.pil_failed(), None);
+        v.advance(&a);
+    }
+    // THEN the image agreed with the host build all along, and flew
+    assert!(v.autopilot().is_armed());
+    assert!(v.plant().state().position_enu_m.z > 0.5);
+    let b = v.finish_pil().unwrap().unwrap();
+    assert!(
+        b.modes.contains_key("disarmed") && b.modes.contains_key("AIR"),
+        "{b:?}"
+    );
+    // AND its budgets hold: the mean, RAM and flash; the worst step within today's count
+    let all = b.all();
+    assert!(all.mean() <= MEAN_STEP_INSTRUCTIONS as f64, "{}", b.text());
+    assert!(all.worst <= AUTOPILOT_WORST_STEP_NOW, "{}", b.text());
+    assert!(
+        b.ram_bytes() <= sitl::pil::budget::RAM_BYTES,
+        "{}",
+        b.text()
+    );
+    assert!(u64::from(b.hello.flash_bytes) <= sitl::pil::budget::FLASH_BYTES);
+    print!("{}", b.text());
+}

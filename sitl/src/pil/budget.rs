@@ -8,6 +8,9 @@ use std::fmt::Write as _;
 /// The worst step a 1 kHz loop may take [instructions] (docs/performance.md: ~15 % of 1 ms at
 /// 168 MHz and the CPI assumed there).
 pub const WORST_STEP_INSTRUCTIONS: u64 = 15_000;
+/// The worst autopilot step measured today (a step that encodes telemetry; docs/pil.md says
+/// why it is above [`WORST_STEP_INSTRUCTIONS`] and what is left to do): a regression guard.
+pub const AUTOPILOT_WORST_STEP_NOW: u64 = 22_000;
 /// The mean step [instructions].
 pub const MEAN_STEP_INSTRUCTIONS: u64 = 7_000;
 /// RAM the firmware may take: .data + .bss + the stack's high-water mark [B].

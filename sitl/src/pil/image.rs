@@ -111,6 +111,12 @@ impl Image {
             .args(["-icount", "shift=0"])
             .arg("-kernel")
             .arg(elf)
+            // Extra emulator flags for debugging (e.g. `-d exec,nochain -D FILE`).
+            .args(
+                std::env::var("UAUV_PIL_QEMU_ARGS")
+                    .unwrap_or_default()
+                    .split_whitespace(),
+            )
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

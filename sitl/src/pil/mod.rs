@@ -26,12 +26,17 @@ use std::collections::VecDeque;
 
 /// The first difference between the image's commands and the host build's, if any.
 fn compare(step: u64, now_us: u64, image: &Actuators, host: &Actuators) -> Option<String> {
-    let bits = |a: &Actuators| {
-        let mut v = a.rotor_omega_cmd_rad_s.map(f32::to_bits).to_vec();
-        v.push(a.arm_angle_cmd_rad.to_bits());
+    let all = |a: &Actuators| {
+        let mut v = a.rotor_omega_cmd_rad_s.to_vec();
+        v.push(a.arm_angle_cmd_rad);
         v
     };
-    (bits(image) != bits(host)).then(|| {
+    // Bit for bit, except the sign of a zero: f32::min/max leave it unspecified, and x86-64
+    // (minss/maxss) and the M4F (libm's fminf/fmaxf: no VMINNM before Armv8) resolve it
+    // differently (docs/pil.md, "Same results").
+    let same = |x: f32, y: f32| x.to_bits() == y.to_bits() || (x == 0.0 && y == 0.0);
+    let differ = all(image).iter().zip(all(host)).any(|(x, y)| !same(*x, y));
+    differ.then(|| {
         format!(
             "PIL: step {step} (t = {:.3} s): the image commanded {:?} rad/s, arm {} rad; the \
              host build {:?} rad/s, arm {} rad (docs/pil.md: same results)",
