@@ -52,5 +52,5 @@ pub mod mixer;
 pub mod modes;
 pub mod number;
 pub mod params;
-pub mod sensors;
 pub mod pil;
+pub mod sensors;

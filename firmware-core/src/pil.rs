@@ -10,6 +10,7 @@
 
 use crate::feedback::{Actuators, Feedback};
 use crate::flight::Setpoint;
+use crate::sensors::Sensors;
 
 /// The two bytes every frame starts with.
 pub const MAGIC: [u8; 2] = *b"PL";
@@ -340,6 +341,24 @@ pub fn get_feedback(r: &mut Reader<'_>) -> Result<Feedback, FrameError> {
         rotor_omega_rad_s: r.f32s()?,
         arm_angle_rad: r.f32()?,
         surface_height_m: r.f32()?,
+    })
+}
+
+/// Append `s` (every field, as [`put_feedback`]).
+pub fn put_sensors(w: &mut Writer<'_>, s: &Sensors) {
+    let Sensors {
+        specific_force_body_m_s2,
+        gps_fix,
+    } = s;
+    w.f32s(specific_force_body_m_s2);
+    w.u8(u8::from(*gps_fix));
+}
+
+/// Read what [`put_sensors`] wrote.
+pub fn get_sensors(r: &mut Reader<'_>) -> Result<Sensors, FrameError> {
+    Ok(Sensors {
+        specific_force_body_m_s2: r.f32s()?,
+        gps_fix: r.u8()? != 0,
     })
 }
 

@@ -291,8 +291,10 @@ fn handle(
             let mut w = Writer::new(&mut reply);
             match st.target {
                 Target::Autopilot => {
+                    let sensors = pil::get_sensors(&mut r)?;
                     let a = st.ap.as_deref_mut().ok_or(FrameError::Short)?;
                     a.set_link_time(link_us);
+                    a.sense(&sensors);
                     let t0 = b.ticks();
                     let act = a.step(now_us, &fb);
                     let t1 = b.ticks();

@@ -308,7 +308,7 @@ impl Image {
         now_us: u64,
         link_us: u64,
         fb: &Feedback,
-        scenario: Option<(&Setpoint, bool)>,
+        input: StepInput<'_>,
         frames: &mut Vec<Vec<u8>>,
     ) -> anyhow::Result<(Actuators, StepCost)> {
         let mut buf = [0u8; 160];
@@ -316,9 +316,12 @@ impl Image {
         w.u64(now_us);
         w.u64(link_us);
         pil::put_feedback(&mut w, fb);
-        if let Some((sp, armed)) = scenario {
-            pil::put_setpoint(&mut w, sp);
-            w.u8(u8::from(armed));
+        match input {
+            StepInput::Scenario(sp, armed) => {
+                pil::put_setpoint(&mut w, sp);
+                w.u8(u8::from(armed));
+            }
+            StepInput::Autopilot(sensors) => pil::put_sensors(&mut w, sensors),
         }
         let n = w.len();
         self.send(Kind::Step, &buf[..n])?;
@@ -376,4 +379,13 @@ impl Drop for Image {
             let _ = self.child.wait();
         }
     }
+}
+
+/// What a step carries besides the feedback.
+#[derive(Clone, Copy, Debug)]
+pub enum StepInput<'a> {
+    /// The flight controller alone: the scenario's setpoint and whether it is armed.
+    Scenario(&'a Setpoint, bool),
+    /// The whole autopilot: its sensor readings (handed to `Autopilot::sense`).
+    Autopilot(&'a firmware_core::sensors::Sensors),
 }

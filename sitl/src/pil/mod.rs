@@ -21,7 +21,7 @@ use firmware_core::feedback::{Actuators, Feedback};
 use firmware_core::flight::Setpoint;
 use firmware_core::params::ParamStore;
 use firmware_core::pil::Target;
-pub use image::Image;
+pub use image::{Image, StepInput};
 use std::collections::VecDeque;
 
 /// The first difference between the image's commands and the host build's, if any.
@@ -84,9 +84,13 @@ impl PilController {
         mode: &str,
     ) -> anyhow::Result<Actuators> {
         let mut none = Vec::new();
-        let (act, cost) = self
-            .image
-            .step(now_us, now_us, fb, Some((sp, armed)), &mut none)?;
+        let (act, cost) = self.image.step(
+            now_us,
+            now_us,
+            fb,
+            StepInput::Scenario(sp, armed),
+            &mut none,
+        )?;
         self.budget.note(mode, now_us, cost);
         if let Some(diff) = compare(self.steps, now_us, &act, host) {
             anyhow::bail!(diff);
@@ -174,6 +178,7 @@ impl PilAutopilot {
         &mut self,
         now_us: u64,
         fb: &Feedback,
+        sensors: &firmware_core::sensors::Sensors,
         host: &Actuators,
         mode: &str,
     ) -> Actuators {
@@ -181,7 +186,13 @@ impl PilAutopilot {
             return *host;
         };
         let mut frames = Vec::new();
-        match image.step(now_us, self.link_us, fb, None, &mut frames) {
+        match image.step(
+            now_us,
+            self.link_us,
+            fb,
+            StepInput::Autopilot(sensors),
+            &mut frames,
+        ) {
             Ok((act, cost)) => {
                 self.budget.note(mode, now_us, cost);
                 self.frames.extend(frames);

@@ -23,8 +23,8 @@
 pub mod args;
 pub mod clock;
 pub mod link_faults;
-pub mod log_files;
 pub mod log_bounds;
+pub mod log_files;
 pub mod param_store;
 pub mod param_writer;
 pub mod plan_store;

@@ -142,7 +142,7 @@ impl Vehicle {
         } else {
             "disarmed"
         };
-        p.control(self.clock.now_us(), &fb, &act, mode)
+        p.control(self.clock.now_us(), &fb, &sensors, &act, mode)
     }
 
     /// Apply `actuators` for one plant step and advance simulated time: the only place it moves.
