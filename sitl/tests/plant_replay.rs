@@ -247,12 +247,20 @@ fn test_bad_flags_and_parameters_are_refused() {
     let o = replay(&dir.path().join("missing.csv"), &out, &[]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing.csv: cannot read"));
+    // A missing output directory is made (`--output out/states.csv` in a fresh clone); one that
+    // cannot be made (a file in the way) is refused, and nothing is left behind.
+    let blocked = tempfile::tempdir().unwrap();
+    std::fs::write(blocked.path().join("file"), "x").unwrap();
     let o = replay(
         demo,
-        &dir.path().join("no/such/dir/s.csv"),
+        &blocked.path().join("file/s.csv"),
         &["--duration", "0.01"],
     );
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot write"));
     assert!(dir_entries(&dir).is_empty());
+    let nested = dir.path().join("no/such/dir/s.csv");
+    let o = replay(demo, &nested, &["--duration", "0.01"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(nested.is_file());
 }
