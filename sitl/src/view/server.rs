@@ -379,6 +379,22 @@ async fn send(socket: &mut WebSocket, text: Utf8Bytes, stats: &ServerStats) -> b
 async fn client(mut socket: WebSocket, app: Arc<App>, _slot: ClientSlot) {
     let stats = &app.stats;
     let mut rx = app.tx.subscribe();
+    // A live hello carries the scene (the layer, the mission) the loop hands over with its
+    // first snapshot: a viewer that connects before that waits for it (a few ms after start).
+    if app.live {
+        for _ in 0..250 {
+            if app
+                .history
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .state
+                .is_some()
+            {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
     if !send(&mut socket, app.hello(), stats).await {
         return;
     }
