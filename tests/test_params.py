@@ -131,8 +131,9 @@ def test_unknown_name_changes_nothing(module_vehicle):
     conn = module_vehicle.conn
     with module_vehicle._lock:
         conn.mav.param_set_send(conn.target_system, conn.target_component, b"NO_SUCH_PARAM", 1.0, pl.REAL32)
-        echo = pl._recv_param(conn, 1.5, name="NO_SUCH_PARAM")
-    assert echo is None, "vehicle invented a parameter NO_SUCH_PARAM"
+        # The vehicle answers PARAM_ERROR DOES_NOT_EXIST at once, never a PARAM_VALUE echo.
+        with pytest.raises(pl.UnknownParam):
+            pl._recv_param(conn, 1.5, name="NO_SUCH_PARAM")
     after = module_vehicle.fetch_params()
     assert {k: p.value for k, p in after.items()} == {k: p.value for k, p in before.items()}
 
