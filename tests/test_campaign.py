@@ -3,6 +3,7 @@ campaign flown by a 2-worker LocalCluster gives the same runs.csv, byte for byte
 local run, and bad input comes back as the binary's own error."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -74,3 +75,12 @@ def test_shard_commands_cover_every_shard_with_the_overrides():
             for i in range(1, 5)]
     assert [c[c.index("--shard") + 1] for c in cmds] == ["1/4", "2/4", "3/4", "4/4"]
     assert all(c[c.index("--runs") + 1] == "10" and c[c.index("--seed") + 1] == "3" for c in cmds)
+
+
+def test_driver_runs_from_the_repository_root():
+    # The top-level uauv/ shim: no PYTHONPATH, started from the root as docs/campaigns.md shows.
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    r = subprocess.run([sys.executable, "-m", "uauv.campaign", "--help"], cwd=ROOT, env=env,
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "usage: python -m uauv.campaign" in r.stdout and "--scheduler" in r.stdout, r.stdout
