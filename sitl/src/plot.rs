@@ -155,6 +155,26 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// A tick label without trailing zeros or "-0" (plotters' default prints "7000.0" on an rpm axis
+/// and "-0.0" next to 0.2). Ticks are ~10 a panel, so 6 decimals of `span` are plenty.
+pub(crate) fn tick_label(v: f64, span: f64) -> String {
+    let decimals = if span > 0.0 && span.is_finite() {
+        (6.0 - span.log10().floor()).clamp(0.0, 12.0) as usize
+    } else {
+        6
+    };
+    let s = format!("{v:.decimals$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    match s.strip_prefix('-') {
+        Some("0") => "0".to_string(),
+        _ => s,
+    }
+}
+
 /// [`range`], widened to at least `min_span` around its middle: a path that hardly moves along
 /// an axis (a vertical dive's top view) gets a readable axis instead of ticks a millimetre apart.
 pub(crate) fn range_min_span(values: impl Iterator<Item = f64>, min_span: f64) -> (f64, f64) {
@@ -218,6 +238,8 @@ fn time_panel(
         t.last().copied().unwrap_or(1.0).max(1e-3),
     );
     let (y0, y1) = range(lines.iter().flat_map(|l| l.values.iter().copied()));
+    // Room above the lines for the legend (upper right), so it hides none of them.
+    let y1 = y1 + (y1 - y0) * 0.08 * (lines.len() as f64 + 1.0);
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FAMILY, 18))
         .margin(8)
@@ -229,6 +251,8 @@ fn time_panel(
         .configure_mesh()
         .x_desc("t [s]")
         .y_desc(y_desc)
+        .x_label_formatter(&|v| tick_label(*v, t1 - t0))
+        .y_label_formatter(&|v| tick_label(*v, y1 - y0))
         .max_light_lines(1)
         .label_style((FAMILY, 13))
         .draw()
@@ -280,6 +304,8 @@ fn xy_panel(
         .configure_mesh()
         .x_desc(xd)
         .y_desc(yd)
+        .x_label_formatter(&|v| tick_label(*v, x1 - x0))
+        .y_label_formatter(&|v| tick_label(*v, y1 - y0))
         .max_light_lines(1)
         .label_style((FAMILY, 13))
         .draw()
@@ -590,6 +616,8 @@ fn crossing(run: &Series, file: &Path) -> anyhow::Result<()> {
     let z: Vec<f64> = run.position_enu_m.iter().map(|p| p[2]).collect();
     let eps = run.layer_eps_m;
     let (y0, y1) = range(z.iter().copied().chain([-eps, eps]));
+    // Room below the path for the legend (lower right), so it hides none of the path.
+    let y0 = y0 - (y1 - y0) * 0.3;
     let phases = phases(t, &run.mode_number);
     let mut chart = ChartBuilder::on(&top)
         .caption(
@@ -605,6 +633,8 @@ fn crossing(run: &Series, file: &Path) -> anyhow::Result<()> {
         .configure_mesh()
         .x_desc("t [s]")
         .y_desc("z [m]")
+        .x_label_formatter(&|v| tick_label(*v, t1 - t0))
+        .y_label_formatter(&|v| tick_label(*v, y1 - y0))
         .max_light_lines(1)
         .label_style((FAMILY, 13))
         .draw()
@@ -765,6 +795,18 @@ mod tests {
         let held = segments([(0.0, -5.0), (1.0, 5.0)].into_iter(), (0.0, 1.0));
         assert_eq!(held, vec![vec![(0.0, 0.0), (1.0, 1.0)]]);
         assert!(segments([(0.0, f64::NAN)].into_iter(), (0.0, 1.0)).is_empty());
+    }
+
+    #[test]
+    fn test_tick_labels_have_no_trailing_zeros_nor_minus_zero() {
+        assert_eq!(tick_label(7000.0, 7500.0), "7000");
+        assert_eq!(tick_label(-0.0, 2.0), "0");
+        assert_eq!(tick_label(-1e-17, 2.0), "0");
+        assert_eq!(tick_label(-0.2, 2.0), "-0.2");
+        assert_eq!(tick_label(0.1 + 0.2, 2.0), "0.3");
+        assert_eq!(tick_label(0.05, 0.3), "0.05");
+        assert_eq!(tick_label(2.5, 25.0), "2.5");
+        assert_eq!(tick_label(18.0, 20.0), "18");
     }
 
     #[test]

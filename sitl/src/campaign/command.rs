@@ -469,6 +469,7 @@ pub fn rerun(dir: &Path, run: u64, out: Option<&Path>, no_plots: bool) -> anyhow
                 &t.samples,
                 t.path_enu_m.clone(),
                 t.weight_n,
+                t.layer_eps_m,
             );
             for p in plot::plot_all(&series, &out)? {
                 println!("plot {}", p.display());

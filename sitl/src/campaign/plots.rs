@@ -121,8 +121,42 @@ fn bounds(v: &[f64]) -> (f64, f64) {
 }
 
 /// A column's name as an axis label: words and its unit, `time_to_complete_s` -> "time to
-/// complete [s]", `plant.vehicle.mass_kg` -> "plant.vehicle.mass [kg]".
+/// complete [s]", `plant.vehicle.mass_kg` -> "vehicle mass [kg]",
+/// `plant.environment.current_enu_m_s.speed` -> "environment current speed [m/s]",
+/// `params.SMC_WZ_LAM` -> "parameter SMC_WZ_LAM" (firmware names are kept as they are).
 pub fn axis_label(column: &str) -> String {
+    if let Some(name) = column.strip_prefix("params.") {
+        return format!("parameter {name}");
+    }
+    let column = column.strip_prefix("plant.").unwrap_or(column);
+    // A drawn vector's part: the vector's unit goes with its speed, the part's own otherwise.
+    if let Some((vector, part)) = column.rsplit_once('.') {
+        if !vector.contains('[') && (part == "speed" || unit_of(part).is_some()) {
+            let (stem, unit) = unit_of(vector).unwrap_or((vector, ""));
+            let stem = stem.strip_suffix("_enu").unwrap_or(stem);
+            let (part, unit) = match unit_of(part) {
+                Some((p, u)) => (p, u),
+                None => (part, unit),
+            };
+            let words = format!("{stem} {part}").replace(['_', '.'], " ");
+            return match unit {
+                "" => words,
+                u => format!("{words} [{u}]"),
+            };
+        }
+    }
+    let (base, index) = match column.find('[') {
+        Some(i) => (&column[..i], &column[i..]),
+        None => (column, ""),
+    };
+    match unit_of(base) {
+        Some((stem, unit)) => format!("{}{index} [{unit}]", stem.replace(['_', '.'], " ")),
+        None => format!("{}{index}", base.replace(['_', '.'], " ")),
+    }
+}
+
+/// A name's unit suffix: `mass_kg` -> ("mass", "kg").
+fn unit_of(name: &str) -> Option<(&str, &'static str)> {
     const UNITS: [(&str, &str); 12] = [
         ("_kg_m3", "kg/m^3"),
         ("_m_s2", "m/s^2"),
@@ -137,16 +171,9 @@ pub fn axis_label(column: &str) -> String {
         ("_m", "m"),
         ("_s", "s"),
     ];
-    let (base, index) = match column.find('[') {
-        Some(i) => (&column[..i], &column[i..]),
-        None => (column, ""),
-    };
-    for (suffix, unit) in UNITS {
-        if let Some(stem) = base.strip_suffix(suffix) {
-            return format!("{}{index} [{unit}]", stem.replace('_', " "));
-        }
-    }
-    format!("{}{index}", base.replace('_', " "))
+    UNITS
+        .iter()
+        .find_map(|(suffix, unit)| name.strip_suffix(suffix).map(|stem| (stem, *unit)))
 }
 
 /// Counts of `v` in `bins` equal-width bins over its bounds.
@@ -289,10 +316,10 @@ fn correlation_plot(path: &Path, metric: &str, rho: &[(String, f64)]) -> anyhow:
         // (0..n - 1).into_segmented() has the n segments 0..=n - 1.
         .build_cartesian_2d(-1.0..1.0, (0..n - 1).into_segmented())
         .map_err(err)?;
-    let labels: Vec<String> = rho.iter().map(|(c, _)| c.clone()).collect();
+    let labels: Vec<String> = rho.iter().map(|(c, _)| axis_label(c)).collect();
     chart
         .configure_mesh()
-        .x_desc("rho")
+        .x_desc("Spearman rho (-1 to 1)")
         .y_labels(n)
         .y_label_formatter(&|y| match y {
             SegmentValue::CenterOf(i) if *i < n => labels[n - 1 - i].clone(),
@@ -372,13 +399,23 @@ mod tests {
     #[test]
     fn axis_labels_counts_and_empty_bins() {
         assert_eq!(axis_label("time_to_complete_s"), "time to complete [s]");
-        assert_eq!(
-            axis_label("plant.vehicle.mass_kg"),
-            "plant.vehicle.mass [kg]"
-        );
+        assert_eq!(axis_label("plant.vehicle.mass_kg"), "vehicle mass [kg]");
         assert_eq!(
             axis_label("start.position_enu_m[0]"),
-            "start.position enu[0] [m]"
+            "start position enu[0] [m]"
+        );
+        assert_eq!(
+            axis_label("plant.environment.current_enu_m_s.speed"),
+            "environment current speed [m/s]"
+        );
+        assert_eq!(
+            axis_label("plant.environment.current_enu_m_s.toward_deg"),
+            "environment current toward [deg]"
+        );
+        assert_eq!(axis_label("params.SMC_WZ_LAM"), "parameter SMC_WZ_LAM");
+        assert_eq!(
+            axis_label("plant.medium.rho_water_kg_m3"),
+            "medium rho water [kg/m^3]"
         );
         assert_eq!(axis_label("peak_tilt_deg"), "peak tilt [deg]");
         assert_eq!(axis_label("success"), "success");

@@ -51,6 +51,8 @@ pub struct Trace {
     pub path_enu_m: Vec<[f64; 3]>,
     /// m g [N].
     pub weight_n: f64,
+    /// The run's half-thickness eps of the transition layer [m] (its vehicle parameters).
+    pub layer_eps_m: f64,
 }
 
 impl Campaign {
@@ -111,6 +113,7 @@ impl Campaign {
                     events,
                     path_enu_m,
                     weight_n,
+                    layer_eps_m: setup.vehicle.medium.eps_m,
                 });
                 (result, trace)
             }

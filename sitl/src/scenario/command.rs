@@ -136,16 +136,18 @@ pub fn plot_series(run: &Run) -> plot::Series {
         &run.samples,
         ideal_path(run),
         run.weight_n,
+        run.layer_eps_m,
     )
 }
 
 /// Logged samples as the plots' plain series, with the reference path `ideal_path_enu_m` and the
-/// vehicle's weight (also used by `sitl campaign --rerun` for mission runs).
+/// vehicle's weight and layer half-thickness (also used by `sitl campaign --rerun` for mission runs).
 pub fn series_of(
     name: &str,
     s: &[Sample],
     ideal_path_enu_m: Vec<[f64; 3]>,
     weight_n: f64,
+    layer_eps_m: f64,
 ) -> plot::Series {
     plot::Series {
         name: name.to_string(),
@@ -162,7 +164,7 @@ pub fn series_of(
         weight_n,
         vertical_speed_m_s: s.iter().map(|x| x.velocity_enu_m_s[2]).collect(),
         ks: s.iter().map(|x| x.ks).collect(),
-        layer_eps_m: crate::plant::params::VehicleParams::chen2019().medium.eps_m,
+        layer_eps_m,
     }
 }
 

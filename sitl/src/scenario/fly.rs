@@ -29,6 +29,8 @@ pub struct Run {
     pub weight_n: f64,
     /// Start position [m].
     pub start_enu_m: [f64; 3],
+    /// Half-thickness eps of the run's transition layer [m] (its vehicle parameters).
+    pub layer_eps_m: f64,
 }
 
 /// Options of [`run`].
@@ -229,6 +231,7 @@ fn fly_with<W: std::io::Write>(
         summary,
         weight_n,
         start_enu_m: start,
+        layer_eps_m: eps,
     })
 }
 
@@ -387,11 +390,18 @@ mod tests {
         // gets a row per recorded sample.
         let mut heavier = vehicle.clone();
         heavier.vehicle.mass_kg *= 1.1;
+        heavier.medium.eps_m *= 2.0;
         let mut csv = StateCsv::new(Vec::new()).unwrap();
         let b = fly(&sc, &heavier, &firmware, opts, Some(&mut csv), None).unwrap();
         assert_ne!(a.samples, b.samples);
         assert_eq!(csv.rows() as usize, b.samples.len());
         assert!((b.weight_n - 1.1 * a.weight_n).abs() < 1e-9);
+        // The crossing figure's layer band is the run's own eps, not the bundled vehicle's.
+        assert_eq!(a.layer_eps_m, vehicle.medium.eps_m);
+        assert_eq!(
+            crate::scenario::command::plot_series(&b).layer_eps_m,
+            2.0 * vehicle.medium.eps_m
+        );
         // Without recording nor CSV nothing is kept, and the summary has no samples to read.
         let quiet = RunOptions {
             record: false,
