@@ -5,12 +5,16 @@
 //! `--speedup inf` run without, byte for byte. The in-process test with a scripted flight and a server that takes
 //! every snapshot is `sim::runner::tests::test_the_live_view_changes_nothing_computed`.
 
+mod host_support;
+
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+use mavlink::dialects::common as mav;
 
 const TIMEOUT: Duration = Duration::from_secs(120);
 
@@ -28,14 +32,34 @@ fn workspace_root() -> PathBuf {
 }
 
 fn spawn(dir: &Path, extra: &[&str]) -> Run {
+    let mut args = vec![
+        "run".to_string(),
+        "--data-dir".into(),
+        dir.display().to_string(),
+        "--log-dir".into(),
+        dir.join("logs").display().to_string(),
+    ];
+    // Remotes nobody listens on (never QGroundControl's 14550 on the test machine).
+    for a in [
+        "--gcs-bind",
+        "127.0.0.1:0",
+        "--sdk-bind",
+        "127.0.0.1:0",
+        "--gcs-remote",
+        "127.0.0.1:9",
+        "--sdk-remote",
+        "127.0.0.1:9",
+    ] {
+        args.push(a.into());
+    }
+    args.extend(extra.iter().map(|a| a.to_string()));
+    spawn_sitl(&args)
+}
+
+/// `sitl ARGS...` from the workspace root, its stdout read line by line.
+fn spawn_sitl(args: &[String]) -> Run {
     let mut child = Command::new(env!("CARGO_BIN_EXE_sitl"))
-        .arg("run")
-        .args(["--data-dir", &dir.display().to_string()])
-        .args(["--log-dir", &dir.join("logs").display().to_string()])
-        .args(["--gcs-bind", "127.0.0.1:0", "--sdk-bind", "127.0.0.1:0"])
-        // Remotes nobody listens on (never QGroundControl's 14550 on the test machine).
-        .args(["--gcs-remote", "127.0.0.1:9", "--sdk-remote", "127.0.0.1:9"])
-        .args(extra)
+        .args(args)
         .current_dir(workspace_root())
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -415,4 +439,185 @@ fn test_stalled_and_hostile_clients_neither_stall_the_loop_nor_change_the_trajec
     assert!(a == b, "state CSVs differ");
     // 400 s at the default 50 rows/s, plus the header.
     assert_eq!(a.iter().filter(|c| **c == b'\n').count(), 20_001);
+}
+
+/// A mission item in LOCAL_NED (x north, y east, z down) [m].
+fn item(seq: u16, command: mav::MavCmd, ned_m: [f32; 3]) -> mav::MavMessage {
+    mav::MavMessage::MISSION_ITEM_INT(mav::MISSION_ITEM_INT_DATA {
+        param4: f32::NAN,
+        // MISSION_ITEM_INT carries local x, y as metres * 1e4.
+        x: (ned_m[0] * 1e4).round() as i32,
+        y: (ned_m[1] * 1e4).round() as i32,
+        z: ned_m[2],
+        seq,
+        command,
+        target_system: 1,
+        target_component: 1,
+        frame: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+        autocontinue: 1,
+        ..Default::default()
+    })
+}
+
+fn armed(m: &mav::MavMessage) -> Option<bool> {
+    match m {
+        mav::MavMessage::HEARTBEAT(hb) => Some(
+            hb.base_mode
+                .contains(mav::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+        ),
+        _ => None,
+    }
+}
+
+/// Fly a dive with the real binary over real UDP (take off 1 m, a waypoint 2 m north and 1.5 m
+/// down, up to the surface: land and disarm); its tlog.
+fn fly_a_dive(dir: &Path) -> PathBuf {
+    use host_support::{command, Client};
+    use mav::MavCmd::*;
+    // Up to 25x no telemetry is thinned (docs/mavlink.md, Telemetry): every position is logged.
+    let sitl = host_support::start(dir, &["--speedup", "20"]);
+    let to = sitl.gcs;
+    let mut client = Client::new();
+    assert!(client.wait_heartbeat(to, 1).is_some());
+    let items = [
+        item(0, MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, -1.0]),
+        item(1, MAV_CMD_NAV_WAYPOINT, [2.0, 0.0, 1.5]),
+        item(2, MAV_CMD_NAV_LAND, [2.0, 0.0, 0.0]),
+    ];
+    client.send(
+        to,
+        &mav::MavMessage::MISSION_COUNT(mav::MISSION_COUNT_DATA {
+            count: items.len() as u16,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        }),
+    );
+    loop {
+        let (_, _, m) = client
+            .wait_for(to, TIMEOUT, |_, h, m| {
+                h.system_id == 1
+                    && matches!(
+                        m,
+                        mav::MavMessage::MISSION_REQUEST_INT(_) | mav::MavMessage::MISSION_ACK(_)
+                    )
+            })
+            .expect("the vehicle did not pull the mission");
+        match m {
+            mav::MavMessage::MISSION_REQUEST_INT(r) => client.send(to, &items[usize::from(r.seq)]),
+            mav::MavMessage::MISSION_ACK(a) => {
+                assert_eq!(a.mavtype, mav::MavMissionResult::MAV_MISSION_ACCEPTED);
+                break;
+            }
+            _ => unreachable!(),
+        }
+    }
+    // Mode MISSION (PX4 main 4, sub 4), then arm.
+    client.send(
+        to,
+        &command(MAV_CMD_DO_SET_MODE, [1.0, 4.0, 4.0, 0.0, 0.0, 0.0, 0.0]),
+    );
+    client.send(
+        to,
+        &command(
+            MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ),
+    );
+    client
+        .wait_for(to, TIMEOUT, |_, h, m| {
+            h.system_id == 1 && armed(m) == Some(true)
+        })
+        .expect("the vehicle did not arm");
+    client
+        .wait_for(to, TIMEOUT * 3, |_, h, m| {
+            h.system_id == 1 && armed(m) == Some(false)
+        })
+        .expect("the mission did not end disarmed");
+    let tlog = sitl.tlog.clone();
+    let done = sitl.stop("TERM");
+    assert!(done.status.success(), "{done:#?}");
+    tlog
+}
+
+#[test]
+fn test_sitl_view_plays_the_tlog_of_a_dive() {
+    // GIVEN the tlog of a flight across the surface
+    let dir = tempfile::tempdir().unwrap();
+    let tlog = fly_a_dive(dir.path());
+    // WHEN `sitl view` serves it
+    let mut view = spawn_sitl(&[
+        "view".into(),
+        tlog.display().to_string(),
+        "--view".into(),
+        "127.0.0.1:0".into(),
+    ]);
+    let addr = view.view_addr();
+    let mut ws = Ws::connect(addr).unwrap();
+    let hello = json(&ws.text().unwrap());
+    assert_eq!(hello["type"], "hello");
+    assert_eq!(hello["source"], "recording");
+    let rec = json(&ws.text().unwrap());
+    assert_eq!(rec["type"], "recording");
+    assert_eq!(rec["v"], 1);
+    // THEN the recording is the vehicle's telemetry, in ENU, through the crossing and back
+    let frames = rec["frames"].as_array().unwrap();
+    let texts = rec["texts"].as_array().unwrap();
+    assert!(frames.len() > 100, "{} frames; {texts:?}", frames.len());
+    assert_eq!(rec["rows"].as_u64().unwrap() as usize, frames.len());
+    let num = |f: &serde_json::Value, k: &str, i: usize| f[k][i].as_f64().unwrap();
+    let mut last_t = -1.0;
+    for f in frames {
+        let t = f["t_s"].as_f64().unwrap();
+        assert!(t >= last_t, "time went back from {last_t} to {t}");
+        last_t = t;
+    }
+    let water: Vec<_> = frames.iter().filter(|f| f["medium"] == "WATER").collect();
+    assert!(!water.is_empty(), "never in WATER");
+    let deepest = water
+        .iter()
+        .min_by(|a, b| num(a, "pos_m", 2).total_cmp(&num(b, "pos_m", 2)))
+        .unwrap();
+    // 1.5 m down, 2 m north = ENU y, not east.
+    assert!(num(deepest, "pos_m", 2) < -1.0, "{deepest}");
+    assert!(num(deepest, "pos_m", 1) > 1.5, "{deepest}");
+    assert!(num(deepest, "pos_m", 0).abs() < 0.5, "{deepest}");
+    assert_eq!(deepest["medium_num"], 4);
+    assert_eq!(deepest["ks"], 1.0);
+    assert!(deepest["arm_rad"].as_f64().unwrap() > 3.0, "{deepest}");
+    assert_eq!(deepest["armed"], true);
+    assert_eq!(deepest["flight_mode"], "MISSION");
+    let q = deepest["q"].as_array().unwrap();
+    let norm: f64 = q.iter().map(|x| x.as_f64().unwrap().powi(2)).sum();
+    assert!((norm - 1.0).abs() < 1e-4, "{q:?}");
+    // Rotors turned (ESC_STATUS) and were commanded (SERVO_OUTPUT_RAW) in the air.
+    assert!(frames.iter().any(|f| f["medium"] == "AIR"
+        && num(f, "omega_rad_s", 0) > 100.0
+        && num(f, "omega_cmd_rad_s", 0) > 100.0));
+    // The modes in order: in, under, out.
+    let modes: Vec<&str> = frames
+        .iter()
+        .map(|f| f["medium"].as_str().unwrap())
+        .collect();
+    let at = |m: &str| {
+        modes
+            .iter()
+            .position(|x| *x == m)
+            .unwrap_or_else(|| panic!("no {m}"))
+    };
+    assert!(at("ENTRY_FLIP") < at("WATER") && at("WATER") < at("EXIT_FLIP"));
+    assert_eq!(*modes.last().unwrap(), "AIR");
+    assert_eq!(frames.last().unwrap()["armed"], false);
+    // The vehicle's STATUSTEXTs come along, on the same clock.
+    let under = texts
+        .iter()
+        .find(|t| t["text"] == "underwater")
+        .expect("no 'underwater' text");
+    let t_under = under["t_s"].as_f64().unwrap();
+    let first_water = water[0]["t_s"].as_f64().unwrap();
+    assert!(
+        (t_under - first_water).abs() < 0.2,
+        "{t_under} vs {first_water}"
+    );
+    drop(view);
 }

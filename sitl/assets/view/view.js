@@ -346,7 +346,7 @@ function onMessage(msg) {
     if (armedSeries.length > 100000) armedSeries = armedSeries.slice(-50000);
     applyState(s);
   } else if (msg.type === 'recording') {
-    startPlayer(msg.frames);
+    startPlayer(msg.frames, msg.texts);
   }
 }
 
@@ -363,8 +363,10 @@ connect();
 
 // ---- recordings: play, pause, speed, scrub -------------------------------------------------
 let playT = 0;
-function startPlayer(frames) {
+let recTexts = [], recTextsShown = -1;
+function startPlayer(frames, texts) {
   view.frames = frames;
+  recTexts = texts || [];
   document.body.classList.add('recording');
   $('player').hidden = false;
   trailN = 0;
@@ -389,6 +391,14 @@ function seek(i) {
   applyState(f[view.index]);
   $('scrub').value = String(view.index);
   $('ptime').textContent = `${f[view.index].t_s.toFixed(2)} / ${f[f.length - 1].t_s.toFixed(2)} s`;
+  // A tlog's STATUSTEXTs, those sent up to the shown time.
+  let n = 0;
+  while (n < recTexts.length && recTexts[n].t_s <= f[view.index].t_s) n++;
+  if (n !== recTextsShown) {
+    recTextsShown = n;
+    $('texts').replaceChildren();
+    addTexts(recTexts.slice(Math.max(0, n - 100), n));
+  }
 }
 $('play').onclick = () => { view.playing = !view.playing; $('play').textContent = view.playing ? 'pause' : 'play'; };
 $('speed').onchange = (e) => { view.speed = Number(e.target.value); };

@@ -5,7 +5,7 @@
 //! - [`publisher`]: the lock-step loop's side: a snapshot when the server asks, never waiting.
 //! - [`server`]: axum (HTTP + WebSocket) on its own thread's tokio runtime; the page and its
 //!   libraries embedded in the binary from sitl/assets/view/.
-//! - [`recording`]: a state CSV read back as the view's states.
+//! - [`recording`]: a state CSV or a tlog read back as the view's states.
 
 pub mod publisher;
 pub mod recording;
@@ -26,7 +26,8 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
 /// Arguments of `sitl view`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ViewArgs {
-    /// A state CSV (from `sitl run`, `sitl scenario`, `sitl campaign --rerun`).
+    /// A state CSV (from `sitl run`, `sitl scenario`, `sitl campaign --rerun`) or a tlog
+    /// (`*.tlog`, from `sitl run`: the vehicle's telemetry).
     pub file: PathBuf,
     /// Where the page is served.
     #[arg(long, value_name = "ADDR:PORT", default_value = DEFAULT_ADDR)]
@@ -50,14 +51,18 @@ pub fn start_live(addr: SocketAddr, name: &str) -> anyhow::Result<(ViewServer, P
     Ok((server, Publisher::new(shared)))
 }
 
-/// Start the server for a state CSV at `addr`.
+/// Start the server for a state CSV or a tlog at `addr`.
 pub fn start_recording(
     addr: SocketAddr,
     file: &std::path::Path,
     vehicle: &crate::plant::VehicleParams,
 ) -> anyhow::Result<ViewServer> {
     warn_if_exposed(addr);
-    let (frames, rows) = recording::read_state_csv(file)?;
+    let recording::Loaded {
+        frames,
+        texts,
+        rows,
+    } = recording::read_file(file, vehicle.medium.eps_m)?;
     let scene = schema::Scene {
         layer_eps_m: vehicle.medium.eps_m,
         arm_length_m: vehicle.vehicle.arm_length_m,
@@ -69,6 +74,7 @@ pub fn start_recording(
             name: file.display().to_string(),
             scene,
             frames,
+            texts,
             rows,
         },
     )?;

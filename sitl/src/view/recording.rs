@@ -1,8 +1,13 @@
-//! A state CSV ([`crate::sim::state_csv`]: `sitl run`, `sitl scenario`, `campaign --rerun`) read
-//! back as the view's states, decimated to what a page plays smoothly.
+//! A state CSV ([`crate::sim::state_csv`]: `sitl run`, `sitl scenario`, `campaign --rerun`) or a
+//! tlog ([`crate::tlog`]: `sitl run`) read back as the view's states, decimated to what a page
+//! plays smoothly.
 
-use super::schema::State;
+use super::schema::{State, Text};
 use anyhow::{bail, Context};
+use firmware_core::frames;
+use firmware_core::link::telemetry::OMEGA_MAX_RAD_S;
+use firmware_core::modes::MediumMode;
+use mavlink::dialects::common::{MavAutopilot, MavMessage, MavModeFlag, MavType};
 use std::path::Path;
 
 /// Frames sent to the page at most; longer files are decimated evenly (every mode change kept).
@@ -105,6 +110,189 @@ pub fn parse_state_csv(text: &str) -> anyhow::Result<(Vec<State>, usize)> {
     Ok((frames, rows.len()))
 }
 
+/// A recording read back: states (decimated), the vehicle's STATUSTEXTs, and the file's rows
+/// (CSV rows, or the tlog's position messages).
+#[derive(Debug, Default)]
+pub struct Loaded {
+    /// States in time order.
+    pub frames: Vec<State>,
+    /// STATUSTEXTs in time order (tlogs only).
+    pub texts: Vec<Text>,
+    /// Rows (positions) in the file.
+    pub rows: usize,
+}
+
+/// A state CSV or a tlog (by its extension `.tlog`); `eps_m` is the transition layer's half
+/// thickness, for the ks a tlog does not carry.
+pub fn read_file(path: &Path, eps_m: f64) -> anyhow::Result<Loaded> {
+    if path
+        .extension()
+        .is_some_and(|x| x.eq_ignore_ascii_case("tlog"))
+    {
+        let bytes =
+            std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        return parse_tlog(&bytes, eps_m)
+            .with_context(|| format!("{}: not a usable tlog", path.display()));
+    }
+    let (frames, rows) = read_state_csv(path)?;
+    Ok(Loaded {
+        frames,
+        texts: Vec::new(),
+        rows,
+    })
+}
+
+/// STATUSTEXTs kept from a tlog at most (the first ones).
+pub const MAX_TEXTS: usize = 2_000;
+
+/// The vehicle's telemetry in a tlog as the view's states: one state per LOCAL_POSITION_NED,
+/// with the latest ATTITUDE, HEARTBEAT (flight mode, armed), SERVO_OUTPUT_RAW (commanded rotor
+/// speeds and arm angle), ESC_STATUS (rotor speeds) and POSITION_TARGET_LOCAL_NED (when
+/// streamed) before it. The Figure 5 mode is the flight controller's own STATUSTEXT line `Mode A
+/// -> B: cause` (docs/mavlink.md, Telemetry), AIR until the first one. What telemetry does not
+/// carry: the arm angle is the commanded one (SERVO_OUTPUT_RAW), ks is eq. (20) of the reported
+/// height over a flat surface. NED/FRD to ENU/FLU here, once, with `firmware_core::frames`.
+/// Only the vehicle's frames count (the first sender of a HEARTBEAT that is not a ground
+/// station's); the ground stations' frames in the log are skipped.
+pub fn parse_tlog(bytes: &[u8], eps_m: f64) -> anyhow::Result<Loaded> {
+    let mut vehicle: Option<u8> = None;
+    let mut boot_us: Option<u64> = None;
+    let mut cur = State {
+        q: [1.0, 0.0, 0.0, 0.0],
+        medium: MediumMode::Air.name().to_string(),
+        ..State::default()
+    };
+    let mut all = Vec::new();
+    let mut texts = Vec::new();
+    let mut records = 0usize;
+    for rec in crate::tlog::records(bytes) {
+        records += 1;
+        let Some(Ok(f)) = firmware_core::link::wire::Frames::new(rec.frame).next() else {
+            continue;
+        };
+        let Ok(msg) = f.parse() else {
+            continue;
+        };
+        if vehicle.is_none() {
+            if let MavMessage::HEARTBEAT(h) = &msg {
+                if h.mavtype != MavType::MAV_TYPE_GCS
+                    && h.autopilot != MavAutopilot::MAV_AUTOPILOT_INVALID
+                {
+                    vehicle = Some(f.sysid);
+                }
+            }
+        }
+        if vehicle != Some(f.sysid) || f.compid != 1 {
+            continue;
+        }
+        let t_s = |boot: Option<u64>| {
+            boot.map_or(0.0, |b| rec.unix_time_us.saturating_sub(b) as f64 * 1e-6)
+        };
+        match msg {
+            MavMessage::HEARTBEAT(h) => {
+                cur.armed = Some(
+                    h.base_mode
+                        .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+                );
+                cur.flight_mode =
+                    firmware_core::autopilot::flight_mode::FlightMode::from_custom_mode(
+                        h.custom_mode,
+                    )
+                    .map(|m| m.name().to_string());
+            }
+            MavMessage::ATTITUDE(a) => {
+                let e = frames::euler_ned_frd_to_enu_flu([a.roll, a.pitch, a.yaw]);
+                cur.euler_rad = e.map(f64::from);
+                cur.q = frames::quaternion_from_euler(e).map(f64::from);
+            }
+            MavMessage::SERVO_OUTPUT_RAW(s) => {
+                let frac = |pwm: u16| (f64::from(pwm) - 1000.0).clamp(0.0, 1000.0) / 1000.0;
+                cur.omega_cmd_rad_s = [s.servo1_raw, s.servo2_raw, s.servo3_raw, s.servo4_raw]
+                    .map(|p| frac(p) * f64::from(OMEGA_MAX_RAD_S));
+                cur.arm_cmd_rad = frac(s.servo5_raw) * std::f64::consts::PI;
+                cur.arm_rad = cur.arm_cmd_rad;
+            }
+            MavMessage::ESC_STATUS(e) => {
+                cur.omega_rad_s = e
+                    .rpm
+                    .map(|r| f64::from(r) * 2.0 * std::f64::consts::PI / 60.0);
+            }
+            MavMessage::POSITION_TARGET_LOCAL_NED(p) => {
+                let t = frames::ned_to_enu([p.x, p.y, p.z]);
+                cur.setpoint_m = Some(t.map(f64::from));
+            }
+            MavMessage::STATUSTEXT(s) => {
+                let text = s.text.to_str().unwrap_or("").to_string();
+                if let Some(m) = medium_of_mode_line(&text) {
+                    cur.medium = m.name().to_string();
+                    cur.medium_num = m.number();
+                }
+                if texts.len() < MAX_TEXTS {
+                    texts.push(Text {
+                        t_s: t_s(boot_us),
+                        severity: s.severity as u8,
+                        text,
+                    });
+                }
+            }
+            MavMessage::LOCAL_POSITION_NED(p) => {
+                // Simulated time from the message's own clock; the stamps share it (boot time +
+                // simulated time), so texts go on the same axis (those before the first
+                // position, at boot, at 0).
+                let b = *boot_us.get_or_insert(
+                    rec.unix_time_us
+                        .saturating_sub(u64::from(p.time_boot_ms) * 1000),
+                );
+                cur.t_s = t_s(Some(b));
+                cur.pos_m = frames::ned_to_enu([p.x, p.y, p.z]).map(f64::from);
+                cur.vel_m_s = frames::ned_to_enu([p.vx, p.vy, p.vz]).map(f64::from);
+                cur.ks = crate::plant::medium::ks(cur.pos_m[2], eps_m);
+                all.push(cur.clone());
+            }
+            _ => {}
+        }
+    }
+    if records == 0 {
+        bail!("no tlog records (8-byte stamp + MAVLink frame)");
+    }
+    if all.is_empty() {
+        bail!("no LOCAL_POSITION_NED of a vehicle in {records} records");
+    }
+    let rows = all.len();
+    Ok(Loaded {
+        frames: decimate(all),
+        texts,
+        rows,
+    })
+}
+
+/// The Figure 5 mode a flight controller line `Mode A -> B: cause` enters.
+fn medium_of_mode_line(text: &str) -> Option<MediumMode> {
+    let rest = text.strip_prefix("Mode ")?;
+    let (_, to) = rest.split_once(" -> ")?;
+    let to = to.split(':').next()?.trim();
+    MediumMode::ALL.into_iter().find(|m| m.name() == to)
+}
+
+/// At most [`MAX_FRAMES`], evenly, keeping every mode change and the last state.
+fn decimate(all: Vec<State>) -> Vec<State> {
+    let stride = all.len().div_ceil(MAX_FRAMES).max(1);
+    if stride == 1 {
+        return all;
+    }
+    let n = all.len();
+    let mut last_mode = None;
+    let mut out = Vec::with_capacity(MAX_FRAMES + 64);
+    for (i, s) in all.into_iter().enumerate() {
+        let changed = last_mode != Some(s.medium_num);
+        last_mode = Some(s.medium_num);
+        if i % stride == 0 || changed || i + 1 == n {
+            out.push(s);
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,5 +349,24 @@ mod tests {
         assert!(frames.len() <= MAX_FRAMES + 4, "{}", frames.len());
         assert!(frames.iter().any(|f| f.t_s == 1001.0 && f.medium_num == 4));
         assert_eq!(frames.last().unwrap().t_s, (n - 1) as f64);
+    }
+
+    #[test]
+    fn test_mode_lines_and_unusable_tlogs() {
+        assert_eq!(
+            medium_of_mode_line("Mode ENTRY_DIVE -> WATER: below layer"),
+            Some(MediumMode::Water)
+        );
+        assert_eq!(medium_of_mode_line("Mode HOLD: by command"), None);
+        assert_eq!(medium_of_mode_line("Mode A -> NOPE: x"), None);
+        assert!(parse_tlog(b"", 0.25).is_err());
+        assert!(parse_tlog(b"t_s,x_m\n1,2\n", 0.25).is_err());
+        // A ground station's heartbeat alone: no vehicle, no positions.
+        let mut w = crate::tlog::TlogWriter::new(Vec::new());
+        let hb =
+            firmware_core::link::wire::gcs::frame(0, &firmware_core::link::wire::gcs::heartbeat());
+        w.write_frame(1, hb.raw_bytes()).unwrap();
+        let err = parse_tlog(&w.into_inner().unwrap(), 0.25).unwrap_err();
+        assert!(err.to_string().contains("LOCAL_POSITION_NED"), "{err}");
     }
 }

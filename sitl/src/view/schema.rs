@@ -186,6 +186,8 @@ pub struct Recording<'a> {
     pub v: u32,
     /// States in time order.
     pub frames: &'a [State],
+    /// The vehicle's STATUSTEXTs in time order (a tlog's; empty for a state CSV).
+    pub texts: &'a [Text],
     /// Rows in the file (frames are a decimation of them when there are many).
     pub rows: usize,
 }

@@ -54,6 +54,8 @@ pub enum Source {
         scene: Scene,
         /// Its states, decimated.
         frames: Vec<State>,
+        /// Its STATUSTEXTs (tlogs).
+        texts: Vec<Text>,
         /// Rows in the file.
         rows: usize,
     },
@@ -137,12 +139,14 @@ impl ViewServer {
                 name,
                 scene,
                 frames,
+                texts,
                 rows,
             } => {
                 let rec = Recording {
                     kind: "recording",
                     v: SCHEMA_VERSION,
                     frames: &frames,
+                    texts: &texts,
                     rows,
                 };
                 let json = serde_json::to_string(&rec).map_err(io::Error::other)?;
