@@ -621,3 +621,71 @@ fn test_sitl_view_plays_the_tlog_of_a_dive() {
     );
     drop(view);
 }
+
+#[test]
+fn test_scenario_view_flies_then_serves_its_playback() {
+    // GIVEN `sitl scenario cross-medium --view` on a free port
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let mut run = spawn_sitl(&[
+        "scenario".into(),
+        "cross-medium".into(),
+        "--out".into(),
+        out.display().to_string(),
+        "--no-plots".into(),
+        "--view".into(),
+        "127.0.0.1:0".into(),
+    ]);
+    // WHEN it has flown (the CSV is complete before the page is served) and serves the page
+    let addr = run.view_addr();
+    let csv = std::fs::read_to_string(out.join("cross-medium.csv")).unwrap();
+    let rows = csv.lines().count() - 1;
+    let (status, _, page) = get(addr, "/");
+    assert_eq!(status, 200);
+    assert!(String::from_utf8_lossy(&page).contains("/assets/view.js"));
+    // THEN the stream's first message is the hello of a recording, then the whole playback
+    let mut ws = Ws::connect(addr).unwrap();
+    let hello = json(&ws.text().unwrap());
+    assert_eq!(hello["type"], "hello");
+    assert_eq!(hello["v"], 1);
+    assert_eq!(hello["source"], "recording");
+    assert!(
+        hello["name"]
+            .as_str()
+            .unwrap()
+            .ends_with("cross-medium.csv"),
+        "{}",
+        hello["name"]
+    );
+    assert_eq!(hello["state"]["t_s"], 0.0);
+    let rec = json(&ws.text().unwrap());
+    assert_eq!(rec["type"], "recording");
+    assert_eq!(rec["rows"].as_u64().unwrap() as usize, rows);
+    let frames = rec["frames"].as_array().unwrap();
+    assert!(!frames.is_empty() && frames.len() <= rows);
+    assert!(
+        frames.iter().any(|f| f["medium"] == "WATER"),
+        "never in WATER"
+    );
+    let last = frames.last().unwrap()["t_s"].as_f64().unwrap();
+    assert!((last - 36.0).abs() < 0.1, "ends at {last} s");
+    // AND SIGTERM stops it cleanly
+    drop(ws);
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(
+        unsafe { libc::kill(run.child.id() as i32, libc::SIGTERM) },
+        0
+    );
+    let deadline = Instant::now() + TIMEOUT;
+    let status = loop {
+        if let Some(s) = run.child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "sitl scenario --view did not stop"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status:?}");
+}
