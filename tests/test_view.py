@@ -1,11 +1,12 @@
 """The live view (docs/view.md) in a real browser: Debian's headless chromium, driven by Playwright
 for Python (pointed at the system chromium; no browser download), loads the page of
 `sitl run --view` while the real SITL flies a dive over real UDP, then the page of
-`sitl view FILE` on that run's state CSV.
+`sitl view FILE` on that run's state CSV and on its tlog.
 
 Checked: no console errors; the page's state goes into WATER and out again; the 3D canvas is not
 blank (rendered with and without the vehicle, the pictures differ where the vehicle is); the
-recording's scrub bar moves the scene. Screenshots are kept in the test's output directory
+recording's scrub bar moves the scene; the tlog's recording reaches WATER and shows the
+STATUSTEXTs sent up to the scrubbed time. Screenshots are kept in the test's output directory
 (printed; under pytest's tmp_path).
 """
 
@@ -189,6 +190,36 @@ def test_live_view_follows_a_dive_and_the_recording_scrubs(sitl_factory, tmp_pat
             assert abs(pos - under["pos_m"][2]) < 1e-9
             assert page.evaluate(CANVAS_JS) != start_pixels, "scrubbing did not change the scene"
             page.screenshot(path=str(out / "recording-underwater.png"))
+            assert not b.errors, b.errors
+            b.close()
+        finally:
+            proc.terminate()
+            proc.wait(10)
+
+        # The tlog of the same flight: the vehicle's telemetry, and its STATUSTEXTs as played.
+        tlog = sitl.tlogs()[-1]
+        tlog_out = out / "sitl-view-tlog-stdout.txt"
+        with open(tlog_out, "wb") as f:
+            proc = subprocess.Popen([str(sitl_binary()), "view", str(tlog), "--view", "127.0.0.1:0"],
+                                    stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                    cwd=str(REPO_ROOT))
+        try:
+            url = _wait_line(tlog_out.read_text, r"sitl: view (http://\S+)")
+            b = _Browser(pw, out / "profile-tlog")
+            page = b.page
+            page.goto(url)
+            page.wait_for_function("window.view && window.view.frames && window.view.frames.length > 0",
+                                   timeout=90000)
+            page.click("#play")  # pause
+            water = page.evaluate("view.frames.findIndex(f => f.medium === 'WATER')")
+            assert water > 0
+            page.evaluate(scrub, water + 5)
+            page.wait_for_timeout(200)
+            under = page.evaluate("view.state")
+            assert under["medium"] == "WATER" and under["pos_m"][2] < -0.25, under
+            texts = page.evaluate("document.getElementById('texts').textContent")
+            assert "underwater" in texts, texts
+            page.screenshot(path=str(out / "tlog-underwater.png"))
             assert not b.errors, b.errors
             b.close()
         finally:

@@ -383,6 +383,22 @@ async fn send(socket: &mut WebSocket, text: Utf8Bytes, stats: &ServerStats) -> b
 async fn client(mut socket: WebSocket, app: Arc<App>, _slot: ClientSlot) {
     let stats = &app.stats;
     let mut rx = app.tx.subscribe();
+    // A live run's first snapshot brings its scene (the layer, the arms): a viewer that connects
+    // before it waits for it, briefly (a loop that has stopped sends none).
+    if app.live {
+        for _ in 0..200 {
+            if app
+                .history
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .state
+                .is_some()
+            {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    }
     if !send(&mut socket, app.hello(), stats).await {
         return;
     }
