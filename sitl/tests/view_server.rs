@@ -534,6 +534,12 @@ fn fly_a_dive(dir: &Path) -> PathBuf {
             h.system_id == 1 && armed(m) == Some(false)
         })
         .expect("the mission did not end disarmed");
+    // One more position after the disarming HEARTBEAT, so the log's last state is disarmed.
+    client
+        .wait_for(to, TIMEOUT, |_, h, m| {
+            h.system_id == 1 && matches!(m, mav::MavMessage::LOCAL_POSITION_NED(_))
+        })
+        .expect("no position after disarming");
     let tlog = sitl.tlog.clone();
     let done = sitl.stop("TERM");
     assert!(done.status.success(), "{done:#?}");
@@ -688,4 +694,49 @@ fn test_scenario_view_flies_then_serves_its_playback() {
         std::thread::sleep(Duration::from_millis(20));
     };
     assert!(status.success(), "{status:?}");
+}
+
+#[test]
+fn test_the_scene_carries_the_plants_sea() {
+    // GIVEN a run on a moving sea (the overlay draws it from a seeded spectrum)
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = spawn(
+        dir.path(),
+        &[
+            "--overlay",
+            "params/overlays/sea-state-2.toml",
+            "--speedup",
+            "2",
+            "--view",
+            "127.0.0.1:0",
+        ],
+    );
+    let waves = PathBuf::from(run.line("waves "));
+    let addr = run.view_addr();
+    // THEN the scene's surface is that sea: the components of the run's waves.csv, in its order
+    let mut ws = Ws::connect(addr).unwrap();
+    let hello = json(&ws.text().unwrap());
+    let surface = &hello["scene"]["surface"];
+    assert_eq!(surface["kind"], "waves", "{surface}");
+    let comps = surface["components"].as_array().unwrap();
+    let table = std::fs::read_to_string(workspace_root().join(waves)).unwrap();
+    let sea = sitl::plant::surface::parse_table_csv(&table).unwrap();
+    assert!(!sea.is_empty());
+    assert_eq!(comps.len(), sea.len());
+    for (c, w) in comps.iter().zip(&sea) {
+        let c: Vec<f64> = c
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let want = [w.amplitude_m, w.omega_rad_s, w.direction_rad, w.phase_rad];
+        for (got, want) in c.iter().zip(want) {
+            assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "{c:?} vs {w:?}"
+            );
+        }
+    }
+    assert!(surface["gravity_m_s2"].as_f64().unwrap() > 9.0);
 }

@@ -45,6 +45,42 @@ scene.add(water);
 const grid = new THREE.GridHelper(100, 100, '#4a6b8a', '#2c4257');
 grid.position.y = 0.001;
 scene.add(grid);
+// A moving sea (scene.surface.kind 'waves'): the plant's Airy components evaluated on a grid
+// around the vehicle at the shown time, eta = sum A cos(kx x + ky y - w t + phi).
+const FLAT_GEOMETRY = water.geometry;
+const SEA_SIZE_M = 40, SEA_SEGMENTS = 80;
+let sea = null;
+function setSea(surface) {
+  const comps = (surface && surface.kind === 'waves' && surface.components) || [];
+  if (!comps.length) {
+    sea = null;
+    if (water.geometry !== FLAT_GEOMETRY) { water.geometry.dispose(); water.geometry = FLAT_GEOMETRY; }
+    return;
+  }
+  const g = surface.gravity_m_s2 || 9.80665;
+  sea = {
+    terms: comps.map(([a, w, beta, phi]) => { const k = w * w / g; return [a, w, k * Math.cos(beta), k * Math.sin(beta), phi]; }),
+    t: NaN,
+  };
+  if (water.geometry === FLAT_GEOMETRY) water.geometry = new THREE.PlaneGeometry(SEA_SIZE_M, SEA_SIZE_M, SEA_SEGMENTS, SEA_SEGMENTS);
+  if (view.debug) view.debug.sea = sea;
+}
+// The plane's local (u, v, h) is ENU (east, north, up) once rotated into place.
+function updateSea(s) {
+  if (!sea || !s || s.t_s === sea.t) return;
+  sea.t = s.t_s;
+  const [e0, n0] = s.pos_m;
+  water.position.x = e0; water.position.z = -n0;
+  const pos = water.geometry.attributes.position;
+  for (let i = 0; i < pos.count; i++) {
+    const x = e0 + pos.getX(i), y = n0 + pos.getY(i);
+    let eta = 0;
+    for (const [a, w, kx, ky, phi] of sea.terms) eta += a * Math.cos(kx * x + ky * y - w * s.t_s + phi);
+    pos.setZ(i, eta);
+  }
+  pos.needsUpdate = true;
+  water.geometry.computeVertexNormals();
+}
 // The transition layer -eps..eps.
 const layerMat = new THREE.MeshBasicMaterial({ color: '#7fd3ff', transparent: true, opacity: 0.10, side: THREE.DoubleSide, depthWrite: false });
 const layerTop = new THREE.Mesh(new THREE.PlaneGeometry(60, 60), layerMat);
@@ -145,6 +181,7 @@ function applyScene(sc) {
   const eps = sc.layer_eps_m || 0.25;
   const zs = (sc.surface && sc.surface.z_m) || 0;
   water.position.y = zs; grid.position.y = zs + 0.001;
+  setSea(sc.surface);
   layerTop.position.y = zs + eps; layerBottom.position.y = zs - eps;
   buildArms(sc.arm_length_m);
   const wps = sc.waypoints_m || [];
@@ -459,6 +496,7 @@ function frame(now) {
     }
   }
   controls.update();
+  updateSea(view.state);
   renderer.render(scene, camera);
 }
 requestAnimationFrame(frame);

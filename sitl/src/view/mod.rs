@@ -66,13 +66,18 @@ pub fn start_recording(
     let scene = schema::Scene {
         layer_eps_m: vehicle.medium.eps_m,
         arm_length_m: vehicle.vehicle.arm_length_m,
+        // The sea these parameters draw (a scenario's, or `--overlay` the run's).
+        surface: schema::Surface::of(
+            &vehicle.surface.resolve(vehicle.environment.seed),
+            vehicle.medium.gravity_m_s2,
+        ),
         ..schema::Scene::default()
     };
     let server = ViewServer::start(
         addr,
         Source::Recording {
             name: file.display().to_string(),
-            scene,
+            scene: Box::new(scene),
             frames,
             texts,
             rows,

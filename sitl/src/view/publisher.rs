@@ -211,6 +211,10 @@ fn scene_of(v: &Vehicle) -> Scene {
         depth_max_m: Some(ap.params().get(Param::FENCE_DEPTH_MAX)).filter(|x| *x > 0.0),
         layer_eps_m: v.plant().params().medium.eps_m,
         arm_length_m: v.plant().params().vehicle.arm_length_m,
+        surface: super::schema::Surface::of(
+            v.plant().wave_components(),
+            v.plant().params().medium.gravity_m_s2,
+        ),
         ..Scene::default()
     };
     // Polygon vertices come consecutive, param1 the vertex count (the mission protocol's form).

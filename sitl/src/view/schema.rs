@@ -98,10 +98,16 @@ pub struct Scene {
 /// The water surface.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Surface {
-    /// `flat`: the plane z = `z_m`.
+    /// `flat`: the plane z = `z_m`; `waves`: z = `z_m` + eta(x, y, t), the plant's sea.
     pub kind: &'static str,
-    /// Height of the plane, ENU [m].
+    /// Mean height, ENU [m].
     pub z_m: f64,
+    /// The sea's components (`waves`), each `[amplitude_m, omega_rad_s, direction_rad, phase_rad]`:
+    /// eta = sum A cos(k cos(beta) x + k sin(beta) y - omega t + phi), k = omega^2 / g (deep-water
+    /// Airy, shared/spec/waves.md); empty when flat.
+    pub components: Vec<[f64; 4]>,
+    /// g [m/s^2] of k = omega^2 / g.
+    pub gravity_m_s2: f64,
 }
 
 impl Default for Surface {
@@ -109,6 +115,27 @@ impl Default for Surface {
         Self {
             kind: "flat",
             z_m: 0.0,
+            components: Vec::new(),
+            gravity_m_s2: 9.80665,
+        }
+    }
+}
+
+impl Surface {
+    /// The surface of a plant with these wave components (flat when there are none).
+    pub fn of(components: &[crate::plant::surface::WaveComponent], gravity_m_s2: f64) -> Self {
+        Self {
+            kind: if components.is_empty() {
+                "flat"
+            } else {
+                "waves"
+            },
+            z_m: 0.0,
+            components: components
+                .iter()
+                .map(|c| [c.amplitude_m, c.omega_rad_s, c.direction_rad, c.phase_rad])
+                .collect(),
+            gravity_m_s2,
         }
     }
 }

@@ -50,8 +50,8 @@ pub enum Source {
     Recording {
         /// The file.
         name: String,
-        /// Its scene.
-        scene: Scene,
+        /// Its scene (boxed: the sea's components make it the large variant).
+        scene: Box<Scene>,
         /// Its states, decimated.
         frames: Vec<State>,
         /// Its STATUSTEXTs (tlogs).
@@ -151,7 +151,7 @@ impl ViewServer {
                 };
                 let json = serde_json::to_string(&rec).map_err(io::Error::other)?;
                 let history = History {
-                    scene,
+                    scene: *scene,
                     state: frames.first().cloned(),
                     ..History::default()
                 };
