@@ -50,10 +50,12 @@ pub enum Source {
     Recording {
         /// The file.
         name: String,
-        /// Its scene.
-        scene: Scene,
+        /// Its scene (boxed: the sea's components make it the large variant).
+        scene: Box<Scene>,
         /// Its states, decimated.
         frames: Vec<State>,
+        /// Its STATUSTEXTs (tlogs).
+        texts: Vec<Text>,
         /// Rows in the file.
         rows: usize,
     },
@@ -137,17 +139,19 @@ impl ViewServer {
                 name,
                 scene,
                 frames,
+                texts,
                 rows,
             } => {
                 let rec = Recording {
                     kind: "recording",
                     v: SCHEMA_VERSION,
                     frames: &frames,
+                    texts: &texts,
                     rows,
                 };
                 let json = serde_json::to_string(&rec).map_err(io::Error::other)?;
                 let history = History {
-                    scene,
+                    scene: *scene,
                     state: frames.first().cloned(),
                     ..History::default()
                 };
@@ -379,10 +383,10 @@ async fn send(socket: &mut WebSocket, text: Utf8Bytes, stats: &ServerStats) -> b
 async fn client(mut socket: WebSocket, app: Arc<App>, _slot: ClientSlot) {
     let stats = &app.stats;
     let mut rx = app.tx.subscribe();
-    // A live hello carries the scene (the layer, the mission) the loop hands over with its
-    // first snapshot: a viewer that connects before that waits for it (a few ms after start).
+    // A live run's first snapshot brings its scene (the layer, the arms): a viewer that connects
+    // before it waits for it, briefly (a loop that has stopped sends none).
     if app.live {
-        for _ in 0..250 {
+        for _ in 0..200 {
             if app
                 .history
                 .lock()
@@ -392,7 +396,7 @@ async fn client(mut socket: WebSocket, app: Arc<App>, _slot: ClientSlot) {
             {
                 break;
             }
-            tokio::time::sleep(Duration::from_millis(20)).await;
+            tokio::time::sleep(Duration::from_millis(10)).await;
         }
     }
     if !send(&mut socket, app.hello(), stats).await {
