@@ -319,11 +319,20 @@ def test_a_statustext_on_the_sdk_endpoint_reaches_the_ground_station(sitl_factor
         assert from_sdk[0].text == "hello from the sdk"
         # The vehicle answered the script's request.
         assert sdk.recv_match(type="AUTOPILOT_VERSION", blocking=True, timeout=10) is not None
-        # The ground station's HEARTBEAT reaches the script the other way.
+        # The ground station's STATUSTEXT reaches the script the other way; its HEARTBEAT does
+        # not (a script's wait_heartbeat() must find the vehicle, not another ground station).
         gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-        hb = sdk.recv_match(type="HEARTBEAT", blocking=True, timeout=10,
-                            condition="HEARTBEAT.type == %d" % mavlink.MAV_TYPE_GCS)
-        assert hb is not None and hb.get_srcSystem() == 255
+        gcs.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"hello from the gcs")
+        seen = []
+        for _ in range(5000):
+            m = sdk.recv_match(blocking=True, timeout=10)
+            assert m is not None, "the script heard nothing"
+            if m.get_srcSystem() == 255:
+                seen.append(m)
+                if m.get_type() == "STATUSTEXT":
+                    break
+        assert [m.get_type() for m in seen] == ["STATUSTEXT"], seen
+        assert seen[0].text == "hello from the gcs"
     finally:
         gcs.close()
         sdk.close()

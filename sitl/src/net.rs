@@ -37,15 +37,18 @@ pub const PEER_STALE_US: u64 = 30_000_000;
 
 /// PX4 SITL's forwarding (`mavlink start -f`): whether a CRC-valid `frame` one peer sent
 /// goes on to the peers of the other endpoints. It does unless it is addressed to this vehicle
-/// (`own_sysid`) or cannot be read (a message outside the common dialect): HEARTBEAT, STATUSTEXT
-/// and other untargeted messages, and those for another system, are forwarded, so a ground
-/// station hears a script on the SDK endpoint, and the other way round.
+/// (`own_sysid`), cannot be read (a message outside the common dialect) or is a HEARTBEAT:
+/// STATUSTEXT and other untargeted messages, and those for another system, are forwarded, so a
+/// ground station hears a script on the SDK endpoint, and the other way round. HEARTBEATs stay
+/// (PX4 with `MAV_HB_FORW_EN` 0): a stock script's `wait_heartbeat()` on an endpoint then always
+/// finds the vehicle, never another client's ground-station heartbeat.
 pub fn forwards(frame: &[u8], own_sysid: u8) -> bool {
     use mavlink::Message;
     let Some(Ok(raw)) = firmware_core::link::wire::Frames::new(frame).next() else {
         return false;
     };
     match raw.parse() {
+        Ok(mavlink::dialects::common::MavMessage::HEARTBEAT(_)) => false,
         Ok(m) => m.target_system_id().is_none_or(|t| t != own_sysid),
         Err(_) => false,
     }
@@ -768,6 +771,12 @@ mod tests {
         assert!(forwards(&f(&cmd(0)), 1), "broadcast");
         assert!(forwards(&f(&cmd(7)), 1), "another system");
         assert!(!forwards(b"garbage", 1));
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            mavtype: MavType::MAV_TYPE_GCS,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+            ..Default::default()
+        });
+        assert!(!forwards(&f(&hb), 1), "a ground station's heartbeat stays");
     }
 
     #[test]
