@@ -126,10 +126,12 @@ def test_mavsdk_failure_plugin_gps_off_lands_ok_restores_the_rest_refused(mavsdk
     async def gps_off(system):
         r = await inject(system, FailureUnit.SENSOR_GPS, FailureType.OFF)
         tel = TelemetryAsync(system)
-        for _ in range(50):
+        # gps_info() returns MAVSDK's latest value at once: poll it until GPS_RAW_INT says so.
+        for _ in range(300):
             info = await tel.gps_info()
             if info.fix_type == FixType.NO_FIX:
                 return r, info
+            await asyncio.sleep(0.1)
         return r, info
 
     r, info = _sdk(mavsdk_sitl.url, gps_off)
