@@ -294,6 +294,19 @@ def test_log_request_list_data_end_over_pymavlink(vehicle):
     v.uncollect(box)
 
 
+def _heard_from(conn, sysid):
+    """What `conn` hears from system `sysid`, up to and with its first STATUSTEXT."""
+    heard = []
+    for _ in range(5000):
+        m = conn.recv_match(blocking=True, timeout=10)
+        assert m is not None, "nothing heard"
+        if m.get_srcSystem() == sysid:
+            heard.append(m)
+            if m.get_type() == "STATUSTEXT":
+                return heard
+    return heard
+
+
 def test_a_statustext_on_the_sdk_endpoint_reaches_the_ground_station(sitl_factory):
     """PX4 SITL's forwarding (-f): what a script says on the SDK endpoint reaches the ground
     station and the other way round; what it asks the vehicle is not forwarded."""
@@ -309,14 +322,7 @@ def test_a_statustext_on_the_sdk_endpoint_reaches_the_ground_station(sitl_factor
         # The script asks the vehicle for something, then says something.
         sdk.mav.command_long_send(1, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, 148, 0, 0, 0, 0, 0, 0)
         sdk.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"hello from the sdk")
-        from_sdk = []
-        for _ in range(5000):
-            m = gcs.recv_match(blocking=True, timeout=10)
-            assert m is not None, "the ground station heard nothing"
-            if m.get_srcSystem() == 245:
-                from_sdk.append(m)
-                if m.get_type() == "STATUSTEXT":
-                    break
+        from_sdk = _heard_from(gcs, 245)
         assert [m.get_type() for m in from_sdk] == ["STATUSTEXT"], from_sdk
         assert from_sdk[0].text == "hello from the sdk"
         # The vehicle answered the script's request.
@@ -325,14 +331,7 @@ def test_a_statustext_on_the_sdk_endpoint_reaches_the_ground_station(sitl_factor
         # not (a script's wait_heartbeat() must find the vehicle, not another ground station).
         gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         gcs.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"hello from the gcs")
-        seen = []
-        for _ in range(5000):
-            m = sdk.recv_match(blocking=True, timeout=10)
-            assert m is not None, "the script heard nothing"
-            if m.get_srcSystem() == 255:
-                seen.append(m)
-                if m.get_type() == "STATUSTEXT":
-                    break
+        seen = _heard_from(sdk, 255)
         assert [m.get_type() for m in seen] == ["STATUSTEXT"], seen
         assert seen[0].text == "hello from the gcs"
     finally:
